@@ -1,0 +1,1 @@
+//! Sound power (helper writes this).

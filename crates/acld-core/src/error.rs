@@ -1,0 +1,71 @@
+//! Typed errors: bad input names its field and the allowed range; numerical
+//! trouble says what was tried.
+
+use thiserror::Error;
+
+/// Everything that can go wrong in acld-core.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum AcldError {
+    /// An input field outside its allowed range.
+    #[error("invalid input: `{field}` = {value}; allowed: {allowed}")]
+    InvalidInput {
+        /// Dotted path of the field, e.g. `patch[0].viscoelastic.thickness`.
+        field: String,
+        /// The offending value, as written.
+        value: String,
+        /// The allowed range or set, in words.
+        allowed: String,
+    },
+    /// A scenario file that does not parse.
+    #[error("cannot read scenario: {0}")]
+    Parse(String),
+    /// An unknown embedded scenario name.
+    #[error(
+        "unknown scenario `{name}`; embedded scenarios: {known} (or give a path to a TOML file)"
+    )]
+    UnknownScenario {
+        /// What was asked for.
+        name: String,
+        /// The embedded names, comma separated.
+        known: String,
+    },
+    /// The dynamic stiffness matrix is singular at this frequency.
+    #[error("singular dynamic stiffness at {freq_hz} Hz (LU pivot {pivot:e} relative to the largest); the undamped system is exactly at a natural frequency: add damping (eta_b > 0, G'' > 0) or move the frequency")]
+    SingularDynamicStiffness {
+        /// Frequency of the attempt.
+        freq_hz: f64,
+        /// Smallest pivot magnitude relative to the largest.
+        pivot: f64,
+    },
+    /// An eigen-solver failure or fixed point without convergence.
+    #[error(
+        "no convergence: {what} after {iterations} iterations (last relative change {residual:e})"
+    )]
+    NoConvergence {
+        /// What did not converge.
+        what: String,
+        /// Iterations tried.
+        iterations: usize,
+        /// Last residual or relative change.
+        residual: f64,
+    },
+    /// A control-voltage solver failed; see [`crate::control::SolveError`].
+    #[error(transparent)]
+    Solve(#[from] crate::control::SolveError),
+}
+
+/// Shorthand result type.
+pub type Result<T, E = AcldError> = std::result::Result<T, E>;
+
+/// Builds an [`AcldError::InvalidInput`].
+pub fn invalid(
+    field: impl Into<String>,
+    value: impl std::fmt::Display,
+    allowed: impl Into<String>,
+) -> AcldError {
+    AcldError::InvalidInput {
+        field: field.into(),
+        value: value.to_string(),
+        allowed: allowed.into(),
+    }
+}

@@ -1,0 +1,1 @@
+//! Mode shapes (helper writes this).

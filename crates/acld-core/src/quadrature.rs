@@ -1,0 +1,1 @@
+//! Gauss-Legendre quadrature (helper writes this).
