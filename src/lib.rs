@@ -1,1 +1,29 @@
+//! # acld
+//!
+//! Active constrained layer damping (ACLD) of beams: the control voltage that
+//! maximizes the loss factor of ACLD patches, and what it does to vibration and
+//! radiated sound. This facade re-exports the workspace's crates and adds what
+//! the `acld` program is made of, so that every command is a library call first:
+//! [`evaluate`] (the strategies at one frequency) and [`solvers`] (backends by name).
+//!
+//! ```
+//! use acld::core::{Beam, Boundary, Layout, Model, Patch, Scenario};
+//! use acld::evaluate::{Evaluator, EvaluatorOptions};
+//!
+//! // A simply supported beam with two of the paper's patches.
+//! let mut scenario = acld::core::scenarios::builtin("paper-ss").unwrap();
+//! scenario.beam = Beam::paper(Boundary::SimplySupported);
+//! scenario.patches = vec![Patch::paper(0.1, 0.3), Patch::paper(0.6, 0.8)];
+//! let layout = Layout::new(scenario).unwrap();
+//! let evaluator = Evaluator::new(&layout, EvaluatorOptions::default()).unwrap();
+//! let point = evaluator.evaluate(80.0).unwrap();
+//! let max = point.max.as_ref().unwrap();
+//! assert!(max.loss_factor >= point.passive.loss_factor);
+//! ```
+#![warn(missing_docs)]
 
+pub use acld_core as core;
+pub use acld_direct as direct;
+
+pub mod evaluate;
+pub mod solvers;

@@ -1,22 +1,34 @@
 //! # acld-core
 //!
 //! The model of active constrained layer damping (ACLD) on a beam, as stated in
-//! `MODEL.md`: assumed modes ([`modes`]), the frequency-independent matrices
-//! ([`assembly`]), viscoelastic moduli ([`viscoelastic`]), the response at one
-//! frequency ([`response`]), energies and loss factors ([`energy`]), radiated
-//! sound power ([`acoustics`]), natural frequencies ([`natural`]), and the control
-//! problem with the solver trait ([`control`]). Equation numbers are the paper's.
+//! `MODEL.md`: inputs ([`layout`]), assumed modes ([`modes`]), the
+//! frequency-independent matrices ([`assembly`]), viscoelastic moduli
+//! ([`viscoelastic`]), the response at one frequency ([`response`]), energies and
+//! loss factors ([`energy`]), radiated sound power ([`acoustics`]), natural
+//! frequencies ([`natural`]), and the control problem with the solver trait
+//! ([`control`]). Equation numbers are the paper's.
 #![warn(missing_docs)]
 
 pub mod acoustics;
+pub mod assembly;
 pub mod control;
+pub mod energy;
 pub mod error;
+pub mod layout;
 pub mod modes;
+pub mod natural;
 pub mod quadrature;
+pub mod response;
+pub mod scenarios;
+pub mod viscoelastic;
 
+pub use assembly::Model;
 pub use control::{
     Capabilities, ControlProblem, ControlSolution, Diagnostics, SolveError, SolveStatus,
     VoltageSolver,
 };
 pub use error::{AcldError, Result};
+pub use layout::{Beam, Layout, Patch, Scenario};
+pub use modes::Boundary;
 pub use num_complex::Complex64 as c64;
+pub use response::{Response, Workspace};

@@ -1,0 +1,321 @@
+//! The frequency-independent matrices of Eqs. 12-14 (MODEL.md section 3), built once per layout.
+//!
+//! Unknowns `q`: the `N5` flexural amplitudes `W_m`, then for each patch its `N3`
+//! axial amplitudes `U_{k,i}` and its rigid amplitude `C_k`. Dynamics:
+//! `[K_e + sum_k G_k(omega) K_G^k + j eta_b K_b - omega^2 M] q = f_ext + sum_k V_k g_k`.
+
+use crate::acoustics::Radiator;
+use crate::error::Result;
+use crate::layout::{Layout, Patch};
+use crate::modes::ModeShapes;
+use crate::quadrature::composite;
+use crate::viscoelastic::{ModulusModel, ShearModulus};
+use faer::Mat;
+use num_complex::Complex64 as c64;
+use std::f64::consts::PI;
+
+/// Gauss-Legendre order per panel; panels are sized so that each spans at most
+/// 2 rad of the fastest mode shape (products then at most 4 rad: exact to round-off).
+const PANEL_ORDER: usize = 16;
+
+/// Derived constants of one patch (Eq. 2 and MODEL.md section 1).
+#[derive(Clone, Debug)]
+pub struct PatchConstants {
+    /// `x1` (m).
+    pub x1: f64,
+    /// `x2` (m).
+    pub x2: f64,
+    /// `c1 = A_c / A_b`.
+    pub c1: f64,
+    /// `alpha = 1 + (h_b + h_c) / (2 h_v)` (Eq. 2).
+    pub alpha: f64,
+    /// `b A_c d31 / h_c` (N/V): the control force per volt per unit of `int Q'`.
+    pub force_per_volt: f64,
+}
+
+/// The assembled model: every matrix that does not change with frequency.
+#[derive(Debug, Clone)]
+pub struct Model {
+    layout: Layout,
+    modes: ModeShapes,
+    n5: usize,
+    n3: usize,
+    n_dof: usize,
+    patch: Vec<PatchConstants>,
+    moduli: Vec<ModulusModel>,
+    /// `M`.
+    pub(crate) mass: Mat<f64>,
+    /// `K_e` (host bending, patch bending, axial).
+    pub(crate) stiffness: Mat<f64>,
+    /// `K_G^k`, one per patch, full size.
+    pub(crate) shear: Vec<Mat<f64>>,
+    /// `K_b` (host bending), full size, flexural block only.
+    pub(crate) bending: Mat<f64>,
+    /// Host-beam mass, flexural block (`N5 x N5`), for the kinetic energy.
+    pub(crate) host_mass: Mat<f64>,
+    /// `f_ext`.
+    pub(crate) load: Vec<c64>,
+    /// `g_k` (per volt), one per patch.
+    pub(crate) control: Vec<Vec<f64>>,
+    radiator: Radiator,
+}
+
+impl Model {
+    /// Assembles the matrices of a validated layout.
+    pub fn new(layout: &Layout) -> Result<Model> {
+        let s = layout.scenario();
+        let beam = &s.beam;
+        let (n5, n3) = (s.modes.flexural, s.modes.longitudinal);
+        let np = s.patches.len();
+        let n_dof = n5 + np * (n3 + 1);
+        let modes = ModeShapes::new(beam.boundary, n5);
+        let (a, b) = (beam.length, beam.width);
+        let d_b = beam.youngs_modulus * beam.thickness.powi(3) / 12.0;
+        let a_b = beam.youngs_modulus * beam.thickness;
+        let beta_max = modes.beta(n5 - 1);
+
+        let mut mass = Mat::<f64>::zeros(n_dof, n_dof);
+        let mut stiffness = Mat::<f64>::zeros(n_dof, n_dof);
+        let mut bending = Mat::<f64>::zeros(n_dof, n_dof);
+        let mut load = vec![c64::new(0.0, 0.0); n_dof];
+        let mut shape = vec![[0.0; 3]; n5];
+
+        // Host beam over 0..1 (Eqs. 5a, 6a, 7).
+        let (xs, ws) = composite(0.0, 1.0, panels(1.0, beta_max), PANEL_ORDER);
+        for (&xi, &w) in xs.iter().zip(&ws) {
+            fill_shapes(&modes, xi, &mut shape);
+            for m in 0..n5 {
+                load[m] += w * b * a * s.excitation.pressure * shape[m][0];
+                for n in 0..n5 {
+                    bending[(m, n)] += w * b * d_b / a.powi(3) * shape[m][2] * shape[n][2];
+                    mass[(m, n)] +=
+                        w * b * beam.density * beam.thickness * a * shape[m][0] * shape[n][0];
+                }
+            }
+        }
+        for pf in &s.excitation.point_forces {
+            fill_shapes(&modes, pf.at, &mut shape);
+            let f = c64::from_polar(pf.force, pf.phase_deg.to_radians());
+            for m in 0..n5 {
+                load[m] += f * shape[m][0];
+            }
+        }
+        let host_mass = Mat::from_fn(n5, n5, |i, j| mass[(i, j)]);
+        for i in 0..n_dof {
+            for j in 0..n_dof {
+                stiffness[(i, j)] = bending[(i, j)];
+            }
+        }
+
+        let mut shear = Vec::with_capacity(np);
+        let mut control = Vec::with_capacity(np);
+        let mut patch = Vec::with_capacity(np);
+        for (k, p) in s.patches.iter().enumerate() {
+            let c = patch_constants(p, a, b, beam.thickness, a_b);
+            let off = n5 + k * (n3 + 1);
+            let (pv, pc) = (&p.viscoelastic, &p.piezo);
+            let a_c = pc.youngs_modulus * pc.thickness;
+            let d_c = pc.youngs_modulus * pc.thickness.powi(3) / 12.0;
+            let len_xi = p.end - p.start;
+            let len = a * len_xi;
+            let kmax = beta_max.max(n3 as f64 * PI / len_xi);
+            let (xs, ws) = composite(p.start, p.end, panels(len_xi, kmax), PANEL_ORDER);
+            let mut kg = Mat::<f64>::zeros(n_dof, n_dof);
+            // Patch DOFs: U_1..U_N3 then C; phi = axial shape, dphi = d/dx.
+            let mut phi = vec![0.0; n3 + 1];
+            let mut dphi = vec![0.0; n3 + 1];
+            let mut sv = vec![0.0; n5 + n3 + 1];
+            for (&xi, &w) in xs.iter().zip(&ws) {
+                fill_shapes(&modes, xi, &mut shape);
+                let wx = w * a; // dx = a dxi
+                for i in 0..n3 {
+                    let th = (i + 1) as f64 * PI * (xi - p.start) / len_xi;
+                    phi[i] = th.cos();
+                    dphi[i] = -((i + 1) as f64 * PI / len) * th.sin();
+                }
+                phi[n3] = 1.0;
+                dphi[n3] = 0.0;
+                // gamma = (1 + c1) u_c / h_v + alpha w' (Eq. 1 with Eq. 9).
+                for m in 0..n5 {
+                    sv[m] = c.alpha * shape[m][1] / a;
+                }
+                for i in 0..=n3 {
+                    sv[n5 + i] = (1.0 + c.c1) * phi[i] / pv.thickness;
+                }
+                for m in 0..n5 {
+                    for n in 0..n5 {
+                        stiffness[(m, n)] += w * b * d_c / a.powi(3) * shape[m][2] * shape[n][2];
+                        mass[(m, n)] += wx
+                            * b
+                            * (pc.density * pc.thickness + pv.density * pv.thickness)
+                            * shape[m][0]
+                            * shape[n][0];
+                    }
+                }
+                let axial_mass =
+                    b * (beam.density * beam.thickness * c.c1 * c.c1 + pc.density * pc.thickness);
+                let axial_stiff = b * (a_b * c.c1 * c.c1 + a_c);
+                for i in 0..=n3 {
+                    for j in 0..=n3 {
+                        mass[(off + i, off + j)] += wx * axial_mass * phi[i] * phi[j];
+                        stiffness[(off + i, off + j)] += wx * axial_stiff * dphi[i] * dphi[j];
+                    }
+                }
+                // K_G^k = int b h_v s s^T dx over the W rows and this patch's rows.
+                let idx = |r: usize| if r < n5 { r } else { off + r - n5 };
+                for r in 0..sv.len() {
+                    for q in 0..sv.len() {
+                        kg[(idx(r), idx(q))] += wx * b * pv.thickness * sv[r] * sv[q];
+                    }
+                }
+            }
+            // g_k: b A_c (d31/h_c) int Q_i' dx = b A_c (d31/h_c) (cos(i pi) - 1) (Eq. 14).
+            let mut g = vec![0.0; n_dof];
+            for i in 0..n3 {
+                g[off + i] = c.force_per_volt * (((i + 1) as f64 * PI).cos() - 1.0);
+            }
+            shear.push(kg);
+            control.push(g);
+            patch.push(c);
+        }
+        symmetrize(&mut mass);
+        symmetrize(&mut stiffness);
+        symmetrize(&mut bending);
+        for kg in &mut shear {
+            symmetrize(kg);
+        }
+        let radiator = Radiator::new(a, b, &modes, s.air);
+        Ok(Model {
+            layout: layout.clone(),
+            modes,
+            n5,
+            n3,
+            n_dof,
+            patch,
+            moduli: s
+                .patches
+                .iter()
+                .map(|p| p.viscoelastic.modulus.clone())
+                .collect(),
+            mass,
+            stiffness,
+            shear,
+            bending,
+            host_mass: symmetrized(host_mass),
+            load,
+            control,
+            radiator,
+        })
+    }
+
+    /// The validated layout this model was built from.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+    /// The flexural mode shapes.
+    pub fn modes(&self) -> &ModeShapes {
+        &self.modes
+    }
+    /// `N5`.
+    pub fn n_flexural(&self) -> usize {
+        self.n5
+    }
+    /// `N3`.
+    pub fn n_longitudinal(&self) -> usize {
+        self.n3
+    }
+    /// Number of patches.
+    pub fn n_patches(&self) -> usize {
+        self.patch.len()
+    }
+    /// Length of `q`: `N5 + n (N3 + 1)`.
+    pub fn n_dof(&self) -> usize {
+        self.n_dof
+    }
+    /// Derived constants per patch.
+    pub fn patch_constants(&self) -> &[PatchConstants] {
+        &self.patch
+    }
+    /// Index of `U_{k,i}` (0-based `i`) in `q`.
+    pub fn axial_index(&self, patch: usize, i: usize) -> usize {
+        self.n5 + patch * (self.n3 + 1) + i
+    }
+    /// Index of `C_k` in `q`.
+    pub fn rigid_index(&self, patch: usize) -> usize {
+        self.n5 + patch * (self.n3 + 1) + self.n3
+    }
+    /// Shear modulus of each patch at `omega` (Pa).
+    pub fn moduli_at(&self, omega: f64) -> impl Iterator<Item = c64> + '_ {
+        self.moduli.iter().map(move |m| m.modulus(omega))
+    }
+    /// The mass matrix `M`.
+    pub fn mass(&self) -> &Mat<f64> {
+        &self.mass
+    }
+    /// The elastic stiffness `K_e` (without the viscoelastic shear).
+    pub fn stiffness(&self) -> &Mat<f64> {
+        &self.stiffness
+    }
+    /// The shear stiffness per unit modulus `K_G^k` of each patch.
+    pub fn shear(&self) -> &[Mat<f64>] {
+        &self.shear
+    }
+    /// Host bending stiffness `K_b` (full size).
+    pub fn bending(&self) -> &Mat<f64> {
+        &self.bending
+    }
+    /// External load `f_ext`.
+    pub fn load(&self) -> &[c64] {
+        &self.load
+    }
+    /// Control force per volt `g_k` of each patch.
+    pub fn control_forces(&self) -> &[Vec<f64>] {
+        &self.control
+    }
+    /// The sound-power radiator of this beam.
+    pub fn radiator(&self) -> &Radiator {
+        &self.radiator
+    }
+    /// Host structural loss factor `eta_b`.
+    pub fn host_loss_factor(&self) -> f64 {
+        self.layout.beam().loss_factor
+    }
+}
+
+fn patch_constants(p: &Patch, a: f64, b: f64, h_b: f64, a_b: f64) -> PatchConstants {
+    let (hv, hc) = (p.viscoelastic.thickness, p.piezo.thickness);
+    let a_c = p.piezo.youngs_modulus * hc;
+    PatchConstants {
+        x1: a * p.start,
+        x2: a * p.end,
+        c1: a_c / a_b,
+        alpha: 1.0 + (h_b + hc) / (2.0 * hv),
+        force_per_volt: b * a_c * p.piezo.d31 / hc,
+    }
+}
+
+fn panels(len_xi: f64, k_max: f64) -> usize {
+    (len_xi * k_max / 2.0).ceil() as usize + 4
+}
+
+fn fill_shapes(modes: &ModeShapes, xi: f64, out: &mut [[f64; 3]]) {
+    for (m, o) in out.iter_mut().enumerate() {
+        *o = modes.eval(m, xi);
+    }
+}
+
+fn symmetrize(m: &mut Mat<f64>) {
+    let n = m.nrows();
+    for i in 0..n {
+        for j in 0..i {
+            let v = 0.5 * (m[(i, j)] + m[(j, i)]);
+            m[(i, j)] = v;
+            m[(j, i)] = v;
+        }
+    }
+}
+
+fn symmetrized(mut m: Mat<f64>) -> Mat<f64> {
+    symmetrize(&mut m);
+    m
+}

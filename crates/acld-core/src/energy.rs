@@ -1,0 +1,85 @@
+//! Energies, loss factor and power balance of a response (Eqs. 16-20; MODEL.md sections 5, 6).
+
+use crate::assembly::Model;
+use crate::response::Response;
+use faer::Mat;
+use num_complex::Complex64 as c64;
+use std::f64::consts::PI;
+
+/// `q^H K q` for real symmetric `K` (real by symmetry).
+pub fn real_form(k: &Mat<f64>, q: &[c64]) -> f64 {
+    let n = q.len();
+    let mut s = 0.0;
+    for j in 0..n {
+        let (xj, yj) = (q[j].re, q[j].im);
+        if xj == 0.0 && yj == 0.0 {
+            continue;
+        }
+        let mut acc = c64::new(0.0, 0.0);
+        for i in 0..n {
+            let v = k[(i, j)];
+            if v != 0.0 {
+                acc += q[i].conj() * v;
+            }
+        }
+        s += (acc * q[j]).re;
+    }
+    s
+}
+
+impl Model {
+    /// Energy dissipated per cycle by each patch, `DW_k = pi G_k'' q^H K_G^k q` (J, Eqs. 16-18).
+    pub fn dissipation_per_patch(&self, resp: &Response, q: &[c64]) -> Vec<f64> {
+        self.shear
+            .iter()
+            .zip(&resp.moduli)
+            .map(|(kg, g)| PI * g.im * real_form(kg, q))
+            .collect()
+    }
+
+    /// Reference strain energy, host bending only: `U_ref = 1/2 q^H K_b q` (J, Eq. 20).
+    pub fn reference_energy(&self, q: &[c64]) -> f64 {
+        0.5 * real_form(&self.bending, q)
+    }
+
+    /// Loss factor `sum_k DW_k / (2 pi U_ref)` of a response `q` (Eq. 20).
+    pub fn loss_factor(&self, resp: &Response, q: &[c64]) -> f64 {
+        self.dissipation_per_patch(resp, q).iter().sum::<f64>()
+            / (2.0 * PI * self.reference_energy(q))
+    }
+
+    /// Time-averaged flexural kinetic energy of the host beam,
+    /// `KE = 1/4 omega^2 int b rho_b h_b |w|^2 dx` (J; Figs. 13-15).
+    pub fn kinetic_energy(&self, omega: f64, q: &[c64]) -> f64 {
+        0.25 * omega * omega * real_form(&self.host_mass, &q[..self.n_flexural()])
+    }
+
+    /// Time-averaged power put in by the external load and the piezo patches driven
+    /// at `v`: `1/2 Re( j omega (f_ext + sum_k V_k g_k)^H q )` (W).
+    pub fn input_power(&self, resp: &Response, v: &[c64], q: &[c64]) -> f64 {
+        let mut s = c64::new(0.0, 0.0);
+        for (i, qi) in q.iter().enumerate() {
+            let mut f = self.load[i];
+            for (k, vk) in v.iter().enumerate() {
+                f += vk * self.control[k][i];
+            }
+            s += f.conj() * qi;
+        }
+        0.5 * (c64::new(0.0, resp.omega) * s).re
+    }
+
+    /// Time-averaged power dissipated in the viscoelastic layers and (with `eta_b > 0`)
+    /// the host: `omega/2 (sum_k G_k'' q^H K_G^k q + eta_b q^H K_b q)` (W).
+    pub fn dissipated_power(&self, resp: &Response, q: &[c64]) -> f64 {
+        let per_cycle: f64 = self.dissipation_per_patch(resp, q).iter().sum::<f64>()
+            + PI * self.host_loss_factor() * real_form(&self.bending, q);
+        per_cycle * resp.omega / (2.0 * PI)
+    }
+
+    /// Transverse displacement `w(xi) = sum_m W_m X_m(xi)` (m).
+    pub fn displacement(&self, q: &[c64], xi: f64) -> c64 {
+        (0..self.n_flexural())
+            .map(|m| q[m] * self.modes().eval(m, xi)[0])
+            .sum()
+    }
+}

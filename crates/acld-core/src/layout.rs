@@ -1,0 +1,435 @@
+//! Inputs: beam, patches, excitation, mode counts and air (MODEL.md sections 1 and 7).
+//!
+//! A [`Scenario`] is what a TOML file or a Rust user writes, in SI units with patch
+//! extents in `xi = x / a`. [`Layout::new`] validates it; only a `Layout` can be
+//! assembled into a model, so every check runs before any number is computed.
+
+use crate::acoustics::Air;
+use crate::error::{invalid, AcldError, Result};
+use crate::modes::Boundary;
+use crate::viscoelastic::{non_negative, positive, ModulusModel, PaperEq24};
+use serde::{Deserialize, Serialize};
+
+/// The largest mode count accepted per field (beyond it the model is no more
+/// accurate, only slower; the mode shapes are tested to 48).
+pub const MAX_MODES: usize = 48;
+
+/// The largest number of patches accepted.
+pub const MAX_PATCHES: usize = 16;
+
+/// The host beam.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Beam {
+    /// Boundary conditions: `simply-supported`, `clamped` or `cantilever` (clamped at xi = 0).
+    pub boundary: Boundary,
+    /// Length `a` (m).
+    pub length: f64,
+    /// Width `b` (m).
+    pub width: f64,
+    /// Thickness `h_b` (m).
+    pub thickness: f64,
+    /// Young's modulus `E_b` (Pa).
+    pub youngs_modulus: f64,
+    /// Density `rho_b` (kg/m^3).
+    pub density: f64,
+    /// Structural loss factor `eta_b` (-), default 0.
+    #[serde(default)]
+    pub loss_factor: f64,
+}
+
+/// The viscoelastic layer of a patch.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ViscoLayer {
+    /// Thickness `h_v` (m).
+    pub thickness: f64,
+    /// Density `rho_v` (kg/m^3).
+    pub density: f64,
+    /// Complex shear modulus model.
+    pub modulus: ModulusModel,
+}
+
+/// The piezoelectric constraining layer of a patch.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PiezoLayer {
+    /// Thickness `h_c` (m).
+    pub thickness: f64,
+    /// Young's modulus `E_c` (Pa).
+    pub youngs_modulus: f64,
+    /// Density `rho_c` (kg/m^3).
+    pub density: f64,
+    /// Strain constant `d31` (m/V); its sign sets the sign convention of V.
+    pub d31: f64,
+}
+
+/// One ACLD patch.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Patch {
+    /// Start `xi1` of the patch (0..1).
+    pub start: f64,
+    /// End `xi2` of the patch (0..1, > start).
+    pub end: f64,
+    /// Viscoelastic layer.
+    pub viscoelastic: ViscoLayer,
+    /// Piezoelectric constraining layer.
+    pub piezo: PiezoLayer,
+    /// Amplitude limit `|V| <= max_voltage` (V), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_voltage: Option<f64>,
+}
+
+/// A point force (N) at `xi`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointForce {
+    /// Position `xi` (0..1).
+    pub at: f64,
+    /// Amplitude (N).
+    pub force: f64,
+    /// Phase (degrees), default 0.
+    #[serde(default)]
+    pub phase_deg: f64,
+}
+
+/// The external load: a uniform pressure and point forces (Eq. 7).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Excitation {
+    /// Uniform pressure amplitude (Pa), in phase over the beam; the paper uses 1 Pa (94 dB).
+    #[serde(default)]
+    pub pressure: f64,
+    /// Point forces.
+    #[serde(default, rename = "point_force", skip_serializing_if = "Vec::is_empty")]
+    pub point_forces: Vec<PointForce>,
+}
+
+impl Default for Excitation {
+    fn default() -> Self {
+        Excitation {
+            pressure: 1.0,
+            point_forces: Vec::new(),
+        }
+    }
+}
+
+/// Mode counts `N5` (flexural) and `N3` (longitudinal, per patch).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModeCounts {
+    /// Flexural modes `N5` over the whole beam.
+    pub flexural: usize,
+    /// Longitudinal modes `N3` per patch (besides the rigid amplitude).
+    pub longitudinal: usize,
+}
+
+impl Default for ModeCounts {
+    fn default() -> Self {
+        ModeCounts {
+            flexural: 12,
+            longitudinal: 12,
+        }
+    }
+}
+
+/// A default frequency sweep of a scenario (Hz).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepRange {
+    /// First frequency (Hz).
+    pub from_hz: f64,
+    /// Last frequency (Hz).
+    pub to_hz: f64,
+    /// Step (Hz).
+    pub step_hz: f64,
+}
+
+impl Default for SweepRange {
+    fn default() -> Self {
+        SweepRange {
+            from_hz: 1.0,
+            to_hz: 1000.0,
+            step_hz: 0.5,
+        }
+    }
+}
+
+/// A scenario as written in TOML: every input of the model, in SI units.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name.
+    #[serde(default)]
+    pub name: String,
+    /// One line on what it is.
+    #[serde(default)]
+    pub description: String,
+    /// The host beam.
+    pub beam: Beam,
+    /// The ACLD patches (`[[patch]]`).
+    #[serde(default, rename = "patch")]
+    pub patches: Vec<Patch>,
+    /// The external load.
+    #[serde(default)]
+    pub excitation: Excitation,
+    /// Mode counts.
+    #[serde(default)]
+    pub modes: ModeCounts,
+    /// The surrounding air (sound power).
+    #[serde(default)]
+    pub air: Air,
+    /// Default sweep.
+    #[serde(default)]
+    pub sweep: SweepRange,
+}
+
+impl Scenario {
+    /// Parses TOML; a syntax error is reported with its line and column.
+    pub fn from_toml_str(text: &str) -> Result<Scenario> {
+        toml::from_str(text).map_err(|e| AcldError::Parse(e.to_string()))
+    }
+
+    /// Writes the scenario as TOML that [`Scenario::from_toml_str`] reads back.
+    pub fn to_toml_string(&self) -> Result<String> {
+        toml::to_string(self).map_err(|e| AcldError::Parse(e.to_string()))
+    }
+
+    /// Replaces the patches by copies of the first patch at the given extents (xi).
+    pub fn with_patch_extents(mut self, extents: &[(f64, f64)]) -> Result<Scenario> {
+        let first = self.patches.first().cloned().ok_or_else(|| {
+            invalid(
+                "patch",
+                "none",
+                "at least one [[patch]] to copy the layers from",
+            )
+        })?;
+        self.patches = extents
+            .iter()
+            .map(|&(start, end)| Patch {
+                start,
+                end,
+                ..first.clone()
+            })
+            .collect();
+        Ok(self)
+    }
+
+    /// Sets one voltage limit on every patch (V).
+    pub fn with_max_voltage(mut self, max_voltage: Option<f64>) -> Scenario {
+        for p in &mut self.patches {
+            p.max_voltage = max_voltage;
+        }
+        self
+    }
+
+    /// The bare host beam (no patch) with loss factor `eta_b`: the "no damping" baseline.
+    pub fn bare(&self, loss_factor: f64) -> Scenario {
+        let mut s = self.clone();
+        s.patches.clear();
+        s.beam.loss_factor = loss_factor;
+        s
+    }
+
+    /// Checks every field; the first problem found is returned, naming the field.
+    pub fn validate(&self) -> Result<()> {
+        let b = &self.beam;
+        positive("beam.length", b.length)?;
+        positive("beam.width", b.width)?;
+        positive("beam.thickness", b.thickness)?;
+        positive("beam.youngs_modulus", b.youngs_modulus)?;
+        positive("beam.density", b.density)?;
+        non_negative("beam.loss_factor", b.loss_factor)?;
+        if self.patches.len() > MAX_PATCHES {
+            return Err(invalid(
+                "patch",
+                self.patches.len(),
+                format!("at most {MAX_PATCHES} patches"),
+            ));
+        }
+        for (k, p) in self.patches.iter().enumerate() {
+            let f = |name: &str| format!("patch[{k}].{name}");
+            in_unit(&f("start"), p.start)?;
+            in_unit(&f("end"), p.end)?;
+            if p.end <= p.start {
+                return Err(invalid(
+                    f("end"),
+                    p.end,
+                    format!("> patch[{k}].start = {}", p.start),
+                ));
+            }
+            positive(&f("viscoelastic.thickness"), p.viscoelastic.thickness)?;
+            positive(&f("viscoelastic.density"), p.viscoelastic.density)?;
+            p.viscoelastic
+                .modulus
+                .validate(&f("viscoelastic.modulus"))?;
+            positive(&f("piezo.thickness"), p.piezo.thickness)?;
+            positive(&f("piezo.youngs_modulus"), p.piezo.youngs_modulus)?;
+            positive(&f("piezo.density"), p.piezo.density)?;
+            if !p.piezo.d31.is_finite() || p.piezo.d31 == 0.0 {
+                return Err(invalid(
+                    f("piezo.d31"),
+                    p.piezo.d31,
+                    "a finite non-zero number (m/V)",
+                ));
+            }
+            if let Some(v) = p.max_voltage {
+                positive(&f("max_voltage"), v)?;
+            }
+        }
+        let mut order: Vec<usize> = (0..self.patches.len()).collect();
+        order.sort_by(|&i, &j| self.patches[i].start.total_cmp(&self.patches[j].start));
+        for w in order.windows(2) {
+            let (i, j) = (w[0], w[1]);
+            if self.patches[j].start < self.patches[i].end {
+                return Err(invalid(
+                    format!("patch[{j}].start"),
+                    self.patches[j].start,
+                    format!(
+                        "patches must not overlap: >= patch[{i}].end = {}",
+                        self.patches[i].end
+                    ),
+                ));
+            }
+        }
+        let e = &self.excitation;
+        finite("excitation.pressure", e.pressure)?;
+        for (q, pf) in e.point_forces.iter().enumerate() {
+            in_unit(&format!("excitation.point_force[{q}].at"), pf.at)?;
+            finite(&format!("excitation.point_force[{q}].force"), pf.force)?;
+            finite(
+                &format!("excitation.point_force[{q}].phase_deg"),
+                pf.phase_deg,
+            )?;
+        }
+        let m = &self.modes;
+        for (name, n) in [
+            ("modes.flexural", m.flexural),
+            ("modes.longitudinal", m.longitudinal),
+        ] {
+            if n == 0 || n > MAX_MODES {
+                return Err(invalid(
+                    name,
+                    n,
+                    format!("an integer from 1 to {MAX_MODES}"),
+                ));
+            }
+        }
+        positive("air.density", self.air.density)?;
+        positive("air.sound_speed", self.air.sound_speed)?;
+        let s = &self.sweep;
+        positive("sweep.from_hz", s.from_hz)?;
+        positive("sweep.to_hz", s.to_hz)?;
+        positive("sweep.step_hz", s.step_hz)?;
+        if s.to_hz < s.from_hz {
+            return Err(invalid(
+                "sweep.to_hz",
+                s.to_hz,
+                format!(">= sweep.from_hz = {}", s.from_hz),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A validated [`Scenario`]: the only input [`crate::assembly::Model::new`] takes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layout {
+    scenario: Scenario,
+}
+
+impl Layout {
+    /// Validates a scenario.
+    pub fn new(scenario: Scenario) -> Result<Layout> {
+        scenario.validate()?;
+        Ok(Layout { scenario })
+    }
+
+    /// The validated inputs.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The beam.
+    pub fn beam(&self) -> &Beam {
+        &self.scenario.beam
+    }
+
+    /// The patches.
+    pub fn patches(&self) -> &[Patch] {
+        &self.scenario.patches
+    }
+
+    /// Per-patch voltage limits, if any patch has one (patches without a limit get +inf).
+    pub fn max_voltages(&self) -> Option<Vec<f64>> {
+        let p = self.patches();
+        if p.iter().any(|p| p.max_voltage.is_some()) {
+            Some(
+                p.iter()
+                    .map(|p| p.max_voltage.unwrap_or(f64::INFINITY))
+                    .collect(),
+            )
+        } else {
+            None
+        }
+    }
+}
+
+impl Patch {
+    /// A patch from `start` to `end` (xi) with the paper's layers (Table 1): 0.25 mm
+    /// of 3M ISD 112 under 0.762 mm of PZT PKI 502.
+    pub fn paper(start: f64, end: f64) -> Patch {
+        Patch {
+            start,
+            end,
+            viscoelastic: ViscoLayer {
+                thickness: 0.25e-3,
+                density: 1250.0,
+                modulus: ModulusModel::PaperEq24(PaperEq24::ISD112),
+            },
+            piezo: PiezoLayer {
+                thickness: 0.762e-3,
+                youngs_modulus: 7.4e10,
+                density: 7600.0,
+                d31: -175e-12,
+            },
+            max_voltage: None,
+        }
+    }
+}
+
+impl Beam {
+    /// The paper's aluminium beam (Table 1) with the given boundary conditions.
+    pub fn paper(boundary: Boundary) -> Beam {
+        Beam {
+            boundary,
+            length: 0.261,
+            width: 0.0127,
+            thickness: 2.286e-3,
+            youngs_modulus: 7.1e10,
+            density: 2700.0,
+            loss_factor: 0.0,
+        }
+    }
+}
+
+fn in_unit(field: &str, v: f64) -> Result<()> {
+    if v.is_finite() && (0.0..=1.0).contains(&v) {
+        Ok(())
+    } else {
+        Err(invalid(
+            field,
+            v,
+            "0 <= xi <= 1 (a fraction of the beam length)",
+        ))
+    }
+}
+
+fn finite(field: &str, v: f64) -> Result<()> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(field, v, "a finite number"))
+    }
+}

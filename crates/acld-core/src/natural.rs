@@ -1,0 +1,134 @@
+//! Natural frequencies: the self-consistent fixed point of MODEL.md section 6,
+//! `omega^2 = lambda_i(K_e + sum_k G_k'(omega) K_G^k, M)`.
+
+use crate::assembly::Model;
+use crate::error::{AcldError, Result};
+use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
+use faer::{Mat, Par, Side};
+use std::f64::consts::PI;
+
+/// Relative tolerance of the fixed point.
+pub const FIXED_POINT_TOL: f64 = 1e-10;
+const MAX_ITER: usize = 200;
+
+/// One undamped mode of the treated beam.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NaturalMode {
+    /// Natural frequency (Hz).
+    pub freq_hz: f64,
+    /// Share of the mode's kinetic energy in the flexural amplitudes (0..1); axial
+    /// (constraining-layer) modes have a small share.
+    pub flexural_share: f64,
+    /// Fixed-point iterations used.
+    pub iterations: usize,
+}
+
+impl Model {
+    /// Real symmetric generalized eigenpairs of `(K_e + sum_k G_k'(omega) K_G^k, M)`:
+    /// eigenvalues ascending (rad^2/s^2) and M-normalized eigenvectors as columns.
+    pub fn undamped_eigen(&self, omega: f64) -> Result<(Vec<f64>, Mat<f64>)> {
+        let n = self.n_dof();
+        let mut k = self.stiffness.clone();
+        for (kg, g) in self.shear.iter().zip(self.moduli_at(omega)) {
+            for j in 0..n {
+                for i in 0..n {
+                    k[(i, j)] += g.re * kg[(i, j)];
+                }
+            }
+        }
+        let llt = self
+            .mass
+            .llt(Side::Lower)
+            .map_err(|_| AcldError::NoConvergence {
+                what: "Cholesky factorization of the mass matrix (not positive definite)".into(),
+                iterations: 0,
+                residual: f64::NAN,
+            })?;
+        let l = llt.L();
+        // C = L^-1 K L^-T.
+        solve_lower_triangular_in_place(l, k.as_mut(), Par::Seq);
+        let mut c = k.transpose().to_owned();
+        solve_lower_triangular_in_place(l, c.as_mut(), Par::Seq);
+        for i in 0..n {
+            for j in 0..i {
+                let v = 0.5 * (c[(i, j)] + c[(j, i)]);
+                c[(i, j)] = v;
+                c[(j, i)] = v;
+            }
+        }
+        let evd = c
+            .self_adjoint_eigen(Side::Lower)
+            .map_err(|_| AcldError::NoConvergence {
+                what: "symmetric eigen-decomposition of L^-1 K L^-T".into(),
+                iterations: 0,
+                residual: f64::NAN,
+            })?;
+        let vals: Vec<f64> = (0..n).map(|i| evd.S()[i]).collect();
+        // phi = L^-T y.
+        let mut phi = evd.U().to_owned();
+        faer::linalg::triangular_solve::solve_upper_triangular_in_place(
+            l.transpose(),
+            phi.as_mut(),
+            Par::Seq,
+        );
+        Ok((vals, phi))
+    }
+
+    /// The first `count` flexural natural frequencies, each the fixed point of its
+    /// own eigenvalue (to [`FIXED_POINT_TOL`]). Modes whose kinetic energy is mostly
+    /// axial (flexural share below 1/2) are skipped: they are the constraining
+    /// layer's own modes, kHz and above for the paper's patches.
+    pub fn natural_frequencies(&self, count: usize) -> Result<Vec<NaturalMode>> {
+        let n = self.n_dof();
+        let mut out = Vec::with_capacity(count);
+        let mut omega = 2.0 * PI * 10.0;
+        for i in 0..n {
+            if out.len() == count {
+                break;
+            }
+            let mut iterations = 0;
+            let mut change = f64::INFINITY;
+            let mut phi_i = Vec::new();
+            while iterations < MAX_ITER {
+                let (vals, phi) = self.undamped_eigen(omega)?;
+                let next = vals[i].max(0.0).sqrt();
+                change = (next - omega).abs() / next.max(f64::MIN_POSITIVE);
+                omega = next;
+                iterations += 1;
+                if change < FIXED_POINT_TOL {
+                    phi_i = (0..n).map(|r| phi[(r, i)]).collect();
+                    break;
+                }
+            }
+            if change >= FIXED_POINT_TOL {
+                return Err(AcldError::NoConvergence {
+                    what: format!("natural-frequency fixed point of mode {}", i + 1),
+                    iterations,
+                    residual: change,
+                });
+            }
+            let total = quad(&self.mass, &phi_i, n);
+            let flex = quad(&self.mass, &phi_i, self.n_flexural());
+            let share = flex / total;
+            if share >= 0.5 {
+                out.push(NaturalMode {
+                    freq_hz: omega / (2.0 * PI),
+                    flexural_share: share,
+                    iterations,
+                });
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// `x[..n]^T M[..n, ..n] x[..n]`.
+fn quad(m: &Mat<f64>, x: &[f64], n: usize) -> f64 {
+    let mut s = 0.0;
+    for i in 0..n {
+        for j in 0..n {
+            s += x[i] * m[(i, j)] * x[j];
+        }
+    }
+    s
+}

@@ -1,0 +1,208 @@
+//! What each command does; every number comes from the library.
+
+use super::args::ModelArgs;
+use acld::core::{scenarios, Layout, Model, Scenario};
+use acld::evaluate::{Evaluator, EvaluatorOptions, Outcome, PointResult, StrategyResult};
+use std::fmt::Write as _;
+
+/// Reads SCENARIO: an embedded name, or a path to a TOML file.
+pub fn load_scenario(name: &str) -> Result<Scenario, String> {
+    let path = std::path::Path::new(name);
+    if path.is_file() {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {name}: {e}"))?;
+        Scenario::from_toml_str(&text).map_err(|e| format!("{name}: {e}"))
+    } else if name.ends_with(".toml") || name.contains('/') {
+        Err(format!("no such scenario file: {name}"))
+    } else {
+        scenarios::builtin(name).map_err(|e| e.to_string())
+    }
+}
+
+/// Applies the overrides and validates.
+pub fn layout(args: &ModelArgs) -> Result<Layout, String> {
+    let mut s = load_scenario(&args.scenario)?;
+    if let Some(n) = args.modes_flexural {
+        s.modes.flexural = n;
+    }
+    if let Some(n) = args.modes_longitudinal {
+        s.modes.longitudinal = n;
+    }
+    if let Some(list) = &args.patches {
+        s = s
+            .with_patch_extents(&parse_extents(list)?)
+            .map_err(|e| e.to_string())?;
+    }
+    if let Some(v) = args.max_voltage {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(format!(
+                "invalid input: `--max-voltage` = {v}; allowed: a finite voltage > 0 V"
+            ));
+        }
+        s = s.with_max_voltage(Some(v));
+    }
+    Layout::new(s).map_err(|e| e.to_string())
+}
+
+/// "0.05-0.25,0.55-0.75" -> [(0.05, 0.25), (0.55, 0.75)].
+pub fn parse_extents(list: &str) -> Result<Vec<(f64, f64)>, String> {
+    let bad = |item: &str| {
+        format!("invalid input: `--patches` item `{item}`; allowed: START-END in xi (0 <= START < END <= 1), comma separated, e.g. 0.05-0.25,0.55-0.75")
+    };
+    list.split(',')
+        .map(|item| {
+            let item = item.trim();
+            let (a, b) = item.split_once('-').ok_or_else(|| bad(item))?;
+            let a: f64 = a.trim().parse().map_err(|_| bad(item))?;
+            let b: f64 = b.trim().parse().map_err(|_| bad(item))?;
+            Ok((a, b))
+        })
+        .collect()
+}
+
+pub fn scenarios() -> Result<(), String> {
+    for name in scenarios::names() {
+        let s = scenarios::builtin(name).map_err(|e| e.to_string())?;
+        println!("{name:<18} {}", s.description);
+    }
+    Ok(())
+}
+
+pub fn scenario_show(name: &str) -> Result<(), String> {
+    match scenarios::toml_text(name) {
+        Ok(text) => print!("{text}"),
+        Err(_) => {
+            let s = load_scenario(name)?;
+            print!("{}", s.to_toml_string().map_err(|e| e.to_string())?);
+        }
+    }
+    Ok(())
+}
+
+pub fn modes(args: &ModelArgs, count: usize, json: bool) -> Result<(), String> {
+    if count == 0 || count > acld::core::layout::MAX_MODES {
+        return Err(format!(
+            "invalid input: `--count` = {count}; allowed: an integer from 1 to {}",
+            acld::core::layout::MAX_MODES
+        ));
+    }
+    let layout = layout(args)?;
+    if count > layout.scenario().modes.flexural {
+        return Err(format!(
+            "invalid input: `--count` = {count}; allowed: at most the flexural mode count N5 = {} (raise --modes-flexural)",
+            layout.scenario().modes.flexural
+        ));
+    }
+    let model = Model::new(&layout).map_err(|e| e.to_string())?;
+    let modes = model
+        .natural_frequencies(count)
+        .map_err(|e| e.to_string())?;
+    let f: Vec<f64> = modes.iter().map(|m| m.freq_hz).collect();
+    if json {
+        println!("{}", serde_json::json!({ "natural_frequencies_hz": f }));
+    } else {
+        println!("{:>4}  {:>12}", "mode", "f (Hz)");
+        for (i, m) in modes.iter().enumerate() {
+            println!("{:>4}  {:>12.4}", i + 1, m.freq_hz);
+        }
+    }
+    Ok(())
+}
+
+pub fn eval(
+    args: &ModelArgs,
+    freq_hz: f64,
+    solver: Option<String>,
+    sound_power: bool,
+    json: bool,
+) -> Result<(), String> {
+    if !(freq_hz.is_finite() && freq_hz > 0.0) {
+        return Err(format!(
+            "invalid input: `--freq` = {freq_hz}; allowed: a finite frequency > 0 Hz"
+        ));
+    }
+    let layout = layout(args)?;
+    let ev = Evaluator::new(
+        &layout,
+        EvaluatorOptions {
+            solver,
+            sound_power,
+        },
+    )?;
+    let point = ev.evaluate(freq_hz).map_err(|e| e.to_string())?;
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&point).map_err(|e| e.to_string())?
+        );
+    } else {
+        print!("{}", table(&point));
+    }
+    Ok(())
+}
+
+fn table(p: &PointResult) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "f = {} Hz", p.freq_hz);
+    let _ = writeln!(
+        s,
+        "{:<9} {:>28} {:>12} {:>10} {:>10} {:>12}",
+        "strategy", "V (V): |V| @ phase deg", "loss factor", "KE (dB)", "SWL (dB)", "d2eta/dVdV*"
+    );
+    let mut row = |name: &str, r: &StrategyResult| {
+        let v: Vec<String> = r
+            .voltages
+            .iter()
+            .map(|v| format!("{:.4} @ {:.1}", v.abs, v.im.atan2(v.re).to_degrees()))
+            .collect();
+        let _ = writeln!(
+            s,
+            "{:<9} {:>28} {:>12.5} {:>10.2} {:>10} {:>12}",
+            name,
+            v.join(", "),
+            r.loss_factor,
+            r.kinetic_energy_db,
+            r.sound_power_db
+                .map(|x| format!("{x:.2}"))
+                .unwrap_or_else(|| "-".into()),
+            r.second_variation_re
+                .map(|x| format!("{x:.3e}"))
+                .unwrap_or_else(|| "-".into()),
+        );
+    };
+    row("passive", &p.strategies.passive);
+    let mut failed = Vec::new();
+    for (name, o) in [("paper", &p.strategies.paper), ("max", &p.strategies.max)] {
+        match o {
+            Outcome::Ok(r) => row(name, r),
+            Outcome::Failed { error } => failed.push(format!("{name}: {error}")),
+        }
+    }
+    let _ = writeln!(
+        s,
+        "{:<9} {:>28} {:>12} {:>10.2} {:>10}",
+        "bare",
+        "(no patch, eta_b = 1e-3)",
+        "-",
+        p.bare.kinetic_energy_db,
+        p.bare
+            .sound_power_db
+            .map(|x| format!("{x:.2}"))
+            .unwrap_or_else(|| "-".into())
+    );
+    if let Some(r) = p.max() {
+        let _ = writeln!(
+            s,
+            "max by `{}`: {:?}, {} iterations{}",
+            r.solver.as_deref().unwrap_or("?"),
+            r.status.unwrap(),
+            r.iterations.unwrap_or(0),
+            r.certificate_gap
+                .map(|g| format!(", certificate gap {g:.2e}"))
+                .unwrap_or_default()
+        );
+    }
+    for f in failed {
+        let _ = writeln!(s, "{f}");
+    }
+    s
+}

@@ -1,0 +1,336 @@
+//! The strategies at one frequency: passive (`V = 0`), the paper's root rule
+//! (Eq. 23), the maximum loss factor (any backend), and the bare host beam.
+
+use crate::solvers;
+use acld_core::acoustics::{energy_db, power_db, RadiationWorkspace};
+use acld_core::control::{ControlProblem, VoltageSolver};
+use acld_core::{c64, AcldError, Layout, Model, Workspace};
+use serde::Serialize;
+use std::f64::consts::PI;
+
+/// Loss factor of the bare beam behind the "no damping" curves (MODEL.md section 6).
+pub const BARE_LOSS_FACTOR: f64 = 1e-3;
+
+/// How to evaluate.
+#[derive(Clone, Debug)]
+pub struct EvaluatorOptions {
+    /// Backend of the `max` strategy (`None`: `eigen`, or `dual` with voltage limits).
+    pub solver: Option<String>,
+    /// Compute the radiated sound power (the costliest measure).
+    pub sound_power: bool,
+}
+
+impl Default for EvaluatorOptions {
+    fn default() -> Self {
+        EvaluatorOptions {
+            solver: None,
+            sound_power: true,
+        }
+    }
+}
+
+/// One complex voltage amplitude, as written to JSON.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct VoltageOut {
+    /// Real part (V).
+    pub re: f64,
+    /// Imaginary part (V).
+    pub im: f64,
+    /// Magnitude (V).
+    pub abs: f64,
+}
+
+/// What one strategy does at one frequency.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StrategyResult {
+    /// One voltage per patch.
+    pub voltages: Vec<VoltageOut>,
+    /// Electric field `|V| / h_c` per patch (V/m).
+    pub electric_field_v_per_m: Vec<f64>,
+    /// Loss factor (Eq. 20).
+    pub loss_factor: f64,
+    /// Host flexural kinetic energy, dB re 1e-12 J.
+    pub kinetic_energy_db: f64,
+    /// Radiated sound power, dB re 1e-12 W (absent when not computed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sound_power_db: Option<f64>,
+    /// Largest eigenvalue of `d^2 eta / dV dV*` at the voltage (the scalar of Fig. 12 for one patch).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub second_variation_re: Option<f64>,
+    /// Backend that produced the voltages.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub solver: Option<String>,
+    /// The backend's status.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub status: Option<acld_core::SolveStatus>,
+    /// Iterations used by the backend.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iterations: Option<usize>,
+    /// Certificate gap (dual bound minus primal), where the backend has one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub certificate_gap: Option<f64>,
+    /// The backend's note.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+}
+
+/// A strategy's result or the reason it has none (e.g. the paper's rule on two patches).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum Outcome {
+    /// It worked.
+    Ok(StrategyResult),
+    /// It did not; the message says why.
+    Failed {
+        /// The reason, in words.
+        error: String,
+    },
+}
+
+impl Outcome {
+    /// The result, if any.
+    pub fn as_ref(&self) -> Option<&StrategyResult> {
+        match self {
+            Outcome::Ok(r) => Some(r),
+            Outcome::Failed { .. } => None,
+        }
+    }
+}
+
+/// The bare host beam's response.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct BareResult {
+    /// dB re 1e-12 J.
+    pub kinetic_energy_db: f64,
+    /// dB re 1e-12 W (absent when not computed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sound_power_db: Option<f64>,
+}
+
+/// The strategies, as written under `"strategies"`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Strategies {
+    /// `V = 0`.
+    pub passive: StrategyResult,
+    /// The paper's rule: the smaller root of Eq. 23.
+    pub paper: Outcome,
+    /// The maximum loss factor, from the chosen backend.
+    pub max: Outcome,
+}
+
+/// Everything at one frequency (the `eval --json` document).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PointResult {
+    /// Frequency (Hz).
+    pub freq_hz: f64,
+    /// The strategies.
+    pub strategies: Strategies,
+    /// The bare beam (`eta_b = 1e-3`, no patch).
+    pub bare: BareResult,
+}
+
+impl PointResult {
+    /// The `max` strategy's result, if it has one.
+    pub fn max(&self) -> Option<&StrategyResult> {
+        self.strategies.max.as_ref()
+    }
+}
+
+/// Per-thread buffers for [`Evaluator::evaluate_with`].
+pub struct PointWorkspace {
+    treated: Workspace,
+    bare: Workspace,
+    radiation: RadiationWorkspace,
+    q: Vec<c64>,
+}
+
+/// The treated model, the bare baseline and the backends, built once.
+pub struct Evaluator {
+    model: Model,
+    bare: Model,
+    paper: Box<dyn VoltageSolver>,
+    max: Box<dyn VoltageSolver>,
+    sound_power: bool,
+}
+
+impl Evaluator {
+    /// Assembles both models and picks the backends; a backend that cannot honour
+    /// the layout (limits on `eigen`, several patches on `paper`) is an error here.
+    pub fn new(layout: &Layout, options: EvaluatorOptions) -> Result<Evaluator, String> {
+        if layout.patches().is_empty() {
+            return Err(
+                "the scenario has no [[patch]]: the control strategies need at least one".into(),
+            );
+        }
+        let model = Model::new(layout).map_err(|e| e.to_string())?;
+        let bare_layout =
+            Layout::new(layout.scenario().bare(BARE_LOSS_FACTOR)).map_err(|e| e.to_string())?;
+        let bare = Model::new(&bare_layout).map_err(|e| e.to_string())?;
+        let limits = layout.max_voltages().is_some();
+        let name = options
+            .solver
+            .as_deref()
+            .unwrap_or(solvers::default_for(limits));
+        let max = solvers::by_name(name)?;
+        let caps = max.capabilities();
+        if limits && !caps.voltage_limits {
+            return Err(format!(
+                "solver `{name}` does not honour voltage limits; with --max-voltage or max_voltage use one of: {}",
+                solvers::with_limits().join(", ")
+            ));
+        }
+        if let Some(n) = caps.max_patches {
+            if layout.patches().len() > n {
+                return Err(format!(
+                    "solver `{name}` handles at most {n} patch(es), the layout has {}",
+                    layout.patches().len()
+                ));
+            }
+        }
+        Ok(Evaluator {
+            model,
+            bare,
+            paper: Box::new(acld_direct::PaperRule),
+            max,
+            sound_power: options.sound_power,
+        })
+    }
+
+    /// The treated model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The `max` backend's name.
+    pub fn solver_name(&self) -> &'static str {
+        self.max.name()
+    }
+
+    /// Buffers for [`Evaluator::evaluate_with`].
+    pub fn workspace(&self) -> PointWorkspace {
+        PointWorkspace {
+            treated: self.model.workspace(),
+            bare: self.bare.workspace(),
+            radiation: self.model.radiator().workspace(),
+            q: vec![c64::new(0.0, 0.0); self.model.n_dof()],
+        }
+    }
+
+    /// Everything at `freq_hz` (allocates a workspace).
+    pub fn evaluate(&self, freq_hz: f64) -> Result<PointResult, AcldError> {
+        self.evaluate_with(freq_hz, &mut self.workspace())
+    }
+
+    /// Everything at `freq_hz`, reusing `ws`.
+    pub fn evaluate_with(
+        &self,
+        freq_hz: f64,
+        ws: &mut PointWorkspace,
+    ) -> Result<PointResult, AcldError> {
+        if !(freq_hz.is_finite() && freq_hz > 0.0) {
+            return Err(acld_core::error::invalid(
+                "freq_hz",
+                freq_hz,
+                "a finite frequency > 0 Hz",
+            ));
+        }
+        let omega = 2.0 * PI * freq_hz;
+        self.model.respond(omega, &mut ws.treated)?;
+        if self.sound_power {
+            self.model.radiator().prepare(omega, &mut ws.radiation);
+        }
+        let n = self.model.n_patches();
+        let zero = vec![c64::new(0.0, 0.0); n];
+        let passive = self.measure(ws, &zero, None);
+        let paper = self.strategy(ws, &*self.paper);
+        let max = self.strategy(ws, &*self.max);
+
+        self.bare.respond(omega, &mut ws.bare)?;
+        let qb = ws.bare.response().amplitudes(&[]);
+        let bare = BareResult {
+            kinetic_energy_db: energy_db(self.bare.kinetic_energy(omega, &qb)),
+            sound_power_db: self.sound_power.then(|| {
+                power_db(
+                    self.model
+                        .radiator()
+                        .sound_power(&ws.radiation, &qb[..self.model.n_flexural()]),
+                )
+            }),
+        };
+        Ok(PointResult {
+            freq_hz,
+            strategies: Strategies {
+                passive,
+                paper,
+                max,
+            },
+            bare,
+        })
+    }
+
+    fn strategy(&self, ws: &mut PointWorkspace, solver: &dyn VoltageSolver) -> Outcome {
+        match solver.solve(ws.treated.problem()) {
+            Ok(sol) => {
+                let h = second_variation_top(ws.treated.problem(), &sol.voltages);
+                let mut r = self.measure(ws, &sol.voltages, Some(h));
+                r.solver = Some(solver.name().to_string());
+                r.status = Some(sol.status);
+                r.iterations = Some(sol.diagnostics.iterations);
+                r.certificate_gap = sol.diagnostics.certificate_gap;
+                r.note = sol.diagnostics.note.clone();
+                Outcome::Ok(r)
+            }
+            Err(e) => Outcome::Failed {
+                error: e.to_string(),
+            },
+        }
+    }
+
+    fn measure(
+        &self,
+        ws: &mut PointWorkspace,
+        v: &[c64],
+        second_variation: Option<f64>,
+    ) -> StrategyResult {
+        let resp = ws.treated.response();
+        resp.amplitudes_into(v, &mut ws.q);
+        let q = &ws.q;
+        let omega = resp.omega;
+        let problem = ws.treated.problem();
+        StrategyResult {
+            voltages: v
+                .iter()
+                .map(|z| VoltageOut {
+                    re: z.re,
+                    im: z.im,
+                    abs: z.norm(),
+                })
+                .collect(),
+            electric_field_v_per_m: v
+                .iter()
+                .zip(self.model.layout().patches())
+                .map(|(z, p)| z.norm() / p.piezo.thickness)
+                .collect(),
+            loss_factor: problem.loss_factor(v),
+            kinetic_energy_db: energy_db(self.model.kinetic_energy(omega, q)),
+            sound_power_db: self.sound_power.then(|| {
+                power_db(
+                    self.model
+                        .radiator()
+                        .sound_power(&ws.radiation, &q[..self.model.n_flexural()]),
+                )
+            }),
+            second_variation_re: second_variation,
+            solver: None,
+            status: None,
+            iterations: None,
+            certificate_gap: None,
+            note: None,
+        }
+    }
+}
+
+/// Largest eigenvalue of the Hermitian second variation at `v`.
+fn second_variation_top(problem: &ControlProblem, v: &[c64]) -> f64 {
+    acld_direct::second_variation_top(problem, v)
+}
