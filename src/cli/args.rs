@@ -37,7 +37,7 @@ enum Command {
         #[command(flatten)]
         model: ModelArgs,
         /// Frequency (Hz).
-        #[arg(long = "freq", value_name = "HZ")]
+        #[arg(long = "freq", value_name = "HZ", allow_negative_numbers = true)]
         freq_hz: f64,
         /// Backend of the `max` strategy (default: eigen; dual with voltage limits).
         #[arg(long)]
@@ -75,7 +75,7 @@ pub struct ModelArgs {
     #[arg(long, value_name = "LIST")]
     pub patches: Option<String>,
     /// One voltage-amplitude limit for every patch (V).
-    #[arg(long, value_name = "V")]
+    #[arg(long, value_name = "V", allow_negative_numbers = true)]
     pub max_voltage: Option<f64>,
 }
 

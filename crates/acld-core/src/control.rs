@@ -77,7 +77,8 @@ impl ControlProblem {
             .collect()
     }
 
-    /// The Hermitian second variation `H_ij = d^2 eta / dV_i dV_j*` at `voltages`
+    /// The Hermitian second variation `H_ij = d^2 eta / dV_i* dV_j` at `voltages`, so that
+    /// the second-order change of eta is `dV^H H dV`
     /// (Fig. 12). At a critical point it is `(A_VV - r B_VV) / (2 pi z^H B z)`;
     /// elsewhere the gradient terms are included. Row-major `n x n`.
     pub fn second_variation(&self, voltages: &[c64]) -> Vec<Vec<c64>> {

@@ -150,13 +150,13 @@ impl Model {
         for i in 0..n {
             t[(i, np)] = self.load[i];
         }
-        let mut stack = MemStack::new(&mut ws.buf);
+        let stack = MemStack::new(&mut ws.buf);
         let (_, perm) = factor::lu_in_place(
             ws.lu.as_mut(),
             &mut ws.perm,
             &mut ws.perm_inv,
             Par::Seq,
-            &mut stack,
+            stack,
             Default::default(),
         );
         let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
@@ -165,7 +165,7 @@ impl Model {
             lo = lo.min(p);
             hi = hi.max(p);
         }
-        if !(lo > SINGULAR_PIVOT * hi) {
+        if lo.is_nan() || lo <= SINGULAR_PIVOT * hi {
             return Err(AcldError::SingularDynamicStiffness {
                 freq_hz: omega / (2.0 * PI),
                 pivot: lo / hi,
@@ -177,7 +177,7 @@ impl Model {
             perm,
             t.as_mut(),
             Par::Seq,
-            &mut stack,
+            stack,
         );
         ws.response.omega = omega;
 

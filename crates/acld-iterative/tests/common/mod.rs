@@ -1,0 +1,126 @@
+//! Seeded random Hermitian PSD pencils and an independent exact maximizer
+//! (largest generalized eigenvalue of (A, B) via Cholesky of B).
+#![allow(dead_code)]
+
+use acld_core::control::ControlProblem;
+use faer::{Mat, Side};
+use num_complex::Complex64 as c64;
+
+/// SplitMix64: small, seeded, dependency-free.
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in (0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        ((self.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    pub fn normal(&mut self) -> f64 {
+        let (u1, u2) = (self.uniform(), self.uniform());
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+    pub fn complex(&mut self) -> c64 {
+        c64::new(self.normal(), self.normal())
+    }
+    pub fn below(&mut self, k: usize) -> usize {
+        (self.next_u64() % k as u64) as usize
+    }
+}
+
+fn random_psd(rng: &mut Rng, k: usize) -> Mat<c64> {
+    let r = Mat::<c64>::from_fn(k, k, |_, _| rng.complex());
+    r.adjoint() * &r
+}
+
+/// A = a_scale T^H P T, B = b_scale T^H Q T with random complex T (`rows` x (n+1))
+/// whose voltage columns are divided by `v_scale` (so the maximizing V scales with it).
+pub fn random_pencil(
+    rng: &mut Rng,
+    n: usize,
+    rows: usize,
+    v_scale: f64,
+    a_scale: f64,
+    b_scale: f64,
+) -> (Mat<c64>, Mat<c64>) {
+    let t = Mat::<c64>::from_fn(rows, n + 1, |_, j| {
+        let c = rng.complex();
+        if j < n {
+            c / v_scale
+        } else {
+            c
+        }
+    });
+    let p = random_psd(rng, rows);
+    let q = random_psd(rng, rows);
+    let herm = |m: Mat<c64>, s: f64| {
+        let k = m.nrows();
+        Mat::<c64>::from_fn(k, k, |i, j| (m[(i, j)] + m[(j, i)].conj()) * (0.5 * s))
+    };
+    (
+        herm(t.adjoint() * &p * &t, a_scale),
+        herm(t.adjoint() * &q * &t, b_scale),
+    )
+}
+
+pub fn problem(a: Mat<c64>, b: Mat<c64>) -> ControlProblem {
+    ControlProblem {
+        omega: 1.0,
+        dissipation: a,
+        reference: b,
+        max_voltage: None,
+        start: None,
+    }
+}
+
+/// All generalized eigenpairs (ascending): loss factors lambda / (2 pi) and V = z[..n] / z[n].
+pub fn eigen_critical_points(a: &Mat<c64>, b: &Mat<c64>) -> Vec<(f64, Vec<c64>)> {
+    let m = a.nrows();
+    let llt = b.llt(Side::Lower).expect("B positive definite");
+    let l = llt.L();
+    // C = L^-1 A L^-H = L^-1 (L^-1 A)^H for Hermitian A.
+    let mut y = a.clone();
+    l.solve_lower_triangular_in_place(y.as_mut());
+    let mut c = y.adjoint().to_owned();
+    l.solve_lower_triangular_in_place(c.as_mut());
+    let c = Mat::<c64>::from_fn(m, m, |i, j| (c[(i, j)] + c[(j, i)].conj()) * 0.5);
+    let eig = c.self_adjoint_eigen(Side::Lower).expect("eigen");
+    let s = eig.S().column_vector();
+    let mut z = eig.U().to_owned();
+    l.adjoint().solve_upper_triangular_in_place(z.as_mut());
+    (0..m)
+        .map(|k| {
+            let zn = z[(m - 1, k)];
+            let v = (0..m - 1).map(|i| z[(i, k)] / zn).collect();
+            (s[k].re / (2.0 * std::f64::consts::PI), v)
+        })
+        .collect()
+}
+
+/// The global maximizer (top eigenpair).
+pub fn eigen_maximizer(a: &Mat<c64>, b: &Mat<c64>) -> (f64, Vec<c64>) {
+    eigen_critical_points(a, b).pop().unwrap()
+}
+
+pub fn rel_diff(x: &[c64], y: &[c64]) -> f64 {
+    let d: f64 = x
+        .iter()
+        .zip(y)
+        .map(|(a, b)| (a - b).norm_sqr())
+        .sum::<f64>()
+        .sqrt();
+    let s: f64 = y.iter().map(|b| b.norm_sqr()).sum::<f64>().sqrt();
+    d / s.max(f64::MIN_POSITIVE)
+}
+
+pub fn scaled(m: &Mat<c64>, s: f64) -> Mat<c64> {
+    Mat::<c64>::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)] * s)
+}
