@@ -12,6 +12,7 @@
 pub mod acoustics;
 pub mod assembly;
 pub mod control;
+pub mod damped;
 pub mod energy;
 pub mod error;
 pub mod layout;
@@ -27,6 +28,7 @@ pub use control::{
     Capabilities, ControlProblem, ControlSolution, Diagnostics, SolveError, SolveStatus,
     VoltageSolver,
 };
+pub use damped::DampedMode;
 pub use error::{AcldError, Result};
 pub use layout::{Beam, Layout, Patch, Scenario};
 pub use modes::Boundary;

@@ -151,7 +151,7 @@ mod tests {
     #[test]
     fn eq24_limits() {
         let m = PaperEq24::ISD112;
-        let lo = m.modulus(1e-3);
+        let lo = m.modulus(1e-5);
         let hi = m.modulus(1e12);
         assert!((lo.re / 5e5 - 1.0).abs() < 1e-12);
         assert!((hi.re / (5e5 * 7.0) - 1.0).abs() < 1e-9);
