@@ -1,0 +1,182 @@
+//! Validation, reduction and scaling of a [`ControlProblem`] shared by the backends.
+//!
+//! The voltages are rescaled as `V_k = s_k w_k` with `s_k = Vmax_k` for a
+//! limited patch (so the limit reads `|w_k| <= 1`, i.e. `D_k = e_k e_k^T - e_n e_n^T`)
+//! and `s_k = sqrt(B_nn / B_kk)` for an unlimited one; both forms are then
+//! divided by `tr B` (A and B are ~1e-12 J/V^2 in absolute terms). The loss
+//! factor `eta = z^H A z / (2 pi z^H B z)` (Eq. 20) is invariant under both steps.
+//! Patches with `Vmax_k = 0` are held at `V_k = 0` and removed.
+
+use acld_core::control::{ControlProblem, SolveError};
+use faer::Mat;
+use num_complex::Complex64 as c64;
+
+/// A validated, reduced and scaled problem in the variables `w = [w_1 .. w_m, 1]`.
+pub(crate) struct Prepared {
+    /// Patch count of the original problem.
+    pub n: usize,
+    /// Original index of each kept patch (`Vmax > 0`).
+    pub keep: Vec<usize>,
+    /// `V_keep[i] = scale[i] * w[i]`.
+    pub scale: Vec<f64>,
+    /// Whether kept patch `i` has the limit `|w_i| <= 1`.
+    pub limited: Vec<bool>,
+    /// Scaled dissipation form, `(m+1) x (m+1)`.
+    pub a: Mat<c64>,
+    /// Scaled reference form, `tr b = 1`.
+    pub b: Mat<c64>,
+}
+
+fn unsupported(solver: &str, reason: String) -> SolveError {
+    SolveError::Unsupported {
+        solver: solver.into(),
+        reason,
+    }
+}
+
+impl Prepared {
+    /// Validates the shapes, finiteness, Hermitian symmetry and limits, then reduces and scales.
+    pub fn new(problem: &ControlProblem, solver: &str) -> Result<Self, SolveError> {
+        let (a0, b0) = (&problem.dissipation, &problem.reference);
+        let big = a0.nrows();
+        if big < 2 || a0.ncols() != big || b0.nrows() != big || b0.ncols() != big {
+            return Err(unsupported(
+                solver,
+                format!(
+                    "A and B must be square of equal size >= 2 (got {}x{} and {}x{})",
+                    a0.nrows(),
+                    a0.ncols(),
+                    b0.nrows(),
+                    b0.ncols()
+                ),
+            ));
+        }
+        let n = big - 1;
+        for (name, m) in [("A", a0), ("B", b0)] {
+            let mut scale = 0.0f64;
+            let mut asym = 0.0f64;
+            for i in 0..big {
+                for j in 0..big {
+                    let v = m[(i, j)];
+                    if !v.re.is_finite() || !v.im.is_finite() {
+                        return Err(unsupported(
+                            solver,
+                            format!("{name} has a non-finite entry"),
+                        ));
+                    }
+                    scale = scale.max(v.norm());
+                    asym = asym.max((v - m[(j, i)].conj()).norm());
+                }
+            }
+            if asym > 1e-8 * scale {
+                return Err(unsupported(
+                    solver,
+                    format!(
+                        "{name} is not Hermitian (asymmetry {:e} relative)",
+                        asym / scale
+                    ),
+                ));
+            }
+        }
+        let limits: Vec<f64> = match &problem.max_voltage {
+            None => vec![f64::INFINITY; n],
+            Some(v) => {
+                if v.len() != n {
+                    return Err(unsupported(
+                        solver,
+                        format!("max_voltage has {} entries for {n} patches", v.len()),
+                    ));
+                }
+                if let Some((k, x)) = v.iter().enumerate().find(|(_, x)| x.is_nan() || **x < 0.0) {
+                    return Err(unsupported(
+                        solver,
+                        format!("max_voltage[{k}] = {x} (limits are >= 0; +inf for none)"),
+                    ));
+                }
+                v.clone()
+            }
+        };
+        let keep: Vec<usize> = (0..n).filter(|&k| limits[k] > 0.0).collect();
+        let m = keep.len();
+        let idx: Vec<usize> = keep.iter().copied().chain(std::iter::once(n)).collect();
+        let bnn = b0[(n, n)].re;
+        let mut s: Vec<f64> = keep
+            .iter()
+            .map(|&k| {
+                if limits[k].is_finite() {
+                    limits[k]
+                } else {
+                    let bkk = b0[(k, k)].re;
+                    if bkk > 0.0 && bnn > 0.0 {
+                        (bnn / bkk).sqrt()
+                    } else {
+                        1.0
+                    }
+                }
+            })
+            .collect();
+        s.push(1.0);
+        let limited: Vec<bool> = keep.iter().map(|&k| limits[k].is_finite()).collect();
+        let mut a = Mat::from_fn(m + 1, m + 1, |i, j| a0[(idx[i], idx[j])] * (s[i] * s[j]));
+        let mut b = Mat::from_fn(m + 1, m + 1, |i, j| b0[(idx[i], idx[j])] * (s[i] * s[j]));
+        let tr: f64 = (0..=m).map(|i| b[(i, i)].re).sum();
+        if !(tr > 0.0) {
+            return Err(SolveError::Unbounded { min_eig: 0.0 });
+        }
+        for i in 0..=m {
+            for j in 0..=m {
+                a[(i, j)] /= tr;
+                b[(i, j)] /= tr;
+            }
+        }
+        s.pop();
+        Ok(Self {
+            n,
+            keep,
+            scale: s,
+            limited,
+            a,
+            b,
+        })
+    }
+
+    /// Number of kept patches `m`.
+    pub fn m(&self) -> usize {
+        self.keep.len()
+    }
+
+    /// Whether any kept patch is limited.
+    pub fn any_limit(&self) -> bool {
+        self.limited.iter().any(|&l| l)
+    }
+
+    /// Indices (into the kept patches) of the limited ones.
+    pub fn limited_indices(&self) -> Vec<usize> {
+        (0..self.m()).filter(|&i| self.limited[i]).collect()
+    }
+
+    /// Scaled voltages `w` from a vector `z` of length `m+1` (`w = z[..m] / z[m]`),
+    /// with each limited `|w_k|` clipped to 1.
+    pub fn w_of_z(&self, z: &[c64]) -> Vec<c64> {
+        let zn = z[self.m()];
+        (0..self.m())
+            .map(|i| {
+                let w = z[i] / zn;
+                if self.limited[i] && w.norm() > 1.0 {
+                    w / w.norm()
+                } else {
+                    w
+                }
+            })
+            .collect()
+    }
+
+    /// Original voltages (V), zero for removed patches.
+    pub fn voltages(&self, w: &[c64]) -> Vec<c64> {
+        let mut v = vec![c64::new(0.0, 0.0); self.n];
+        for (i, &k) in self.keep.iter().enumerate() {
+            v[k] = w[i] * self.scale[i];
+        }
+        v
+    }
+}
