@@ -167,10 +167,10 @@ impl Evaluator {
             Layout::new(layout.scenario().bare(BARE_LOSS_FACTOR)).map_err(|e| e.to_string())?;
         let bare = Model::new(&bare_layout).map_err(|e| e.to_string())?;
         let limits = layout.max_voltages().is_some();
-        let name = options
-            .solver
-            .as_deref()
-            .unwrap_or(solvers::default_for(limits));
+        let name = match options.solver.as_deref() {
+            Some(n) => n,
+            None => solvers::default_for(limits)?,
+        };
         let max = solvers::by_name(name)?;
         let caps = max.capabilities();
         if limits && !caps.voltage_limits {
@@ -242,7 +242,19 @@ impl Evaluator {
         let n = self.model.n_patches();
         let zero = vec![c64::new(0.0, 0.0); n];
         let passive = self.measure(ws, &zero, None);
-        let paper = self.strategy(ws, &*self.paper);
+        // The paper's rule knows no voltage limits: apply it unconstrained and say
+        // in its note when it breaks them, rather than refuse.
+        let limits = ws.treated.problem_mut().max_voltage.take();
+        let mut paper = self.strategy(ws, &*self.paper);
+        ws.treated.problem_mut().max_voltage = limits;
+        if let (Outcome::Ok(r), Some(lim)) = (&mut paper, &ws.treated.problem().max_voltage) {
+            if r.voltages.iter().zip(lim).any(|(v, l)| v.abs > *l) {
+                let note = r.note.take().unwrap_or_default();
+                r.note = Some(format!(
+                    "exceeds the voltage limit (the paper's rule is unconstrained); {note}"
+                ));
+            }
+        }
         let max = self.strategy(ws, &*self.max);
 
         self.bare.respond(omega, &mut ws.bare)?;

@@ -7,7 +7,7 @@
 //! [`evaluate`] (the strategies at one frequency) and [`solvers`] (backends by name).
 //!
 //! ```
-//! use acld::core::{Beam, Boundary, Layout, Model, Patch, Scenario};
+//! use acld::core::{Beam, Boundary, Layout, Patch};
 //! use acld::evaluate::{Evaluator, EvaluatorOptions};
 //!
 //! // A simply supported beam with two of the paper's patches.
@@ -17,13 +17,21 @@
 //! let layout = Layout::new(scenario).unwrap();
 //! let evaluator = Evaluator::new(&layout, EvaluatorOptions::default()).unwrap();
 //! let point = evaluator.evaluate(80.0).unwrap();
-//! let max = point.max.as_ref().unwrap();
-//! assert!(max.loss_factor >= point.passive.loss_factor);
+//! let max = point.max().expect("the eigen maximizer has an answer at 80 Hz");
+//! assert!(max.loss_factor >= point.strategies.passive.loss_factor);
+//! assert_eq!(max.voltages.len(), 2);
 //! ```
 #![warn(missing_docs)]
 
 pub use acld_core as core;
 pub use acld_direct as direct;
+#[cfg(feature = "iterative")]
+pub use acld_iterative as iterative;
+#[cfg(feature = "multi")]
+pub use acld_multi as multi;
 
 pub mod evaluate;
+pub mod plots;
+pub mod report;
 pub mod solvers;
+pub mod sweep;

@@ -1,4 +1,6 @@
-//! Control-voltage backends by name, as chosen with `--solver`.
+//! Control-voltage backends by name, as chosen with `--solver`. Which ones exist
+//! depends on the cargo features (`iterative`, `multi`, `sdp`); asking for one
+//! that this build lacks is an error that lists what it has.
 
 use acld_core::control::VoltageSolver;
 
@@ -6,6 +8,10 @@ use acld_core::control::VoltageSolver;
 pub fn available() -> Vec<&'static str> {
     #[allow(unused_mut)]
     let mut names = vec!["paper", "eigen"];
+    #[cfg(feature = "iterative")]
+    names.push("newton");
+    #[cfg(feature = "multi")]
+    names.extend(["dual", "clarabel"]);
     names
 }
 
@@ -14,19 +20,27 @@ pub fn by_name(name: &str) -> Result<Box<dyn VoltageSolver>, String> {
     match name {
         "paper" => Ok(Box::new(acld_direct::PaperRule)),
         "eigen" => Ok(Box::new(acld_direct::EigenMaximizer::new())),
+        #[cfg(feature = "iterative")]
+        "newton" => Ok(Box::new(acld_iterative::Newton::default())),
+        #[cfg(feature = "multi")]
+        "dual" => Ok(Box::new(acld_multi::Dual::new(Default::default()))),
+        #[cfg(feature = "multi")]
+        "clarabel" => Ok(Box::new(acld_multi::Clarabel::default())),
         other => Err(format!(
-            "unknown solver `{other}`; this build has: {} (features `iterative`, `multi` and `sdp` add newton, dual and clarabel)",
+            "unknown solver `{other}`; this build has: {} (cargo features `iterative`, `multi` and `sdp` add newton, dual and clarabel)",
             available().join(", ")
         )),
     }
 }
 
 /// The default backend of the `max` strategy: `eigen` without limits, `dual` with them.
-pub fn default_for(has_limits: bool) -> &'static str {
-    if has_limits {
-        "dual"
+pub fn default_for(has_limits: bool) -> Result<&'static str, String> {
+    if !has_limits {
+        Ok("eigen")
+    } else if cfg!(feature = "multi") {
+        Ok("dual")
     } else {
-        "eigen"
+        Err("voltage limits need the `dual` or `clarabel` backend: this build lacks the `multi` feature".into())
     }
 }
 

@@ -3,7 +3,10 @@
 use std::process::Command;
 
 fn acld(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_acld")).args(args).output().expect("run acld");
+    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
+        .args(args)
+        .output()
+        .expect("run acld");
     (
         out.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -31,7 +34,12 @@ fn temp_toml(name: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf 
 fn scenarios_are_listed_and_shown_as_toml_that_reads_back() {
     let (code, out, _) = acld(&["scenarios"]);
     assert_eq!(code, 0);
-    for n in ["validation", "paper-ss", "paper-clamped", "paper-cantilever"] {
+    for n in [
+        "validation",
+        "paper-ss",
+        "paper-clamped",
+        "paper-cantilever",
+    ] {
         assert!(out.contains(n), "{out}");
     }
     let path = temp_toml("roundtrip", |t| t);
@@ -59,7 +67,12 @@ fn eval_json_has_the_documented_keys() {
     assert_eq!(v["freq_hz"].as_f64(), Some(60.0));
     for s in ["passive", "paper", "max"] {
         let st = &v["strategies"][s];
-        for k in ["voltages", "loss_factor", "kinetic_energy_db", "sound_power_db"] {
+        for k in [
+            "voltages",
+            "loss_factor",
+            "kinetic_energy_db",
+            "sound_power_db",
+        ] {
             assert!(!st[k].is_null(), "strategies.{s}.{k} missing: {st}");
         }
         let volt = &st["voltages"][0];
@@ -71,34 +84,99 @@ fn eval_json_has_the_documented_keys() {
     for k in ["kinetic_energy_db", "sound_power_db"] {
         assert!(v["bare"][k].is_f64());
     }
-    assert!(v["strategies"]["max"]["loss_factor"].as_f64() >= v["strategies"]["passive"]["loss_factor"].as_f64());
+    assert!(
+        v["strategies"]["max"]["loss_factor"].as_f64()
+            >= v["strategies"]["passive"]["loss_factor"].as_f64()
+    );
     assert_eq!(v["strategies"]["max"]["solver"].as_str(), Some("eigen"));
     assert!(!out.contains("NaN") && !out.contains("inf"));
 }
 
 #[test]
 fn bad_input_is_refused_clearly() {
-    assert_clean_error(&["eval", "nope", "--freq", "60"], &["unknown scenario `nope`", "paper-ss"]);
-    assert_clean_error(&["eval", "missing.toml", "--freq", "60"], &["no such scenario file"]);
-    assert_clean_error(&["eval", "paper-ss", "--freq", "-5"], &["--freq", "allowed"]);
-    assert_clean_error(&["eval", "paper-ss", "--freq", "NaN"], &["--freq", "allowed"]);
-    assert_clean_error(&["eval", "paper-ss", "--freq", "inf"], &["--freq", "allowed"]);
-    assert_clean_error(&["eval", "paper-ss", "--freq", "60", "--modes-flexural", "0"], &["modes.flexural", "1 to 48"]);
-    assert_clean_error(&["eval", "paper-ss", "--freq", "60", "--patches", "0.5-0.2"], &["patch[0].end", "allowed"]);
-    assert_clean_error(&["eval", "paper-ss", "--freq", "60", "--patches", "0.1-1.3"], &["patch[0].end", "0 <= xi <= 1"]);
-    assert_clean_error(&["eval", "paper-ss", "--freq", "60", "--patches", "0.1-0.5,0.4-0.6"], &["overlap"]);
-    assert_clean_error(&["eval", "paper-ss", "--freq", "60", "--patches", "abc"], &["--patches", "START-END"]);
-    assert_clean_error(&["eval", "paper-ss", "--freq", "60", "--solver", "magic"], &["unknown solver `magic`", "eigen"]);
-    assert_clean_error(&["eval", "paper-ss", "--freq", "60", "--max-voltage", "-1"], &["--max-voltage", "allowed"]);
     assert_clean_error(
-        &["eval", "paper-ss", "--freq", "60", "--patches", "0.1-0.3,0.6-0.8", "--solver", "paper"],
+        &["eval", "nope", "--freq", "60"],
+        &["unknown scenario `nope`", "paper-ss"],
+    );
+    assert_clean_error(
+        &["eval", "missing.toml", "--freq", "60"],
+        &["no such scenario file"],
+    );
+    assert_clean_error(
+        &["eval", "paper-ss", "--freq", "-5"],
+        &["--freq", "allowed"],
+    );
+    assert_clean_error(
+        &["eval", "paper-ss", "--freq", "NaN"],
+        &["--freq", "allowed"],
+    );
+    assert_clean_error(
+        &["eval", "paper-ss", "--freq", "inf"],
+        &["--freq", "allowed"],
+    );
+    assert_clean_error(
+        &["eval", "paper-ss", "--freq", "60", "--modes-flexural", "0"],
+        &["modes.flexural", "1 to 48"],
+    );
+    assert_clean_error(
+        &["eval", "paper-ss", "--freq", "60", "--patches", "0.5-0.2"],
+        &["patch[0].end", "allowed"],
+    );
+    assert_clean_error(
+        &["eval", "paper-ss", "--freq", "60", "--patches", "0.1-1.3"],
+        &["patch[0].end", "0 <= xi <= 1"],
+    );
+    assert_clean_error(
+        &[
+            "eval",
+            "paper-ss",
+            "--freq",
+            "60",
+            "--patches",
+            "0.1-0.5,0.4-0.6",
+        ],
+        &["overlap"],
+    );
+    assert_clean_error(
+        &["eval", "paper-ss", "--freq", "60", "--patches", "abc"],
+        &["--patches", "START-END"],
+    );
+    assert_clean_error(
+        &["eval", "paper-ss", "--freq", "60", "--solver", "magic"],
+        &["unknown solver `magic`", "eigen"],
+    );
+    assert_clean_error(
+        &["eval", "paper-ss", "--freq", "60", "--max-voltage", "-1"],
+        &["--max-voltage", "allowed"],
+    );
+    assert_clean_error(
+        &[
+            "eval",
+            "paper-ss",
+            "--freq",
+            "60",
+            "--patches",
+            "0.1-0.3,0.6-0.8",
+            "--solver",
+            "paper",
+        ],
         &["paper", "at most 1 patch"],
     );
-    assert_clean_error(&["modes", "paper-ss", "--count", "0"], &["--count", "allowed"]);
-    let neg = temp_toml("neg", |t| t.replace("thickness = 0.002286", "thickness = -0.002286"));
-    assert_clean_error(&["eval", neg.to_str().unwrap(), "--freq", "60"], &["beam.thickness", "-0.002286", "> 0"]);
+    assert_clean_error(
+        &["modes", "paper-ss", "--count", "0"],
+        &["--count", "allowed"],
+    );
+    let neg = temp_toml("neg", |t| {
+        t.replace("thickness = 0.002286", "thickness = -0.002286")
+    });
+    assert_clean_error(
+        &["eval", neg.to_str().unwrap(), "--freq", "60"],
+        &["beam.thickness", "-0.002286", "> 0"],
+    );
     let broken = temp_toml("broken", |t| t.replace("[beam]", "[beam"));
     assert_clean_error(&["modes", broken.to_str().unwrap()], &["line"]);
-    let unknown = temp_toml("unknown", |t| t.replace("density = 2700.0", "densty = 2700.0"));
+    let unknown = temp_toml("unknown", |t| {
+        t.replace("density = 2700.0", "densty = 2700.0")
+    });
     assert_clean_error(&["modes", unknown.to_str().unwrap()], &["densty"]);
 }

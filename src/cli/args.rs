@@ -2,6 +2,7 @@
 
 use super::commands;
 use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
 
 /// Active constrained layer damping of beams: optimal control voltage, loss factor,
 /// kinetic energy and radiated sound power.
@@ -49,6 +50,77 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Sweep every strategy over frequency and write a CSV (columns named with units).
+    ///
+    /// The range defaults to the scenario's [sweep] (1 to 1000 Hz at 0.5 Hz for the
+    /// embedded ones). A strategy that fails at a frequency leaves its cells empty and
+    /// names the reason in its status column; NaN and infinity are never written.
+    Sweep {
+        #[command(flatten)]
+        model: ModelArgs,
+        #[command(flatten)]
+        range: RangeArgs,
+        /// Number of frequencies from --from to --to (instead of --step).
+        #[arg(long, value_name = "N", conflicts_with = "step")]
+        points: Option<usize>,
+        /// Space the --points logarithmically.
+        #[arg(long, requires = "points")]
+        log: bool,
+        /// Backend of the `max` strategy (default: eigen; dual with voltage limits).
+        #[arg(long)]
+        solver: Option<String>,
+        /// Skip the radiated sound power (its columns are left out).
+        #[arg(long)]
+        no_sound_power: bool,
+        /// Output CSV file (written whole: temporary file, then rename).
+        #[arg(long, value_name = "FILE.csv")]
+        out: PathBuf,
+    },
+    /// Frequency response at xi: displacement per volt on patch 1 and per pascal.
+    ///
+    /// Per volt: 1 V on patch 1, no external load. Per pascal: the scenario's uniform
+    /// pressure alone, divided by its amplitude. Magnitude and phase, as CSV.
+    Frf {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Position xi = x/a of the displacement (Fig. 5: the tip, xi = 1).
+        #[arg(long = "at", value_name = "XI")]
+        at: f64,
+        #[command(flatten)]
+        range: RangeArgs,
+        /// Output CSV file (written whole: temporary file, then rename).
+        #[arg(long, value_name = "FILE.csv")]
+        out: PathBuf,
+    },
+    /// Reproduce the paper's Figs. 5-18: sweeps, SVG figures, summary.json, report.md.
+    ///
+    /// Runs the four embedded scenarios (validation, paper-ss, paper-clamped,
+    /// paper-cantilever) from 1 to 1000 Hz at 0.5 Hz. DIR is created if missing; if it
+    /// exists, the files this command writes are replaced (each written whole: a
+    /// temporary file in the same directory, then a rename) and every other file in it
+    /// is left alone.
+    Reproduce {
+        /// Output directory.
+        #[arg(long, value_name = "DIR", default_value = "out")]
+        out: PathBuf,
+        /// Frequency step (Hz); the paper's figures use 0.5 Hz.
+        #[arg(long, value_name = "HZ", default_value_t = 0.5)]
+        step: f64,
+    },
+}
+
+/// A frequency range; each bound defaults to the scenario's [sweep].
+#[derive(Args, Debug, Clone)]
+pub struct RangeArgs {
+    /// First frequency (Hz).
+    #[arg(long, value_name = "HZ")]
+    pub from: Option<f64>,
+    /// Last frequency (Hz), included.
+    #[arg(long, value_name = "HZ")]
+    pub to: Option<f64>,
+    /// Step (Hz).
+    #[arg(long, value_name = "HZ")]
+    pub step: Option<f64>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -95,5 +167,21 @@ pub fn run() -> Result<(), String> {
             no_sound_power,
             json,
         } => commands::eval(&model, freq_hz, solver, !no_sound_power, json),
+        Command::Sweep {
+            model,
+            range,
+            points,
+            log,
+            solver,
+            no_sound_power,
+            out,
+        } => commands::sweep(&model, &range, points, log, solver, !no_sound_power, &out),
+        Command::Frf {
+            model,
+            at,
+            range,
+            out,
+        } => commands::frf(&model, at, &range, &out),
+        Command::Reproduce { out, step } => commands::reproduce(&out, step),
     }
 }

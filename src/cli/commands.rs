@@ -1,9 +1,11 @@
 //! What each command does; every number comes from the library.
 
-use super::args::ModelArgs;
+use super::args::{ModelArgs, RangeArgs};
 use acld::core::{scenarios, Layout, Model, Scenario};
 use acld::evaluate::{Evaluator, EvaluatorOptions, Outcome, PointResult, StrategyResult};
+use acld::sweep::{self, Grid};
 use std::fmt::Write as _;
+use std::path::Path;
 
 /// Reads SCENARIO: an embedded name, or a path to a TOML file.
 pub fn load_scenario(name: &str) -> Result<Scenario, String> {
@@ -205,4 +207,103 @@ fn table(p: &PointResult) -> String {
         let _ = writeln!(s, "{f}");
     }
     s
+}
+
+/// The grid from the flags, each bound defaulting to the scenario's [sweep].
+fn grid(layout: &Layout, range: &RangeArgs, points: Option<usize>, log: bool) -> Grid {
+    let d = layout.scenario().sweep;
+    let from_hz = range.from.unwrap_or(d.from_hz);
+    let to_hz = range.to.unwrap_or(d.to_hz);
+    match points {
+        Some(points) => Grid::Points {
+            from_hz,
+            to_hz,
+            points,
+            log,
+        },
+        None => Grid::Step {
+            from_hz,
+            to_hz,
+            step_hz: range.step.unwrap_or(d.step_hz),
+        },
+    }
+}
+
+fn write_file(path: &Path, text: &str) -> Result<(), String> {
+    sweep::write_atomic(path, text.as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+pub fn sweep(
+    args: &ModelArgs,
+    range: &RangeArgs,
+    points: Option<usize>,
+    log: bool,
+    solver: Option<String>,
+    sound_power: bool,
+    out: &Path,
+) -> Result<(), String> {
+    let layout = layout(args)?;
+    let freqs = grid(&layout, range, points, log).frequencies()?;
+    let ev = Evaluator::new(
+        &layout,
+        EvaluatorOptions {
+            solver,
+            sound_power,
+        },
+    )?;
+    let start = std::time::Instant::now();
+    let pb = acld::report::progress_bar(freqs.len() as u64, true);
+    let rows = sweep::run_observed(&ev, &freqs, &|| pb.inc(1));
+    pb.finish_and_clear();
+    write_file(out, &sweep::csv(&rows, ev.model().n_patches(), sound_power))?;
+    eprintln!(
+        "wrote {} ({} frequencies, {} to {} Hz, max by `{}`, {:.2} s)",
+        out.display(),
+        rows.len(),
+        freqs[0],
+        freqs[freqs.len() - 1],
+        ev.solver_name(),
+        start.elapsed().as_secs_f64()
+    );
+    if let Some(f) = sweep::failure_summary(&rows) {
+        eprintln!("note: {f} (empty cells; see the status columns)");
+    }
+    Ok(())
+}
+
+pub fn frf(args: &ModelArgs, at: f64, range: &RangeArgs, out: &Path) -> Result<(), String> {
+    let layout = layout(args)?;
+    let freqs = grid(&layout, range, None, false).frequencies()?;
+    let model = Model::new(&layout).map_err(|e| e.to_string())?;
+    let rows = sweep::frf(&model, at, &freqs)?;
+    write_file(out, &sweep::frf_csv(&rows, at))?;
+    eprintln!(
+        "wrote {} ({} frequencies, displacement at xi = {at} per volt and per pascal)",
+        out.display(),
+        rows.len()
+    );
+    Ok(())
+}
+
+pub fn reproduce(out: &Path, step: f64) -> Result<(), String> {
+    let start = std::time::Instant::now();
+    let opts = acld::report::ReproduceOptions {
+        out_dir: out.to_path_buf(),
+        step_hz: step,
+        progress: true,
+        ..Default::default()
+    };
+    let done = acld::report::reproduce(&opts)?;
+    println!(
+        "wrote {} files into {} in {:.2} s:",
+        done.files.len(),
+        out.display(),
+        start.elapsed().as_secs_f64()
+    );
+    for f in &done.files {
+        println!("  {}", f.display());
+    }
+    println!("read {} first", out.join("report.md").display());
+    Ok(())
 }

@@ -1,0 +1,850 @@
+//! SVG figures of sweeps (the paper's Figs. 5 to 18), drawn with plotters' SVG
+//! backend only: pure Rust, no system fonts (text is left to the SVG viewer).
+//!
+//! A [`Figure`] is data (curves, shaded bands, axis titles with units); [`render`]
+//! turns it into SVG text. The builders ([`voltage`], [`loss_factor`], ...) make the
+//! figures of one scenario's sweep.
+
+use crate::sweep::{FrfRow, Row};
+use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
+use plotters::coord::types::RangedCoordf64;
+use plotters::coord::Shift;
+use plotters::element::DashedPathElement;
+use plotters::prelude::*;
+
+/// Line colours (a colour-blind-safe palette).
+pub mod colors {
+    use plotters::style::RGBColor;
+    /// The bare beam ("no damping").
+    pub const BARE: RGBColor = RGBColor(110, 110, 110);
+    /// Passive (`V = 0`).
+    pub const PASSIVE: RGBColor = RGBColor(0, 114, 178);
+    /// The paper's root rule.
+    pub const PAPER: RGBColor = RGBColor(213, 94, 0);
+    /// The true maximum.
+    pub const MAX: RGBColor = RGBColor(0, 158, 115);
+    /// A fourth curve.
+    pub const OTHER: RGBColor = RGBColor(204, 121, 167);
+    /// Band where the paper's root is the maximum.
+    pub const BAND_MAX: RGBColor = RGBColor(0, 158, 115);
+    /// Band where the paper's root is the minimum.
+    pub const BAND_MIN: RGBColor = RGBColor(213, 94, 0);
+}
+
+/// How a curve is stroked.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dash {
+    /// Continuous.
+    Solid,
+    /// Dashes.
+    Dashed,
+    /// Short dashes.
+    Dotted,
+    /// Long dashes (the paper's dash-dot "no damping" curves).
+    LongDash,
+}
+
+/// One curve: `(x, y)` points, `None` (or non-positive on a log axis) leaves a gap.
+#[derive(Clone, Debug)]
+pub struct Line {
+    /// Legend text.
+    pub label: String,
+    /// The points.
+    pub points: Vec<(f64, Option<f64>)>,
+    /// Colour.
+    pub color: RGBColor,
+    /// Stroke.
+    pub dash: Dash,
+    /// Stroke width (px).
+    pub width: u32,
+}
+
+/// Shaded frequency intervals, one legend entry.
+#[derive(Clone, Debug)]
+pub struct Bands {
+    /// Legend text.
+    pub label: String,
+    /// `(from, to)` intervals of x.
+    pub intervals: Vec<(f64, f64)>,
+    /// Colour (drawn translucent).
+    pub color: RGBColor,
+}
+
+/// A vertical marker line at `x`.
+#[derive(Clone, Debug)]
+pub struct Marker {
+    /// Legend text (one entry per distinct label).
+    pub label: String,
+    /// Positions.
+    pub xs: Vec<f64>,
+    /// Colour.
+    pub color: RGBColor,
+}
+
+/// The y axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum YScale {
+    /// Linear.
+    Linear,
+    /// Logarithmic (base 10); non-positive values leave gaps.
+    Log,
+    /// Signed logarithm: linear within `+-threshold`, logarithmic beyond, for data
+    /// that change sign and span decades (Fig. 12).
+    SymLog {
+        /// Half-width of the linear part.
+        threshold: f64,
+    },
+}
+
+/// Where the legend goes.
+pub use plotters::chart::SeriesLabelPosition as LegendPosition;
+
+/// A figure: title, axis titles with units, curves, bands, markers.
+#[derive(Clone, Debug)]
+pub struct Figure {
+    /// Caption.
+    pub title: String,
+    /// x-axis title with unit.
+    pub x_label: String,
+    /// y-axis title with unit.
+    pub y_label: String,
+    /// The y scale.
+    pub y_scale: YScale,
+    /// The x range (`None`: the data's).
+    pub x_range: Option<(f64, f64)>,
+    /// The y range (`None`: the data's, padded).
+    pub y_range: Option<(f64, f64)>,
+    /// A right-hand axis showing `factor * y` with this title (e.g. the electric field).
+    pub secondary: Option<(String, f64)>,
+    /// Curves, drawn in order.
+    pub lines: Vec<Line>,
+    /// Shaded bands, drawn under the curves.
+    pub bands: Vec<Bands>,
+    /// Vertical markers.
+    pub markers: Vec<Marker>,
+    /// Legend position.
+    pub legend: LegendPosition,
+}
+
+impl Figure {
+    /// An empty figure with these titles.
+    pub fn new(title: &str, x_label: &str, y_label: &str, y_scale: YScale) -> Figure {
+        Figure {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            y_scale,
+            x_range: None,
+            y_range: None,
+            secondary: None,
+            lines: Vec::new(),
+            bands: Vec::new(),
+            markers: Vec::new(),
+            legend: LegendPosition::UpperRight,
+        }
+    }
+}
+
+/// Width and height of every figure (px).
+pub const SIZE: (u32, u32) = (960, 560);
+
+fn symlog(y: f64, t: f64) -> f64 {
+    y.signum() * (1.0 + y.abs() / t).log10()
+}
+
+fn symlog_inv(s: f64, t: f64) -> f64 {
+    s.signum() * t * (10f64.powf(s.abs()) - 1.0)
+}
+
+/// Tick text: plain for moderate numbers, `1e-3` style otherwise.
+pub fn tick(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if (1e-3..1e5).contains(&a) {
+        let s = format!("{v:.6}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        s.to_string()
+    } else {
+        let s = format!("{v:.2e}");
+        // 1.00e-3 -> 1e-3
+        let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
+        let m = m.trim_end_matches('0').trim_end_matches('.');
+        format!("{m}e{e}")
+    }
+}
+
+/// The visible y value of a point on this scale, if any.
+fn visible(y: Option<f64>, scale: YScale) -> Option<f64> {
+    let y = y?;
+    if !y.is_finite() {
+        return None;
+    }
+    match scale {
+        YScale::Linear => Some(y),
+        YScale::Log => (y > 0.0).then_some(y),
+        YScale::SymLog { .. } => Some(y),
+    }
+}
+
+/// Runs of consecutive visible points.
+fn segments(points: &[(f64, Option<f64>)], scale: YScale) -> Vec<Vec<(f64, f64)>> {
+    let mut out = Vec::new();
+    let mut cur = Vec::new();
+    for &(x, y) in points {
+        match visible(y, scale) {
+            Some(y) if x.is_finite() => cur.push((x, y)),
+            _ => {
+                if !cur.is_empty() {
+                    out.push(std::mem::take(&mut cur));
+                }
+            }
+        }
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
+/// `(x range, y range)`.
+type Ranges = ((f64, f64), (f64, f64));
+
+fn data_ranges(fig: &Figure) -> Result<Ranges, String> {
+    let mut xs = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut ys = (f64::INFINITY, f64::NEG_INFINITY);
+    for l in &fig.lines {
+        for &(x, y) in &l.points {
+            if let Some(y) = visible(y, fig.y_scale) {
+                if x.is_finite() {
+                    xs = (xs.0.min(x), xs.1.max(x));
+                    ys = (ys.0.min(y), ys.1.max(y));
+                }
+            }
+        }
+    }
+    let x = fig.x_range.unwrap_or(xs);
+    let y = match fig.y_range {
+        Some(r) => r,
+        None => {
+            if !(ys.0.is_finite() && ys.1.is_finite()) {
+                return Err(format!("figure `{}` has no data to draw", fig.title));
+            }
+            match fig.y_scale {
+                YScale::Log => {
+                    let (lo, hi) = (ys.0.log10(), ys.1.log10());
+                    let pad = ((hi - lo) * 0.04).max(0.05);
+                    (10f64.powf(lo - pad), 10f64.powf(hi + pad))
+                }
+                YScale::SymLog { threshold } => {
+                    let (lo, hi) = (symlog(ys.0, threshold), symlog(ys.1, threshold));
+                    let pad = ((hi - lo) * 0.04).max(0.05);
+                    (
+                        symlog_inv(lo - pad, threshold),
+                        symlog_inv(hi + pad, threshold),
+                    )
+                }
+                YScale::Linear => {
+                    let pad = ((ys.1 - ys.0) * 0.05).max(1e-9 * ys.1.abs().max(1.0));
+                    (ys.0 - pad, ys.1 + pad)
+                }
+            }
+        }
+    };
+    if !(x.0.is_finite() && x.1.is_finite() && x.1 > x.0) {
+        return Err(format!("figure `{}`: empty x range", fig.title));
+    }
+    Ok((x, y))
+}
+
+type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
+
+fn err<E: std::fmt::Debug>(e: E) -> String {
+    format!("drawing failed: {e:?}")
+}
+
+/// Renders a figure to SVG text.
+pub fn render(fig: &Figure) -> Result<String, String> {
+    let ((x0, x1), (y0, y1)) = data_ranges(fig)?;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        match fig.y_scale {
+            YScale::Linear => draw(&root, fig, x0..x1, |a, b| a..b, (y0, y1), &|v| tick(*v))?,
+            YScale::Log => draw(
+                &root,
+                fig,
+                x0..x1,
+                |a: f64, b: f64| (a..b).log_scale(),
+                (y0, y1),
+                &|v| tick(*v),
+            )?,
+            YScale::SymLog { threshold } => draw(
+                &root,
+                fig,
+                x0..x1,
+                |a: f64, b: f64| SymLogCoord {
+                    lo: a,
+                    hi: b,
+                    t: threshold,
+                },
+                (y0, y1),
+                &|v| tick(*v),
+            )?,
+        }
+        root.present().map_err(err)?;
+    }
+    Ok(svg)
+}
+
+/// A signed-logarithmic axis: `y -> sign(y) log10(1 + |y|/t)`, ticks at 0 and
+/// `+-t 10^k`.
+#[derive(Clone, Copy, Debug)]
+pub struct SymLogCoord {
+    lo: f64,
+    hi: f64,
+    t: f64,
+}
+
+impl Ranged for SymLogCoord {
+    type FormatOption = plotters::coord::ranged1d::DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        let (a, b) = (symlog(self.lo, self.t), symlog(self.hi, self.t));
+        let frac = (symlog(*v, self.t) - a) / (b - a);
+        limit.0 + (f64::from(limit.1 - limit.0) * frac + 1e-3).floor() as i32
+    }
+
+    fn key_points<H: plotters::coord::ranged1d::KeyPointHint>(&self, hint: H) -> Vec<f64> {
+        let mut keys = Vec::new();
+        if self.lo <= 0.0 && self.hi >= 0.0 {
+            keys.push(0.0);
+        }
+        let top = self.hi.abs().max(self.lo.abs());
+        let mut decades = Vec::new();
+        let mut m = 10.0 * self.t;
+        while m <= top * 1.0001 {
+            decades.push(m);
+            m *= 10.0;
+        }
+        // Thin the decades to what the hint allows.
+        let room = hint.max_num_points().max(3);
+        let every = (2 * decades.len())
+            .div_ceil(room.saturating_sub(1).max(1))
+            .max(1);
+        for (i, m) in decades.iter().enumerate() {
+            if i % every != (decades.len() - 1) % every {
+                continue;
+            }
+            for s in [*m, -*m] {
+                if s >= self.lo && s <= self.hi {
+                    keys.push(s);
+                }
+            }
+        }
+        keys.sort_by(f64::total_cmp);
+        keys
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.lo..self.hi
+    }
+}
+
+fn draw<'a, Y, FY>(
+    root: &Area<'a>,
+    fig: &Figure,
+    x: std::ops::Range<f64>,
+    make_y: FY,
+    (y0, y1): (f64, f64),
+    y_fmt: &dyn Fn(&f64) -> String,
+) -> Result<(), String>
+where
+    FY: Fn(f64, f64) -> Y,
+    Y: AsRangedCoord<Value = f64>,
+    Y::CoordDescType: ValueFormatter<f64>,
+{
+    let mut builder = ChartBuilder::on(root);
+    builder
+        .caption(&fig.title, ("sans-serif", 20))
+        .margin(14)
+        .x_label_area_size(50)
+        .y_label_area_size(78);
+    if fig.secondary.is_some() {
+        builder.right_y_label_area_size(86);
+    }
+    let chart = builder
+        .build_cartesian_2d::<RangedCoordf64, Y::CoordDescType>(
+            x.clone().into(),
+            make_y(y0, y1).into(),
+        )
+        .map_err(err)?;
+    let x_fmt = |v: &f64| tick(*v);
+    match &fig.secondary {
+        None => {
+            let mut chart = chart;
+            chart
+                .configure_mesh()
+                .x_desc(&fig.x_label)
+                .y_desc(&fig.y_label)
+                .x_label_formatter(&x_fmt)
+                .y_label_formatter(y_fmt)
+                .label_style(("sans-serif", 14))
+                .axis_desc_style(("sans-serif", 16))
+                .light_line_style(RGBColor(235, 235, 235))
+                .bold_line_style(RGBColor(205, 205, 205))
+                .draw()
+                .map_err(err)?;
+            series(&mut chart, fig, (y0, y1))
+        }
+        Some((label, factor)) => {
+            let mut chart = chart.set_secondary_coord(x, make_y(y0 * factor, y1 * factor));
+            chart
+                .configure_mesh()
+                .x_desc(&fig.x_label)
+                .y_desc(&fig.y_label)
+                .x_label_formatter(&x_fmt)
+                .y_label_formatter(y_fmt)
+                .label_style(("sans-serif", 14))
+                .axis_desc_style(("sans-serif", 16))
+                .light_line_style(RGBColor(235, 235, 235))
+                .bold_line_style(RGBColor(205, 205, 205))
+                .draw()
+                .map_err(err)?;
+            chart
+                .configure_secondary_axes()
+                .y_desc(label)
+                .y_label_formatter(y_fmt)
+                .label_style(("sans-serif", 14))
+                .axis_desc_style(("sans-serif", 16))
+                .draw()
+                .map_err(err)?;
+            series(&mut chart, fig, (y0, y1))
+        }
+    }
+}
+
+fn series<'a, YC>(
+    chart: &mut ChartContext<'a, SVGBackend<'a>, Cartesian2d<RangedCoordf64, YC>>,
+    fig: &Figure,
+    (y0, y1): (f64, f64),
+) -> Result<(), String>
+where
+    YC: Ranged<ValueType = f64>,
+{
+    for b in &fig.bands {
+        let fill = b.color.mix(0.16).filled();
+        let mut first = true;
+        for &(lo, hi) in &b.intervals {
+            let s = chart
+                .draw_series(std::iter::once(Rectangle::new([(lo, y0), (hi, y1)], fill)))
+                .map_err(err)?;
+            if first {
+                s.label(&b.label)
+                    .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 22, y + 6)], fill));
+                first = false;
+            }
+        }
+    }
+    for m in &fig.markers {
+        let style = ShapeStyle::from(m.color).stroke_width(1);
+        let mut first = true;
+        for &x in &m.xs {
+            let s = chart
+                .draw_series(DashedLineSeries::new(vec![(x, y0), (x, y1)], 4, 4, style))
+                .map_err(err)?;
+            if first {
+                s.label(&m.label).legend(move |(x, y)| {
+                    DashedPathElement::new(vec![(x, y), (x + 22, y)], 4, 3, style)
+                });
+                first = false;
+            }
+        }
+    }
+    for l in &fig.lines {
+        let style = ShapeStyle::from(l.color).stroke_width(l.width);
+        let segs = segments(&l.points, fig.y_scale);
+        let (dash, gap) = match l.dash {
+            Dash::Solid => (0, 0),
+            Dash::Dashed => (8, 5),
+            Dash::Dotted => (2, 4),
+            Dash::LongDash => (16, 5),
+        };
+        let mut labelled = false;
+        for seg in segs {
+            let anno = if dash == 0 {
+                chart
+                    .draw_series(LineSeries::new(seg, style))
+                    .map_err(err)?
+            } else {
+                chart
+                    .draw_series(DashedLineSeries::new(seg, dash, gap, style))
+                    .map_err(err)?
+            };
+            if !labelled {
+                anno.label(&l.label).legend(move |(x, y)| {
+                    if dash == 0 {
+                        DashedPathElement::new(vec![(x, y), (x + 22, y)], 22, 0, style)
+                    } else {
+                        DashedPathElement::new(vec![(x, y), (x + 22, y)], dash.min(6), gap, style)
+                    }
+                });
+                labelled = true;
+            }
+        }
+    }
+    chart
+        .configure_series_labels()
+        .position(fig.legend.clone())
+        .background_style(WHITE.mix(0.88))
+        .border_style(RGBColor(160, 160, 160))
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(err)?;
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------
+// The paper's figures
+// ---------------------------------------------------------------------------
+
+/// Frequency axis title.
+pub const FREQ: &str = "Frequency (Hz)";
+
+fn line(label: &str, points: Vec<(f64, Option<f64>)>, color: RGBColor, dash: Dash) -> Line {
+    Line {
+        label: label.into(),
+        points,
+        color,
+        dash,
+        width: 2,
+    }
+}
+
+fn pts(rows: &[Row], f: impl Fn(&Row) -> Option<f64>) -> Vec<(f64, Option<f64>)> {
+    rows.iter().map(|r| (r.freq_hz, f(r))).collect()
+}
+
+fn x_range(rows: &[Row]) -> Option<(f64, f64)> {
+    let lo = rows.first()?.freq_hz;
+    let hi = rows.last()?.freq_hz;
+    (hi > lo).then_some((lo.min(0.0_f64.max(lo)), hi))
+}
+
+/// Figs. 6-8: control-voltage amplitude (left axis) and electric field `|V|/h_c`
+/// (right axis) of patch 1, the paper's rule and the true maximum.
+pub fn voltage(title: &str, rows: &[Row], piezo_thickness: f64) -> Figure {
+    let mut f = Figure::new(
+        title,
+        FREQ,
+        "Control voltage amplitude |V| (V)",
+        YScale::Log,
+    );
+    f.x_range = x_range(rows);
+    f.secondary = Some(("Electric field |V|/h_c (V/m)".into(), 1.0 / piezo_thickness));
+    f.lines.push(line(
+        "paper's rule (smaller root of Eq. 23)",
+        pts(rows, |r| {
+            r.paper().and_then(|s| s.voltages.first()).map(|v| v.abs)
+        }),
+        colors::PAPER,
+        Dash::Solid,
+    ));
+    f.lines.push(line(
+        "true maximum of the loss factor",
+        pts(rows, |r| {
+            r.max().and_then(|s| s.voltages.first()).map(|v| v.abs)
+        }),
+        colors::MAX,
+        Dash::Dashed,
+    ));
+    f.legend = LegendPosition::LowerLeft;
+    f
+}
+
+/// Figs. 9-11: loss factor, active (paper's rule, true maximum) against passive.
+pub fn loss_factor(title: &str, rows: &[Row]) -> Figure {
+    let mut f = Figure::new(title, FREQ, "Loss factor eta (-)", YScale::Log);
+    f.x_range = x_range(rows);
+    f.lines.push(line(
+        "passive (V = 0)",
+        pts(rows, |r| r.passive().map(|s| s.loss_factor)),
+        colors::PASSIVE,
+        Dash::Dashed,
+    ));
+    f.lines.push(line(
+        "active, paper's rule",
+        pts(rows, |r| r.paper().map(|s| s.loss_factor)),
+        colors::PAPER,
+        Dash::Solid,
+    ));
+    f.lines.push(line(
+        "active, true maximum",
+        pts(rows, |r| r.max().map(|s| s.loss_factor)),
+        colors::MAX,
+        Dash::Dotted,
+    ));
+    f.legend = LegendPosition::LowerRight;
+    f
+}
+
+/// Whether the paper's root is the maximum (`Some(true)`), the minimum
+/// (`Some(false)`) of the critical loss factors, or unknown, at one row.
+pub fn paper_is_max(r: &Row) -> Option<bool> {
+    let p = r.paper()?.loss_factor;
+    let m = r.max()?.loss_factor;
+    (p.is_finite() && m.is_finite()).then_some(p >= m * (1.0 - 1e-6))
+}
+
+/// Contiguous frequency intervals where `pred` holds (each row covers half a step on
+/// either side).
+pub fn intervals(rows: &[Row], pred: impl Fn(&Row) -> bool) -> Vec<(f64, f64)> {
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    let n = rows.len();
+    let mut i = 0;
+    while i < n {
+        if !pred(&rows[i]) {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i + 1 < n && pred(&rows[i + 1]) {
+            i += 1;
+        }
+        let lo = if start > 0 {
+            0.5 * (rows[start - 1].freq_hz + rows[start].freq_hz)
+        } else {
+            rows[start].freq_hz
+        };
+        let hi = if i + 1 < n {
+            0.5 * (rows[i].freq_hz + rows[i + 1].freq_hz)
+        } else {
+            rows[i].freq_hz
+        };
+        out.push((lo, hi));
+        i += 1;
+    }
+    out
+}
+
+/// The figure the paper lacks: its root rule against the true maximum loss factor,
+/// with the bands where the paper's root is the maximum and where it is the minimum.
+pub fn paper_vs_max(title: &str, rows: &[Row]) -> Figure {
+    let mut f = Figure::new(title, FREQ, "Loss factor eta (-)", YScale::Log);
+    f.x_range = x_range(rows);
+    f.bands.push(Bands {
+        label: "paper's root is the maximum".into(),
+        intervals: intervals(rows, |r| paper_is_max(r) == Some(true)),
+        color: colors::BAND_MAX,
+    });
+    f.bands.push(Bands {
+        label: "paper's root is the minimum".into(),
+        intervals: intervals(rows, |r| paper_is_max(r) == Some(false)),
+        color: colors::BAND_MIN,
+    });
+    f.lines.push(Line {
+        width: 1,
+        ..line(
+            "passive (V = 0)",
+            pts(rows, |r| r.passive().map(|s| s.loss_factor)),
+            colors::BARE,
+            Dash::Dashed,
+        )
+    });
+    f.lines.push(line(
+        "paper's rule (smaller |V|)",
+        pts(rows, |r| r.paper().map(|s| s.loss_factor)),
+        colors::PAPER,
+        Dash::Solid,
+    ));
+    f.lines.push(line(
+        "true maximum",
+        pts(rows, |r| r.max().map(|s| s.loss_factor)),
+        colors::MAX,
+        Dash::Dashed,
+    ));
+    f.legend = LegendPosition::LowerRight;
+    f
+}
+
+/// Figs. 13-15: host kinetic energy, bare / passive / active (paper's rule and maximum).
+pub fn kinetic_energy(title: &str, rows: &[Row]) -> Figure {
+    response(
+        title,
+        rows,
+        "Kinetic energy (dB re 1e-12 J)",
+        |r| r.point().map(|p| p.bare.kinetic_energy_db),
+        |s| Some(s.kinetic_energy_db),
+    )
+}
+
+/// Figs. 16-18: radiated sound power, bare / passive / active (paper's rule and maximum).
+pub fn sound_power(title: &str, rows: &[Row]) -> Figure {
+    response(
+        title,
+        rows,
+        "Sound power (dB re 1e-12 W)",
+        |r| r.point().and_then(|p| p.bare.sound_power_db),
+        |s| s.sound_power_db,
+    )
+}
+
+fn response(
+    title: &str,
+    rows: &[Row],
+    y_label: &str,
+    bare: impl Fn(&Row) -> Option<f64>,
+    of: impl Fn(&crate::evaluate::StrategyResult) -> Option<f64>,
+) -> Figure {
+    let mut f = Figure::new(title, FREQ, y_label, YScale::Linear);
+    f.x_range = x_range(rows);
+    f.lines.push(line(
+        "no damping (bare beam, eta_b = 1e-3)",
+        pts(rows, bare),
+        colors::BARE,
+        Dash::LongDash,
+    ));
+    f.lines.push(line(
+        "passive damping (V = 0)",
+        pts(rows, |r| r.passive().and_then(&of)),
+        colors::PASSIVE,
+        Dash::Solid,
+    ));
+    f.lines.push(line(
+        "active damping, paper's rule",
+        pts(rows, |r| r.paper().and_then(&of)),
+        colors::PAPER,
+        Dash::Dashed,
+    ));
+    f.lines.push(Line {
+        width: 1,
+        ..line(
+            "active damping, true maximum",
+            pts(rows, |r| r.max().and_then(&of)),
+            colors::MAX,
+            Dash::Solid,
+        )
+    });
+    f.legend = LegendPosition::UpperRight;
+    f
+}
+
+/// Fig. 12: real part of `d^2 eta / dV* dV` at the paper's voltage, one curve per beam.
+pub fn second_variation(title: &str, beams: &[(&str, &[Row])]) -> Figure {
+    let all: Vec<f64> = beams
+        .iter()
+        .flat_map(|(_, rows)| rows.iter())
+        .filter_map(|r| r.paper().and_then(|s| s.second_variation_re))
+        .filter(|x| x.is_finite() && *x != 0.0)
+        .map(f64::abs)
+        .collect();
+    let threshold = threshold_for(&all);
+    let mut f = Figure::new(
+        title,
+        FREQ,
+        "Re d2eta/dV*dV at the paper's voltage (1/V^2), signed log",
+        YScale::SymLog { threshold },
+    );
+    let palette = [colors::PAPER, colors::PASSIVE, colors::MAX, colors::OTHER];
+    let dashes = [Dash::Solid, Dash::Dashed, Dash::LongDash, Dash::Dotted];
+    for (i, (name, rows)) in beams.iter().enumerate() {
+        f.x_range = x_range(rows).or(f.x_range);
+        f.lines.push(Line {
+            width: 2,
+            ..line(
+                name,
+                pts(rows, |r| r.paper().and_then(|s| s.second_variation_re)),
+                palette[i % palette.len()],
+                dashes[i % dashes.len()],
+            )
+        });
+    }
+    f.legend = LegendPosition::UpperRight;
+    f
+}
+
+/// Linear half-width of a signed-log axis: a power of ten near the 5th percentile.
+fn threshold_for(abs_values: &[f64]) -> f64 {
+    if abs_values.is_empty() {
+        return 1.0;
+    }
+    let mut v = abs_values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let p = v[v.len() / 20].max(f64::MIN_POSITIVE);
+    10f64.powf(p.log10().floor())
+}
+
+/// Fig. 5: displacement per volt at `xi` (magnitude), with the paper's model and
+/// experimental natural frequencies as markers.
+pub fn frf(title: &str, rows: &[FrfRow], xi: f64, markers: Vec<Marker>) -> Figure {
+    let mut f = Figure::new(
+        title,
+        FREQ,
+        &format!("Displacement per volt |w(xi = {xi})/V| (m/V)"),
+        YScale::Log,
+    );
+    let lo = rows.first().map_or(0.0, |r| r.freq_hz);
+    let hi = rows.last().map_or(1.0, |r| r.freq_hz);
+    f.x_range = Some((lo.min(0.0_f64.max(lo)), hi));
+    f.lines.push(line(
+        "acld, 1 V on the patch, no pressure",
+        rows.iter()
+            .map(|r| (r.freq_hz, r.result.as_ref().ok().map(|p| p.per_volt.norm())))
+            .collect(),
+        colors::PAPER,
+        Dash::Solid,
+    ));
+    f.markers = markers;
+    f.legend = LegendPosition::UpperRight;
+    f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_read_well() {
+        assert_eq!(tick(0.001), "0.001");
+        assert_eq!(tick(100.0), "100");
+        assert_eq!(tick(1e-6), "1e-6");
+        assert_eq!(tick(2.5e7), "2.5e7");
+    }
+
+    #[test]
+    fn symlog_round_trips() {
+        for y in [-1e3, -1.0, 0.0, 0.5, 42.0] {
+            assert!((symlog_inv(symlog(y, 0.1), 0.1) - y).abs() < 1e-9 * y.abs().max(1.0));
+        }
+    }
+
+    #[test]
+    fn gaps_split_segments() {
+        let p = vec![
+            (1.0, Some(1.0)),
+            (2.0, None),
+            (3.0, Some(-1.0)),
+            (4.0, Some(2.0)),
+        ];
+        assert_eq!(segments(&p, YScale::Log).len(), 2);
+        assert_eq!(segments(&p, YScale::Linear).len(), 2);
+    }
+
+    #[test]
+    fn renders_svg_with_labels() {
+        let mut f = Figure::new("t", FREQ, "y (V)", YScale::Log);
+        f.lines.push(line(
+            "a",
+            vec![(1.0, Some(1.0)), (2.0, Some(10.0))],
+            colors::PAPER,
+            Dash::Dashed,
+        ));
+        let svg = render(&f).unwrap();
+        assert!(svg.starts_with("<svg"));
+        assert!(svg.contains("Frequency (Hz)"));
+        assert!(svg.contains("y (V)"));
+    }
+}

@@ -1,0 +1,585 @@
+//! Frequency sweeps: every strategy at every frequency of a grid, in parallel, and
+//! the frequency response of the treated beam; both written as CSV.
+//!
+//! The sweep is a library call first ([`run`]); the `acld sweep` and `acld frf`
+//! commands only parse arguments, call it and write the file. Each frequency is
+//! independent and uses its own per-thread workspace, so the result does not depend
+//! on the number of threads (rayon keeps the order of the input).
+//!
+//! ```
+//! use acld::core::Layout;
+//! use acld::evaluate::{Evaluator, EvaluatorOptions};
+//! use acld::sweep::{self, Grid};
+//!
+//! let layout = Layout::new(acld::core::scenarios::builtin("paper-ss").unwrap()).unwrap();
+//! let ev = Evaluator::new(&layout, EvaluatorOptions { solver: None, sound_power: false }).unwrap();
+//! let freqs = Grid::Step { from_hz: 70.0, to_hz: 72.0, step_hz: 1.0 }.frequencies().unwrap();
+//! let rows = sweep::run(&ev, &freqs);
+//! assert_eq!(rows.len(), 3);
+//! let csv = sweep::csv(&rows, 1, false);
+//! assert!(csv.starts_with("freq [Hz],"));
+//! ```
+
+use crate::evaluate::{Evaluator, Outcome, PointResult, StrategyResult};
+use acld_core::{c64, Model};
+use rayon::prelude::*;
+use std::f64::consts::PI;
+use std::fmt::Write as _;
+
+/// Largest number of frequencies a grid may hold.
+pub const MAX_POINTS: usize = 10_000_000;
+
+/// A frequency grid (Hz).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Grid {
+    /// `from, from + step, ...` up to and including `to` (within 1e-9 of a step).
+    Step {
+        /// First frequency (Hz).
+        from_hz: f64,
+        /// Last frequency (Hz).
+        to_hz: f64,
+        /// Step (Hz).
+        step_hz: f64,
+    },
+    /// `points` frequencies from `from` to `to`, both included, evenly spaced in
+    /// frequency or (with `log`) in its logarithm.
+    Points {
+        /// First frequency (Hz).
+        from_hz: f64,
+        /// Last frequency (Hz).
+        to_hz: f64,
+        /// How many frequencies.
+        points: usize,
+        /// Logarithmic spacing.
+        log: bool,
+    },
+}
+
+impl Grid {
+    /// The frequencies, ascending; an error names the bad field.
+    pub fn frequencies(&self) -> Result<Vec<f64>, String> {
+        let (from, to) = match *self {
+            Grid::Step { from_hz, to_hz, .. } | Grid::Points { from_hz, to_hz, .. } => {
+                (from_hz, to_hz)
+            }
+        };
+        if !(from.is_finite() && from > 0.0) {
+            return Err(format!(
+                "invalid input: `--from` = {from}; allowed: a finite frequency > 0 Hz"
+            ));
+        }
+        if !(to.is_finite() && to >= from) {
+            return Err(format!(
+                "invalid input: `--to` = {to}; allowed: a finite frequency >= --from ({from} Hz)"
+            ));
+        }
+        match *self {
+            Grid::Step { step_hz, .. } => {
+                if !(step_hz.is_finite() && step_hz > 0.0) {
+                    return Err(format!(
+                        "invalid input: `--step` = {step_hz}; allowed: a finite step > 0 Hz"
+                    ));
+                }
+                let count = ((to - from) / step_hz + 1e-9).floor() + 1.0;
+                if count > MAX_POINTS as f64 {
+                    return Err(format!(
+                        "invalid input: `--step` = {step_hz}; allowed: a step giving at most {MAX_POINTS} frequencies (this gives {count})"
+                    ));
+                }
+                Ok((0..count as usize)
+                    .map(|i| from + i as f64 * step_hz)
+                    .collect())
+            }
+            Grid::Points { points, log, .. } => {
+                if points == 0 || points > MAX_POINTS {
+                    return Err(format!(
+                        "invalid input: `--points` = {points}; allowed: an integer from 1 to {MAX_POINTS}"
+                    ));
+                }
+                if points == 1 {
+                    return Ok(vec![from]);
+                }
+                let last = (points - 1) as f64;
+                Ok((0..points)
+                    .map(|i| {
+                        let t = i as f64 / last;
+                        if i == points - 1 {
+                            to
+                        } else if log {
+                            from * (to / from).powf(t)
+                        } else {
+                            from + (to - from) * t
+                        }
+                    })
+                    .collect())
+            }
+        }
+    }
+}
+
+/// One frequency of a sweep: everything the evaluator computed, or why it could not.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// Frequency (Hz).
+    pub freq_hz: f64,
+    /// The point, or the model's error at this frequency (e.g. a singular dynamic stiffness).
+    pub result: Result<PointResult, String>,
+}
+
+impl Row {
+    /// The point, if the model could be solved here.
+    pub fn point(&self) -> Option<&PointResult> {
+        self.result.as_ref().ok()
+    }
+
+    /// The passive strategy, if any.
+    pub fn passive(&self) -> Option<&StrategyResult> {
+        self.point().map(|p| &p.strategies.passive)
+    }
+
+    /// The paper's rule, if it succeeded here.
+    pub fn paper(&self) -> Option<&StrategyResult> {
+        self.point().and_then(|p| p.strategies.paper.as_ref())
+    }
+
+    /// The maximum, if it succeeded here.
+    pub fn max(&self) -> Option<&StrategyResult> {
+        self.point().and_then(|p| p.strategies.max.as_ref())
+    }
+}
+
+/// Every strategy at every frequency, in parallel over frequencies (rayon's global
+/// pool, or the pool this is `install`ed in). The rows are in the order of `freqs`.
+pub fn run(evaluator: &Evaluator, freqs: &[f64]) -> Vec<Row> {
+    run_observed(evaluator, freqs, &|| {})
+}
+
+/// [`run`], calling `tick` once per finished frequency (from any thread), e.g. to
+/// advance a progress bar.
+pub fn run_observed(evaluator: &Evaluator, freqs: &[f64], tick: &(dyn Fn() + Sync)) -> Vec<Row> {
+    freqs
+        .par_iter()
+        .map_init(
+            || evaluator.workspace(),
+            |ws, &freq_hz| {
+                let result = evaluator
+                    .evaluate_with(freq_hz, ws)
+                    .map_err(|e| e.to_string());
+                tick();
+                Row { freq_hz, result }
+            },
+        )
+        .collect()
+}
+
+/// A short kind for a strategy's error message, as written in the status columns.
+pub fn error_kind(message: &str) -> &'static str {
+    let m = message;
+    if m.contains("cannot solve this problem") || m.contains("handles at most") {
+        "unsupported"
+    } else if m.starts_with("loss factor unbounded") {
+        "unbounded"
+    } else if m.starts_with("critical direction at infinity") {
+        "at-infinity"
+    } else if m.starts_with("maximizer not unique") {
+        "not-unique"
+    } else if m.contains("did not converge") || m.starts_with("no convergence") {
+        "no-convergence"
+    } else if m.starts_with("singular dynamic stiffness") {
+        "singular"
+    } else if m.starts_with("invalid input") {
+        "invalid-input"
+    } else {
+        "failed"
+    }
+}
+
+/// A number as written to CSV: empty when not finite (NaN and infinity never reach
+/// a file), otherwise the shortest representation that reads back exactly.
+pub fn fmt_num(x: f64) -> String {
+    if !x.is_finite() {
+        String::new()
+    } else if x == 0.0 || (1e-4..1e6).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// Phase of a complex amplitude in degrees, in (-180, 180].
+pub fn phase_deg(re: f64, im: f64) -> f64 {
+    im.atan2(re).to_degrees()
+}
+
+const STRATEGIES: [&str; 3] = ["passive", "paper", "max"];
+
+/// The sweep's CSV header: every column named with its unit in brackets.
+pub fn csv_header(n_patches: usize, sound_power: bool) -> Vec<String> {
+    let mut h = vec!["freq [Hz]".to_string()];
+    for s in STRATEGIES {
+        h.push(format!("{s}_status [ok|error kind]"));
+        for k in 1..=n_patches {
+            h.push(format!("{s}_V{k}_abs [V]"));
+            h.push(format!("{s}_V{k}_phase [deg]"));
+            h.push(format!("{s}_E{k} [V/m]"));
+        }
+        h.push(format!("{s}_loss_factor [-]"));
+        h.push(format!("{s}_KE [dB re 1e-12 J]"));
+        if sound_power {
+            h.push(format!("{s}_SWL [dB re 1e-12 W]"));
+        }
+        if s != "passive" {
+            h.push(format!("{s}_d2eta_dVdV* [1/V^2]"));
+        }
+    }
+    h.push("bare_KE [dB re 1e-12 J]".into());
+    if sound_power {
+        h.push("bare_SWL [dB re 1e-12 W]".into());
+    }
+    h
+}
+
+fn strategy_cells(
+    out: &mut Vec<String>,
+    outcome: Result<&StrategyResult, &str>,
+    n_patches: usize,
+    sound_power: bool,
+    second_variation: bool,
+) {
+    let width = 3 * n_patches + 2 + usize::from(sound_power) + usize::from(second_variation);
+    match outcome {
+        Err(why) => {
+            out.push(why.to_string());
+            out.extend(std::iter::repeat_n(String::new(), width));
+        }
+        Ok(r) => {
+            let mut nums = Vec::with_capacity(width);
+            for k in 0..n_patches {
+                let v = r.voltages.get(k);
+                nums.push(v.map_or(f64::NAN, |v| v.abs));
+                nums.push(v.map_or(f64::NAN, |v| phase_deg(v.re, v.im)));
+                nums.push(r.electric_field_v_per_m.get(k).copied().unwrap_or(f64::NAN));
+            }
+            nums.push(r.loss_factor);
+            nums.push(r.kinetic_energy_db);
+            if sound_power {
+                nums.push(r.sound_power_db.unwrap_or(f64::NAN));
+            }
+            if second_variation {
+                nums.push(r.second_variation_re.unwrap_or(f64::NAN));
+            }
+            let status = if nums.iter().all(|x| x.is_finite()) {
+                "ok"
+            } else {
+                "non-finite"
+            };
+            out.push(status.into());
+            out.extend(nums.into_iter().map(fmt_num));
+        }
+    }
+}
+
+/// One CSV record of a row, in the order of [`csv_header`].
+pub fn csv_record(row: &Row, n_patches: usize, sound_power: bool) -> Vec<String> {
+    let mut out = vec![fmt_num(row.freq_hz)];
+    match &row.result {
+        Err(e) => {
+            let kind = error_kind(e);
+            for s in STRATEGIES {
+                strategy_cells(&mut out, Err(kind), n_patches, sound_power, s != "passive");
+            }
+            out.push(String::new());
+            if sound_power {
+                out.push(String::new());
+            }
+        }
+        Ok(p) => {
+            strategy_cells(
+                &mut out,
+                Ok(&p.strategies.passive),
+                n_patches,
+                sound_power,
+                false,
+            );
+            for o in [&p.strategies.paper, &p.strategies.max] {
+                let cell = match o {
+                    Outcome::Ok(r) => Ok(r),
+                    Outcome::Failed { error } => Err(error_kind(error)),
+                };
+                strategy_cells(&mut out, cell, n_patches, sound_power, true);
+            }
+            out.push(fmt_num(p.bare.kinetic_energy_db));
+            if sound_power {
+                out.push(fmt_num(p.bare.sound_power_db.unwrap_or(f64::NAN)));
+            }
+        }
+    }
+    out
+}
+
+/// Quotes a CSV field where needed (RFC 4180).
+fn field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn push_line(out: &mut String, cells: &[String]) {
+    let line: Vec<String> = cells.iter().map(|c| field(c)).collect();
+    out.push_str(&line.join(","));
+    out.push('\n');
+}
+
+/// The whole sweep as CSV text (header, then one line per row).
+pub fn csv(rows: &[Row], n_patches: usize, sound_power: bool) -> String {
+    let mut out = String::new();
+    push_line(&mut out, &csv_header(n_patches, sound_power));
+    for r in rows {
+        push_line(&mut out, &csv_record(r, n_patches, sound_power));
+    }
+    out
+}
+
+// ---------------------------------------------------------------------------
+// Frequency response (Fig. 5)
+// ---------------------------------------------------------------------------
+
+/// The displacement at one point per unit input at one frequency.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrfPoint {
+    /// `w(xi)` per volt on patch 1, no external load (m/V).
+    pub per_volt: c64,
+    /// `w(xi)` per pascal of the scenario's uniform pressure, no voltage (m/Pa);
+    /// `None` when the scenario's load is not a pure pressure.
+    pub per_pascal: Option<c64>,
+}
+
+/// One frequency of a frequency response.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrfRow {
+    /// Frequency (Hz).
+    pub freq_hz: f64,
+    /// The point, or the model's error at this frequency.
+    pub result: Result<FrfPoint, String>,
+}
+
+/// Displacement at `xi` per volt on patch 1 (column 0 of the response's transfer
+/// matrix) and per pascal (the last column, the scenario's load alone, divided by
+/// its pressure), at every frequency, in parallel.
+pub fn frf(model: &Model, xi: f64, freqs: &[f64]) -> Result<Vec<FrfRow>, String> {
+    if !(xi.is_finite() && (0.0..=1.0).contains(&xi)) {
+        return Err(format!(
+            "invalid input: `--at` = {xi}; allowed: a position xi = x/a from 0 to 1"
+        ));
+    }
+    if model.n_patches() == 0 {
+        return Err("the scenario has no [[patch]]: the response per volt needs one".into());
+    }
+    let exc = &model.layout().scenario().excitation;
+    let pressure = (exc.point_forces.is_empty() && exc.pressure != 0.0).then_some(exc.pressure);
+    let n = model.n_patches();
+    let rows = freqs
+        .par_iter()
+        .map_init(
+            || (model.workspace(), vec![c64::new(0.0, 0.0); model.n_dof()]),
+            |(ws, q), &freq_hz| {
+                let result = model
+                    .respond(2.0 * PI * freq_hz, ws)
+                    .map_err(|e| e.to_string())
+                    .map(|()| {
+                        let t = &ws.response().transfer;
+                        for (i, qi) in q.iter_mut().enumerate() {
+                            *qi = t[(i, 0)];
+                        }
+                        let per_volt = model.displacement(q, xi);
+                        let per_pascal = pressure.map(|p| {
+                            for (i, qi) in q.iter_mut().enumerate() {
+                                *qi = t[(i, n)];
+                            }
+                            model.displacement(q, xi) / p
+                        });
+                        FrfPoint {
+                            per_volt,
+                            per_pascal,
+                        }
+                    });
+                FrfRow { freq_hz, result }
+            },
+        )
+        .collect();
+    Ok(rows)
+}
+
+/// The frequency response as CSV text.
+pub fn frf_csv(rows: &[FrfRow], xi: f64) -> String {
+    let mut out = String::new();
+    push_line(
+        &mut out,
+        &[
+            "freq [Hz]".into(),
+            "status [ok|error kind]".into(),
+            format!("w_per_V_abs at xi={xi} [m/V]"),
+            "w_per_V_phase [deg]".into(),
+            format!("w_per_Pa_abs at xi={xi} [m/Pa]"),
+            "w_per_Pa_phase [deg]".into(),
+        ],
+    );
+    for r in rows {
+        let mut cells = vec![fmt_num(r.freq_hz)];
+        match &r.result {
+            Err(e) => {
+                cells.push(error_kind(e).into());
+                cells.extend(std::iter::repeat_n(String::new(), 4));
+            }
+            Ok(p) => {
+                let pa = p.per_pascal;
+                let nums = [
+                    p.per_volt.norm(),
+                    phase_deg(p.per_volt.re, p.per_volt.im),
+                    pa.map_or(f64::NAN, |z| z.norm()),
+                    pa.map_or(f64::NAN, |z| phase_deg(z.re, z.im)),
+                ];
+                let finite = nums[..2].iter().all(|x| x.is_finite())
+                    && (pa.is_none() || nums[2..].iter().all(|x| x.is_finite()));
+                cells.push(if finite { "ok" } else { "non-finite" }.into());
+                cells.extend(nums.into_iter().map(fmt_num));
+            }
+        }
+        push_line(&mut out, &cells);
+    }
+    out
+}
+
+/// Writes `contents` to `path` whole: a temporary file in the same directory, then
+/// a rename over the target, so a reader never sees a partial file.
+pub fn write_atomic(path: &std::path::Path, contents: &[u8]) -> std::io::Result<()> {
+    use std::io::Write as _;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(contents)?;
+        f.sync_all()?;
+        drop(f);
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// A one-line description of a sweep's failures, e.g. for the CLI ("paper: 3 unsupported").
+pub fn failure_summary(rows: &[Row]) -> Option<String> {
+    let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
+    for r in rows {
+        match &r.result {
+            Err(e) => {
+                *counts
+                    .entry(format!("model: {}", error_kind(e)))
+                    .or_default() += 1
+            }
+            Ok(p) => {
+                for (name, o) in [("paper", &p.strategies.paper), ("max", &p.strategies.max)] {
+                    if let Outcome::Failed { error } = o {
+                        *counts
+                            .entry(format!("{name}: {}", error_kind(error)))
+                            .or_default() += 1;
+                    }
+                }
+            }
+        }
+    }
+    if counts.is_empty() {
+        return None;
+    }
+    let mut s = String::new();
+    for (i, (k, n)) in counts.iter().enumerate() {
+        let _ = write!(s, "{}{k} at {n} frequencies", if i > 0 { "; " } else { "" });
+    }
+    Some(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn step_grid_includes_both_ends() {
+        let f = Grid::Step {
+            from_hz: 1.0,
+            to_hz: 1000.0,
+            step_hz: 0.5,
+        }
+        .frequencies()
+        .unwrap();
+        assert_eq!(f.len(), 1999);
+        assert_eq!(f[0], 1.0);
+        assert_eq!(*f.last().unwrap(), 1000.0);
+    }
+
+    #[test]
+    fn log_grid_ends_exactly() {
+        let f = Grid::Points {
+            from_hz: 10.0,
+            to_hz: 1000.0,
+            points: 3,
+            log: true,
+        }
+        .frequencies()
+        .unwrap();
+        assert!((f[1] - 100.0).abs() < 1e-9);
+        assert_eq!(f[2], 1000.0);
+    }
+
+    #[test]
+    fn bad_grids_name_the_flag() {
+        let e = Grid::Step {
+            from_hz: 0.0,
+            to_hz: 1.0,
+            step_hz: 0.1,
+        }
+        .frequencies()
+        .unwrap_err();
+        assert!(e.contains("--from"));
+        let e = Grid::Points {
+            from_hz: 1.0,
+            to_hz: 2.0,
+            points: 0,
+            log: false,
+        }
+        .frequencies()
+        .unwrap_err();
+        assert!(e.contains("--points"));
+    }
+
+    #[test]
+    fn numbers_never_print_nan_or_inf() {
+        assert_eq!(fmt_num(f64::NAN), "");
+        assert_eq!(fmt_num(f64::INFINITY), "");
+        assert_eq!(fmt_num(0.5), "0.5");
+        assert_eq!(fmt_num(1e-12).parse::<f64>().unwrap(), 1e-12);
+    }
+
+    #[test]
+    fn error_kinds() {
+        assert_eq!(
+            error_kind("solver `paper` cannot solve this problem: Eq. 23 is ..."),
+            "unsupported"
+        );
+        assert_eq!(
+            error_kind("loss factor unbounded: the reference-energy form B ..."),
+            "unbounded"
+        );
+        assert_eq!(error_kind("something else"), "failed");
+    }
+}
