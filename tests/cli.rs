@@ -180,3 +180,36 @@ fn bad_input_is_refused_clearly() {
     });
     assert_clean_error(&["modes", unknown.to_str().unwrap()], &["densty"]);
 }
+
+#[test]
+fn modes_damped_json_has_the_documented_keys() {
+    let (code, out, err) = acld(&[
+        "modes",
+        "paper-clamped",
+        "--count",
+        "3",
+        "--damped",
+        "--json",
+        "--patches",
+        "0.1-0.3,0.6-0.8",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let nat = v["natural_frequencies_hz"].as_array().unwrap();
+    let damped = v["damped_modes"].as_array().unwrap();
+    assert_eq!(nat.len(), 3);
+    assert_eq!(damped.len(), 3);
+    let mut last = 0.0;
+    for (d, f) in damped.iter().zip(nat) {
+        let fd = d["freq_hz"].as_f64().unwrap();
+        assert!(fd > last, "sorted by frequency");
+        last = fd;
+        // Light-to-moderate damping: damped and undamped frequencies within 5 %.
+        assert!((fd / f.as_f64().unwrap() - 1.0).abs() < 0.05);
+        let (eta, mse) = (
+            d["loss_factor"].as_f64().unwrap(),
+            d["mse_loss_factor"].as_f64().unwrap(),
+        );
+        assert!(eta > 0.0 && mse > 0.0 && (mse / eta - 1.0).abs() < 0.3);
+    }
+}

@@ -29,6 +29,10 @@ enum Command {
         /// How many flexural modes.
         #[arg(long, default_value_t = 6)]
         count: usize,
+        /// Also the damped modes of the passive treatment: frequency, modal loss
+        /// factor (complex eigenvalue) and the modal-strain-energy estimate.
+        #[arg(long)]
+        damped: bool,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -159,7 +163,12 @@ pub fn run() -> Result<(), String> {
         Command::Scenario {
             action: ScenarioAction::Show { name },
         } => commands::scenario_show(&name),
-        Command::Modes { model, count, json } => commands::modes(&model, count, json),
+        Command::Modes {
+            model,
+            count,
+            damped,
+            json,
+        } => commands::modes(&model, count, damped, json),
         Command::Eval {
             model,
             freq_hz,

@@ -80,7 +80,7 @@ pub fn scenario_show(name: &str) -> Result<(), String> {
     Ok(())
 }
 
-pub fn modes(args: &ModelArgs, count: usize, json: bool) -> Result<(), String> {
+pub fn modes(args: &ModelArgs, count: usize, damped: bool, json: bool) -> Result<(), String> {
     if count == 0 || count > acld::core::layout::MAX_MODES {
         return Err(format!(
             "invalid input: `--count` = {count}; allowed: an integer from 1 to {}",
@@ -99,8 +99,41 @@ pub fn modes(args: &ModelArgs, count: usize, json: bool) -> Result<(), String> {
         .natural_frequencies(count)
         .map_err(|e| e.to_string())?;
     let f: Vec<f64> = modes.iter().map(|m| m.freq_hz).collect();
+    let damped = if damped {
+        Some(model.damped_modes(count).map_err(|e| e.to_string())?)
+    } else {
+        None
+    };
     if json {
-        println!("{}", serde_json::json!({ "natural_frequencies_hz": f }));
+        let mut doc = serde_json::json!({ "natural_frequencies_hz": f });
+        if let Some(d) = &damped {
+            doc["damped_modes"] = d
+                .iter()
+                .map(|m| {
+                    serde_json::json!({
+                        "freq_hz": m.freq_hz,
+                        "loss_factor": m.loss_factor,
+                        "mse_loss_factor": m.mse_loss_factor,
+                    })
+                })
+                .collect();
+        }
+        println!("{doc}");
+    } else if let Some(d) = &damped {
+        println!(
+            "{:>4}  {:>12}  {:>14}  {:>12}  {:>12}",
+            "mode", "f (Hz)", "damped f (Hz)", "loss factor", "MSE estimate"
+        );
+        for (i, (m, dm)) in modes.iter().zip(d).enumerate() {
+            println!(
+                "{:>4}  {:>12.4}  {:>14.4}  {:>12.5}  {:>12.5}",
+                i + 1,
+                m.freq_hz,
+                dm.freq_hz,
+                dm.loss_factor,
+                dm.mse_loss_factor
+            );
+        }
     } else {
         println!("{:>4}  {:>12}", "mode", "f (Hz)");
         for (i, m) in modes.iter().enumerate() {

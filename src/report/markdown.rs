@@ -163,6 +163,25 @@ pub fn report(sum: &Summary) -> String {
             nat.join(", "),
             bare.join(", ")
         );
+        if !sc.damped_modes.is_empty() {
+            let _ = writeln!(
+                s,
+                "Damped modes of the passive treatment (complex eigenvalue at the mode's own frequency; modal-strain-energy estimate beside it):\n"
+            );
+            let _ = writeln!(s, "| mode | f (Hz) | loss factor | MSE estimate |");
+            let _ = writeln!(s, "| --- | --- | --- | --- |");
+            for (i, m) in sc.damped_modes.iter().enumerate() {
+                let _ = writeln!(
+                    s,
+                    "| {} | {:.2} | {:.4} | {:.4} |",
+                    i + 1,
+                    m.freq_hz,
+                    m.loss_factor,
+                    m.mse_loss_factor
+                );
+            }
+            let _ = writeln!(s);
+        }
         if let Some(share) = sc.paper_root_is_max_share {
             let _ = writeln!(
                 s,

@@ -166,6 +166,7 @@ fn scenario_summary(
         patches: s.patches.iter().map(|p| (p.start, p.end)).collect(),
         natural_frequencies_hz: nat.iter().map(|&f| (f * 1e4).round() / 1e4).collect(),
         bare_natural_frequencies_hz: bare_nat.iter().map(|&f| (f * 1e4).round() / 1e4).collect(),
+        damped_modes: model.damped_modes(nat.len()).map_err(|e| e.to_string())?,
         modes,
         paper_root_is_max_share: summary::paper_max_share(rows),
         failures: sweep::failure_summary(rows),

@@ -140,6 +140,8 @@ pub struct ScenarioSummary {
     pub natural_frequencies_hz: Vec<f64>,
     /// Flexural natural frequencies of the bare beam (Hz).
     pub bare_natural_frequencies_hz: Vec<f64>,
+    /// Damped modes of the passive treatment below the top of the sweep.
+    pub damped_modes: Vec<acld_core::DampedMode>,
     /// Mode bands below the top of the sweep.
     pub modes: Vec<ModeBand>,
     /// Share of all frequencies where the paper's root is the maximum.
