@@ -7,7 +7,12 @@
 //! `Pi = omega^4 rho0 a^2 b^2 / (8 pi^2 c) int int sinc^2(k_y b/2) |sum_m W_m F_m(k_x a)|^2 sin th dth dph`,
 //! `F_m` = [`ModeShapes::fourier_integral`]. The integrand is even under
 //! `ph -> 2 pi - ph`, and `ph -> pi - ph` conjugates `F_m`, so only the quarter
-//! `th, ph in [0, pi/2]` is tabulated.
+//! `th, ph in [0, pi/2]` is integrated. The quarter is parametrized about the beam's
+//! axis (see [`Radiator`]): `k_x = k sin al`, `k_y = k cos al sin be`,
+//! `sin th dth dph = cos al dal dbe`, so the transforms are needed on the `al` nodes
+//! only and `sinc^2` integrates over `be` into one weight per node. Per frequency,
+//! [`Radiator::prepare`] costs `n_al N5` transforms and `n_al n_be` polynomial
+//! `sinc`s; each [`Radiator::sound_power`] then costs `4 n_al N5` multiply-adds.
 
 use std::f64::consts::PI;
 
@@ -65,17 +70,56 @@ fn sinc(t: f64) -> f64 {
     }
 }
 
-/// Gauss-Legendre orders `(n_theta, n_phi)` used by [`Radiator::new`]:
+/// `sin(t)/t` without a libm call for `|t| <= 1`: its Taylor series to `t^16`
+/// (truncation below `t^18 / 19! < 1e-17`), else `sin(t)/t`.
+#[inline]
+fn sinc_fast(t: f64) -> f64 {
+    let t2 = t * t;
+    if t2 <= 1.0 {
+        // sum_{n=0..8} (-t^2)^n / (2n+1)!, Horner.
+        const C: [f64; 9] = [
+            1.0,
+            -1.0 / 6.0,
+            1.0 / 120.0,
+            -1.0 / 5040.0,
+            1.0 / 362_880.0,
+            -1.0 / 39_916_800.0,
+            1.0 / 6_227_020_800.0,
+            -1.0 / 1_307_674_368_000.0,
+            1.0 / 355_687_428_096_000.0,
+        ];
+        let mut p = C[8];
+        for c in C[..8].iter().rev() {
+            p = p * t2 + c;
+        }
+        p
+    } else {
+        t.sin() / t
+    }
+}
+
+/// The largest angle order [`default_angle_orders`] gives.
+pub const MAX_ANGLE_ORDER: usize = 400;
+
+/// Gauss-Legendre orders `(n_alpha, n_beta)` used by [`Radiator::new`]:
 /// `16 + ceil(k L / 2)` with `k` at 2 kHz and `L = max(length, width)`
 /// (22 for a 0.3 m beam; 16 points already give 1e-14 there).
 pub fn default_angle_orders(length: f64, width: f64, air: Air) -> (usize, usize) {
     let k_max = 2.0 * PI * 2000.0 / air.sound_speed;
     let kl = k_max * length.abs().max(width.abs());
-    let n = 16 + (0.5 * kl).ceil() as usize;
+    // Capped: validated layouts stay far below; a direct API call cannot ask for millions.
+    let n = (16 + (0.5 * kl).ceil() as usize).min(MAX_ANGLE_ORDER);
     (n, n)
 }
 
 /// Far-field sound power of one baffled beam (Eq. 25), built once per beam.
+///
+/// The quarter hemisphere is parametrized about the beam's axis `x`: direction
+/// `(sin al, cos al sin be, cos al cos be)`, `al, be in [0, pi/2]`, solid angle
+/// `cos al d al d be`. The wavenumber along the beam, `k sin al`, then depends on
+/// `al` only, so the modal transforms `F_m` are evaluated on the `al` nodes alone
+/// (`n_alpha x N5` per frequency instead of one per mode per angle pair), and the
+/// width's `sinc^2(k_y b / 2)` folds into one weight per `al` node.
 #[derive(Clone, Debug)]
 pub struct Radiator {
     length: f64,
@@ -84,21 +128,26 @@ pub struct Radiator {
     modes: ModeShapes,
     n_theta: usize,
     n_phi: usize,
-    /// `sin th cos ph` per angle point.
-    sx: Vec<f64>,
-    /// `sin th sin ph` per angle point.
-    sy: Vec<f64>,
-    /// `2 w_th w_ph sin th` per angle point (2: the mirror half `ph in [pi, 2 pi]`).
+    /// `sin al` per `al` node.
+    sin_al: Vec<f64>,
+    /// `cos al` per `al` node.
+    cos_al: Vec<f64>,
+    /// `2 w_al cos al` per `al` node (2: the mirror half `k_y < 0`).
     base: Vec<f64>,
+    /// `sin be` per `be` node.
+    sin_be: Vec<f64>,
+    /// `w_be` per `be` node.
+    w_be: Vec<f64>,
 }
 
 /// Per-frequency tables of a [`Radiator`]; reuse across calls, no allocation in the hot path.
 #[derive(Clone, Debug)]
 pub struct RadiationWorkspace {
     omega: f64,
-    /// `F_m(k a sin th cos ph)`, point-major.
+    /// `F_m(k a sin al)`, node-major.
     factors: Vec<c64>,
-    /// Full weight per point: quadrature, `sin th`, `sinc^2` of the width, prefactor.
+    /// Full weight per `al` node: quadrature, `cos al`, the `be` integral of
+    /// `sinc^2` of the width, prefactor.
     weights: Vec<f64>,
 }
 
@@ -117,8 +166,8 @@ impl Radiator {
         Self::with_orders(length, width, modes, air, nt, np)
     }
 
-    /// As [`Radiator::new`] with explicit Gauss-Legendre orders in `th` and `ph`
-    /// (each over `[0, pi/2]`).
+    /// As [`Radiator::new`] with explicit Gauss-Legendre orders in the two angles
+    /// `al` (about the beam's axis) and `be` (across it), each over `[0, pi/2]`.
     pub fn with_orders(
         length: f64,
         width: f64,
@@ -127,23 +176,8 @@ impl Radiator {
         n_theta: usize,
         n_phi: usize,
     ) -> Self {
-        let (th, wth) = GaussLegendre::new(n_theta).mapped(0.0, PI / 2.0);
-        let (ph, wph) = GaussLegendre::new(n_phi).mapped(0.0, PI / 2.0);
-        let npts = n_theta * n_phi;
-        let (mut sx, mut sy, mut base) = (
-            Vec::with_capacity(npts),
-            Vec::with_capacity(npts),
-            Vec::with_capacity(npts),
-        );
-        for (t, wt) in th.iter().zip(&wth) {
-            let st = t.sin();
-            for (p, wp) in ph.iter().zip(&wph) {
-                let (sp, cp) = p.sin_cos();
-                sx.push(st * cp);
-                sy.push(st * sp);
-                base.push(2.0 * wt * wp * st);
-            }
-        }
+        let (al, wal) = GaussLegendre::new(n_theta).mapped(0.0, PI / 2.0);
+        let (be, wbe) = GaussLegendre::new(n_phi).mapped(0.0, PI / 2.0);
         Self {
             length,
             width,
@@ -151,13 +185,19 @@ impl Radiator {
             modes: modes.clone(),
             n_theta,
             n_phi,
-            sx,
-            sy,
-            base,
+            sin_al: al.iter().map(|a| a.sin()).collect(),
+            cos_al: al.iter().map(|a| a.cos()).collect(),
+            base: al
+                .iter()
+                .zip(&wal)
+                .map(|(a, w)| 2.0 * w * a.cos())
+                .collect(),
+            sin_be: be.iter().map(|b| b.sin()).collect(),
+            w_be: wbe,
         }
     }
 
-    /// The Gauss-Legendre orders `(n_theta, n_phi)`.
+    /// The Gauss-Legendre orders `(n_alpha, n_beta)`.
     pub fn orders(&self) -> (usize, usize) {
         (self.n_theta, self.n_phi)
     }
@@ -169,11 +209,11 @@ impl Radiator {
 
     /// A workspace sized for this radiator.
     pub fn workspace(&self) -> RadiationWorkspace {
-        let npts = self.base.len();
+        let nodes = self.base.len();
         RadiationWorkspace {
             omega: f64::NAN,
-            factors: vec![c64::new(0.0, 0.0); npts * self.modes.count()],
-            weights: vec![0.0; npts],
+            factors: vec![c64::new(0.0, 0.0); nodes * self.modes.count()],
+            weights: vec![0.0; nodes],
         }
     }
 
@@ -183,19 +223,30 @@ impl Radiator {
         omega.powi(4) * self.air.density * a * a * b * b / (8.0 * PI * PI * self.air.sound_speed)
     }
 
+    /// `int_0^{pi/2} sinc^2(c sin be) d be` by the `be` rule.
+    #[inline]
+    fn width_integral(&self, c: f64) -> f64 {
+        let mut g = 0.0;
+        for (sb, wb) in self.sin_be.iter().zip(&self.w_be) {
+            let s = sinc_fast(c * sb);
+            g += wb * s * s;
+        }
+        g
+    }
+
     /// Fills `ws` with the modal far-field factors at `omega` (rad/s).
     pub fn prepare(&self, omega: f64, ws: &mut RadiationWorkspace) {
         let n = self.modes.count();
         let k = omega / self.air.sound_speed;
         let pre = self.prefactor(omega);
-        for (p, row) in ws.factors.chunks_exact_mut(n.max(1)).enumerate() {
-            if n > 0 {
-                self.modes.fourier_row(k * self.length * self.sx[p], row);
+        if n > 0 {
+            for (row, sa) in ws.factors.chunks_exact_mut(n).zip(&self.sin_al) {
+                self.modes.fourier_row(k * self.length * sa, row);
             }
         }
-        for (p, wgt) in ws.weights.iter_mut().enumerate() {
-            let s = sinc(0.5 * k * self.width * self.sy[p]);
-            *wgt = pre * self.base[p] * s * s;
+        let half_kb = 0.5 * k * self.width;
+        for ((wgt, ca), base) in ws.weights.iter_mut().zip(&self.cos_al).zip(&self.base) {
+            *wgt = pre * base * self.width_integral(half_kb * ca);
         }
         ws.omega = omega;
     }
@@ -208,14 +259,18 @@ impl Radiator {
         if n == 0 {
             return 0.0;
         }
+        // With P = sum Re W Re F, Q = sum Im W Im F, R = sum Re W Im F, S = sum Im W Re F:
+        // |sum W F|^2 + |sum W conj F|^2 = 2 (P^2 + Q^2 + R^2 + S^2).
         let mut acc = 0.0;
         for (row, wgt) in ws.factors.chunks_exact(n).zip(&ws.weights) {
-            let (mut s1, mut s2) = (c64::new(0.0, 0.0), c64::new(0.0, 0.0));
+            let (mut p, mut q, mut r, mut s) = (0.0, 0.0, 0.0, 0.0);
             for (f, wm) in row.iter().zip(w) {
-                s1 += wm * f;
-                s2 += wm * f.conj();
+                p += wm.re * f.re;
+                q += wm.im * f.im;
+                r += wm.re * f.im;
+                s += wm.im * f.re;
             }
-            acc += wgt * (s1.norm_sqr() + s2.norm_sqr());
+            acc += wgt * 2.0 * (p * p + q * q + r * r + s * s);
         }
         acc
     }
@@ -232,12 +287,12 @@ impl Radiator {
     pub fn sound_power_profile(&self, omega: f64, transform: impl Fn(f64) -> c64) -> f64 {
         let k = omega / self.air.sound_speed;
         let pre = self.prefactor(omega);
+        let half_kb = 0.5 * k * self.width;
         let mut acc = 0.0;
-        for p in 0..self.base.len() {
-            let s = sinc(0.5 * k * self.width * self.sy[p]);
-            let kappa = k * self.length * self.sx[p];
+        for ((sa, ca), base) in self.sin_al.iter().zip(&self.cos_al).zip(&self.base) {
+            let kappa = k * self.length * sa;
             let t = transform(kappa).norm_sqr() + transform(-kappa).norm_sqr();
-            acc += self.base[p] * s * s * t;
+            acc += base * self.width_integral(half_kb * ca) * t;
         }
         pre * acc
     }

@@ -58,6 +58,67 @@ pub struct Model {
     /// `g_k` (per volt), one per patch.
     pub(crate) control: Vec<Vec<f64>>,
     radiator: Radiator,
+    /// The same matrices laid out for the per-frequency hot path ([`Model::respond`]).
+    pub(crate) hot: HotPath,
+}
+
+/// Row-major copies of the matrices that [`Model::respond`] reads, restricted to
+/// their nonzero blocks: `K_G^k` touches only the flexural rows and patch `k`'s
+/// rows, `K_b` only the flexural block.
+#[derive(Debug, Clone)]
+pub(crate) struct HotPath {
+    /// `K_e`, `n x n`, row-major.
+    pub(crate) stiffness: Vec<f64>,
+    /// `M`, `n x n`, row-major.
+    pub(crate) mass: Vec<f64>,
+    /// `K_b` on the flexural block, `N5 x N5`, row-major.
+    pub(crate) bending: Vec<f64>,
+    /// `K_G^k` on its rows `[0, N5) ++ [off_k, off_k + N3 + 1)`, `s x s` with
+    /// `s = N5 + N3 + 1`, row-major.
+    pub(crate) shear: Vec<Vec<f64>>,
+    /// Row of `q` for each compact index, per patch.
+    pub(crate) shear_rows: Vec<Vec<usize>>,
+}
+
+impl HotPath {
+    fn new(
+        model_n5: usize,
+        n3: usize,
+        mass: &Mat<f64>,
+        stiffness: &Mat<f64>,
+        bending: &Mat<f64>,
+        shear: &[Mat<f64>],
+    ) -> Self {
+        let n = mass.nrows();
+        let row_major = |m: &Mat<f64>, rows: &[usize]| {
+            let mut v = Vec::with_capacity(rows.len() * rows.len());
+            for &i in rows {
+                for &j in rows {
+                    v.push(m[(i, j)]);
+                }
+            }
+            v
+        };
+        let all: Vec<usize> = (0..n).collect();
+        let flex: Vec<usize> = (0..model_n5).collect();
+        let shear_rows: Vec<Vec<usize>> = (0..shear.len())
+            .map(|k| {
+                let off = model_n5 + k * (n3 + 1);
+                (0..model_n5).chain(off..off + n3 + 1).collect()
+            })
+            .collect();
+        HotPath {
+            stiffness: row_major(stiffness, &all),
+            mass: row_major(mass, &all),
+            bending: row_major(bending, &flex),
+            shear: shear
+                .iter()
+                .zip(&shear_rows)
+                .map(|(kg, rows)| row_major(kg, rows))
+                .collect(),
+            shear_rows,
+        }
+    }
 }
 
 impl Model {
@@ -185,7 +246,9 @@ impl Model {
             symmetrize(kg);
         }
         let radiator = Radiator::new(a, b, &modes, s.air);
+        let hot = HotPath::new(n5, n3, &mass, &stiffness, &bending, &shear);
         Ok(Model {
+            hot,
             layout: layout.clone(),
             modes,
             n5,

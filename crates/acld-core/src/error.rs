@@ -30,11 +30,11 @@ pub enum AcldError {
         known: String,
     },
     /// The dynamic stiffness matrix is singular at this frequency.
-    #[error("singular dynamic stiffness at {freq_hz} Hz (LU pivot {pivot:e} relative to the largest); the undamped system is exactly at a natural frequency: add damping (eta_b > 0, G'' > 0) or move the frequency")]
+    #[error("singular dynamic stiffness at {freq_hz} Hz (measure {pivot:e}: the smallest LU pivot relative to the largest, or, for an undamped system, |omega^2 / lambda - 1| to the nearest undamped eigenvalue); the undamped system is at a natural frequency: add damping (eta_b > 0, G'' > 0) or move the frequency")]
     SingularDynamicStiffness {
         /// Frequency of the attempt.
         freq_hz: f64,
-        /// Smallest pivot magnitude relative to the largest.
+        /// The singularity measure (see the message).
         pivot: f64,
     },
     /// An eigen-solver failure or fixed point without convergence.
@@ -48,6 +48,16 @@ pub enum AcldError {
         iterations: usize,
         /// Last residual or relative change.
         residual: f64,
+    },
+    /// A measure came out NaN or infinite (an input beyond what double precision holds).
+    #[error(
+        "non-finite {what} at {freq_hz} Hz: refusing to report it (check the inputs' magnitudes)"
+    )]
+    NonFinite {
+        /// Which measure.
+        what: String,
+        /// Frequency (Hz).
+        freq_hz: f64,
     },
     /// A control-voltage solver failed; see [`crate::control::SolveError`].
     #[error(transparent)]

@@ -7,7 +7,8 @@
 use crate::acoustics::Air;
 use crate::error::{invalid, AcldError, Result};
 use crate::modes::Boundary;
-use crate::viscoelastic::{non_negative, positive, ModulusModel, PaperEq24};
+use crate::viscoelastic::limits::{BEAM_SIZE, DENSITY, LOSS_FACTOR_MAX, MODULUS, THICKNESS};
+use crate::viscoelastic::{non_negative_at_most, positive_in, ModulusModel, PaperEq24};
 use serde::{Deserialize, Serialize};
 
 /// The largest mode count accepted per field (beyond it the model is no more
@@ -16,6 +17,47 @@ pub const MAX_MODES: usize = 48;
 
 /// The largest number of patches accepted.
 pub const MAX_PATCHES: usize = 16;
+
+/// The shortest patch accepted, `xi2 - xi1` (a fraction of the beam length).
+pub const MIN_PATCH_LENGTH: f64 = 1e-4;
+
+/// The largest number of point forces accepted.
+pub const MAX_POINT_FORCES: usize = 64;
+
+/// Frequencies accepted anywhere (Hz): a sweep's bounds and step, and every single
+/// evaluation frequency ([`check_frequency`]). Beyond 1e7 Hz the response underflows.
+pub const FREQUENCY: (f64, f64) = (1e-6, 1e7);
+
+/// Refuses a frequency (Hz) outside [`FREQUENCY`], naming `field`.
+pub fn check_frequency(field: &str, hz: f64) -> Result<()> {
+    if hz.is_finite() && hz >= FREQUENCY.0 && hz <= FREQUENCY.1 {
+        Ok(())
+    } else {
+        Err(invalid(
+            field,
+            hz,
+            format!(
+                "a finite frequency from {:e} to {:e} Hz",
+                FREQUENCY.0, FREQUENCY.1
+            ),
+        ))
+    }
+}
+
+/// Speeds of sound accepted (m/s): the sound-power quadrature's order grows as `1/c`.
+pub const SOUND_SPEED: (f64, f64) = (100.0, 1e4);
+
+/// Largest `|d31|` accepted (m/V); real piezoceramics are below 1e-9.
+pub const MAX_D31: f64 = 1e-6;
+
+/// Largest voltage limit accepted (V).
+pub const MAX_VOLTAGE: f64 = 1e9;
+
+/// Largest load amplitude accepted: `|pressure|` (Pa) and `|force|` (N).
+pub const MAX_LOAD: f64 = 1e9;
+
+/// Smallest non-zero load amplitude accepted: `|pressure|` (Pa) and `|force|` (N).
+pub const MIN_LOAD: f64 = 1e-9;
 
 /// The host beam.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -235,12 +277,12 @@ impl Scenario {
     /// Checks every field; the first problem found is returned, naming the field.
     pub fn validate(&self) -> Result<()> {
         let b = &self.beam;
-        positive("beam.length", b.length)?;
-        positive("beam.width", b.width)?;
-        positive("beam.thickness", b.thickness)?;
-        positive("beam.youngs_modulus", b.youngs_modulus)?;
-        positive("beam.density", b.density)?;
-        non_negative("beam.loss_factor", b.loss_factor)?;
+        positive_in("beam.length", b.length, BEAM_SIZE, "m")?;
+        positive_in("beam.width", b.width, BEAM_SIZE, "m")?;
+        positive_in("beam.thickness", b.thickness, THICKNESS, "m")?;
+        positive_in("beam.youngs_modulus", b.youngs_modulus, MODULUS, "Pa")?;
+        positive_in("beam.density", b.density, DENSITY, "kg/m^3")?;
+        non_negative_at_most("beam.loss_factor", b.loss_factor, LOSS_FACTOR_MAX, "")?;
         if self.patches.len() > MAX_PATCHES {
             return Err(invalid(
                 "patch",
@@ -252,30 +294,55 @@ impl Scenario {
             let f = |name: &str| format!("patch[{k}].{name}");
             in_unit(&f("start"), p.start)?;
             in_unit(&f("end"), p.end)?;
-            if p.end <= p.start {
+            if p.end - p.start < MIN_PATCH_LENGTH {
                 return Err(invalid(
                     f("end"),
                     p.end,
-                    format!("> patch[{k}].start = {}", p.start),
+                    format!(
+                        "> patch[{k}].start = {} (by at least {MIN_PATCH_LENGTH:e} in xi)",
+                        p.start
+                    ),
                 ));
             }
-            positive(&f("viscoelastic.thickness"), p.viscoelastic.thickness)?;
-            positive(&f("viscoelastic.density"), p.viscoelastic.density)?;
+            positive_in(
+                &f("viscoelastic.thickness"),
+                p.viscoelastic.thickness,
+                THICKNESS,
+                "m",
+            )?;
+            positive_in(
+                &f("viscoelastic.density"),
+                p.viscoelastic.density,
+                DENSITY,
+                "kg/m^3",
+            )?;
             p.viscoelastic
                 .modulus
                 .validate(&f("viscoelastic.modulus"))?;
-            positive(&f("piezo.thickness"), p.piezo.thickness)?;
-            positive(&f("piezo.youngs_modulus"), p.piezo.youngs_modulus)?;
-            positive(&f("piezo.density"), p.piezo.density)?;
-            if !p.piezo.d31.is_finite() || p.piezo.d31 == 0.0 {
+            positive_in(&f("piezo.thickness"), p.piezo.thickness, THICKNESS, "m")?;
+            positive_in(
+                &f("piezo.youngs_modulus"),
+                p.piezo.youngs_modulus,
+                MODULUS,
+                "Pa",
+            )?;
+            positive_in(&f("piezo.density"), p.piezo.density, DENSITY, "kg/m^3")?;
+            if !(p.piezo.d31.is_finite() && p.piezo.d31 != 0.0 && p.piezo.d31.abs() <= MAX_D31) {
                 return Err(invalid(
                     f("piezo.d31"),
                     p.piezo.d31,
-                    "a finite non-zero number (m/V)",
+                    format!("a finite non-zero number, |d31| <= {MAX_D31:e} (m/V)"),
                 ));
             }
             if let Some(v) = p.max_voltage {
-                positive(&f("max_voltage"), v)?;
+                // 0 is allowed: the patch is held at V = 0 (passive), as acld-multi does.
+                if !(v.is_finite() && (0.0..=MAX_VOLTAGE).contains(&v)) {
+                    return Err(invalid(
+                        f("max_voltage"),
+                        v,
+                        format!("a finite voltage >= 0 V, at most {MAX_VOLTAGE:e} V (0 holds the patch at V = 0)"),
+                    ));
+                }
             }
         }
         let mut order: Vec<usize> = (0..self.patches.len()).collect();
@@ -294,14 +361,34 @@ impl Scenario {
             }
         }
         let e = &self.excitation;
-        finite("excitation.pressure", e.pressure)?;
+        bounded("excitation.pressure", e.pressure, MAX_LOAD, "Pa")?;
+        if e.point_forces.len() > MAX_POINT_FORCES {
+            return Err(invalid(
+                "excitation.point_force",
+                format!("{} forces", e.point_forces.len()),
+                format!("at most {MAX_POINT_FORCES} point forces"),
+            ));
+        }
         for (q, pf) in e.point_forces.iter().enumerate() {
             in_unit(&format!("excitation.point_force[{q}].at"), pf.at)?;
-            finite(&format!("excitation.point_force[{q}].force"), pf.force)?;
+            bounded(
+                &format!("excitation.point_force[{q}].force"),
+                pf.force,
+                MAX_LOAD,
+                "N",
+            )?;
             finite(
                 &format!("excitation.point_force[{q}].phase_deg"),
                 pf.phase_deg,
             )?;
+        }
+        if e.pressure == 0.0 && e.point_forces.iter().all(|pf| pf.force == 0.0) {
+            // Without a load the passive response is zero and its loss factor 0/0.
+            return Err(invalid(
+                "excitation",
+                format!("pressure = {}, no non-zero point force", e.pressure),
+                "a non-zero pressure or at least one non-zero point force (the passive loss factor needs a response)",
+            ));
         }
         let m = &self.modes;
         for (name, n) in [
@@ -316,12 +403,12 @@ impl Scenario {
                 ));
             }
         }
-        positive("air.density", self.air.density)?;
-        positive("air.sound_speed", self.air.sound_speed)?;
+        positive_in("air.density", self.air.density, DENSITY, "kg/m^3")?;
+        positive_in("air.sound_speed", self.air.sound_speed, SOUND_SPEED, "m/s")?;
         let s = &self.sweep;
-        positive("sweep.from_hz", s.from_hz)?;
-        positive("sweep.to_hz", s.to_hz)?;
-        positive("sweep.step_hz", s.step_hz)?;
+        positive_in("sweep.from_hz", s.from_hz, FREQUENCY, "Hz")?;
+        positive_in("sweep.to_hz", s.to_hz, FREQUENCY, "Hz")?;
+        positive_in("sweep.step_hz", s.step_hz, FREQUENCY, "Hz")?;
         if s.to_hz < s.from_hz {
             return Err(invalid(
                 "sweep.to_hz",
@@ -422,6 +509,19 @@ fn in_unit(field: &str, v: f64) -> Result<()> {
             field,
             v,
             "0 <= xi <= 1 (a fraction of the beam length)",
+        ))
+    }
+}
+
+/// 0, or a finite load with `MIN_LOAD <= |v| <= max` (a smaller one underflows the energies).
+fn bounded(field: &str, v: f64, max: f64, unit: &str) -> Result<()> {
+    if v == 0.0 || (v.is_finite() && (MIN_LOAD..=max).contains(&v.abs())) {
+        Ok(())
+    } else {
+        Err(invalid(
+            field,
+            v,
+            format!("0 or a finite number with {MIN_LOAD:e} <= |value| <= {max:e} {unit}"),
         ))
     }
 }

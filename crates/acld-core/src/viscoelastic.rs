@@ -39,11 +39,76 @@ impl PaperEq24 {
         omega_hat: 1e4,
     };
 
+    /// A validated Eq. 24 model.
+    pub fn new(kappa: f64, alpha: f64, zeta: f64, omega_hat: f64) -> Result<PaperEq24> {
+        let m = PaperEq24 {
+            kappa,
+            alpha,
+            zeta,
+            omega_hat,
+        };
+        m.validate("modulus")?;
+        Ok(m)
+    }
+
     fn validate(&self, field: &str) -> Result<()> {
-        positive(&format!("{field}.kappa"), self.kappa)?;
-        non_negative(&format!("{field}.alpha"), self.alpha)?;
-        positive(&format!("{field}.zeta"), self.zeta)?;
-        positive(&format!("{field}.omega_hat"), self.omega_hat)
+        positive_in(&format!("{field}.kappa"), self.kappa, limits::MODULUS, "Pa")?;
+        non_negative_at_most(
+            &format!("{field}.alpha"),
+            self.alpha,
+            limits::EQ24_DIMENSIONLESS_MAX,
+            "",
+        )?;
+        if !(self.zeta.is_finite()
+            && self.zeta > 0.0
+            && self.zeta <= limits::EQ24_DIMENSIONLESS_MAX)
+        {
+            return Err(invalid(
+                format!("{field}.zeta"),
+                self.zeta,
+                format!(
+                    "a finite number > 0, at most {:e}",
+                    limits::EQ24_DIMENSIONLESS_MAX
+                ),
+            ));
+        }
+        positive_in(
+            &format!("{field}.omega_hat"),
+            self.omega_hat,
+            limits::OMEGA_HAT,
+            "rad/s",
+        )
+    }
+
+    /// Eq. 24 in the ratio `r = w / W` (or `1 / r` above 1), free of overflow for any
+    /// `w`: used where the formula as printed overflows (`w^4` beyond range).
+    fn modulus_scaled(&self, w: f64) -> c64 {
+        let (a, z) = (self.alpha, self.zeta);
+        let r = w / self.omega_hat;
+        let z2 = z * z;
+        let (g1, eta) = if r <= 1.0 {
+            let r2 = r * r;
+            let r4 = r2 * r2;
+            (
+                self.kappa
+                    * (1.0
+                        + a * (r4 + (4.0 * z2 - 1.0) * r2)
+                            / (r4 + 2.0 * (2.0 * z2 - 1.0) * r2 + 1.0)),
+                a * 2.0 * z * r / ((1.0 + a) * r4 + (4.0 * (1.0 + a) * z2 - 1.0) * r2 + 1.0),
+            )
+        } else {
+            let s = 1.0 / r;
+            let s2 = s * s;
+            let s4 = s2 * s2;
+            (
+                self.kappa
+                    * (1.0
+                        + a * (1.0 + (4.0 * z2 - 1.0) * s2)
+                            / (1.0 + 2.0 * (2.0 * z2 - 1.0) * s2 + s4)),
+                a * 2.0 * z * s * s2 / ((1.0 + a) + (4.0 * (1.0 + a) * z2 - 1.0) * s2 + s4),
+            )
+        };
+        c64::new(g1, g1 * eta)
     }
 }
 
@@ -58,7 +123,11 @@ impl ShearModulus for PaperEq24 {
                     / (w2 * w2 + 2.0 * (2.0 * z * z - 1.0) * wh2 * w2 + wh2 * wh2));
         let eta = a * 2.0 * z * wh2 * wh * w
             / ((1.0 + a) * w2 * w2 + (4.0 * (1.0 + a) * z * z - 1.0) * wh2 * w2 + wh2 * wh2);
-        c64::new(g1, g1 * eta)
+        if g1.is_finite() && eta.is_finite() {
+            c64::new(g1, g1 * eta)
+        } else {
+            self.modulus_scaled(w)
+        }
     }
 }
 
@@ -70,6 +139,18 @@ pub struct ConstantModulus {
     pub storage: f64,
     /// `G''/G'` (-).
     pub loss_factor: f64,
+}
+
+impl ConstantModulus {
+    /// A validated constant modulus.
+    pub fn new(storage: f64, loss_factor: f64) -> Result<ConstantModulus> {
+        let m = ConstantModulus {
+            storage,
+            loss_factor,
+        };
+        ModulusModel::Constant(m).validate("modulus")?;
+        Ok(m)
+    }
 }
 
 impl ShearModulus for ConstantModulus {
@@ -109,8 +190,18 @@ impl ModulusModel {
         match self {
             Self::PaperEq24(p) => p.validate(field),
             Self::Constant(c) => {
-                positive(&format!("{field}.storage"), c.storage)?;
-                non_negative(&format!("{field}.loss_factor"), c.loss_factor)
+                positive_in(
+                    &format!("{field}.storage"),
+                    c.storage,
+                    limits::MODULUS,
+                    "Pa",
+                )?;
+                non_negative_at_most(
+                    &format!("{field}.loss_factor"),
+                    c.loss_factor,
+                    limits::LOSS_FACTOR_MAX,
+                    "",
+                )
             }
             Self::Custom(_) => Ok(()),
         }
@@ -127,19 +218,50 @@ impl ShearModulus for ModulusModel {
     }
 }
 
-pub(crate) fn positive(field: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
+/// Plausible ranges of the physical inputs. They are wide (many orders of magnitude
+/// around any real beam) and exist so that no input can overflow or underflow the
+/// model's arithmetic into NaN or infinity.
+pub mod limits {
+    /// Thicknesses (m).
+    pub const THICKNESS: (f64, f64) = (1e-9, 1.0);
+    /// The beam's length and width (m): at most 10 m, which keeps the sound-power
+    /// quadrature (its order grows with `k a`) small.
+    pub const BEAM_SIZE: (f64, f64) = (1e-3, 10.0);
+    /// Young's and shear moduli (Pa).
+    pub const MODULUS: (f64, f64) = (1.0, 1e13);
+    /// Densities (kg/m^3), of solids and of the air.
+    pub const DENSITY: (f64, f64) = (1e-6, 1e6);
+    /// Loss factors (-): at most this.
+    pub const LOSS_FACTOR_MAX: f64 = 100.0;
+    /// Eq. 24's dimensionless `alpha` and `zeta`: at most this.
+    pub const EQ24_DIMENSIONLESS_MAX: f64 = 1e6;
+    /// Eq. 24's `omega_hat` (rad/s).
+    pub const OMEGA_HAT: (f64, f64) = (1e-6, 1e12);
+}
+
+/// `lo <= v <= hi` and finite; the message says `> 0` and the range with its unit.
+pub(crate) fn positive_in(field: &str, v: f64, (lo, hi): (f64, f64), unit: &str) -> Result<()> {
+    if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
-        Err(invalid(field, v, "a finite number > 0"))
+        Err(invalid(
+            field,
+            v,
+            format!("a finite number > 0, from {lo:e} to {hi:e} {unit}"),
+        ))
     }
 }
 
-pub(crate) fn non_negative(field: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v >= 0.0 {
+/// `0 <= v <= hi` and finite.
+pub(crate) fn non_negative_at_most(field: &str, v: f64, hi: f64, unit: &str) -> Result<()> {
+    if v.is_finite() && (0.0..=hi).contains(&v) {
         Ok(())
     } else {
-        Err(invalid(field, v, "a finite number >= 0"))
+        Err(invalid(
+            field,
+            v,
+            format!("a finite number >= 0, at most {hi:e}{unit}"),
+        ))
     }
 }
 
