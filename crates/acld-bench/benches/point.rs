@@ -1,0 +1,111 @@
+//! One full frequency point of the one-patch model at N5 = N3 = 12 (group `point`):
+//! through `acld::evaluate::Evaluator` (passive, paper rule, eigen maximum, bare beam,
+//! second variations, loss factors, KE, optionally sound power), and the core-only
+//! path (`Model::respond`, eigen maximizer, passive and maximum loss factors and KE,
+//! optionally `Radiator::prepare` + two `sound_power`s), with its parts
+//! (`respond`, `prepare`, `sound_power`). Group `baseline`: the same core-only math
+//! in dense nalgebra with an allocation per point.
+
+mod common;
+
+use acld::evaluate::{Evaluator, EvaluatorOptions};
+use acld_bench::{layout, model, omega, resonance_hz, scenario};
+use acld_core::c64;
+use acld_core::control::VoltageSolver;
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use std::hint::black_box;
+
+const SCENARIO: &str = "paper-ss";
+
+fn point(c: &mut Criterion) {
+    let m = model(scenario(SCENARIO, 12, 12));
+    let f = resonance_hz(&m);
+    let w = omega(f);
+    let eigen = acld_direct::EigenMaximizer::new();
+    let mut g = c.benchmark_group("point");
+    for sound in [false, true] {
+        let tag = if sound { "sound" } else { "no-sound" };
+        let ev = Evaluator::new(
+            &layout(scenario(SCENARIO, 12, 12)),
+            EvaluatorOptions {
+                solver: None,
+                sound_power: sound,
+            },
+        )
+        .expect("evaluator");
+        let mut ws = ev.workspace();
+        g.bench_function(BenchmarkId::new("evaluator", tag), |b| {
+            b.iter(|| ev.evaluate_with(black_box(f), &mut ws).expect("point"))
+        });
+
+        let mut ws = m.workspace();
+        let rad = m.radiator();
+        let mut rws = rad.workspace();
+        let n5 = m.n_flexural();
+        let mut q0 = vec![c64::new(0.0, 0.0); m.n_dof()];
+        let mut q1 = q0.clone();
+        let zero = [c64::new(0.0, 0.0)];
+        g.bench_function(BenchmarkId::new("core", tag), |b| {
+            b.iter(|| {
+                let w = black_box(w);
+                m.respond(w, &mut ws).expect("respond");
+                let sol = eigen.solve(ws.problem()).expect("eigen");
+                let r = ws.response();
+                r.amplitudes_into(&zero, &mut q0);
+                r.amplitudes_into(&sol.voltages, &mut q1);
+                let p = ws.problem();
+                let mut out = [
+                    p.loss_factor(&zero),
+                    p.loss_factor(&sol.voltages),
+                    m.kinetic_energy(w, &q0),
+                    m.kinetic_energy(w, &q1),
+                    0.0,
+                    0.0,
+                ];
+                if sound {
+                    rad.prepare(w, &mut rws);
+                    out[4] = rad.sound_power(&rws, &q0[..n5]);
+                    out[5] = rad.sound_power(&rws, &q1[..n5]);
+                }
+                out
+            })
+        });
+    }
+    let mut ws = m.workspace();
+    g.bench_function("respond", |b| {
+        b.iter(|| m.respond(black_box(w), &mut ws).expect("respond"))
+    });
+    let rad = m.radiator();
+    let mut rws = rad.workspace();
+    g.bench_function("prepare", |b| {
+        b.iter(|| rad.prepare(black_box(w), &mut rws))
+    });
+    m.respond(w, &mut ws).expect("respond");
+    let q = ws.response().amplitudes(&[c64::new(0.0, 0.0)]);
+    rad.prepare(w, &mut rws);
+    g.bench_function("sound_power", |b| {
+        b.iter(|| rad.sound_power(&rws, black_box(&q[..m.n_flexural()])))
+    });
+    g.finish();
+
+    let base = common::Baseline::new(&m);
+    let mut g = c.benchmark_group("baseline");
+    g.bench_function(BenchmarkId::new("point", "no-sound"), |b| {
+        b.iter(|| base.point(black_box(w), false))
+    });
+    g.bench_function(BenchmarkId::new("point", "sound"), |b| {
+        b.iter(|| base.point(black_box(w), true))
+    });
+    g.bench_function("respond", |b| b.iter(|| base.respond(black_box(w))));
+    g.bench_function("sound_power", |b| {
+        b.iter(|| base.sound_power(black_box(w), &q[..m.n_flexural()]))
+    });
+    g.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = common::criterion();
+    targets = point
+}
+criterion_main!(benches);
