@@ -2,6 +2,7 @@
 //! (Eq. 23), the maximum loss factor (any backend), and the bare host beam.
 
 use crate::solvers;
+use crate::strategies::{self, Objective};
 use acld_core::acoustics::{energy_db, power_db, RadiationWorkspace};
 use acld_core::control::{ControlProblem, VoltageSolver};
 use acld_core::{c64, AcldError, Layout, Model, Workspace};
@@ -116,6 +117,45 @@ pub struct Strategies {
     pub paper: Outcome,
     /// The maximum loss factor, from the chosen backend.
     pub max: Outcome,
+    /// Minimum host kinetic energy under the same limits (when requested).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_ke: Option<Outcome>,
+    /// Minimum radiated sound power under the same limits (when requested).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_power: Option<Outcome>,
+    /// Minimum `|w(xi)|` under the same limits (when requested).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_disp: Option<Outcome>,
+}
+
+impl Strategies {
+    /// The response-minimizing strategy for `objective`, if computed.
+    pub fn extra(&self, objective: Objective) -> Option<&Outcome> {
+        match objective {
+            Objective::KineticEnergy => self.min_ke.as_ref(),
+            Objective::SoundPower => self.min_power.as_ref(),
+            Objective::Displacement(_) => self.min_disp.as_ref(),
+        }
+    }
+
+    /// Every computed strategy as `(key, outcome)`, passive first, in CSV order.
+    pub fn all(&self) -> Vec<(&'static str, Outcome)> {
+        let mut v = vec![
+            ("passive", Outcome::Ok(self.passive.clone())),
+            ("paper", self.paper.clone()),
+            ("max", self.max.clone()),
+        ];
+        for (k, o) in [
+            ("min_ke", &self.min_ke),
+            ("min_power", &self.min_power),
+            ("min_disp", &self.min_disp),
+        ] {
+            if let Some(o) = o {
+                v.push((k, o.clone()));
+            }
+        }
+        v
+    }
 }
 
 /// Everything at one frequency (the `eval --json` document).
@@ -151,6 +191,7 @@ pub struct Evaluator {
     paper: Box<dyn VoltageSolver>,
     max: Box<dyn VoltageSolver>,
     sound_power: bool,
+    extras: Vec<Objective>,
 }
 
 impl Evaluator {
@@ -193,7 +234,96 @@ impl Evaluator {
             paper: Box::new(acld_direct::PaperRule),
             max,
             sound_power: options.sound_power,
+            extras: Vec::new(),
         })
+    }
+
+    /// Also computes the response-minimizing strategies `extras` (under the
+    /// layout's voltage limits, the same as `max`'s). `min-power` needs the sound power.
+    pub fn with_strategies(mut self, extras: &[Objective]) -> Result<Evaluator, String> {
+        for o in extras {
+            if matches!(o, Objective::SoundPower) && !self.sound_power {
+                return Err(
+                    "strategy `min-power` needs the sound power: drop --no-sound-power".into(),
+                );
+            }
+            if let Objective::Displacement(xi) = o {
+                if !(xi.is_finite() && (0.0..=1.0).contains(xi)) {
+                    return Err(format!(
+                        "invalid input: `--at` = {xi}; allowed: a position xi = x/a from 0 to 1"
+                    ));
+                }
+            }
+        }
+        self.extras = extras.to_vec();
+        Ok(self)
+    }
+
+    /// The response-minimizing strategies computed besides passive, paper and max.
+    pub fn extras(&self) -> &[Objective] {
+        &self.extras
+    }
+
+    /// Whether the sound power is computed.
+    pub fn sound_power(&self) -> bool {
+        self.sound_power
+    }
+
+    /// The minimizer of `objective` at the last response in `ws` (prepared by
+    /// [`Evaluator::respond`]), under the layout's limits, with its method.
+    pub fn minimizer(
+        &self,
+        ws: &PointWorkspace,
+        objective: Objective,
+    ) -> Result<(Vec<c64>, strategies::Method), strategies::StrategyError> {
+        let rad = self.sound_power.then_some(&ws.radiation);
+        let q = strategies::quadratic(&self.model, &ws.treated, rad, objective)?;
+        let lim = ws.treated.problem().max_voltage.clone();
+        q.minimize(lim.as_deref())
+    }
+
+    /// Solves the treated model at `freq_hz` into `ws` (and prepares the radiator).
+    pub fn respond(&self, freq_hz: f64, ws: &mut PointWorkspace) -> Result<(), AcldError> {
+        let omega = 2.0 * PI * freq_hz;
+        self.model.respond(omega, &mut ws.treated)?;
+        if self.sound_power {
+            self.model.radiator().prepare(omega, &mut ws.radiation);
+        }
+        Ok(())
+    }
+
+    /// The measures of voltages `v` at the last response in `ws`.
+    pub fn measure_voltages(&self, ws: &mut PointWorkspace, v: &[c64]) -> StrategyResult {
+        self.measure(ws, v, None)
+    }
+
+    /// The treated and bare workspaces' treated part (e.g. for a custom objective).
+    pub fn treated_workspace<'a>(&self, ws: &'a PointWorkspace) -> &'a Workspace {
+        &ws.treated
+    }
+
+    /// The radiation tables of the last response.
+    pub fn radiation_workspace<'a>(&self, ws: &'a PointWorkspace) -> &'a RadiationWorkspace {
+        &ws.radiation
+    }
+
+    fn extra_strategy(&self, ws: &mut PointWorkspace, objective: Objective) -> Outcome {
+        match self.minimizer(ws, objective) {
+            Ok((v, method)) => {
+                let mut r = self.measure(ws, &v, None);
+                if let Some(what) = non_finite(&r) {
+                    return Outcome::Failed {
+                        error: format!("`{}` gave a non-finite {what}", method.name()),
+                    };
+                }
+                r.solver = Some(method.name().to_string());
+                r.status = Some(acld_core::SolveStatus::Solved);
+                Outcome::Ok(r)
+            }
+            Err(e) => Outcome::Failed {
+                error: e.to_string(),
+            },
+        }
     }
 
     /// The treated model.
@@ -227,13 +357,7 @@ impl Evaluator {
         freq_hz: f64,
         ws: &mut PointWorkspace,
     ) -> Result<PointResult, AcldError> {
-        if !(freq_hz.is_finite() && freq_hz > 0.0) {
-            return Err(acld_core::error::invalid(
-                "freq_hz",
-                freq_hz,
-                "a finite frequency > 0 Hz",
-            ));
-        }
+        acld_core::layout::check_frequency("freq_hz", freq_hz)?;
         let omega = 2.0 * PI * freq_hz;
         self.model.respond(omega, &mut ws.treated)?;
         if self.sound_power {
@@ -242,6 +366,12 @@ impl Evaluator {
         let n = self.model.n_patches();
         let zero = vec![c64::new(0.0, 0.0); n];
         let passive = self.measure(ws, &zero, None);
+        if let Some(what) = non_finite(&passive) {
+            return Err(AcldError::NonFinite {
+                what: format!("passive {what}"),
+                freq_hz,
+            });
+        }
         // The paper's rule knows no voltage limits: apply it unconstrained and say
         // in its note when it breaks them, rather than refuse.
         let limits = ws.treated.problem_mut().max_voltage.take();
@@ -256,6 +386,15 @@ impl Evaluator {
             }
         }
         let max = self.strategy(ws, &*self.max);
+        let (mut min_ke, mut min_power, mut min_disp) = (None, None, None);
+        for &o in &self.extras {
+            let r = Some(self.extra_strategy(ws, o));
+            match o {
+                Objective::KineticEnergy => min_ke = r,
+                Objective::SoundPower => min_power = r,
+                Objective::Displacement(_) => min_disp = r,
+            }
+        }
 
         self.bare.respond(omega, &mut ws.bare)?;
         let qb = ws.bare.response().amplitudes(&[]);
@@ -269,12 +408,22 @@ impl Evaluator {
                 )
             }),
         };
+        let bare_values = [Some(bare.kinetic_energy_db), bare.sound_power_db];
+        if bare_values.iter().flatten().any(|x| !x.is_finite()) {
+            return Err(AcldError::NonFinite {
+                what: "bare-beam level".into(),
+                freq_hz,
+            });
+        }
         Ok(PointResult {
             freq_hz,
             strategies: Strategies {
                 passive,
                 paper,
                 max,
+                min_ke,
+                min_power,
+                min_disp,
             },
             bare,
         })
@@ -285,6 +434,11 @@ impl Evaluator {
             Ok(sol) => {
                 let h = second_variation_top(ws.treated.problem(), &sol.voltages);
                 let mut r = self.measure(ws, &sol.voltages, Some(h));
+                if let Some(what) = non_finite(&r) {
+                    return Outcome::Failed {
+                        error: format!("`{}` gave a non-finite {what}", solver.name()),
+                    };
+                }
                 r.solver = Some(solver.name().to_string());
                 r.status = Some(sol.status);
                 r.iterations = Some(sol.diagnostics.iterations);
@@ -345,4 +499,25 @@ impl Evaluator {
 /// Largest eigenvalue of the Hermitian second variation at `v`.
 fn second_variation_top(problem: &ControlProblem, v: &[c64]) -> f64 {
     acld_direct::second_variation_top(problem, v)
+}
+
+/// The first measure of `r` that is NaN or infinite, by name.
+fn non_finite(r: &StrategyResult) -> Option<&'static str> {
+    let named = [
+        ("loss factor", Some(r.loss_factor)),
+        ("kinetic energy", Some(r.kinetic_energy_db)),
+        ("sound power", r.sound_power_db),
+        ("second variation", r.second_variation_re),
+    ];
+    let bad_v = r
+        .voltages
+        .iter()
+        .any(|v| !(v.re.is_finite() && v.im.is_finite()));
+    if bad_v {
+        return Some("voltage");
+    }
+    named
+        .iter()
+        .find(|(_, x)| x.is_some_and(|x| !x.is_finite()))
+        .map(|(n, _)| *n)
 }

@@ -31,7 +31,9 @@ pub use acld_iterative as iterative;
 pub use acld_multi as multi;
 
 pub mod evaluate;
+pub mod optimize;
 pub mod plots;
 pub mod report;
 pub mod solvers;
+pub mod strategies;
 pub mod sweep;

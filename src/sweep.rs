@@ -63,12 +63,9 @@ impl Grid {
                 (from_hz, to_hz)
             }
         };
-        if !(from.is_finite() && from > 0.0) {
-            return Err(format!(
-                "invalid input: `--from` = {from}; allowed: a finite frequency > 0 Hz"
-            ));
-        }
-        if !(to.is_finite() && to >= from) {
+        acld_core::layout::check_frequency("--from", from).map_err(|e| e.to_string())?;
+        acld_core::layout::check_frequency("--to", to).map_err(|e| e.to_string())?;
+        if to < from {
             return Err(format!(
                 "invalid input: `--to` = {to}; allowed: a finite frequency >= --from ({from} Hz)"
             ));
@@ -146,6 +143,22 @@ impl Row {
     pub fn max(&self) -> Option<&StrategyResult> {
         self.point().and_then(|p| p.strategies.max.as_ref())
     }
+
+    /// A strategy by key (`passive`, `paper`, `max`, `min_ke`, `min_power`,
+    /// `min_disp`), if it succeeded here.
+    pub fn strategy(&self, key: &str) -> Option<&StrategyResult> {
+        let p = self.point()?;
+        let s = &p.strategies;
+        match key {
+            "passive" => Some(&s.passive),
+            "paper" => s.paper.as_ref(),
+            "max" => s.max.as_ref(),
+            "min_ke" => s.min_ke.as_ref().and_then(Outcome::as_ref),
+            "min_power" => s.min_power.as_ref().and_then(Outcome::as_ref),
+            "min_disp" => s.min_disp.as_ref().and_then(Outcome::as_ref),
+            _ => None,
+        }
+    }
 }
 
 /// Every strategy at every frequency, in parallel over frequencies (rayon's global
@@ -215,7 +228,53 @@ const STRATEGIES: [&str; 3] = ["passive", "paper", "max"];
 
 /// The sweep's CSV header: every column named with its unit in brackets.
 pub fn csv_header(n_patches: usize, sound_power: bool) -> Vec<String> {
+    csv_header_with(n_patches, sound_power, &[])
+}
+
+/// The keys of the response-minimizing strategies present in any row
+/// (`min_ke`, `min_power`, `min_disp`, in that order).
+pub fn extra_keys(rows: &[Row]) -> Vec<&'static str> {
+    let mut keys = Vec::new();
+    for k in EXTRA {
+        if rows.iter().any(|r| {
+            r.point().is_some_and(|p| match k {
+                "min_ke" => p.strategies.min_ke.is_some(),
+                "min_power" => p.strategies.min_power.is_some(),
+                _ => p.strategies.min_disp.is_some(),
+            })
+        }) {
+            keys.push(k);
+        }
+    }
+    keys
+}
+
+const EXTRA: [&str; 3] = ["min_ke", "min_power", "min_disp"];
+
+/// [`csv_header`] with the columns of the extra strategies `extras` (keys as in
+/// [`extra_keys`]) after the bare beam's, each like `max`'s without the second variation.
+pub fn csv_header_with(n_patches: usize, sound_power: bool, extras: &[&str]) -> Vec<String> {
     let mut h = vec!["freq [Hz]".to_string()];
+    let mut tail = Vec::new();
+    for s in extras {
+        tail.push(format!("{s}_status [ok|error kind]"));
+        for k in 1..=n_patches {
+            tail.push(format!("{s}_V{k}_abs [V]"));
+            tail.push(format!("{s}_V{k}_phase [deg]"));
+            tail.push(format!("{s}_E{k} [V/m]"));
+        }
+        tail.push(format!("{s}_loss_factor [-]"));
+        tail.push(format!("{s}_KE [dB re 1e-12 J]"));
+        if sound_power {
+            tail.push(format!("{s}_SWL [dB re 1e-12 W]"));
+        }
+    }
+    csv_header_base(&mut h, n_patches, sound_power);
+    h.extend(tail);
+    h
+}
+
+fn csv_header_base(h: &mut Vec<String>, n_patches: usize, sound_power: bool) {
     for s in STRATEGIES {
         h.push(format!("{s}_status [ok|error kind]"));
         for k in 1..=n_patches {
@@ -236,7 +295,6 @@ pub fn csv_header(n_patches: usize, sound_power: bool) -> Vec<String> {
     if sound_power {
         h.push("bare_SWL [dB re 1e-12 W]".into());
     }
-    h
 }
 
 fn strategy_cells(
@@ -281,6 +339,39 @@ fn strategy_cells(
 
 /// One CSV record of a row, in the order of [`csv_header`].
 pub fn csv_record(row: &Row, n_patches: usize, sound_power: bool) -> Vec<String> {
+    csv_record_with(row, n_patches, sound_power, &[])
+}
+
+/// One CSV record of a row, in the order of [`csv_header_with`].
+pub fn csv_record_with(
+    row: &Row,
+    n_patches: usize,
+    sound_power: bool,
+    extras: &[&str],
+) -> Vec<String> {
+    let mut out = csv_record_base(row, n_patches, sound_power);
+    for k in extras {
+        let cell = match &row.result {
+            Err(e) => Err(error_kind(e)),
+            Ok(p) => {
+                let o = match *k {
+                    "min_ke" => p.strategies.min_ke.as_ref(),
+                    "min_power" => p.strategies.min_power.as_ref(),
+                    _ => p.strategies.min_disp.as_ref(),
+                };
+                match o {
+                    Some(Outcome::Ok(r)) => Ok(r),
+                    Some(Outcome::Failed { error }) => Err(error_kind(error)),
+                    None => Err("absent"),
+                }
+            }
+        };
+        strategy_cells(&mut out, cell, n_patches, sound_power, false);
+    }
+    out
+}
+
+fn csv_record_base(row: &Row, n_patches: usize, sound_power: bool) -> Vec<String> {
     let mut out = vec![fmt_num(row.freq_hz)];
     match &row.result {
         Err(e) => {
@@ -334,10 +425,14 @@ fn push_line(out: &mut String, cells: &[String]) {
 
 /// The whole sweep as CSV text (header, then one line per row).
 pub fn csv(rows: &[Row], n_patches: usize, sound_power: bool) -> String {
+    let extras = extra_keys(rows);
     let mut out = String::new();
-    push_line(&mut out, &csv_header(n_patches, sound_power));
+    push_line(&mut out, &csv_header_with(n_patches, sound_power, &extras));
     for r in rows {
-        push_line(&mut out, &csv_record(r, n_patches, sound_power));
+        push_line(
+            &mut out,
+            &csv_record_with(r, n_patches, sound_power, &extras),
+        );
     }
     out
 }

@@ -50,6 +50,8 @@ enum Command {
         /// Skip the radiated sound power.
         #[arg(long)]
         no_sound_power: bool,
+        #[command(flatten)]
+        strategies: StrategyArgs,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -76,6 +78,8 @@ enum Command {
         /// Skip the radiated sound power (its columns are left out).
         #[arg(long)]
         no_sound_power: bool,
+        #[command(flatten)]
+        strategies: StrategyArgs,
         /// Output CSV file (written whole: temporary file, then rename).
         #[arg(long, value_name = "FILE.csv")]
         out: PathBuf,
@@ -96,6 +100,38 @@ enum Command {
         #[arg(long, value_name = "FILE.csv")]
         out: PathBuf,
     },
+    /// Design the patch layout: positions and lengths (1 to 4 patches, total coverage
+    /// fixed, no overlap) minimizing a band-averaged response under the voltage limit
+    /// (Nelder-Mead), written as a scenario TOML, with the objective spectrum before
+    /// and after as FILE.svg beside it.
+    Optimize {
+        /// An embedded scenario name or a TOML file; its first patch is the template.
+        scenario: String,
+        /// Patch count (1 to 4).
+        #[arg(long, value_name = "N", default_value_t = 2)]
+        patches: usize,
+        /// Total covered share of the beam length.
+        #[arg(long, value_name = "SHARE", default_value_t = 0.4)]
+        coverage: f64,
+        /// Band in Hz, "FROM-TO".
+        #[arg(long, value_name = "FROM-TO", default_value = "20-1000")]
+        band: String,
+        /// sound-power (min-power control), ke (min-KE control) or loss-factor (max).
+        #[arg(long, default_value = "sound-power")]
+        objective: String,
+        /// Per-patch voltage-amplitude limit (V); none by default.
+        #[arg(long, value_name = "V")]
+        max_voltage: Option<f64>,
+        /// Frequency points in the band.
+        #[arg(long, value_name = "N", default_value_t = 100)]
+        points: usize,
+        /// Nelder-Mead iterations at most.
+        #[arg(long, value_name = "K", default_value_t = 150)]
+        iters: u64,
+        /// Output scenario TOML.
+        #[arg(long, value_name = "FILE.toml")]
+        out: PathBuf,
+    },
     /// Reproduce the paper's Figs. 5-18: sweeps, SVG figures, summary.json, report.md.
     ///
     /// Runs the four embedded scenarios (validation, paper-ss, paper-clamped,
@@ -110,6 +146,10 @@ enum Command {
         /// Frequency step (Hz); the paper's figures use 0.5 Hz.
         #[arg(long, value_name = "HZ", default_value_t = 0.5)]
         step: f64,
+        /// Leave out the strategy comparison (minimum KE and sound power against the
+        /// maximum loss factor: figures, 1/3-octave tables, strategies.json).
+        #[arg(long)]
+        no_strategies: bool,
     },
 }
 
@@ -125,6 +165,19 @@ pub struct RangeArgs {
     /// Step (Hz).
     #[arg(long, value_name = "HZ")]
     pub step: Option<f64>,
+}
+
+/// Which strategies to compute besides passive, the paper's rule and the maximum.
+#[derive(Args, Debug, Clone)]
+pub struct StrategyArgs {
+    /// Comma list of strategies: passive, paper, max (always computed), min-ke
+    /// (minimum host kinetic energy), min-power (minimum sound power), min-disp
+    /// (minimum |w| at --at), each under the same voltage limits as max.
+    #[arg(long, value_name = "LIST", default_value = "passive,paper,max")]
+    pub strategies: String,
+    /// Position xi = x/a of the displacement minimized by min-disp.
+    #[arg(long = "at", value_name = "XI", allow_negative_numbers = true)]
+    pub at: Option<f64>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -174,8 +227,9 @@ pub fn run() -> Result<(), String> {
             freq_hz,
             solver,
             no_sound_power,
+            strategies,
             json,
-        } => commands::eval(&model, freq_hz, solver, !no_sound_power, json),
+        } => commands::eval(&model, freq_hz, solver, !no_sound_power, &strategies, json),
         Command::Sweep {
             model,
             range,
@@ -183,14 +237,49 @@ pub fn run() -> Result<(), String> {
             log,
             solver,
             no_sound_power,
+            strategies,
             out,
-        } => commands::sweep(&model, &range, points, log, solver, !no_sound_power, &out),
+        } => commands::sweep(
+            &model,
+            &range,
+            points,
+            log,
+            solver,
+            !no_sound_power,
+            &strategies,
+            &out,
+        ),
         Command::Frf {
             model,
             at,
             range,
             out,
         } => commands::frf(&model, at, &range, &out),
-        Command::Reproduce { out, step } => commands::reproduce(&out, step),
+        Command::Optimize {
+            scenario,
+            patches,
+            coverage,
+            band,
+            objective,
+            max_voltage,
+            points,
+            iters,
+            out,
+        } => commands::optimize(
+            &scenario,
+            patches,
+            coverage,
+            &band,
+            &objective,
+            max_voltage,
+            points,
+            iters,
+            &out,
+        ),
+        Command::Reproduce {
+            out,
+            step,
+            no_strategies,
+        } => commands::reproduce(&out, step, !no_strategies),
     }
 }

@@ -1,6 +1,6 @@
 //! What each command does; every number comes from the library.
 
-use super::args::{ModelArgs, RangeArgs};
+use super::args::{ModelArgs, RangeArgs, StrategyArgs};
 use acld::core::{scenarios, Layout, Model, Scenario};
 use acld::evaluate::{Evaluator, EvaluatorOptions, Outcome, PointResult, StrategyResult};
 use acld::sweep::{self, Grid};
@@ -35,9 +35,10 @@ pub fn layout(args: &ModelArgs) -> Result<Layout, String> {
             .map_err(|e| e.to_string())?;
     }
     if let Some(v) = args.max_voltage {
-        if !(v.is_finite() && v > 0.0) {
+        // Range checked by `Layout::new`, which names the field; say which flag set it.
+        if !(v.is_finite() && v >= 0.0) {
             return Err(format!(
-                "invalid input: `--max-voltage` = {v}; allowed: a finite voltage > 0 V"
+                "invalid input: `--max-voltage` = {v}; allowed: a finite voltage >= 0 V (0 holds the patches at V = 0)"
             ));
         }
         s = s.with_max_voltage(Some(v));
@@ -148,21 +149,20 @@ pub fn eval(
     freq_hz: f64,
     solver: Option<String>,
     sound_power: bool,
+    strategies: &StrategyArgs,
     json: bool,
 ) -> Result<(), String> {
-    if !(freq_hz.is_finite() && freq_hz > 0.0) {
-        return Err(format!(
-            "invalid input: `--freq` = {freq_hz}; allowed: a finite frequency > 0 Hz"
-        ));
-    }
+    acld::core::layout::check_frequency("--freq", freq_hz).map_err(|e| e.to_string())?;
     let layout = layout(args)?;
+    let extras = acld::strategies::parse_list(&strategies.strategies, strategies.at)?;
     let ev = Evaluator::new(
         &layout,
         EvaluatorOptions {
             solver,
             sound_power,
         },
-    )?;
+    )?
+    .with_strategies(&extras)?;
     let point = ev.evaluate(freq_hz).map_err(|e| e.to_string())?;
     if json {
         println!(
@@ -204,11 +204,10 @@ fn table(p: &PointResult) -> String {
                 .unwrap_or_else(|| "-".into()),
         );
     };
-    row("passive", &p.strategies.passive);
     let mut failed = Vec::new();
-    for (name, o) in [("paper", &p.strategies.paper), ("max", &p.strategies.max)] {
+    for (name, o) in p.strategies.all() {
         match o {
-            Outcome::Ok(r) => row(name, r),
+            Outcome::Ok(r) => row(name, &r),
             Outcome::Failed { error } => failed.push(format!("{name}: {error}")),
         }
     }
@@ -267,6 +266,7 @@ fn write_file(path: &Path, text: &str) -> Result<(), String> {
         .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
+#[allow(clippy::too_many_arguments)]
 pub fn sweep(
     args: &ModelArgs,
     range: &RangeArgs,
@@ -274,17 +274,20 @@ pub fn sweep(
     log: bool,
     solver: Option<String>,
     sound_power: bool,
+    strategies: &StrategyArgs,
     out: &Path,
 ) -> Result<(), String> {
     let layout = layout(args)?;
     let freqs = grid(&layout, range, points, log).frequencies()?;
+    let extras = acld::strategies::parse_list(&strategies.strategies, strategies.at)?;
     let ev = Evaluator::new(
         &layout,
         EvaluatorOptions {
             solver,
             sound_power,
         },
-    )?;
+    )?
+    .with_strategies(&extras)?;
     let start = std::time::Instant::now();
     let pb = acld::report::progress_bar(freqs.len() as u64, true);
     let rows = sweep::run_observed(&ev, &freqs, &|| pb.inc(1));
@@ -319,12 +322,13 @@ pub fn frf(args: &ModelArgs, at: f64, range: &RangeArgs, out: &Path) -> Result<(
     Ok(())
 }
 
-pub fn reproduce(out: &Path, step: f64) -> Result<(), String> {
+pub fn reproduce(out: &Path, step: f64, strategies: bool) -> Result<(), String> {
     let start = std::time::Instant::now();
     let opts = acld::report::ReproduceOptions {
         out_dir: out.to_path_buf(),
         step_hz: step,
         progress: true,
+        strategies,
         ..Default::default()
     };
     let done = acld::report::reproduce(&opts)?;
@@ -338,5 +342,110 @@ pub fn reproduce(out: &Path, step: f64) -> Result<(), String> {
         println!("  {}", f.display());
     }
     println!("read {} first", out.join("report.md").display());
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn optimize(
+    scenario: &str,
+    patches: usize,
+    coverage: f64,
+    band: &str,
+    objective: &str,
+    max_voltage: Option<f64>,
+    points: usize,
+    iters: u64,
+    out: &Path,
+) -> Result<(), String> {
+    use acld::optimize::{self, Design, LayoutObjective};
+    let (a, b) = band
+        .split_once('-')
+        .and_then(|(a, b)| Some((a.trim().parse::<f64>().ok()?, b.trim().parse::<f64>().ok()?)))
+        .ok_or_else(|| {
+            format!("invalid input: `--band` = {band}; allowed: FROM-TO in Hz, e.g. 20-1000")
+        })?;
+    let design = Design {
+        scenario: load_scenario(scenario)?,
+        patches,
+        coverage,
+        band: (a, b),
+        points,
+        objective: LayoutObjective::parse(objective)?,
+        max_voltage,
+    };
+    design.validate()?;
+    let start = std::time::Instant::now();
+    let pb = acld::report::progress_bar(0, true);
+    pb.set_message("cost evaluations");
+    let res = optimize::optimize(&design, None, iters, &|| pb.inc(1))?;
+    pb.finish_and_clear();
+    let mut sc = design.scenario_at(&res.best.1)?;
+    sc.description = format!(
+        "{} -- layout by `acld optimize` ({objective}, {patches} patch(es), coverage {coverage}, band {a}-{b} Hz, max voltage {}): cost {:.6} (start {:.6})",
+        sc.description,
+        max_voltage.map_or("none".into(), |v| format!("{v} V")),
+        res.best.2,
+        res.start.2
+    );
+    let text = sc.to_toml_string().map_err(|e| e.to_string())?;
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    }
+    write_file(out, &text)?;
+    // The objective spectrum before and after.
+    let unit = match design.objective {
+        LayoutObjective::SoundPower => "Sound power, min-power control (dB re 1e-12 W)",
+        LayoutObjective::KineticEnergy => "Kinetic energy, min-KE control (dB re 1e-12 J)",
+        LayoutObjective::LossFactor => "Maximum loss factor (-)",
+    };
+    let conv = |x: f64| match design.objective {
+        LayoutObjective::LossFactor => x,
+        _ => 10.0 * x.log10(),
+    };
+    let mut fig = acld::plots::Figure::new(
+        &format!("Layout optimization ({objective}, {a}-{b} Hz): start against best"),
+        acld::plots::FREQ,
+        unit,
+        acld::plots::YScale::Linear,
+    );
+    for (label, ext, color, dash) in [
+        (
+            "start",
+            &res.start.1,
+            acld::plots::colors::PASSIVE,
+            acld::plots::Dash::Dashed,
+        ),
+        (
+            "best",
+            &res.best.1,
+            acld::plots::colors::MAX,
+            acld::plots::Dash::Solid,
+        ),
+    ] {
+        let sp = design.spectrum(ext)?;
+        let ex: Vec<String> = ext.iter().map(|(s, e)| format!("{s:.3}-{e:.3}")).collect();
+        fig.lines.push(acld::plots::Line {
+            label: format!("{label}: xi {}", ex.join(", ")),
+            points: sp.iter().map(|&(f, v)| (f, Some(conv(v)))).collect(),
+            color,
+            dash,
+            width: 2,
+        });
+    }
+    let svg_path = out.with_extension("svg");
+    write_file(&svg_path, &acld::plots::render(&fig)?)?;
+    eprintln!(
+        "wrote {} and {} ({} iterations, {} cost evaluations of {} points, {:.2} s): cost {:.6} -> {:.6}; patches {:?}",
+        out.display(),
+        svg_path.display(),
+        res.iterations,
+        res.evaluations,
+        design.points,
+        start.elapsed().as_secs_f64(),
+        res.start.2,
+        res.best.2,
+        res.best.1
+    );
     Ok(())
 }

@@ -4,6 +4,7 @@
 //! Every file is written whole (a temporary file in the same directory, then a
 //! rename); files already in the output directory are replaced, others are left alone.
 
+pub mod compare;
 pub mod markdown;
 pub mod summary;
 
@@ -38,6 +39,9 @@ pub struct ReproduceOptions {
     pub step_hz: f64,
     /// Show a progress bar (only drawn when stderr is a terminal).
     pub progress: bool,
+    /// Also compute the minimum-KE and minimum-sound-power strategies on the three
+    /// beams and write their comparison (figures, `strategies.json`, a report section).
+    pub strategies: bool,
 }
 
 impl Default for ReproduceOptions {
@@ -48,6 +52,7 @@ impl Default for ReproduceOptions {
             to_hz: 1000.0,
             step_hz: 0.5,
             progress: false,
+            strategies: false,
         }
     }
 }
@@ -120,10 +125,11 @@ fn sweep_scenario(
     name: &str,
     freqs: &[f64],
     pb: &indicatif::ProgressBar,
+    extras: &[crate::strategies::Objective],
 ) -> Result<(Layout, Evaluator, Vec<Row>), String> {
     let layout = Layout::new(scenarios::builtin(name).map_err(|e| e.to_string())?)
         .map_err(|e| e.to_string())?;
-    let ev = Evaluator::new(&layout, EvaluatorOptions::default())?;
+    let ev = Evaluator::new(&layout, EvaluatorOptions::default())?.with_strategies(extras)?;
     pb.set_message(name.to_string());
     let rows = sweep::run_observed(&ev, freqs, &|| pb.inc(1));
     Ok((layout, ev, rows))
@@ -198,7 +204,7 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<Reproduced, String> {
     };
 
     // Validation: sweep, FRF at the tip (Fig. 5).
-    let (layout, ev, rows) = sweep_scenario(VALIDATION, &freqs, &pb)?;
+    let (layout, ev, rows) = sweep_scenario(VALIDATION, &freqs, &pb, &[])?;
     let first = out.files.len();
     out.write(
         &format!("{VALIDATION}/sweep.csv"),
@@ -237,8 +243,17 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<Reproduced, String> {
 
     // The three beams.
     let mut beam_rows = Vec::new();
+    let mut comparisons = Vec::new();
+    let extras: Vec<crate::strategies::Objective> = if opts.strategies {
+        vec![
+            crate::strategies::Objective::KineticEnergy,
+            crate::strategies::Objective::SoundPower,
+        ]
+    } else {
+        Vec::new()
+    };
     for (name, label, figs) in BEAMS {
-        let (layout, ev, rows) = sweep_scenario(name, &freqs, &pb)?;
+        let (layout, ev, rows) = sweep_scenario(name, &freqs, &pb, &extras)?;
         let first = out.files.len();
         out.write(
             &format!("{name}/sweep.csv"),
@@ -295,6 +310,40 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<Reproduced, String> {
         )?;
         let files = out.files[first..].iter().map(|p| rel(p)).collect();
         summaries.push(scenario_summary(&layout, ev.model(), &rows, opts, files)?);
+        if opts.strategies {
+            use compare::Measure;
+            let nat = natural(ev.model(), opts.to_hz)?;
+            let bands = summary::mode_bands(&nat, opts.from_hz, opts.to_hz);
+            let c = compare::beam(
+                name,
+                &rows,
+                &bands,
+                layout.max_voltages().and_then(|v| v.first().copied()),
+            );
+            let mut figs_out = Vec::new();
+            for (file, fig) in [
+                (
+                    format!("{name}/strategies-kinetic-energy.svg"),
+                    compare::spectrum_figure(&format!("Host kinetic energy per strategy, {label} beam, 1 Pa, no voltage limit"), &rows, Measure::KineticEnergy),
+                ),
+                (
+                    format!("{name}/strategies-sound-power.svg"),
+                    compare::spectrum_figure(&format!("Radiated sound power per strategy, {label} beam, 1 Pa, no voltage limit"), &rows, Measure::SoundPower),
+                ),
+                (
+                    format!("{name}/third-octave-kinetic-energy.svg"),
+                    compare::third_octave_figure(&format!("1/3-octave band kinetic energy per strategy, {label} beam"), &c, Measure::KineticEnergy),
+                ),
+                (
+                    format!("{name}/third-octave-sound-power.svg"),
+                    compare::third_octave_figure(&format!("1/3-octave band sound power per strategy, {label} beam"), &c, Measure::SoundPower),
+                ),
+            ] {
+                out.figure(&file, &fig)?;
+                figs_out.push(file);
+            }
+            comparisons.push((c, figs_out));
+        }
         beam_rows.push((label, rows));
     }
     pb.finish_and_clear();
@@ -322,7 +371,16 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<Reproduced, String> {
     summary.claims = summary::claims(&summary);
     let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
     out.write("summary.json", json.as_bytes())?;
-    out.write("report.md", markdown::report(&summary).as_bytes())?;
+    let mut md = markdown::report(&summary);
+    if opts.strategies {
+        let json =
+            serde_json::to_string_pretty(&comparisons.iter().map(|(c, _)| c).collect::<Vec<_>>())
+                .map_err(|e| e.to_string())?;
+        out.write("strategies.json", json.as_bytes())?;
+        md.push('\n');
+        md.push_str(&compare::markdown(&comparisons));
+    }
+    out.write("report.md", md.as_bytes())?;
     Ok(Reproduced {
         files: out.files,
         summary,

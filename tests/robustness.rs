@@ -1,0 +1,662 @@
+//! Robustness end to end: numerical edge cases reported as typed errors or results
+//! (singular reference form, directions at infinity, Newton without convergence,
+//! conic solvers stalled, a voltage limit of 0), no NaN or infinity in any output,
+//! outputs that never appear half-written, proptest properties on the solvers, and
+//! the fuzz harness's check run over a generated corpus (mutations of the embedded
+//! scenarios).
+
+use acld::core::control::{ControlProblem, SolveError, VoltageSolver};
+use acld::core::{c64, scenarios, Layout, Model, Scenario};
+use acld::direct::EigenMaximizer;
+use acld::evaluate::{Evaluator, EvaluatorOptions, Outcome};
+use proptest::prelude::*;
+use std::f64::consts::PI;
+use std::process::Command;
+
+fn acld(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
+        .args(args)
+        .output()
+        .expect("run acld");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Walks a JSON value: no null anywhere (serde_json writes NaN and infinity as null).
+fn null_path(v: &serde_json::Value, path: &str) -> Option<String> {
+    match v {
+        serde_json::Value::Null => Some(path.to_string()),
+        serde_json::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(i, x)| null_path(x, &format!("{path}[{i}]"))),
+        serde_json::Value::Object(o) => o
+            .iter()
+            .find_map(|(k, x)| null_path(x, &format!("{path}.{k}"))),
+        _ => None,
+    }
+}
+
+/// Parses JSON and asserts that it holds no NaN, infinity or null.
+fn finite_json(text: &str) -> serde_json::Value {
+    let v: serde_json::Value = serde_json::from_str(text).unwrap_or_else(|e| panic!("{e}: {text}"));
+    if let Some(p) = null_path(&v, "") {
+        panic!("null (NaN or infinity) at {p}: {text}");
+    }
+    for bad in ["NaN", "inf"] {
+        assert!(!text.contains(bad), "`{bad}` in {text}");
+    }
+    v
+}
+
+fn temp_dir(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("acld-robust-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write_scenario(dir: &std::path::Path, name: &str, s: &Scenario) -> String {
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, s.to_toml_string().unwrap()).unwrap();
+    p.to_str().unwrap().to_string()
+}
+
+fn model(s: Scenario) -> Model {
+    Model::new(&Layout::new(s).unwrap()).unwrap()
+}
+
+fn problem(name: &str, f: f64) -> ControlProblem {
+    model(scenarios::builtin(name).unwrap())
+        .control_problem(2.0 * PI * f)
+        .unwrap()
+}
+
+/// A one-patch pencil with the given real entries (built on a real problem, so that
+/// this test needs no direct faer dependency).
+fn pencil(a: [[f64; 2]; 2], b: [[f64; 2]; 2]) -> ControlProblem {
+    let mut p = problem("paper-ss", 80.0);
+    for i in 0..2 {
+        for j in 0..2 {
+            p.dissipation[(i, j)] = c64::new(a[i][j], 0.0);
+            p.reference[(i, j)] = c64::new(b[i][j], 0.0);
+        }
+    }
+    p
+}
+
+// ---------------------------------------------------------------------------
+// A voltage limit of exactly 0
+// ---------------------------------------------------------------------------
+
+/// `--max-voltage 0` holds the patch at V = 0: the `max` strategy equals the passive
+/// one (dual by default and clarabel), and the paper's rule says that it breaks the limit.
+#[test]
+fn a_voltage_limit_of_zero_holds_the_patch_passive() {
+    for solver in [None, Some("clarabel")] {
+        let mut args = vec![
+            "eval",
+            "paper-ss",
+            "--freq",
+            "80",
+            "--max-voltage",
+            "0",
+            "--json",
+        ];
+        if let Some(s) = solver {
+            args.extend(["--solver", s]);
+        }
+        let (code, out, err) = acld(&args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        let v = finite_json(&out);
+        let max = &v["strategies"]["max"];
+        let passive = &v["strategies"]["passive"];
+        assert!(max["error"].is_null(), "{args:?}: {max}");
+        assert_eq!(max["voltages"][0]["abs"].as_f64(), Some(0.0), "{max}");
+        let (em, ep) = (
+            max["loss_factor"].as_f64().unwrap(),
+            passive["loss_factor"].as_f64().unwrap(),
+        );
+        assert!((em - ep).abs() <= 1e-12 * ep, "{em} vs {ep}");
+        let note = v["strategies"]["paper"]["note"].as_str().unwrap_or("");
+        assert!(note.contains("exceeds the voltage limit"), "{note}");
+    }
+    // The same through a scenario file.
+    let dir = temp_dir("vmax0");
+    let mut s = scenarios::builtin("paper-ss").unwrap();
+    s.patches[0].max_voltage = Some(0.0);
+    let path = write_scenario(&dir, "vmax0", &s);
+    let (code, out, err) = acld(&["eval", &path, "--freq", "80", "--json", "--no-sound-power"]);
+    assert_eq!(code, 0, "{err}");
+    finite_json(&out);
+}
+
+// ---------------------------------------------------------------------------
+// Degenerate pencils: typed errors, printed plainly
+// ---------------------------------------------------------------------------
+
+/// One flexural mode: B is rank one and the loss factor unbounded. `eval` succeeds,
+/// the passive strategy is a number, and `paper` and `max` carry `{"error": ...}`.
+#[test]
+fn a_rank_one_reference_form_is_reported_unbounded() {
+    let (code, out, err) = acld(&[
+        "eval",
+        "paper-ss",
+        "--freq",
+        "80",
+        "--modes-flexural",
+        "1",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v = finite_json(&out);
+    assert!(v["strategies"]["passive"]["loss_factor"].as_f64().unwrap() > 0.0);
+    for s in ["paper", "max"] {
+        let e = v["strategies"][s]["error"]
+            .as_str()
+            .unwrap_or_else(|| panic!("{s}: {v}"));
+        assert!(
+            e.contains("unbounded") && e.contains("singular"),
+            "{s}: {e}"
+        );
+    }
+    // The table prints the reason too.
+    let (code, out, _) = acld(&["eval", "paper-ss", "--freq", "80", "--modes-flexural", "1"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("max: loss factor unbounded"), "{out}");
+    // Newton and dual say the same in their own words, without NaN.
+    for solver in ["newton", "dual"] {
+        let (code, out, err) = acld(&[
+            "eval",
+            "paper-ss",
+            "--freq",
+            "80",
+            "--modes-flexural",
+            "1",
+            "--solver",
+            solver,
+            "--json",
+            "--no-sound-power",
+        ]);
+        assert_eq!(code, 0, "{solver}: {err}");
+        let v = finite_json(&out);
+        let max = &v["strategies"]["max"];
+        if let Some(e) = max["error"].as_str() {
+            assert!(
+                e.contains("unbounded") || e.contains(solver),
+                "{solver}: {e}"
+            );
+        }
+    }
+}
+
+/// Synthetic pencils: a direction at infinity, a singular B, A proportional to B.
+#[test]
+fn degenerate_pencils_are_typed_errors() {
+    let eigen = EigenMaximizer::new();
+    let general = EigenMaximizer::general();
+    // A = diag(1, 0), B = I: the top eigenvector is [1, 0], z_n = 0.
+    let p = pencil([[1.0, 0.0], [0.0, 0.0]], [[1.0, 0.0], [0.0, 1.0]]);
+    for s in [&eigen, &general] {
+        let e = s.solve(&p).unwrap_err();
+        assert!(matches!(e, SolveError::AtInfinity { .. }), "{e}");
+        let m = e.to_string();
+        assert!(
+            m.contains("at infinity") && m.contains("|V| grows without bound"),
+            "{m}"
+        );
+    }
+    // B rank one.
+    let p = pencil([[1.0, 0.2], [0.2, 1.0]], [[1.0, 1.0], [1.0, 1.0]]);
+    for s in [&eigen, &general] {
+        let e = s.solve(&p).unwrap_err();
+        assert!(matches!(e, SolveError::Unbounded { .. }), "{e}");
+    }
+    // A = 3 B: every voltage is critical.
+    let p = pencil([[3.0, 0.3], [0.3, 3.0]], [[1.0, 0.1], [0.1, 1.0]]);
+    let e = eigen.solve(&p).unwrap_err();
+    assert!(matches!(e, SolveError::NotUnique { .. }), "{e}");
+    assert!(acld::direct::PaperRule.solve(&p).is_err());
+    // Non-finite entries are refused, not propagated.
+    let mut p = pencil([[1.0, 0.2], [0.2, 1.0]], [[1.0, 0.1], [0.1, 1.0]]);
+    p.dissipation[(0, 1)] = c64::new(f64::NAN, 0.0);
+    for s in [&eigen as &dyn VoltageSolver, &acld::direct::PaperRule] {
+        let e = s.solve(&p).unwrap_err();
+        assert!(e.to_string().contains("non-finite"), "{e}");
+    }
+}
+
+/// Newton capped at one iteration: a typed NoConvergence (or a reduced-accuracy
+/// status), never a silent wrong answer; its message says what was tried.
+#[cfg(feature = "iterative")]
+#[test]
+fn newton_without_convergence_is_reported() {
+    use acld::core::SolveStatus;
+    use acld::iterative::{Newton, NewtonSettings};
+    let settings = NewtonSettings::builder()
+        .max_iter(1)
+        .max_restarts(0)
+        .build()
+        .unwrap();
+    let newton = Newton::new(settings);
+    let mut failed = 0;
+    for f in [37.0, 80.0, 410.0, 777.0] {
+        let p = problem("paper-ss", f);
+        let best = EigenMaximizer::new().solve(&p).unwrap();
+        match newton.solve(&p) {
+            Err(SolveError::NoConvergence {
+                solver,
+                iterations,
+                residual,
+                tried,
+            }) => {
+                failed += 1;
+                assert_eq!(solver, "newton");
+                assert!(iterations >= 1 && residual.is_finite() && !tried.is_empty());
+            }
+            Err(e) => panic!("{f} Hz: unexpected {e}"),
+            Ok(sol) => {
+                assert!(sol.loss_factor.is_finite());
+                if sol.status == SolveStatus::Solved {
+                    assert!((sol.loss_factor - best.loss_factor).abs() <= 1e-6 * best.loss_factor);
+                }
+            }
+        }
+    }
+    assert!(failed > 0, "one iteration should not converge from V = 0");
+    assert!(NewtonSettings::builder().max_iter(0).build().is_err());
+}
+
+/// Clarabel stalled (one iteration) and dual capped: typed errors or reduced-accuracy
+/// results that still honour the limit.
+#[cfg(feature = "multi")]
+#[test]
+fn conic_and_dual_solvers_stalled_are_reported() {
+    use acld::multi::{Clarabel, Dual, DualSettings};
+    let mut p = problem("paper-ss", 80.0);
+    let free = EigenMaximizer::new().solve(&p).unwrap();
+    let lim = 0.3 * free.voltages[0].norm();
+    p.max_voltage = Some(vec![lim]);
+    let stalled = Clarabel {
+        max_iterations: 1,
+        ..Clarabel::default()
+    };
+    let dual = Dual::new(DualSettings::builder().max_iterations(1).build().unwrap());
+    for s in [&stalled as &dyn VoltageSolver, &dual] {
+        match s.solve(&p) {
+            Err(e) => {
+                let m = e.to_string();
+                assert!(m.contains(s.name()), "{m}");
+                assert!(!m.contains("NaN"), "{m}");
+            }
+            Ok(sol) => {
+                assert!(sol.loss_factor.is_finite());
+                assert!(sol.voltages[0].norm() <= lim * (1.0 + 1e-6), "{}", s.name());
+            }
+        }
+    }
+    // A negative or NaN limit given directly to a backend is refused.
+    for bad in [-1.0, f64::NAN] {
+        p.max_voltage = Some(vec![bad]);
+        for s in [
+            &Clarabel::default() as &dyn VoltageSolver,
+            &Dual::new(Default::default()),
+        ] {
+            assert!(s.solve(&p).is_err(), "{} accepted {bad}", s.name());
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Singular dynamic stiffness through the CLI
+// ---------------------------------------------------------------------------
+
+/// An undamped treatment (constant modulus with zero loss, eta_b = 0) evaluated
+/// exactly at a natural frequency: a plain error or a finite result, never a panic or NaN.
+#[test]
+fn exactly_at_an_undamped_natural_frequency_through_the_cli() {
+    let dir = temp_dir("undamped");
+    let mut s = scenarios::builtin("paper-ss").unwrap();
+    s.modes.flexural = 6;
+    s.modes.longitudinal = 4;
+    s.patches[0].viscoelastic.modulus = acld::core::viscoelastic::ModulusModel::Constant(
+        acld::core::viscoelastic::ConstantModulus {
+            storage: 1e6,
+            loss_factor: 0.0,
+        },
+    );
+    let path = write_scenario(&dir, "undamped", &s);
+    let (vals, _) = model(s).undamped_eigen(1.0).unwrap();
+    for lambda in vals.iter().take(3) {
+        let f = format!("{}", lambda.sqrt() / (2.0 * PI));
+        let (code, out, err) = acld(&["eval", &path, "--freq", &f, "--json"]);
+        assert!(!err.contains("panicked"), "{err}");
+        if code == 0 {
+            finite_json(&out);
+        } else {
+            assert!(err.contains("singular dynamic stiffness"), "{err}");
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// No NaN or infinity in any output
+// ---------------------------------------------------------------------------
+
+/// Extreme but valid frequencies, every boundary, several backends: finite JSON.
+#[test]
+fn eval_json_is_finite_at_extreme_frequencies() {
+    for name in [
+        "validation",
+        "paper-ss",
+        "paper-clamped",
+        "paper-cantilever",
+    ] {
+        for f in ["1e-6", "0.01", "1", "999.9", "20000", "1e7"] {
+            let (code, out, err) = acld(&[
+                "eval",
+                name,
+                "--freq",
+                f,
+                "--json",
+                "--modes-flexural",
+                "6",
+                "--modes-longitudinal",
+                "4",
+            ]);
+            assert!(!err.contains("panicked"), "{name} {f}: {err}");
+            if code == 0 {
+                finite_json(&out);
+            } else {
+                assert!(err.starts_with("error: "), "{name} {f}: {err}");
+            }
+        }
+    }
+}
+
+/// Frequencies beyond any meaningful range (the fuzz harness found 4e96 Hz) are refused
+/// with a message, not answered with `"loss_factor": null` (the response underflows).
+/// Needs `Model::respond` (or `Evaluator::evaluate_with` and `acld eval`) to refuse
+/// frequencies above `acld::core::layout::FREQUENCY.1` = 1e7 Hz.
+#[test]
+fn absurd_frequencies_are_refused() {
+    for f in ["1e100", "1e300", "1e9"] {
+        let (code, out, err) = acld(&[
+            "eval",
+            "paper-ss",
+            "--freq",
+            f,
+            "--json",
+            "--no-sound-power",
+        ]);
+        assert!(!err.contains("panicked"), "{f}: {err}");
+        if code == 0 {
+            finite_json(&out);
+        } else {
+            assert!(err.contains("--freq") || err.contains("freq"), "{f}: {err}");
+            assert!(err.contains("allowed"), "{f}: {err}");
+        }
+    }
+}
+
+/// A sweep's CSV holds no NaN or infinity, and a failing strategy leaves empty cells.
+#[test]
+fn sweep_csv_is_finite() {
+    let dir = temp_dir("csv");
+    let out = dir.join("s.csv");
+    let (code, _, err) = acld(&[
+        "sweep",
+        "paper-ss",
+        "--from",
+        "1",
+        "--to",
+        "1000",
+        "--points",
+        "25",
+        "--log",
+        "--modes-flexural",
+        "1",
+        "--no-sound-power",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    for bad in ["NaN", "nan", "inf"] {
+        assert!(!text.contains(bad), "`{bad}` in {text}");
+    }
+    assert_eq!(text.lines().count(), 26);
+}
+
+// ---------------------------------------------------------------------------
+// Outputs are never half-written
+// ---------------------------------------------------------------------------
+
+fn leftovers(dir: &std::path::Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("tmp"))
+        .collect()
+}
+
+/// A sweep into a missing directory fails cleanly; a failing sweep leaves an existing
+/// file untouched and no temporary file; an output path that is a directory fails
+/// and leaves no temporary file; a successful one replaces the file whole.
+#[test]
+fn outputs_are_written_whole_or_not_at_all() {
+    let dir = temp_dir("atomic");
+    let sweep = |out: &std::path::Path, extra: &[&str]| {
+        let mut args = vec![
+            "sweep",
+            "paper-ss",
+            "--from",
+            "10",
+            "--to",
+            "30",
+            "--step",
+            "10",
+            "--no-sound-power",
+            "--modes-flexural",
+            "4",
+            "--modes-longitudinal",
+            "4",
+            "--out",
+        ];
+        let o = out.to_str().unwrap().to_string();
+        args.push(&o);
+        args.extend_from_slice(extra);
+        acld(&args)
+    };
+    // Missing directory.
+    let missing = dir.join("no").join("such").join("dir").join("s.csv");
+    let (code, _, err) = sweep(&missing, &[]);
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("cannot write") && !err.contains("panicked"),
+        "{err}"
+    );
+    assert!(!missing.exists() && !dir.join("no").exists());
+    // A failing sweep (bad step) leaves the old file as it was.
+    let out = dir.join("s.csv");
+    std::fs::write(&out, "old contents\n").unwrap();
+    let (code, _, err) = sweep(&out, &["--solver", "magic"]);
+    assert_ne!(code, 0, "{err}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "old contents\n");
+    assert!(leftovers(&dir).is_empty(), "{:?}", leftovers(&dir));
+    // An output path that is a directory.
+    let as_dir = dir.join("a-directory.csv");
+    std::fs::create_dir_all(&as_dir).unwrap();
+    let (code, _, err) = sweep(&as_dir, &[]);
+    assert_ne!(code, 0);
+    assert!(err.contains("cannot write"), "{err}");
+    assert!(
+        as_dir.is_dir() && leftovers(&dir).is_empty(),
+        "{:?}",
+        leftovers(&dir)
+    );
+    // A successful one replaces the file whole.
+    let (code, _, err) = sweep(&out, &[]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        !text.contains("old contents") && text.lines().count() == 4,
+        "{text}"
+    );
+    assert!(leftovers(&dir).is_empty(), "{:?}", leftovers(&dir));
+}
+
+// ---------------------------------------------------------------------------
+// Solver properties
+// ---------------------------------------------------------------------------
+
+fn two_patch_problem(f: f64, boundary: usize) -> ControlProblem {
+    let mut s = scenarios::builtin("paper-ss").unwrap();
+    s.beam.boundary = acld::core::Boundary::ALL[boundary];
+    s.modes.flexural = 6;
+    s.modes.longitudinal = 4;
+    let s = s.with_patch_extents(&[(0.05, 0.3), (0.55, 0.85)]).unwrap();
+    model(s).control_problem(2.0 * PI * f).unwrap()
+}
+
+fn voltage() -> impl Strategy<Value = c64> {
+    (-300.0f64..300.0, -300.0f64..300.0).prop_map(|(re, im)| c64::new(re, im))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 16, ..ProptestConfig::default() })]
+
+    /// No voltage beats the eigen maximum (and the maximum beats passive).
+    #[test]
+    fn no_voltage_beats_the_eigen_maximum(
+        f in 1.0f64..1000.0,
+        boundary in 0usize..3,
+        vs in prop::collection::vec(prop::collection::vec(voltage(), 2), 8),
+    ) {
+        let p = two_patch_problem(f, boundary);
+        let best = EigenMaximizer::new().solve(&p).unwrap();
+        let eta0 = p.loss_factor(&[c64::new(0.0, 0.0); 2]);
+        prop_assert!(best.loss_factor >= eta0 * (1.0 - 1e-12));
+        for v in &vs {
+            prop_assert!(p.loss_factor(v) <= best.loss_factor * (1.0 + 1e-9));
+            let scaled: Vec<c64> = v.iter().map(|x| x * 1e-3).collect();
+            prop_assert!(p.loss_factor(&scaled) <= best.loss_factor * (1.0 + 1e-9));
+        }
+    }
+
+    /// The dual honours its limits, beats every feasible random voltage (to its
+    /// certificate gap) and never beats the unconstrained maximum.
+    #[cfg(feature = "multi")]
+    #[test]
+    fn voltage_limits_hold_with_the_dual(
+        f in 1.0f64..1000.0,
+        boundary in 0usize..3,
+        frac in prop::collection::vec(0.0f64..1.5, 2),
+        vs in prop::collection::vec(prop::collection::vec((0.0f64..1.0, 0.0f64..(2.0 * PI)), 2), 6),
+    ) {
+        let mut p = two_patch_problem(f, boundary);
+        let free = EigenMaximizer::new().solve(&p).unwrap();
+        let lim: Vec<f64> = (0..2).map(|k| frac[k] * free.voltages[k].norm()).collect();
+        p.max_voltage = Some(lim.clone());
+        let dual = acld::multi::Dual::new(Default::default());
+        let sol = dual.solve(&p).unwrap();
+        for (k, (v, l)) in sol.voltages.iter().zip(&lim).enumerate() {
+            prop_assert!(v.norm() <= l * (1.0 + 1e-9) + 1e-300,
+                "patch {}: |V| = {} > {}", k, v.norm(), l);
+        }
+        prop_assert!(sol.loss_factor <= free.loss_factor * (1.0 + 1e-9));
+        let gap = sol.diagnostics.certificate_gap.unwrap_or(0.0).max(0.0);
+        for v in &vs {
+            let v: Vec<c64> = (0..2).map(|k| c64::from_polar(lim[k] * v[k].0, v[k].1)).collect();
+            prop_assert!(p.loss_factor(&v) <= sol.loss_factor + gap + 1e-9 * sol.loss_factor);
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// The fuzz harness's check over a generated corpus
+// ---------------------------------------------------------------------------
+
+/// Values that have broken numerical code before.
+const NASTY: [&str; 14] = [
+    "0.0", "-0.0", "-1.0", "nan", "inf", "-inf", "1e308", "1e-308", "5e-324", "1e-7", "0.5", "1.0",
+    "7", "1e12",
+];
+
+/// Everything the fuzz target does with one input (`fuzz/fuzz_targets/scenario_eval.rs`).
+fn harness(freq: f64, toml: &str) -> Result<(), String> {
+    let Ok(mut s) = Scenario::from_toml_str(toml) else {
+        return Ok(());
+    };
+    s.modes.flexural = s.modes.flexural.min(4);
+    s.modes.longitudinal = s.modes.longitudinal.min(3);
+    let Ok(layout) = Layout::new(s) else {
+        return Ok(());
+    };
+    let opts = EvaluatorOptions {
+        solver: None,
+        sound_power: true,
+    };
+    let Ok(ev) = Evaluator::new(&layout, opts) else {
+        return Ok(());
+    };
+    if let Ok(point) = ev.evaluate(freq) {
+        let v = serde_json::to_value(&point).unwrap();
+        if let Some(p) = null_path(&v, "") {
+            return Err(format!("non-finite at {p}: {v}"));
+        }
+        for o in [&point.strategies.paper, &point.strategies.max] {
+            if let Outcome::Failed { error } = o {
+                if error.is_empty() {
+                    return Err("empty error".into());
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Every number in each embedded scenario replaced, one at a time, by each nasty
+/// value, at a few frequencies: no panic, no NaN in a returned result.
+#[test]
+fn mutated_scenarios_never_panic_nor_give_nan() {
+    let mut failures = Vec::new();
+    let mut runs = 0;
+    for (name, text) in scenarios::EMBEDDED {
+        let lines: Vec<&str> = text.lines().collect();
+        for (i, line) in lines.iter().enumerate() {
+            let Some((key, rest)) = line.split_once('=') else {
+                continue;
+            };
+            let value = rest.split('#').next().unwrap().trim();
+            if value.parse::<f64>().is_err() {
+                continue;
+            }
+            for nasty in NASTY {
+                let mut m = lines.clone();
+                let new = format!("{key}= {nasty}");
+                m[i] = &new;
+                let toml = m.join("\n");
+                for freq in [80.0, 1e-3, 5e6] {
+                    runs += 1;
+                    let r = std::panic::catch_unwind(|| harness(freq, &toml));
+                    match r {
+                        Ok(Ok(())) => {}
+                        Ok(Err(e)) => failures.push(format!("{name}: `{new}` at {freq} Hz: {e}")),
+                        Err(_) => failures.push(format!("{name}: `{new}` at {freq} Hz: panicked")),
+                    }
+                }
+            }
+        }
+    }
+    assert!(runs > 1000, "{runs}");
+    assert!(
+        failures.is_empty(),
+        "{} of {runs} failed:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+}
