@@ -36,7 +36,7 @@
 
 use crate::assembly::Model;
 use crate::error::{AcldError, Result};
-use crate::natural::FIXED_POINT_TOL;
+use crate::natural::{quad, FIXED_POINT_TOL};
 use faer::linalg::solvers::Solve;
 use faer::linalg::triangular_solve::{
     solve_lower_triangular_in_place, solve_upper_triangular_in_place,
@@ -125,24 +125,6 @@ impl<'a> Pencil<'a> {
         c
     }
 
-    /// Undamped eigenpairs at `omega`: ascending eigenvalues and M-normalized modes.
-    fn undamped(&self, omega: f64) -> Result<(Vec<f64>, Mat<f64>)> {
-        let (kr, _) = self.stiffness(omega);
-        let c = self.congruence(kr);
-        let evd = c
-            .self_adjoint_eigen(Side::Lower)
-            .map_err(|_| AcldError::NoConvergence {
-                what: "damped modes: symmetric eigen-decomposition of L^-1 K L^-T".into(),
-                iterations: 0,
-                residual: f64::NAN,
-            })?;
-        let n = c.nrows();
-        let vals = (0..n).map(|i| evd.S()[i]).collect();
-        let mut phi = evd.U().to_owned();
-        solve_upper_triangular_in_place(self.l.transpose(), phi.as_mut(), Par::Seq);
-        Ok((vals, phi))
-    }
-
     /// Complex eigenpairs of `L^-1 K(omega) L^-T` (eigenvectors in the `y = L^T phi` coordinates).
     fn damped(&self, omega: f64, kr: Mat<f64>, ki: Mat<f64>) -> Result<(Vec<c64>, Mat<c64>)> {
         let (cr, ci) = (self.congruence(kr), self.congruence(ki));
@@ -227,19 +209,6 @@ fn bilinear_r(m: &Mat<f64>, x: &[c64]) -> c64 {
     s
 }
 
-/// `x[..n]^T A[..n, ..n] x[..n]` for real `x`.
-fn quad(a: &Mat<f64>, x: &[f64], n: usize) -> f64 {
-    let mut s = 0.0;
-    for j in 0..n {
-        let mut acc = 0.0;
-        for i in 0..n {
-            acc += x[i] * a[(i, j)];
-        }
-        s += acc * x[j];
-    }
-    s
-}
-
 impl Model {
     /// The first `count` damped flexural modes of the passive system, sorted by
     /// damped frequency: each the fixed point `omega_r = sqrt(Re lambda(omega_r))`
@@ -253,44 +222,12 @@ impl Model {
     /// reached in 200 iterations.
     pub fn damped_modes(&self, count: usize) -> Result<Vec<DampedMode>> {
         let n = self.n_dof();
-        let n5 = self.n_flexural();
         let pencil = Pencil::new(self)?;
         let mut out = Vec::with_capacity(count);
-        let mut omega = 2.0 * PI * 10.0;
-        for i in 0..n {
-            if out.len() == count {
-                break;
-            }
-            // 1. The undamped fixed point of eigenvalue i (as natural.rs).
-            let mut iterations = 0;
-            let mut change = f64::INFINITY;
-            let mut phi = Vec::new();
-            while iterations < MAX_ITER {
-                let (vals, vecs) = pencil.undamped(omega)?;
-                let next = vals[i].max(0.0).sqrt();
-                change = (next - omega).abs() / next.max(f64::MIN_POSITIVE);
-                omega = next;
-                iterations += 1;
-                if change < FIXED_POINT_TOL {
-                    phi = (0..n).map(|r| vecs[(r, i)]).collect();
-                    break;
-                }
-            }
-            if change >= FIXED_POINT_TOL || !omega.is_finite() {
-                return Err(AcldError::NoConvergence {
-                    what: format!(
-                        "damped modes: undamped natural-frequency fixed point of eigenvalue {}",
-                        i + 1
-                    ),
-                    iterations,
-                    residual: change,
-                });
-            }
-            let share = quad(self.mass(), &phi, n5) / quad(self.mass(), &phi, n);
-            if share < 0.5 {
-                continue;
-            }
-            let omega_n = omega;
+        // 1. The undamped fixed points and shapes, as for the natural frequencies.
+        for undamped in self.flexural_modes(count)? {
+            let (i, phi) = (undamped.index, undamped.shape);
+            let omega_n = 2.0 * PI * undamped.mode.freq_hz;
             let mse = self.mse_loss_factor(omega_n, &phi);
             // 2-4. The complex fixed point, tracked by shape from the undamped mode.
             let y0: Vec<c64> = (0..n)

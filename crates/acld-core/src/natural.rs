@@ -79,6 +79,16 @@ impl Model {
     /// axial (flexural share below 1/2) are skipped: they are the constraining
     /// layer's own modes, kHz and above for the paper's patches.
     pub fn natural_frequencies(&self, count: usize) -> Result<Vec<NaturalMode>> {
+        Ok(self
+            .flexural_modes(count)?
+            .into_iter()
+            .map(|m| m.mode)
+            .collect())
+    }
+
+    /// [`Model::natural_frequencies`] with each mode's eigenvalue index and its
+    /// M-normalized shape at its own frequency (the damped modes start from them).
+    pub(crate) fn flexural_modes(&self, count: usize) -> Result<Vec<UndampedMode>> {
         let n = self.n_dof();
         let mut out = Vec::with_capacity(count);
         let mut omega = 2.0 * PI * 10.0;
@@ -100,7 +110,7 @@ impl Model {
                     break;
                 }
             }
-            if change >= FIXED_POINT_TOL {
+            if change >= FIXED_POINT_TOL || !omega.is_finite() {
                 return Err(AcldError::NoConvergence {
                     what: format!("natural-frequency fixed point of mode {}", i + 1),
                     iterations,
@@ -111,10 +121,14 @@ impl Model {
             let flex = quad(&self.mass, &phi_i, self.n_flexural());
             let share = flex / total;
             if share >= 0.5 {
-                out.push(NaturalMode {
-                    freq_hz: omega / (2.0 * PI),
-                    flexural_share: share,
-                    iterations,
+                out.push(UndampedMode {
+                    mode: NaturalMode {
+                        freq_hz: omega / (2.0 * PI),
+                        flexural_share: share,
+                        iterations,
+                    },
+                    index: i,
+                    shape: phi_i,
                 });
             }
         }
@@ -122,8 +136,17 @@ impl Model {
     }
 }
 
+/// A flexural mode with its place in the spectrum and its shape.
+pub(crate) struct UndampedMode {
+    pub(crate) mode: NaturalMode,
+    /// Index of its eigenvalue in the ascending spectrum of the real pencil.
+    pub(crate) index: usize,
+    /// M-normalized shape `phi` at the mode's own frequency.
+    pub(crate) shape: Vec<f64>,
+}
+
 /// `x[..n]^T M[..n, ..n] x[..n]`.
-fn quad(m: &Mat<f64>, x: &[f64], n: usize) -> f64 {
+pub(crate) fn quad(m: &Mat<f64>, x: &[f64], n: usize) -> f64 {
     let mut s = 0.0;
     for i in 0..n {
         for j in 0..n {
