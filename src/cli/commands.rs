@@ -154,15 +154,7 @@ pub fn eval(
 ) -> Result<(), String> {
     acld::core::layout::check_frequency("--freq", freq_hz).map_err(|e| e.to_string())?;
     let layout = layout(args)?;
-    let extras = acld::strategies::parse_list(&strategies.strategies, strategies.at)?;
-    let ev = Evaluator::new(
-        &layout,
-        EvaluatorOptions {
-            solver,
-            sound_power,
-        },
-    )?
-    .with_strategies(&extras)?;
+    let ev = evaluator(&layout, solver, sound_power, strategies)?;
     let point = ev.evaluate(freq_hz).map_err(|e| e.to_string())?;
     if json {
         println!(
@@ -279,15 +271,7 @@ pub fn sweep(
 ) -> Result<(), String> {
     let layout = layout(args)?;
     let freqs = grid(&layout, range, points, log).frequencies()?;
-    let extras = acld::strategies::parse_list(&strategies.strategies, strategies.at)?;
-    let ev = Evaluator::new(
-        &layout,
-        EvaluatorOptions {
-            solver,
-            sound_power,
-        },
-    )?
-    .with_strategies(&extras)?;
+    let ev = evaluator(&layout, solver, sound_power, strategies)?;
     let start = std::time::Instant::now();
     let pb = acld::report::progress_bar(freqs.len() as u64, true);
     let rows = sweep::run_observed(&ev, &freqs, &|| pb.inc(1));
@@ -448,4 +432,22 @@ pub fn optimize(
         res.best.1
     );
     Ok(())
+}
+
+/// The evaluator of `eval` and `sweep`: the backend and the extra strategies asked for.
+fn evaluator(
+    layout: &Layout,
+    solver: Option<String>,
+    sound_power: bool,
+    strategies: &StrategyArgs,
+) -> Result<Evaluator, String> {
+    let extras = acld::strategies::parse_list(&strategies.strategies, strategies.at)?;
+    Evaluator::new(
+        layout,
+        EvaluatorOptions {
+            solver,
+            sound_power,
+        },
+    )?
+    .with_strategies(&extras)
 }
