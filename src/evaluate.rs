@@ -182,6 +182,10 @@ pub struct PointWorkspace {
     bare: Workspace,
     radiation: RadiationWorkspace,
     q: Vec<c64>,
+    /// `V = 0` for the passive strategy.
+    zero: Vec<c64>,
+    /// The bare beam's amplitudes.
+    bare_q: Vec<c64>,
 }
 
 /// The treated model, the bare baseline and the backends, built once.
@@ -343,6 +347,8 @@ impl Evaluator {
             bare: self.bare.workspace(),
             radiation: self.model.radiator().workspace(),
             q: vec![c64::new(0.0, 0.0); self.model.n_dof()],
+            zero: vec![c64::new(0.0, 0.0); self.model.n_patches()],
+            bare_q: vec![c64::new(0.0, 0.0); self.bare.n_dof()],
         }
     }
 
@@ -363,9 +369,9 @@ impl Evaluator {
         if self.sound_power {
             self.model.radiator().prepare(omega, &mut ws.radiation);
         }
-        let n = self.model.n_patches();
-        let zero = vec![c64::new(0.0, 0.0); n];
+        let zero = std::mem::take(&mut ws.zero);
         let passive = self.measure(ws, &zero, None);
+        ws.zero = zero;
         if let Some(what) = non_finite(&passive) {
             return Err(AcldError::NonFinite {
                 what: format!("passive {what}"),
@@ -397,9 +403,10 @@ impl Evaluator {
         }
 
         self.bare.respond(omega, &mut ws.bare)?;
-        let qb = ws.bare.response().amplitudes(&[]);
+        ws.bare.response().amplitudes_into(&[], &mut ws.bare_q);
+        let qb = &ws.bare_q;
         let bare = BareResult {
-            kinetic_energy_db: energy_db(self.bare.kinetic_energy(omega, &qb)),
+            kinetic_energy_db: energy_db(self.bare.kinetic_energy(omega, qb)),
             sound_power_db: self.sound_power.then(|| {
                 power_db(
                     self.model

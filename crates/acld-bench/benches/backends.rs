@@ -62,16 +62,7 @@ fn backends(c: &mut Criterion) {
 
 /// `(lambda_max / (2 pi), V)` of a one-patch pencil, the textbook way.
 fn eigen2x2(p: &ControlProblem) -> (f64, num_complex::Complex64) {
-    let (a, b) = (&p.dissipation, &p.reference);
-    let c2 = (b[(0, 0)] * b[(1, 1)] - b[(0, 1)] * b[(1, 0)]).re;
-    let c1 = -(a[(0, 0)] * b[(1, 1)] + a[(1, 1)] * b[(0, 0)]
-        - a[(0, 1)] * b[(1, 0)]
-        - a[(1, 0)] * b[(0, 1)])
-        .re;
-    let c0 = (a[(0, 0)] * a[(1, 1)] - a[(0, 1)] * a[(1, 0)]).re;
-    let disc = (c1 * c1 - 4.0 * c2 * c0).max(0.0).sqrt();
-    let lam = (-c1 + disc.copysign(c2)) / (2.0 * c2);
-    let v = -(a[(0, 1)] - b[(0, 1)] * lam) / (a[(0, 0)] - b[(0, 0)] * lam);
+    let (lam, v) = common::eigen2x2(&p.dissipation, &p.reference);
     (lam / (2.0 * std::f64::consts::PI), v)
 }
 

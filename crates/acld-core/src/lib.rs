@@ -5,8 +5,8 @@
 //! frequency-independent matrices ([`assembly`]), viscoelastic moduli
 //! ([`viscoelastic`]), the response at one frequency ([`response`]), energies and
 //! loss factors ([`energy`]), radiated sound power ([`acoustics`]), natural
-//! frequencies ([`natural`]), and the control problem with the solver trait
-//! ([`control`]). Equation numbers are the paper's.
+//! frequencies ([`natural`]), damped modes ([`damped`]), and the control problem
+//! with the solver trait ([`control`]). Equation numbers are the paper's.
 #![warn(missing_docs)]
 
 pub mod acoustics;

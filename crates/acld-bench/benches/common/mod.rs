@@ -167,16 +167,7 @@ impl Baseline {
             "the baseline eigen is the 2x2 pencil of one patch"
         );
         let (t, a, b) = self.respond(omega);
-        // Largest root of det(A - lambda B) = 0 (real coefficients: A, B Hermitian).
-        let c2 = (b[(0, 0)] * b[(1, 1)] - b[(0, 1)] * b[(1, 0)]).re;
-        let c1 = -(a[(0, 0)] * b[(1, 1)] + a[(1, 1)] * b[(0, 0)]
-            - a[(0, 1)] * b[(1, 0)]
-            - a[(1, 0)] * b[(0, 1)])
-            .re;
-        let c0 = (a[(0, 0)] * a[(1, 1)] - a[(0, 1)] * a[(1, 0)]).re;
-        let disc = (c1 * c1 - 4.0 * c2 * c0).max(0.0).sqrt();
-        let lam = (-c1 + disc.copysign(c2)) / (2.0 * c2);
-        let voltage = -(a[(0, 1)] - b[(0, 1)] * lam) / (a[(0, 0)] - b[(0, 0)] * lam);
+        let (_, voltage) = eigen2x2(&a, &b);
         let zp = DMatrix::from_column_slice(2, 1, &[c64::new(0.0, 0.0), c64::new(1.0, 0.0)]);
         let zm = DMatrix::from_column_slice(2, 1, &[voltage, c64::new(1.0, 0.0)]);
         let eta = |z: &DMatrix<c64>| {
@@ -206,4 +197,19 @@ impl Baseline {
             power_max,
         }
     }
+}
+
+/// The largest root `lambda` of `det(A - lambda B) = 0` of a one-patch (2x2 Hermitian)
+/// pencil and its voltage, the textbook way (real coefficients).
+pub fn eigen2x2<M: std::ops::Index<(usize, usize), Output = c64>>(a: &M, b: &M) -> (f64, c64) {
+    let c2 = (b[(0, 0)] * b[(1, 1)] - b[(0, 1)] * b[(1, 0)]).re;
+    let c1 = -(a[(0, 0)] * b[(1, 1)] + a[(1, 1)] * b[(0, 0)]
+        - a[(0, 1)] * b[(1, 0)]
+        - a[(1, 0)] * b[(0, 1)])
+        .re;
+    let c0 = (a[(0, 0)] * a[(1, 1)] - a[(0, 1)] * a[(1, 0)]).re;
+    let disc = (c1 * c1 - 4.0 * c2 * c0).max(0.0).sqrt();
+    let lam = (-c1 + disc.copysign(c2)) / (2.0 * c2);
+    let voltage = -(a[(0, 1)] - b[(0, 1)] * lam) / (a[(0, 0)] - b[(0, 0)] * lam);
+    (lam, voltage)
 }
