@@ -60,7 +60,7 @@ pub struct StrategyResult {
     pub second_variation_re: Option<f64>,
     /// Backend that produced the voltages.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub solver: Option<String>,
+    pub solver: Option<&'static str>,
     /// The backend's status.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub status: Option<acld_core::SolveStatus>,
@@ -320,7 +320,7 @@ impl Evaluator {
                         error: format!("`{}` gave a non-finite {what}", method.name()),
                     };
                 }
-                r.solver = Some(method.name().to_string());
+                r.solver = Some(method.name());
                 r.status = Some(acld_core::SolveStatus::Solved);
                 Outcome::Ok(r)
             }
@@ -446,7 +446,7 @@ impl Evaluator {
                         error: format!("`{}` gave a non-finite {what}", solver.name()),
                     };
                 }
-                r.solver = Some(solver.name().to_string());
+                r.solver = Some(solver.name());
                 r.status = Some(sol.status);
                 r.iterations = Some(sol.diagnostics.iterations);
                 r.certificate_gap = sol.diagnostics.certificate_gap;

@@ -219,7 +219,7 @@ fn table(p: &PointResult) -> String {
         let _ = writeln!(
             s,
             "max by `{}`: {:?}, {} iterations{}",
-            r.solver.as_deref().unwrap_or("?"),
+            r.solver.unwrap_or("?"),
             r.status.unwrap(),
             r.iterations.unwrap_or(0),
             r.certificate_gap

@@ -78,6 +78,20 @@ pub(crate) struct HotPath {
     pub(crate) shear: Vec<Vec<f64>>,
     /// Row of `q` for each compact index, per patch.
     pub(crate) shear_rows: Vec<Vec<usize>>,
+    /// For a beam without patches whose stiffness is its bending stiffness, the
+    /// modal basis that diagonalizes `Z = (1 + j eta_b) K_b - omega^2 M`.
+    pub(crate) modal: Option<ModalBasis>,
+}
+
+/// `K Phi = M Phi Lambda`, `Phi^T M Phi = I`, and the load in modal coordinates.
+#[derive(Debug, Clone)]
+pub(crate) struct ModalBasis {
+    /// `lambda_i` (rad^2/s^2).
+    pub(crate) eigenvalues: Vec<f64>,
+    /// `Phi`, row-major.
+    pub(crate) shapes: Vec<f64>,
+    /// `Phi^T f_ext`.
+    pub(crate) load: Vec<c64>,
 }
 
 impl HotPath {
@@ -117,6 +131,7 @@ impl HotPath {
                 .map(|(kg, rows)| row_major(kg, rows))
                 .collect(),
             shear_rows,
+            modal: None,
         }
     }
 }
@@ -268,7 +283,34 @@ impl Model {
             load,
             control,
             radiator,
-        })
+        }
+        .with_modal_basis())
+    }
+
+    /// Sets the modal basis of a bare beam (no patch, `K_e = K_b`), for which the
+    /// dynamic stiffness is diagonal in the undamped modes: then [`Model::respond`]
+    /// costs `O(n^2)` instead of an LU.
+    fn with_modal_basis(mut self) -> Model {
+        if self.n_patches() > 0 || self.stiffness != self.bending {
+            return self;
+        }
+        // Without patches K does not depend on omega; an eigen failure keeps the LU path.
+        if let Ok((eigenvalues, phi)) = self.undamped_eigen(0.0) {
+            let n = self.n_dof;
+            let shapes = (0..n)
+                .flat_map(|i| (0..n).map(move |j| (i, j)))
+                .map(|(i, j)| phi[(i, j)])
+                .collect();
+            let load = (0..n)
+                .map(|j| (0..n).map(|i| self.load[i] * phi[(i, j)]).sum())
+                .collect();
+            self.hot.modal = Some(ModalBasis {
+                eigenvalues,
+                shapes,
+                load,
+            });
+        }
+        self
     }
 
     /// The validated layout this model was built from.

@@ -10,19 +10,17 @@ use std::f64::consts::PI;
 pub fn real_form(k: &Mat<f64>, q: &[c64]) -> f64 {
     let n = q.len();
     let mut s = 0.0;
-    for j in 0..n {
-        let (xj, yj) = (q[j].re, q[j].im);
-        if xj == 0.0 && yj == 0.0 {
+    for (j, qj) in q.iter().enumerate() {
+        if qj.re == 0.0 && qj.im == 0.0 {
             continue;
         }
-        let mut acc = c64::new(0.0, 0.0);
-        for i in 0..n {
-            let v = k[(i, j)];
-            if v != 0.0 {
-                acc += q[i].conj() * v;
-            }
+        // Re(conj(q)^T k_j q_j) with k_j the contiguous column j (k symmetric or not).
+        let (mut xr, mut xi) = (0.0, 0.0);
+        for (v, qi) in k.col_as_slice(j)[..n].iter().zip(q) {
+            xr += v * qi.re;
+            xi += v * qi.im;
         }
-        s += (acc * q[j]).re;
+        s += xr * qj.re + xi * qj.im;
     }
     s
 }

@@ -4,7 +4,7 @@
 //! The caller owns a [`Workspace`] (after faer): [`Model::respond`] writes into it
 //! and allocates nothing.
 
-use crate::assembly::Model;
+use crate::assembly::{ModalBasis, Model};
 use crate::control::ControlProblem;
 use crate::error::{AcldError, Result};
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -38,6 +38,8 @@ pub struct Workspace {
     perm: Vec<usize>,
     perm_inv: Vec<usize>,
     buf: MemBuffer,
+    /// One solution column, real parts then imaginary parts (`2 n`).
+    column: Vec<f64>,
     /// The rows of `T` for one patch's `K_G^k` block, then `K^k T` (compact, `s x cols` each).
     gather: Vec<c64>,
     product: Vec<c64>,
@@ -95,6 +97,12 @@ impl Workspace {
     }
 }
 
+/// Row stride of `[Z | rhs]`: `n + cols` rounded up to a multiple of 4, so that
+/// [`eliminate`]'s row updates run in whole SIMD lanes (the padding stays zero).
+fn row_stride(n: usize, cols: usize) -> usize {
+    (n + cols).div_ceil(4) * 4
+}
+
 impl Model {
     /// A workspace sized for this model.
     pub fn workspace(&self) -> Workspace {
@@ -106,12 +114,14 @@ impl Model {
             .first()
             .map_or(self.n_flexural(), |r| r.len())
             .max(self.n_flexural());
+        let stride = row_stride(n, cols);
         Workspace {
-            re: vec![0.0; n * (n + cols)],
-            im: vec![0.0; n * (n + cols)],
+            re: vec![0.0; n * stride],
+            im: vec![0.0; n * stride],
             lu: Mat::zeros(n, n),
             perm: vec![0; n],
             perm_inv: vec![0; n],
+            column: vec![0.0; 2 * n],
             buf: MemBuffer::new(
                 factor::lu_in_place_scratch::<usize, c64>(n, n, Par::Seq, Default::default()).or(
                     solve::solve_in_place_scratch::<usize, c64>(n, cols, Par::Seq),
@@ -139,135 +149,21 @@ impl Model {
     /// `B = T^H (K_b / 2) T` (Eqs. 19, 21). Writes into `ws`; allocates nothing.
     pub fn respond(&self, omega: f64, ws: &mut Workspace) -> Result<()> {
         crate::layout::check_frequency("frequency", omega / (2.0 * PI))?;
-        let n = self.n_dof();
         let n5 = self.n_flexural();
         let np = self.n_patches();
         let cols = np + 1;
-        let width = n + cols;
-        let eta_b = self.host_loss_factor();
-        let w2 = omega * omega;
         for (g, m) in ws.response.moduli.iter_mut().zip(self.moduli_at(omega)) {
             *g = m;
         }
         let hot = &self.hot;
-        // [Z | rhs] with Z = K_e - w^2 M + j eta_b K_b + sum_k G_k K_G^k, block by block.
-        for i in 0..n {
-            let (zr, zi) = (
-                &mut ws.re[i * width..(i + 1) * width],
-                &mut ws.im[i * width..(i + 1) * width],
-            );
-            let (ke, m) = (
-                &hot.stiffness[i * n..(i + 1) * n],
-                &hot.mass[i * n..(i + 1) * n],
-            );
-            for j in 0..n {
-                zr[j] = ke[j] - w2 * m[j];
-            }
-            zi[..n].fill(0.0);
-            for k in 0..np {
-                zr[n + k] = self.control[k][i];
-                zi[n + k] = 0.0;
-            }
-            zr[n + np] = self.load[i].re;
-            zi[n + np] = self.load[i].im;
+        if let Some(modal) = &hot.modal {
+            self.solve_modal(modal, omega, ws)?;
+        } else {
+            self.assemble(omega, ws);
+            self.solve_lu(omega, ws)?;
         }
-        if eta_b != 0.0 {
-            for i in 0..n5 {
-                let zi = &mut ws.im[i * width..i * width + n5];
-                for (z, kb) in zi.iter_mut().zip(&hot.bending[i * n5..(i + 1) * n5]) {
-                    *z += eta_b * kb;
-                }
-            }
-        }
-        for ((kg, rows), g) in hot
-            .shear
-            .iter()
-            .zip(&hot.shear_rows)
-            .zip(&ws.response.moduli)
-        {
-            // The block's rows: the flexural ones, then patch k's contiguous ones.
-            let s = rows.len();
-            let off = rows.get(n5).copied().unwrap_or(n);
-            for (a, &i) in rows.iter().enumerate() {
-                let krow = &kg[a * s..(a + 1) * s];
-                let (zr, zi) = (
-                    &mut ws.re[i * width..i * width + n],
-                    &mut ws.im[i * width..i * width + n],
-                );
-                let (kw, kp) = krow.split_at(n5);
-                add_scaled(&mut zr[..n5], &mut zi[..n5], kw, *g);
-                add_scaled(
-                    &mut zr[off..off + kp.len()],
-                    &mut zi[off..off + kp.len()],
-                    kp,
-                    *g,
-                );
-            }
-        }
-
-        let t = &mut ws.response.transfer;
-        for i in 0..n {
-            let (zr, zi) = (
-                &ws.re[i * width..(i + 1) * width],
-                &ws.im[i * width..(i + 1) * width],
-            );
-            for j in 0..n {
-                ws.lu[(i, j)] = c64::new(zr[j], zi[j]);
-            }
-            for c in 0..cols {
-                t[(i, c)] = c64::new(zr[n + c], zi[n + c]);
-            }
-        }
-        let stack = MemStack::new(&mut ws.buf);
-        let (_, perm) = factor::lu_in_place(
-            ws.lu.as_mut(),
-            &mut ws.perm,
-            &mut ws.perm_inv,
-            Par::Seq,
-            stack,
-            Default::default(),
-        );
-        // Smallest pivot relative to the largest; a NaN pivot counts as singular.
-        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
-        for i in 0..n {
-            let p = ws.lu[(i, i)].norm();
-            if !p.is_finite() {
-                lo = f64::NAN;
-                break;
-            }
-            lo = lo.min(p);
-            hi = hi.max(p);
-        }
-        if lo.is_nan() || lo <= SINGULAR_PIVOT * hi {
-            return Err(AcldError::SingularDynamicStiffness {
-                freq_hz: omega / (2.0 * PI),
-                pivot: lo / hi,
-            });
-        }
-        if eta_b == 0.0 && ws.response.moduli.iter().all(|g| g.im == 0.0) {
-            // Undamped: Z = K(omega) - omega^2 M is real symmetric and singular exactly on
-            // its eigenvalues (rare input; the eigen-decomposition allocates).
-            let (vals, _) = self.undamped_eigen(omega)?;
-            let gap = vals
-                .iter()
-                .map(|l| (w2 / l - 1.0).abs())
-                .fold(f64::INFINITY, f64::min);
-            if gap < UNDAMPED_RESONANCE_GAP {
-                return Err(AcldError::SingularDynamicStiffness {
-                    freq_hz: omega / (2.0 * PI),
-                    pivot: gap,
-                });
-            }
-        }
-        solve::solve_in_place(
-            ws.lu.as_ref(),
-            ws.lu.as_ref(),
-            perm,
-            t.as_mut(),
-            Par::Seq,
-            stack,
-        );
         ws.response.omega = omega;
+        let t = &ws.response.transfer;
 
         // A = sum_k pi G_k'' T_k^H K^k T_k and B = T_W^H (K_b / 2) T_W on the compact blocks.
         ws.problem.dissipation.fill(c64::new(0.0, 0.0));
@@ -306,6 +202,187 @@ impl Model {
         Ok(())
     }
 
+    /// `[Z | rhs]` into `ws`'s split rows, with
+    /// `Z = K_e - w^2 M + j eta_b K_b + sum_k G_k K_G^k` added block by block.
+    fn assemble(&self, omega: f64, ws: &mut Workspace) {
+        let n = self.n_dof();
+        let n5 = self.n_flexural();
+        let np = self.n_patches();
+        let cols = np + 1;
+        let width = row_stride(n, cols);
+        let eta_b = self.host_loss_factor();
+        let w2 = omega * omega;
+        let hot = &self.hot;
+        for i in 0..n {
+            let (zr, zi) = (
+                &mut ws.re[i * width..(i + 1) * width],
+                &mut ws.im[i * width..(i + 1) * width],
+            );
+            let (ke, m) = (
+                &hot.stiffness[i * n..(i + 1) * n],
+                &hot.mass[i * n..(i + 1) * n],
+            );
+            for j in 0..n {
+                zr[j] = ke[j] - w2 * m[j];
+            }
+            zi[..n].fill(0.0);
+            for k in 0..np {
+                zr[n + k] = self.control[k][i];
+                zi[n + k] = 0.0;
+            }
+            zr[n + np] = self.load[i].re;
+            zi[n + np] = self.load[i].im;
+            zr[n + cols..].fill(0.0);
+            zi[n + cols..].fill(0.0);
+        }
+        if eta_b != 0.0 {
+            for i in 0..n5 {
+                let zi = &mut ws.im[i * width..i * width + n5];
+                for (z, kb) in zi.iter_mut().zip(&hot.bending[i * n5..(i + 1) * n5]) {
+                    *z += eta_b * kb;
+                }
+            }
+        }
+        for ((kg, rows), g) in hot
+            .shear
+            .iter()
+            .zip(&hot.shear_rows)
+            .zip(&ws.response.moduli)
+        {
+            // The block's rows: the flexural ones, then patch k's contiguous ones.
+            let s = rows.len();
+            let off = rows.get(n5).copied().unwrap_or(n);
+            for (a, &i) in rows.iter().enumerate() {
+                let krow = &kg[a * s..(a + 1) * s];
+                let (zr, zi) = (
+                    &mut ws.re[i * width..i * width + n],
+                    &mut ws.im[i * width..i * width + n],
+                );
+                let (kw, kp) = krow.split_at(n5);
+                add_scaled(&mut zr[..n5], &mut zi[..n5], kw, *g);
+                add_scaled(
+                    &mut zr[off..off + kp.len()],
+                    &mut zi[off..off + kp.len()],
+                    kp,
+                    *g,
+                );
+            }
+        }
+    }
+
+    /// `T = Z^-1 [g | f]` by one LU with partial pivoting of the rows assembled in `ws`.
+    fn solve_lu(&self, omega: f64, ws: &mut Workspace) -> Result<()> {
+        self.solve_lu_with(omega, ws, self.n_dof() <= UNBLOCKED_MAX_DOF)
+    }
+
+    /// [`Model::solve_lu`] by [`eliminate`] (`small`) or by faer's blocked LU.
+    fn solve_lu_with(&self, omega: f64, ws: &mut Workspace, small: bool) -> Result<()> {
+        let n = self.n_dof();
+        let cols = self.n_patches() + 1;
+        let width = row_stride(n, cols);
+        let w2 = omega * omega;
+        // One LU with partial pivoting; `(smallest, largest)` pivot magnitude.
+        let (lo, hi) = if small {
+            pulp::Arch::new().dispatch(Eliminate {
+                re: &mut ws.re,
+                im: &mut ws.im,
+                n,
+                w: width,
+            })
+        } else {
+            factor_blocked(ws, n, cols)
+        };
+        if lo.is_nan() || lo <= SINGULAR_PIVOT * hi {
+            return Err(AcldError::SingularDynamicStiffness {
+                freq_hz: omega / (2.0 * PI),
+                pivot: lo / hi,
+            });
+        }
+        if self.host_loss_factor() == 0.0 && ws.response.moduli.iter().all(|g| g.im == 0.0) {
+            // Undamped: Z = K(omega) - omega^2 M is real symmetric and singular exactly on
+            // its eigenvalues (rare input; the eigen-decomposition allocates).
+            let (vals, _) = self.undamped_eigen(omega)?;
+            let gap = vals
+                .iter()
+                .map(|l| (w2 / l - 1.0).abs())
+                .fold(f64::INFINITY, f64::min);
+            if gap < UNDAMPED_RESONANCE_GAP {
+                return Err(AcldError::SingularDynamicStiffness {
+                    freq_hz: omega / (2.0 * PI),
+                    pivot: gap,
+                });
+            }
+        }
+        let t = &mut ws.response.transfer;
+        if small {
+            let (xr, xi) = ws.column.split_at_mut(n);
+            back_substitute(&ws.re, &ws.im, n, width, cols, xr, xi, t);
+        } else {
+            let stack = MemStack::new(&mut ws.buf);
+            let perm = faer::perm::PermRef::new_checked(&ws.perm, &ws.perm_inv, n);
+            solve::solve_in_place(
+                ws.lu.as_ref(),
+                ws.lu.as_ref(),
+                perm,
+                t.as_mut(),
+                Par::Seq,
+                stack,
+            );
+        }
+        Ok(())
+    }
+
+    /// `T = Phi D^-1 Phi^T f` with `D = (1 + j eta_b) Lambda - omega^2` (bare beam).
+    fn solve_modal(&self, modal: &ModalBasis, omega: f64, ws: &mut Workspace) -> Result<()> {
+        let n = self.n_dof();
+        let w2 = omega * omega;
+        let eta_b = self.host_loss_factor();
+        let d = |l: f64| c64::new(l - w2, eta_b * l);
+        // The modal stiffnesses are the eigenvalues of Z in the M-metric: the same
+        // relative singularity test as the LU pivots, and the undamped gap.
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        for &l in &modal.eigenvalues {
+            let m = d(l).norm();
+            lo = lo.min(m);
+            hi = hi.max(m);
+        }
+        if lo.is_nan() || lo <= SINGULAR_PIVOT * hi {
+            return Err(AcldError::SingularDynamicStiffness {
+                freq_hz: omega / (2.0 * PI),
+                pivot: lo / hi,
+            });
+        }
+        if eta_b == 0.0 {
+            let gap = modal
+                .eigenvalues
+                .iter()
+                .map(|l| (w2 / l - 1.0).abs())
+                .fold(f64::INFINITY, f64::min);
+            if gap < UNDAMPED_RESONANCE_GAP {
+                return Err(AcldError::SingularDynamicStiffness {
+                    freq_hz: omega / (2.0 * PI),
+                    pivot: gap,
+                });
+            }
+        }
+        let (yr, yi) = ws.column.split_at_mut(n);
+        for (j, (&l, f)) in modal.eigenvalues.iter().zip(&modal.load).enumerate() {
+            let y = f / d(l);
+            (yr[j], yi[j]) = (y.re, y.im);
+        }
+        let t = &mut ws.response.transfer;
+        for i in 0..n {
+            let phi = &modal.shapes[i * n..(i + 1) * n];
+            let (mut sr, mut si) = (0.0, 0.0);
+            for ((p, a), b) in phi.iter().zip(&*yr).zip(&*yi) {
+                sr += p * a;
+                si += p * b;
+            }
+            t[(i, 0)] = c64::new(sr, si);
+        }
+        Ok(())
+    }
+
     /// Convenience: the control problem at `omega` (allocates a workspace).
     pub fn control_problem(&self, omega: f64) -> Result<ControlProblem> {
         let mut ws = self.workspace();
@@ -319,6 +396,162 @@ impl Model {
         self.respond(omega, &mut ws)?;
         Ok(ws.response)
     }
+}
+
+/// Largest system solved by [`eliminate`]; above it faer's blocked LU is faster
+/// (crossover measured with the `scaling/modes` bench).
+pub const UNBLOCKED_MAX_DOF: usize = 40;
+
+/// [`eliminate`] compiled for the best instruction set found at run time (AVX2 on
+/// most x86-64), through faer's dispatcher: the body must inline into
+/// `with_simd` for the target features to apply.
+struct Eliminate<'a> {
+    re: &'a mut [f64],
+    im: &'a mut [f64],
+    n: usize,
+    w: usize,
+}
+
+impl pulp::WithSimd for Eliminate<'_> {
+    type Output = (f64, f64);
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> (f64, f64) {
+        eliminate(self.re, self.im, self.n, self.w)
+    }
+}
+
+/// Gaussian elimination with partial pivoting on the augmented rows `[Z | rhs]`
+/// (split real and imaginary parts, row-major, row stride `w`, a multiple of 4), in place: on return
+/// the first `n` columns hold `U` (upper triangle, with `1 / u_kk` on the diagonal)
+/// and the rest `L^-1 P rhs`.
+/// Returns the smallest and largest pivot magnitude (`NaN` for a non-finite pivot).
+///
+/// For the systems of a few patches and modes (n <= [`UNBLOCKED_MAX_DOF`]) this
+/// contiguous row update beats a blocked LU: no copy into a complex matrix, no
+/// recursion, and the right-hand sides ride along instead of a separate solve.
+#[inline(always)]
+fn eliminate(re: &mut [f64], im: &mut [f64], n: usize, w: usize) -> (f64, f64) {
+    debug_assert_eq!(w % 4, 0);
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for k in 0..n {
+        // Pivot: the largest |z_ik|, i >= k. NaN never compares greater.
+        let (mut p, mut best) = (k, -1.0);
+        for i in k..n {
+            let (a, b) = (re[i * w + k], im[i * w + k]);
+            let m = a * a + b * b;
+            if m > best {
+                best = m;
+                p = i;
+            }
+        }
+        if !(best >= 0.0 && best.is_finite()) {
+            return (f64::NAN, hi);
+        }
+        let piv = best.sqrt();
+        lo = lo.min(piv);
+        hi = hi.max(piv);
+        if best == 0.0 {
+            return (0.0, hi);
+        }
+        if p != k {
+            for part in [&mut *re, &mut *im] {
+                let (top, bottom) = part.split_at_mut(p * w);
+                top[k * w + k..(k + 1) * w].swap_with_slice(&mut bottom[k..w]);
+            }
+        }
+        let (pr, pi) = (re[k * w + k], im[k * w + k]);
+        let (ir, ii) = (pr / best, -pi / best);
+        // U's diagonal keeps 1 / u_kk: back substitution multiplies instead of divides.
+        (re[k * w + k], im[k * w + k]) = (ir, ii);
+        let (top_re, rest_re) = re.split_at_mut((k + 1) * w);
+        let (top_im, rest_im) = im.split_at_mut((k + 1) * w);
+        // Update from the lane boundary at or below k + 1: the columns left of k + 1
+        // are dead below the pivot row (never read again), so whole lanes are free.
+        let j0 = (k + 1) / 4 * 4;
+        let (ur, ui) = (&top_re[k * w + j0..], &top_im[k * w + j0..]);
+        for (xr, xi) in rest_re.chunks_exact_mut(w).zip(rest_im.chunks_exact_mut(w)) {
+            let (ar, ai) = (xr[k], xi[k]);
+            if ar == 0.0 && ai == 0.0 {
+                continue;
+            }
+            let (lr, li) = (ar * ir - ai * ii, ar * ii + ai * ir);
+            for (((xr, xi), ur), ui) in xr[j0..].iter_mut().zip(&mut xi[j0..]).zip(ur).zip(ui) {
+                *xr -= lr * ur - li * ui;
+                *xi -= lr * ui + li * ur;
+            }
+        }
+    }
+    (lo, hi)
+}
+
+/// Back substitution `U x = y` for the right-hand sides left by [`eliminate`]
+/// (columns `n..n + cols`), one column at a time into `xr`, `xi` (`n` each, contiguous so
+/// that each step is a dot product of two contiguous slices); writes `T`.
+#[allow(clippy::too_many_arguments)]
+fn back_substitute(
+    re: &[f64],
+    im: &[f64],
+    n: usize,
+    w: usize,
+    cols: usize,
+    xr: &mut [f64],
+    xi: &mut [f64],
+    t: &mut Mat<c64>,
+) {
+    for c in 0..cols {
+        for i in (0..n).rev() {
+            let row = i * w;
+            let (ur, ui) = (&re[row + i + 1..row + n], &im[row + i + 1..row + n]);
+            let (yr, yi) = (&xr[i + 1..n], &xi[i + 1..n]);
+            let (dr, di) = dot_complex(ur, ui, yr, yi);
+            let (sr, si) = (re[row + n + c] - dr, im[row + n + c] - di);
+            let (pr, pi) = (re[row + i], im[row + i]);
+            xr[i] = sr * pr - si * pi;
+            xi[i] = sr * pi + si * pr;
+        }
+        for i in 0..n {
+            t[(i, c)] = c64::new(xr[i], xi[i]);
+        }
+    }
+}
+
+/// faer's blocked partial-pivoting LU of `Z` (copied from the split rows), the
+/// right-hand sides copied into `T`; returns the smallest and largest pivot magnitude.
+fn factor_blocked(ws: &mut Workspace, n: usize, cols: usize) -> (f64, f64) {
+    let width = row_stride(n, cols);
+    let t = &mut ws.response.transfer;
+    for i in 0..n {
+        let (zr, zi) = (
+            &ws.re[i * width..(i + 1) * width],
+            &ws.im[i * width..(i + 1) * width],
+        );
+        for j in 0..n {
+            ws.lu[(i, j)] = c64::new(zr[j], zi[j]);
+        }
+        for c in 0..cols {
+            t[(i, c)] = c64::new(zr[n + c], zi[n + c]);
+        }
+    }
+    let stack = MemStack::new(&mut ws.buf);
+    factor::lu_in_place(
+        ws.lu.as_mut(),
+        &mut ws.perm,
+        &mut ws.perm_inv,
+        Par::Seq,
+        stack,
+        Default::default(),
+    );
+    // A NaN pivot counts as singular.
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for i in 0..n {
+        let p = ws.lu[(i, i)].norm();
+        if !p.is_finite() {
+            return (f64::NAN, hi);
+        }
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    (lo, hi)
 }
 
 /// `out += s T_R^H K T_R`, `K` real symmetric `m x m` row-major on the rows `rows` of `T`
@@ -374,6 +607,27 @@ fn add_scaled(zr: &mut [f64], zi: &mut [f64], k: &[f64], g: c64) {
     }
 }
 
+/// `sum_j u_j x_j` for split complex `u`, `x`, with independent partial sums (the
+/// back substitution is a chain of these, so their latency is its cost).
+#[inline]
+fn dot_complex(ur: &[f64], ui: &[f64], xr: &[f64], xi: &[f64]) -> (f64, f64) {
+    let m = ur.len();
+    let (ui, xr, xi) = (&ui[..m], &xr[..m], &xi[..m]);
+    let (mut r, mut i) = ([0.0; 4], [0.0; 4]);
+    let n = m / 4 * 4;
+    for j in (0..n).step_by(4) {
+        for q in 0..4 {
+            r[q] += ur[j + q] * xr[j + q] - ui[j + q] * xi[j + q];
+            i[q] += ur[j + q] * xi[j + q] + ui[j + q] * xr[j + q];
+        }
+    }
+    for j in n..m {
+        r[0] += ur[j] * xr[j] - ui[j] * xi[j];
+        i[0] += ur[j] * xi[j] + ui[j] * xr[j];
+    }
+    ((r[0] + r[1]) + (r[2] + r[3]), (i[0] + i[1]) + (i[2] + i[3]))
+}
+
 /// `sum_j k_j z_j` for real `k`.
 #[inline]
 fn dot_real(k: &[f64], z: &[c64]) -> c64 {
@@ -400,6 +654,98 @@ fn hermitian(out: &mut Mat<c64>) {
         out[(a, a)].im = 0.0;
         for b in 0..a {
             out[(a, b)] = out[(b, a)].conj();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{scenarios, Layout};
+
+    fn model(name: &str, n5: usize, bare: Option<f64>) -> Model {
+        let mut s = scenarios::builtin(name).expect("scenario");
+        s.modes.flexural = n5;
+        s.modes.longitudinal = n5;
+        if let Some(eta) = bare {
+            s = s.bare(eta);
+        }
+        Model::new(&Layout::new(s).expect("layout")).expect("model")
+    }
+
+    fn max_rel(a: &Mat<c64>, b: &Mat<c64>) -> f64 {
+        let scale = (0..a.ncols())
+            .flat_map(|c| (0..a.nrows()).map(move |i| (i, c)))
+            .map(|ij| b[ij].norm())
+            .fold(0.0, f64::max);
+        (0..a.ncols())
+            .flat_map(|c| (0..a.nrows()).map(move |i| (i, c)))
+            .map(|ij| (a[ij] - b[ij]).norm() / scale)
+            .fold(0.0, f64::max)
+    }
+
+    /// The unblocked elimination and faer's blocked LU solve the same system.
+    #[test]
+    fn unblocked_elimination_matches_blocked_lu() {
+        for (name, n5) in [
+            ("paper-ss", 12),
+            ("paper-cantilever", 8),
+            ("paper-clamped", 20),
+        ] {
+            let m = model(name, n5, None);
+            let (mut a, mut b) = (m.workspace(), m.workspace());
+            for f in [3.0, 47.0, 212.5, 999.0, 4321.0] {
+                let w = 2.0 * PI * f;
+                m.assemble(w, &mut a);
+                m.solve_lu_with(w, &mut a, true).expect("unblocked");
+                m.assemble(w, &mut b);
+                m.solve_lu_with(w, &mut b, false).expect("blocked");
+                let e = max_rel(&a.response.transfer, &b.response.transfer);
+                assert!(e < 1e-11, "{name} N={n5} at {f} Hz: {e:e}");
+            }
+        }
+    }
+
+    /// A bare beam's modal solution equals the LU solution, damped and undamped.
+    #[test]
+    fn modal_bare_beam_matches_lu() {
+        for name in ["paper-ss", "paper-clamped", "paper-cantilever"] {
+            for eta in [1e-3, 0.0] {
+                let m = model(name, 16, Some(eta));
+                assert!(m.hot.modal.is_some(), "{name}: no modal basis");
+                let mut lu = m.clone();
+                lu.hot.modal = None;
+                let (mut a, mut b) = (m.workspace(), lu.workspace());
+                for f in [2.0, 31.0, 250.0, 1700.0] {
+                    let w = 2.0 * PI * f;
+                    m.respond(w, &mut a).expect("modal");
+                    lu.respond(w, &mut b).expect("lu");
+                    let e = max_rel(&a.response.transfer, &b.response.transfer);
+                    assert!(e < 1e-10, "{name} eta {eta} at {f} Hz: {e:e}");
+                    let (ra, rb) = (a.problem.reference[(0, 0)], b.problem.reference[(0, 0)]);
+                    assert!(
+                        (ra - rb).norm() <= 1e-10 * rb.norm(),
+                        "{name}: B {ra} vs {rb}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// Both paths refuse an undamped bare beam exactly at a natural frequency.
+    #[test]
+    fn modal_path_reports_undamped_resonance() {
+        let m = model("paper-ss", 8, Some(0.0));
+        let lambda = m.hot.modal.as_ref().expect("modal").eigenvalues[2];
+        let w = lambda.sqrt();
+        let mut lu = m.clone();
+        lu.hot.modal = None;
+        for model in [&m, &lu] {
+            let err = model.respond(w, &mut model.workspace()).unwrap_err();
+            assert!(
+                matches!(err, AcldError::SingularDynamicStiffness { .. }),
+                "{err}"
+            );
         }
     }
 }
