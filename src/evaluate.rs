@@ -450,7 +450,7 @@ impl Evaluator {
                 r.status = Some(sol.status);
                 r.iterations = Some(sol.diagnostics.iterations);
                 r.certificate_gap = sol.diagnostics.certificate_gap;
-                r.note = sol.diagnostics.note.clone();
+                r.note = sol.diagnostics.note;
                 Outcome::Ok(r)
             }
             Err(e) => Outcome::Failed {

@@ -149,7 +149,6 @@ impl Model {
     /// `B = T^H (K_b / 2) T` (Eqs. 19, 21). Writes into `ws`; allocates nothing.
     pub fn respond(&self, omega: f64, ws: &mut Workspace) -> Result<()> {
         crate::layout::check_frequency("frequency", omega / (2.0 * PI))?;
-        let n5 = self.n_flexural();
         let np = self.n_patches();
         let cols = np + 1;
         for (g, m) in ws.response.moduli.iter_mut().zip(self.moduli_at(omega)) {
@@ -159,10 +158,29 @@ impl Model {
         if let Some(modal) = &hot.modal {
             self.solve_modal(modal, omega, ws)?;
         } else {
-            self.assemble(omega, ws);
+            pulp::Arch::new().dispatch(Assemble {
+                model: self,
+                omega,
+                ws: &mut *ws,
+            });
             self.solve_lu(omega, ws)?;
         }
         ws.response.omega = omega;
+        pulp::Arch::new().dispatch(Pencil {
+            model: self,
+            ws: &mut *ws,
+        });
+        debug_assert_eq!(ws.problem.dissipation.nrows(), cols);
+        ws.problem.omega = omega;
+        Ok(())
+    }
+
+    /// The pencil `A = T^H (sum_k pi G_k'' K_G^k) T`, `B = T^H (K_b / 2) T` (Eqs. 19, 21)
+    /// of the transfer matrix in `ws`.
+    #[inline(always)]
+    fn pencil(&self, ws: &mut Workspace) {
+        let hot = &self.hot;
+        let n5 = self.n_flexural();
         let t = &ws.response.transfer;
 
         // A = sum_k pi G_k'' T_k^H K^k T_k and B = T_W^H (K_b / 2) T_W on the compact blocks.
@@ -197,13 +215,11 @@ impl Model {
             &mut ws.product,
         );
         hermitian(&mut ws.problem.reference);
-        debug_assert_eq!(ws.problem.dissipation.nrows(), cols);
-        ws.problem.omega = omega;
-        Ok(())
     }
 
     /// `[Z | rhs]` into `ws`'s split rows, with
     /// `Z = K_e - w^2 M + j eta_b K_b + sum_k G_k K_G^k` added block by block.
+    #[inline(always)]
     fn assemble(&self, omega: f64, ws: &mut Workspace) {
         let n = self.n_dof();
         let n5 = self.n_flexural();
@@ -402,6 +418,35 @@ impl Model {
 /// (crossover measured with the `scaling/modes` bench).
 pub const UNBLOCKED_MAX_DOF: usize = 40;
 
+/// [`Model::pencil`] compiled for the best instruction set found at run time.
+struct Pencil<'a> {
+    model: &'a Model,
+    ws: &'a mut Workspace,
+}
+
+impl pulp::WithSimd for Pencil<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        self.model.pencil(self.ws)
+    }
+}
+
+/// [`Model::assemble`] compiled for the best instruction set found at run time.
+struct Assemble<'a> {
+    model: &'a Model,
+    omega: f64,
+    ws: &'a mut Workspace,
+}
+
+impl pulp::WithSimd for Assemble<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        self.model.assemble(self.omega, self.ws)
+    }
+}
+
 /// [`eliminate`] compiled for the best instruction set found at run time (AVX2 on
 /// most x86-64), through faer's dispatcher: the body must inline into
 /// `with_simd` for the target features to apply.
@@ -557,6 +602,7 @@ fn factor_blocked(ws: &mut Workspace, n: usize, cols: usize) -> (f64, f64) {
 /// `out += s T_R^H K T_R`, `K` real symmetric `m x m` row-major on the rows `rows` of `T`
 /// (upper triangle of `out` only; see [`hermitian`]).
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn add_form(
     out: &mut Mat<c64>,
     k: &[f64],
