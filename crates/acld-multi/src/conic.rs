@@ -8,6 +8,10 @@
 //!   from the cone's dual variable, which is the Shor matrix
 //!   `Z = [[y0 + y1, y2 + i y3], [y2 - i y3, y0 - y1]]` (`w = Z_01 / Z_11`); the
 //!   candidate with the larger loss factor after clipping to the limit is kept.
+//!   The program has a fixed shape (with and without the limit), so each thread
+//!   keeps one clarabel solver per shape and settings and only updates its data;
+//!   no presolve, equilibration (the data are already scaled) or iterative
+//!   refinement, which makes a kept solver's answer identical to a fresh one's.
 //! * Any patch count (cargo feature `sdp`): the Shor relaxation (after
 //!   Charnes-Cooper) `max tr(A Z) : tr(B Z) = 1, Z_kk <= Z_nn, Z >= 0` with the
 //!   Hermitian `Z = X + i Y` imposed PSD through its real embedding
@@ -16,10 +20,12 @@
 //!
 //! Either way the reported certificate gap is `g(mu) / (2 pi) - eta(V)` with
 //! `g(mu) = lambda_max(A - sum mu_k D_k, B)` evaluated here in Rust at
-//! clarabel's multipliers, a valid upper bound for any `mu >= 0` (weak duality).
+//! clarabel's multipliers, a valid upper bound for any `mu >= 0` (weak duality);
+//! for one patch in the closed form of module `one`.
 
 use crate::dual::DualFn;
 use crate::linalg::form;
+use crate::one::{self, M2};
 use crate::prep::Prepared;
 use acld_core::control::{
     Capabilities, ControlProblem, ControlSolution, Diagnostics, SolveError, SolveStatus,
@@ -30,6 +36,7 @@ use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use num_complex::Complex64 as c64;
+use std::cell::RefCell;
 use std::f64::consts::PI;
 
 /// The conic backend (`"clarabel"`). In the default build it handles one patch
@@ -103,6 +110,7 @@ fn map_status(status: SolverStatus) -> Result<SolveStatus, SolveError> {
 }
 
 /// A CSC matrix from dense rows.
+#[cfg(feature = "sdp")]
 fn csc(rows: &[Vec<f64>], ncols: usize) -> CscMatrix<f64> {
     let mut colptr = vec![0usize];
     let mut rowval = Vec::new();
@@ -134,7 +142,7 @@ impl VoltageSolver for Clarabel {
     fn solve(&self, problem: &ControlProblem) -> Result<ControlSolution, SolveError> {
         problem.check_supported(self)?;
         let prep = Prepared::new(problem, NAME)?;
-        let df = DualFn::new(&prep)?; // B definite, else Unbounded
+        let dual = DualTop::new(&prep)?; // B definite, else Unbounded
         let (w, mu, status, iterations, note) = match prep.m() {
             0 => (
                 Vec::new(),
@@ -154,8 +162,7 @@ impl VoltageSolver for Clarabel {
             // (A - sum mu_k D_k, B), clipped. Kept if its loss factor is larger
             // (the conic Z is accurate only to the solver's tolerance, and eta is
             // flat at the optimum, so its V is less accurate than its eta).
-            let ev = df.eval(&mu)?;
-            let x = df.top_x(&ev);
+            let (bound, x) = dual.top(&mu)?;
             let eta_of = |w: &[c64]| {
                 let mut z = w.to_vec();
                 z.push(c64::new(1.0, 0.0));
@@ -172,7 +179,7 @@ impl VoltageSolver for Clarabel {
                     note.push_str("; V from the conic primal");
                 }
             }
-            (w, Some(ev.lam[0] / (2.0 * PI)), note)
+            (w, Some(bound / (2.0 * PI)), note)
         };
         let voltages = prep.voltages(&w);
         let loss_factor = problem.loss_factor(&voltages);
@@ -195,18 +202,74 @@ impl VoltageSolver for Clarabel {
 
 type Conic = (Vec<c64>, Vec<f64>, SolveStatus, usize, String);
 
+/// What a kept one-patch solver was built for: a new problem reuses it only
+/// through data updates, with the same settings and sparsity pattern.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct SocKey {
+    tolerance: u64,
+    max_iterations: u32,
+    limited: bool,
+}
+
+/// A kept one-patch solver with what it was built for.
+type KeptSolver = Option<(SocKey, DefaultSolver<f64>)>;
+
+thread_local! {
+    /// One kept one-patch solver per thread, without and with the limit: the
+    /// setup (KKT assembly, symbolic factorization) is done once, not per frequency.
+    static SOC_SOLVERS: RefCell<[KeptSolver; 2]> = const { RefCell::new([None, None]) };
+}
+
+/// The dual function `g(mu) = lambda_max(A - sum mu_k D_k, B)` of the scaled
+/// pencil with its top eigenvector: in closed form for one kept patch (2x2), the
+/// general whitened form otherwise.
+enum DualTop<'a> {
+    One { a: M2, b: M2 },
+    General(DualFn<'a>),
+}
+
+impl<'a> DualTop<'a> {
+    /// [`SolveError::Unbounded`] when `B` is singular.
+    fn new(prep: &'a Prepared) -> Result<Self, SolveError> {
+        if prep.m() == 1 {
+            let (a, b) = (one::m2(&prep.a), one::m2(&prep.b));
+            one::geig2(&a, &b)?;
+            Ok(Self::One { a, b })
+        } else {
+            Ok(Self::General(DualFn::new(prep)?))
+        }
+    }
+
+    /// `(g(mu), x)`, `x` the `B`-normalized top eigenvector (length `m + 1`).
+    fn top(&self, mu: &[f64]) -> Result<(f64, Vec<c64>), SolveError> {
+        match self {
+            Self::One { a, b } => {
+                let m = mu.first().copied().unwrap_or(0.0);
+                let shifted = [[a[0][0] - m, a[0][1]], [a[1][0], a[1][1] + m]];
+                let (lam, x) = one::geig2(&shifted, b)?;
+                Ok((lam[0], x[0].to_vec()))
+            }
+            Self::General(df) => {
+                let ev = df.eval(mu)?;
+                Ok((ev.lam[0], df.top_x(&ev)))
+            }
+        }
+    }
+}
+
 impl Clarabel {
     /// One patch: the dual as a 4-dimensional second-order cone (plus `mu >= 0`).
     fn solve_soc(&self, prep: &Prepared) -> Result<Conic, SolveError> {
         let (a, b) = (&prep.a, &prep.b);
         let limited = prep.limited[0];
-        let nx = if limited { 2 } else { 1 };
         // s = bv - Ax, x = (t, mu): s = (p + r, p - r, 2 Re q, 2 Im q [, mu]).
-        let mut rows = vec![
-            vec![-(b[(0, 0)].re + b[(1, 1)].re), 0.0],
-            vec![-(b[(0, 0)].re - b[(1, 1)].re), -2.0],
-            vec![-2.0 * b[(0, 1)].re, 0.0],
-            vec![-2.0 * b[(0, 1)].im, 0.0],
+        // A's entries by columns in a fixed pattern (explicit zeros kept), so that
+        // a kept solver takes a new problem through `update_A`.
+        let mut nz = vec![
+            -(b[(0, 0)].re + b[(1, 1)].re),
+            -(b[(0, 0)].re - b[(1, 1)].re),
+            -2.0 * b[(0, 1)].re,
+            -2.0 * b[(0, 1)].im,
         ];
         let mut bv = vec![
             -(a[(0, 0)].re + a[(1, 1)].re),
@@ -214,22 +277,81 @@ impl Clarabel {
             -2.0 * a[(0, 1)].re,
             -2.0 * a[(0, 1)].im,
         ];
+        if limited {
+            nz.extend([-2.0, -1.0]);
+            bv.push(0.0);
+        }
+        let key = SocKey {
+            tolerance: self.tolerance.to_bits(),
+            max_iterations: self.max_iterations,
+            limited,
+        };
+        let cached = if self.verbose {
+            None
+        } else {
+            SOC_SOLVERS.with(|c| c.borrow_mut()[limited as usize].take())
+        };
+        let mut solver = match cached {
+            Some((k, mut solver)) if k == key => {
+                solver
+                    .update_A(&nz)
+                    .and_then(|()| solver.update_b(&bv))
+                    .map_err(|e| failed(format!("clarabel data update: {e}")))?;
+                solver
+            }
+            _ => self.soc_solver(limited, nz, &bv)?,
+        };
+        solver.solve();
+        let out = self.soc_solution(prep, &solver);
+        // Kept for the next problem on this thread only after a clean solve.
+        if out.is_ok() && !self.verbose {
+            SOC_SOLVERS.with(|c| c.borrow_mut()[limited as usize] = Some((key, solver)));
+        }
+        out
+    }
+
+    /// A new clarabel solver of the one-patch cone program with the column-wise
+    /// entries `nz` of its constraint matrix (module docs) and right-hand side `bv`.
+    fn soc_solver(
+        &self,
+        limited: bool,
+        nz: Vec<f64>,
+        bv: &[f64],
+    ) -> Result<DefaultSolver<f64>, SolveError> {
+        let (nx, colptr, rowval) = if limited {
+            (2, vec![0, 4, 6], vec![0, 1, 2, 3, 1, 4])
+        } else {
+            (1, vec![0, 4], vec![0, 1, 2, 3])
+        };
+        let amat = CscMatrix::new(bv.len(), nx, colptr, rowval, nz);
         let mut cones = vec![SupportedConeT::SecondOrderConeT(4)];
         if limited {
-            rows.push(vec![0.0, -1.0]);
-            bv.push(0.0);
             cones.push(SupportedConeT::NonnegativeConeT(1));
         }
-        for r in &mut rows {
-            r.truncate(nx);
-        }
-        let amat = csc(&rows, nx);
         let pmat = CscMatrix::zeros((nx, nx));
         let mut c = vec![0.0; nx];
         c[0] = 1.0;
-        let mut solver = DefaultSolver::new(&pmat, &c, &amat, &bv, &cones, self.settings()?)
-            .map_err(|e| failed(format!("clarabel setup: {e:?}")))?;
-        solver.solve();
+        // The data are already scaled (tr B = 1, |w| <= 1): no equilibration, which
+        // also keeps a reused solver's answer independent of the problems before it
+        // (clarabel equilibrates once, at setup); no presolve (nothing to remove, and
+        // it forbids data updates); no iterative refinement of the 7x7 KKT solves
+        // (a fifth of the time, and the answer is as accurate without it).
+        let mut settings = self.settings()?;
+        settings.presolve_enable = false;
+        settings.equilibrate_enable = false;
+        settings.iterative_refinement_enable = false;
+        DefaultSolver::new(&pmat, &c, &amat, bv, &cones, settings)
+            .map_err(|e| failed(format!("clarabel setup: {e:?}")))
+    }
+
+    /// Voltage candidates from a solved one-patch cone program; the best is kept.
+    fn soc_solution(
+        &self,
+        prep: &Prepared,
+        solver: &DefaultSolver<f64>,
+    ) -> Result<Conic, SolveError> {
+        let (a, b) = (&prep.a, &prep.b);
+        let limited = prep.limited[0];
         let sol = &solver.solution;
         let status = map_status(sol.status)?;
         let t = sol.x[0];

@@ -17,8 +17,16 @@
 //! `min t : t B - A + sum mu_k D_k >= 0, mu >= 0` yields the primal matrix `Z` of
 //! the Shor relaxation on that eigenspace, whose rank is then reduced to one by
 //! moving along Hermitian directions that keep `tr(BZ) = 1` and the active limits
-//! (always possible with at most 3 constraints). The gap between the dual bound
-//! and the recovered (feasible) primal loss factor is reported either way.
+//! (always possible with at most 3 constraints). Where Newton stalls short of its
+//! tolerance with a simple top eigenvalue (rounding in `g` when `B` is
+//! ill-conditioned), its clipped top eigenvector is kept if its own certificate
+//! meets the gap tolerance, else the better certified of it and the barrier's
+//! answer. The gap between the dual bound and the recovered (feasible) primal loss
+//! factor is reported either way.
+//!
+//! One patch (every matrix 2x2) takes the closed form of module `one` instead (on
+//! by default, [`DualSettings::one_patch_closed_form`]): the same dual, its
+//! minimizer `mu*` from the maximum on `|V| = Vmax`, and the same certificate.
 
 use crate::linalg::{col, congruence, heig_desc, Whitener};
 use crate::prep::Prepared;
@@ -37,6 +45,7 @@ pub struct DualSettings {
     tolerance: f64,
     max_iterations: usize,
     gap_tolerance: f64,
+    one_patch_closed_form: bool,
 }
 
 impl Default for DualSettings {
@@ -45,13 +54,14 @@ impl Default for DualSettings {
             tolerance: 1e-12,
             max_iterations: 100,
             gap_tolerance: 1e-8,
+            one_patch_closed_form: true,
         }
     }
 }
 
 impl DualSettings {
     /// A builder starting from the defaults (tolerance `1e-12`, 100 iterations,
-    /// gap tolerance `1e-8`).
+    /// gap tolerance `1e-8`, the one-patch closed form on).
     pub fn builder() -> DualSettingsBuilder {
         DualSettingsBuilder {
             settings: Self::default(),
@@ -69,10 +79,18 @@ impl DualSettings {
         self.max_iterations
     }
 
-    /// Relative certificate gap `(bound - eta) / bound` up to which the status is
-    /// [`SolveStatus::Solved`]; above it the answer is [`SolveStatus::AlmostSolved`].
+    /// Relative certificate gap `|bound - eta| / eta` up to which the status is
+    /// [`SolveStatus::Solved`]; above it the answer is [`SolveStatus::AlmostSolved`]
+    /// (a gap far below 0 means the bound itself was computed inaccurately).
     pub fn gap_tolerance(&self) -> f64 {
         self.gap_tolerance
+    }
+
+    /// Whether one patch takes the closed form (no iterations; same certificate):
+    /// the dual's minimizer from the maximum on `|V| = Vmax` (module `one`).
+    /// Off, one patch goes through projected Newton like several patches.
+    pub fn one_patch_closed_form(&self) -> bool {
+        self.one_patch_closed_form
     }
 }
 
@@ -98,6 +116,12 @@ impl DualSettingsBuilder {
     /// Sets the relative gap tolerance for [`SolveStatus::Solved`] (in `(0, 1)`).
     pub fn gap_tolerance(mut self, gap_tolerance: f64) -> Self {
         self.settings.gap_tolerance = gap_tolerance;
+        self
+    }
+
+    /// Sets whether one patch takes the closed form (default `true`).
+    pub fn one_patch_closed_form(mut self, on: bool) -> Self {
+        self.settings.one_patch_closed_form = on;
         self
     }
 
@@ -137,8 +161,10 @@ pub enum SettingsError {
 ///
 /// It first computes the unconstrained maximizer (the top generalized
 /// eigenvector of `(A, B)`) and returns it unchanged (`mu = 0`, gap 0) when it
-/// meets the limits. Without limits (`max_voltage: None`, or every limit
-/// `+inf`) it returns that unconstrained maximum, or the typed errors
+/// meets the limits. For one patch everything is in closed form (no iterations,
+/// no allocation before the answer is built; module `one`). Without limits
+/// (`max_voltage: None`, or every limit `+inf`) it returns that unconstrained
+/// maximum, or the typed errors
 /// [`SolveError::AtInfinity`] / [`SolveError::NotUnique`] /
 /// [`SolveError::Unbounded`]. A limit of 0 holds that patch at `V = 0`.
 #[derive(Clone, Debug, Default)]
@@ -172,6 +198,11 @@ impl VoltageSolver for Dual {
 
     fn solve(&self, problem: &ControlProblem) -> Result<ControlSolution, SolveError> {
         problem.check_supported(self)?;
+        if self.settings.one_patch_closed_form {
+            if let Some(solution) = crate::one::solve(problem, &self.settings)? {
+                return Ok(solution);
+            }
+        }
         let prep = Prepared::new(problem, self.name())?;
         solve_prepared(problem, &prep, &self.settings)
     }
@@ -409,6 +440,10 @@ fn newton(
         let mut accepted = None;
         for _ in 0..60 {
             let trial: Vec<f64> = (0..p).map(|k| (mu[k] + alpha * d[k]).max(0.0)).collect();
+            if trial == mu {
+                // The step is below the resolution of mu: Newton has stalled.
+                break;
+            }
             let ev_t = df.eval(&trial)?;
             let dec: f64 = (0..p).map(|k| loc.grad[k] * (trial[k] - mu[k])).sum();
             let gt = ev_t.lam[0];
@@ -744,8 +779,7 @@ pub(crate) fn solve_prepared(
         // Every patch held at zero: the passive loss factor.
         return finish(
             problem,
-            prep,
-            &[],
+            prep.voltages(&[]),
             None,
             0,
             0.0,
@@ -783,15 +817,24 @@ pub(crate) fn solve_prepared(
             } else {
                 "unconstrained maximum (no limits)"
             };
-            return finish(problem, prep, &w, Some(lam0), 0, 0.0, note.into(), settings);
+            return finish(
+                problem,
+                prep.voltages(&w),
+                Some(lam0),
+                0,
+                0.0,
+                note.into(),
+                settings,
+            );
         }
     }
     // Projected Newton on the dual function.
     let (mu, ev, residual, iters) = newton(&df, settings)?;
     let bound = ev.lam[0];
+    let x = df.top_x(&ev);
+    let at_infinity = x[m].norm() <= 1e-12 * x.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
     if residual <= settings.tolerance {
-        let x = df.top_x(&ev);
-        if x[m].norm() <= 1e-12 * x.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt() {
+        if at_infinity {
             return Err(SolveError::AtInfinity {
                 sup_loss_factor: bound / (2.0 * PI),
                 z_n: x[m].norm(),
@@ -801,8 +844,7 @@ pub(crate) fn solve_prepared(
         let note = format!("dual optimum mu = {mu:?} (projected Newton, simple top eigenvalue)");
         return finish(
             problem,
-            prep,
-            &w,
+            prep.voltages(&w),
             Some(bound),
             iters,
             residual,
@@ -810,6 +852,32 @@ pub(crate) fn solve_prepared(
             settings,
         );
     }
+    // Newton stopped short of the tolerance. With a simple top eigenvalue that is
+    // rounding in g (an ill-conditioned B makes C(mu) a difference of large
+    // matrices): the top eigenvector clipped to the limits is kept when its own
+    // certificate meets the gap tolerance, and otherwise compared with the barrier's.
+    let newton_answer = if at_infinity {
+        None
+    } else {
+        let w = prep.w_of_z(&x);
+        let note = format!(
+            "dual optimum mu = {mu:?} (projected Newton stalled at stationarity residual {residual:e}, \
+             voltages clipped to the limits)"
+        );
+        let sol = finish(
+            problem,
+            prep.voltages(&w),
+            Some(bound),
+            iters,
+            residual,
+            note,
+            settings,
+        )?;
+        if sol.status == SolveStatus::Solved {
+            return Ok(sol);
+        }
+        Some(sol)
+    };
     // Repeated top eigenvalue at the optimum: barrier + rank reduction.
     let bo = barrier(&df, &mu)?;
     let evb = df.eval(&bo.mu)?;
@@ -862,31 +930,36 @@ pub(crate) fn solve_prepared(
         "top eigenvalue repeated at the dual optimum: barrier method, Shor matrix rank {rank_before} reduced to {rank_after}; mu = {:?}",
         bo.mu
     );
-    finish(
+    let barrier_answer = finish(
         problem,
-        prep,
-        &w,
+        prep.voltages(&w),
         Some(bound),
         iters + bo.iterations,
         viol,
         note,
         settings,
-    )
+    )?;
+    let gap = |s: &ControlSolution| {
+        s.diagnostics
+            .certificate_gap
+            .map_or(f64::INFINITY, f64::abs)
+    };
+    Ok(match newton_answer {
+        Some(n) if gap(&n) < gap(&barrier_answer) => n,
+        _ => barrier_answer,
+    })
 }
 
 /// Builds the [`ControlSolution`]; `bound` is the dual bound `2 pi eta_max` (scaled pencil).
-#[allow(clippy::too_many_arguments)]
-fn finish(
+pub(crate) fn finish(
     problem: &ControlProblem,
-    prep: &Prepared,
-    w: &[c64],
+    voltages: Vec<c64>,
     bound: Option<f64>,
     iterations: usize,
     residual: f64,
     note: String,
     settings: &DualSettings,
 ) -> Result<ControlSolution, SolveError> {
-    let voltages = prep.voltages(w);
     let loss_factor = problem.loss_factor(&voltages);
     if !loss_factor.is_finite() {
         return Err(SolveError::Failed {
@@ -895,8 +968,9 @@ fn finish(
         });
     }
     let gap = bound.map(|b| b / (2.0 * PI) - loss_factor);
+    // A gap far below 0 is no certificate either: the bound was computed inaccurately.
     let status = match gap {
-        Some(g) if g > settings.gap_tolerance * loss_factor.abs().max(1e-300) => {
+        Some(g) if g.abs() > settings.gap_tolerance * loss_factor.abs().max(1e-300) => {
             SolveStatus::AlmostSolved
         }
         _ => SolveStatus::Solved,

@@ -19,10 +19,13 @@
 //! Backends, each a [`VoltageSolver`](acld_core::control::VoltageSolver):
 //!
 //! * [`Dual`] (`"dual"`, pure Rust, any patch count) minimizes the dual and
-//!   reports the gap between its bound and the recovered loss factor.
+//!   reports the gap between its bound and the recovered loss factor; for one
+//!   patch in closed form (the maximum on `|V| = Vmax` and the multiplier it
+//!   implies), otherwise by projected Newton.
 //! * [`Clarabel`] (`"clarabel"`): one patch as a second-order cone in the
-//!   default build; any patch count through clarabel's PSD cone with the cargo
-//!   feature `sdp` (which links the system OpenBLAS).
+//!   default build (one solver kept per thread and updated in place); any patch
+//!   count through clarabel's PSD cone with the cargo feature `sdp` (which links
+//!   the system OpenBLAS).
 //!
 //! Both first scale the problem: `V_k = Vmax_k w_k` (so the limits read
 //! `|w_k| <= 1`) and `A, B` divided by `tr B` (their entries are ~1e-12 in
@@ -41,6 +44,7 @@ use openblas_src as _;
 mod conic;
 mod dual;
 mod linalg;
+mod one;
 mod prep;
 
 pub use conic::Clarabel;

@@ -34,87 +34,100 @@ fn unsupported(solver: &str, reason: String) -> SolveError {
     }
 }
 
-impl Prepared {
-    /// Validates the shapes, finiteness, Hermitian symmetry and limits, then reduces and scales.
-    pub fn new(problem: &ControlProblem, solver: &str) -> Result<Self, SolveError> {
-        let (a0, b0) = (&problem.dissipation, &problem.reference);
-        let big = a0.nrows();
-        if big < 2 || a0.ncols() != big || b0.nrows() != big || b0.ncols() != big {
+/// Checks the shapes (square, equal, `n+1 >= 2`), finiteness and Hermitian symmetry
+/// of `A` and `B` and the limits (one per patch, each `>= 0`, `+inf` for none);
+/// returns `n`. Allocation-free, so the one-patch closed form shares it.
+pub(crate) fn validate(problem: &ControlProblem, solver: &str) -> Result<usize, SolveError> {
+    let (a0, b0) = (&problem.dissipation, &problem.reference);
+    let big = a0.nrows();
+    if big < 2 || a0.ncols() != big || b0.nrows() != big || b0.ncols() != big {
+        return Err(unsupported(
+            solver,
+            format!(
+                "A and B must be square of equal size >= 2 (got {}x{} and {}x{})",
+                a0.nrows(),
+                a0.ncols(),
+                b0.nrows(),
+                b0.ncols()
+            ),
+        ));
+    }
+    let n = big - 1;
+    for (name, m) in [("A", a0), ("B", b0)] {
+        let mut scale = 0.0f64;
+        let mut asym = 0.0f64;
+        for i in 0..big {
+            for j in 0..big {
+                let v = m[(i, j)];
+                if !v.re.is_finite() || !v.im.is_finite() {
+                    return Err(unsupported(
+                        solver,
+                        format!("{name} has a non-finite entry"),
+                    ));
+                }
+                scale = scale.max(v.norm());
+                asym = asym.max((v - m[(j, i)].conj()).norm());
+            }
+        }
+        if asym > 1e-8 * scale {
             return Err(unsupported(
                 solver,
                 format!(
-                    "A and B must be square of equal size >= 2 (got {}x{} and {}x{})",
-                    a0.nrows(),
-                    a0.ncols(),
-                    b0.nrows(),
-                    b0.ncols()
+                    "{name} is not Hermitian (asymmetry {:e} relative)",
+                    asym / scale
                 ),
             ));
         }
-        let n = big - 1;
-        for (name, m) in [("A", a0), ("B", b0)] {
-            let mut scale = 0.0f64;
-            let mut asym = 0.0f64;
-            for i in 0..big {
-                for j in 0..big {
-                    let v = m[(i, j)];
-                    if !v.re.is_finite() || !v.im.is_finite() {
-                        return Err(unsupported(
-                            solver,
-                            format!("{name} has a non-finite entry"),
-                        ));
-                    }
-                    scale = scale.max(v.norm());
-                    asym = asym.max((v - m[(j, i)].conj()).norm());
-                }
-            }
-            if asym > 1e-8 * scale {
-                return Err(unsupported(
-                    solver,
-                    format!(
-                        "{name} is not Hermitian (asymmetry {:e} relative)",
-                        asym / scale
-                    ),
-                ));
-            }
+    }
+    if let Some(v) = &problem.max_voltage {
+        if v.len() != n {
+            return Err(unsupported(
+                solver,
+                format!("max_voltage has {} entries for {n} patches", v.len()),
+            ));
         }
-        let limits: Vec<f64> = match &problem.max_voltage {
-            None => vec![f64::INFINITY; n],
-            Some(v) => {
-                if v.len() != n {
-                    return Err(unsupported(
-                        solver,
-                        format!("max_voltage has {} entries for {n} patches", v.len()),
-                    ));
-                }
-                if let Some((k, x)) = v.iter().enumerate().find(|(_, x)| x.is_nan() || **x < 0.0) {
-                    return Err(unsupported(
-                        solver,
-                        format!("max_voltage[{k}] = {x} (limits are >= 0; +inf for none)"),
-                    ));
-                }
-                v.clone()
-            }
-        };
+        if let Some((k, x)) = v.iter().enumerate().find(|(_, x)| x.is_nan() || **x < 0.0) {
+            return Err(unsupported(
+                solver,
+                format!("max_voltage[{k}] = {x} (limits are >= 0; +inf for none)"),
+            ));
+        }
+    }
+    Ok(n)
+}
+
+/// The limit of patch `k` of a [`validate`]d problem (`+inf` for none).
+pub(crate) fn limit(problem: &ControlProblem, k: usize) -> f64 {
+    problem.max_voltage.as_ref().map_or(f64::INFINITY, |v| v[k])
+}
+
+/// The scale `s_k` of patch `k` (`V_k = s_k w_k`): `Vmax_k` when limited, else
+/// `sqrt(B_nn / B_kk)` (1 where a diagonal entry is not positive).
+pub(crate) fn patch_scale(problem: &ControlProblem, k: usize) -> f64 {
+    let vmax = limit(problem, k);
+    if vmax.is_finite() {
+        return vmax;
+    }
+    let b0 = &problem.reference;
+    let n = b0.nrows() - 1;
+    let (bkk, bnn) = (b0[(k, k)].re, b0[(n, n)].re);
+    if bkk > 0.0 && bnn > 0.0 {
+        (bnn / bkk).sqrt()
+    } else {
+        1.0
+    }
+}
+
+impl Prepared {
+    /// Validates the shapes, finiteness, Hermitian symmetry and limits, then reduces and scales.
+    pub fn new(problem: &ControlProblem, solver: &str) -> Result<Self, SolveError> {
+        let n = validate(problem, solver)?;
+        let (a0, b0) = (&problem.dissipation, &problem.reference);
+        let limits: Vec<f64> = (0..n).map(|k| limit(problem, k)).collect();
         let keep: Vec<usize> = (0..n).filter(|&k| limits[k] > 0.0).collect();
         let m = keep.len();
         let idx: Vec<usize> = keep.iter().copied().chain(std::iter::once(n)).collect();
-        let bnn = b0[(n, n)].re;
-        let mut s: Vec<f64> = keep
-            .iter()
-            .map(|&k| {
-                if limits[k].is_finite() {
-                    limits[k]
-                } else {
-                    let bkk = b0[(k, k)].re;
-                    if bkk > 0.0 && bnn > 0.0 {
-                        (bnn / bkk).sqrt()
-                    } else {
-                        1.0
-                    }
-                }
-            })
-            .collect();
+        let mut s: Vec<f64> = keep.iter().map(|&k| patch_scale(problem, k)).collect();
         s.push(1.0);
         let limited: Vec<bool> = keep.iter().map(|&k| limits[k].is_finite()).collect();
         let mut a = Mat::from_fn(m + 1, m + 1, |i, j| a0[(idx[i], idx[j])] * (s[i] * s[j]));

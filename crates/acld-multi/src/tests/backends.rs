@@ -64,35 +64,6 @@ fn no_limits_gives_the_unconstrained_maximum() {
     }
 }
 
-/// eta on `|V| = Vmax`: a dense phase grid, then golden-section refinement.
-fn brute_force_one_patch(p: &ControlProblem, vmax: f64) -> (f64, c64) {
-    let f = |th: f64| p.loss_factor(&[c64::from_polar(vmax, th)]);
-    let m = 20_000;
-    let h = 2.0 * PI / m as f64;
-    let (mut best, mut th_best) = (f64::NEG_INFINITY, 0.0);
-    for i in 0..m {
-        let th = i as f64 * h;
-        let v = f(th);
-        if v > best {
-            best = v;
-            th_best = th;
-        }
-    }
-    let (mut lo, mut hi) = (th_best - h, th_best + h);
-    let g = (5f64.sqrt() - 1.0) / 2.0;
-    for _ in 0..200 {
-        let a = hi - g * (hi - lo);
-        let b = lo + g * (hi - lo);
-        if f(a) > f(b) {
-            hi = b;
-        } else {
-            lo = a;
-        }
-    }
-    let th = 0.5 * (lo + hi);
-    (f(th).max(best), c64::from_polar(vmax, th))
-}
-
 #[test]
 fn one_patch_active_limit_matches_brute_force() {
     let (mut worst_eta, mut worst_v, mut worst_gap): (f64, f64, f64) = (0.0, 0.0, 0.0);
@@ -383,6 +354,12 @@ fn settings_builder_validates() {
         DualSettings::builder().build().unwrap(),
         DualSettings::default()
     );
+    assert!(DualSettings::default().one_patch_closed_form());
+    let off = DualSettings::builder()
+        .one_patch_closed_form(false)
+        .build()
+        .unwrap();
+    assert!(!off.one_patch_closed_form());
 }
 
 #[test]

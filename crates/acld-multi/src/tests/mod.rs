@@ -2,4 +2,5 @@
 //! absolute magnitudes, checked against independent references.
 
 mod backends;
+mod one_patch;
 mod support;

@@ -171,3 +171,32 @@ pub fn with_limits(mut p: ControlProblem, factors: &[f64]) -> ControlProblem {
 pub fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1e-300)
 }
+
+/// eta on `|V| = Vmax`: a dense phase grid, then golden-section refinement.
+pub fn brute_force_one_patch(p: &ControlProblem, vmax: f64) -> (f64, c64) {
+    let f = |th: f64| p.loss_factor(&[c64::from_polar(vmax, th)]);
+    let m = 20_000;
+    let h = 2.0 * PI / m as f64;
+    let (mut best, mut th_best) = (f64::NEG_INFINITY, 0.0);
+    for i in 0..m {
+        let th = i as f64 * h;
+        let v = f(th);
+        if v > best {
+            best = v;
+            th_best = th;
+        }
+    }
+    let (mut lo, mut hi) = (th_best - h, th_best + h);
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    for _ in 0..200 {
+        let a = hi - g * (hi - lo);
+        let b = lo + g * (hi - lo);
+        if f(a) > f(b) {
+            hi = b;
+        } else {
+            lo = a;
+        }
+    }
+    let th = 0.5 * (lo + hi);
+    (f(th).max(best), c64::from_polar(vmax, th))
+}
