@@ -1,53 +1,52 @@
 //! argmin's trust-region Newton (Steihaug subproblem) wrapped with a
-//! gradient-norm stopping rule and a local Newton endgame.
+//! gradient-norm stopping rule and a Newton step where the model is convex.
 //!
-//! argmin's `TrustRegion` accepts a step by the ratio of actual to predicted
-//! decrease of the cost. Once the predicted decrease falls below the rounding of
-//! the cost (about `1e-16` on the normalized problem, i.e. a gradient near `1e-8`),
-//! that ratio is noise and good Newton steps get rejected. Near a strict local
-//! maximum (Hessian of `f = -r` positive definite, gradient small) this solver
-//! therefore takes the plain Newton step and accepts it when it decreases the
-//! gradient norm, which restores the quadratic convergence to the root of Eq. 22.
+//! Where the Hessian of `f = -r` is positive definite, the trust region's step is
+//! the Newton step whenever that fits inside the radius; what differs is the
+//! acceptance test. argmin's `TrustRegion` accepts a step by the ratio of actual to
+//! predicted decrease of the cost, and once the predicted decrease falls below the
+//! rounding of the cost (about `1e-16` on the normalized problem, i.e. a gradient
+//! near `1e-8`) that ratio is noise and good Newton steps get rejected. So at
+//! every iteration this solver first tries the plain Newton step (Cholesky of the
+//! Hessian) if it is no longer than the attempt's initial trust radius (a step the
+//! trust region would itself propose there), and takes it when it decreases the
+//! gradient-norm residual without increasing the cost beyond its rounding;
+//! otherwise (Hessian indefinite, a longer step, or no improvement in both) argmin's
+//! trust region steps. This keeps the quadratic convergence to the root of Eq. 22
+//! down to rounding and spares the trust region's bookkeeping (an inner executor
+//! per step) where plain Newton already works; the trust region does the
+//! globalization where `r` is not concave or the Newton step is long.
 
-use crate::objective::LossFactorObjective;
+use crate::dense::newton_step;
+use crate::objective::{FlatHessian, ObjectiveRef};
 use argmin::core::{
     Error, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,
 };
 use argmin::solver::trustregion::{Steihaug, TrustRegion};
-use faer::{prelude::Solve, Mat, Side};
 
-pub(crate) type St = IterState<Vec<f64>, Vec<f64>, (), Vec<Vec<f64>>, (), f64>;
+pub(crate) type St = IterState<Vec<f64>, Vec<f64>, (), FlatHessian, (), f64>;
 
 pub(crate) fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
-/// The stopping measure: `||grad|| (1 + ||x||^2)`, an upper bound of the gradient
-/// norm in the Fubini-Study metric of the projective space of `z = [u, 1]`. In the
-/// affine chart the gradient of a Rayleigh quotient decays like `||x||^-3` towards a
-/// direction at infinity; the factor keeps such points from passing as converged.
+/// The stopping measure: `||grad|| (1 + ||x||^2)`; on the whitened problem this is
+/// `2 ||[(C~ - r~) z']_{..n}||` (see [`Newton`](crate::Newton), "Stopping rule").
 pub(crate) fn residual(x: &[f64], g: &[f64]) -> f64 {
     norm(g) * (1.0 + norm(x).powi(2))
-}
-
-/// The Newton step `-H^{-1} g` if `H` is positive definite (Cholesky), else `None`.
-pub(crate) fn newton_step(h: &[Vec<f64>], g: &[f64]) -> Option<Vec<f64>> {
-    let m = g.len();
-    let hm = Mat::<f64>::from_fn(m, m, |i, j| 0.5 * (h[i][j] + h[j][i]));
-    let llt = hm.llt(Side::Lower).ok()?;
-    let rhs = Mat::<f64>::from_fn(m, 1, |i, _| -g[i]);
-    let p = llt.solve(&rhs);
-    let p: Vec<f64> = (0..m).map(|i| p[(i, 0)]).collect();
-    p.iter().all(|v| v.is_finite()).then_some(p)
 }
 
 #[derive(Clone)]
 pub(crate) struct GuardedTrustRegion {
     tr: TrustRegion<Steihaug<Vec<f64>, f64>, f64>,
     tolerance: f64,
-    polish_below: f64,
+    /// Longest Newton step tried outside the trust region (its initial radius).
+    max_newton_step: f64,
     stalled: usize,
     max_stalled: usize,
+    /// The trust region's record of the cost predates a plain Newton step; it is
+    /// re-seeded before the trust region steps again (not after every Newton step).
+    reseed: bool,
     pub(crate) newton_steps: usize,
 }
 
@@ -70,22 +69,23 @@ impl GuardedTrustRegion {
         Ok(Self {
             tr,
             tolerance,
-            polish_below: 1e-4,
+            max_newton_step: radius,
             stalled: 0,
             max_stalled: 40,
+            reseed: false,
             newton_steps: 0,
         })
     }
 }
 
-impl Solver<LossFactorObjective, St> for GuardedTrustRegion {
+impl<'a> Solver<ObjectiveRef<'a>, St> for GuardedTrustRegion {
     fn name(&self) -> &str {
-        "trust-region Newton (Steihaug) with Newton endgame"
+        "trust-region Newton (Steihaug) with plain Newton steps"
     }
 
     fn init(
         &mut self,
-        problem: &mut Problem<LossFactorObjective>,
+        problem: &mut Problem<ObjectiveRef<'a>>,
         state: St,
     ) -> Result<(St, Option<KV>), Error> {
         self.tr.init(problem, state)
@@ -93,7 +93,7 @@ impl Solver<LossFactorObjective, St> for GuardedTrustRegion {
 
     fn next_iter(
         &mut self,
-        problem: &mut Problem<LossFactorObjective>,
+        problem: &mut Problem<ObjectiveRef<'a>>,
         state: St,
     ) -> Result<(St, Option<KV>), Error> {
         let x = state
@@ -102,19 +102,23 @@ impl Solver<LossFactorObjective, St> for GuardedTrustRegion {
             .ok_or_else(|| Error::msg("no parameter"))?;
         let g = state
             .get_gradient()
-            .cloned()
             .ok_or_else(|| Error::msg("no gradient"))?;
-        let gn = residual(&x, &g);
-        if gn < self.polish_below {
-            if let Some(p) = state.get_hessian().and_then(|h| newton_step(h, &g)) {
-                let xn: Vec<f64> = x.iter().zip(&p).map(|(a, b)| a + b).collect();
-                if let Ok(gnew) = problem.gradient(&xn) {
-                    if residual(&xn, &gnew) < gn {
-                        let cost = problem.cost(&xn)?;
+        let gn = residual(&x, g);
+        let step = state
+            .get_hessian()
+            .and_then(|h| newton_step(h, g))
+            .filter(|p| norm(p) <= self.max_newton_step);
+        if let Some(p) = step {
+            let xn: Vec<f64> = x.iter().zip(&p).map(|(a, b)| a + b).collect();
+            if let Ok(gnew) = problem.gradient(&xn) {
+                if residual(&xn, &gnew) < gn {
+                    let f = state.get_cost();
+                    let cost = problem.cost(&xn)?;
+                    // Downhill in f (uphill in the loss factor), up to rounding.
+                    if cost <= f + 8.0 * f64::EPSILON * f.abs() {
                         let hess = problem.hessian(&xn)?;
                         let state = state.param(xn).cost(cost).gradient(gnew).hessian(hess);
-                        // Re-seed the trust region's own record of the cost.
-                        let (state, _) = self.tr.init(problem, state)?;
+                        self.reseed = true;
                         self.stalled = 0;
                         self.newton_steps += 1;
                         return Ok((state, None));
@@ -122,6 +126,12 @@ impl Solver<LossFactorObjective, St> for GuardedTrustRegion {
                 }
             }
         }
+        let state = if self.reseed {
+            self.reseed = false;
+            self.tr.init(problem, state)?.0
+        } else {
+            state
+        };
         let (state, kv) = self.tr.next_iter(problem, state)?;
         if state.get_param() == Some(&x) {
             self.stalled += 1;

@@ -1,15 +1,17 @@
 //! Globalized Newton on the coupled multi-patch stationarity system (Eq. 22).
 //!
 //! The loss factor `eta(V) = z^H A z / (2 pi z^H B z)`, `z = [V_1 .. V_n, 1]`
-//! (Eq. 20), is maximized over the `2n` real unknowns
-//! `x = [Re V_1 .. Re V_n, Im V_1 .. Im V_n]`. Its stationarity condition
+//! (Eq. 20), is maximized over `2n` real unknowns. Its stationarity condition
 //! `d eta / d V* = 0` is Eq. 22 (for `n` patches a coupled system of complex
 //! cubics in `V` and `V*`; for one patch it reduces to the quadratic Eq. 23).
 //! [`Newton`] minimizes `f = -eta` with argmin's trust-region method and the
 //! Steihaug-CG subproblem, using the exact Hessian from Wirtinger calculus
-//! ([`LossFactorObjective`]); the trust region handles the indefinite Hessian met
-//! on the way from the passive start, so the iteration climbs to the maximum
-//! instead of stopping at a saddle, and a final second-order check certifies it.
+//! ([`LossFactorObjective`]), on the pencil whitened by the Cholesky factor of `B`
+//! (an affine change of the voltages, see [`Newton`]). Where the Hessian of `f` is
+//! positive definite and the Newton step short, that step is taken directly when it
+//! improves both the cost and the residual; elsewhere the trust region handles the
+//! indefinite Hessian, so the iteration climbs to the maximum instead of stopping
+//! at a saddle, and a final second-order check certifies it.
 //!
 //! ```no_run
 //! use acld_core::control::VoltageSolver;
@@ -23,7 +25,9 @@
 
 #![warn(missing_docs)]
 
+mod dense;
 mod guarded;
+mod normalize;
 mod objective;
 mod settings;
 
@@ -34,10 +38,10 @@ use acld_core::control::{
     Capabilities, ControlProblem, ControlSolution, Diagnostics, SolveError, SolveStatus,
     VoltageSolver,
 };
-use argmin::core::{CostFunction, Executor, Gradient, Hessian, State};
-use faer::{Mat, Side};
+use argmin::core::{CostFunction, Executor, State, TerminationReason};
 use guarded::{norm, residual, GuardedTrustRegion};
 use num_complex::Complex64 as c64;
+use objective::{FlatHessian, ObjectiveRef};
 use std::f64::consts::PI;
 
 /// Name under which [`Newton`] registers (`--solver newton`).
@@ -46,54 +50,124 @@ pub const NAME: &str = "newton";
 /// Trust-region Newton (argmin `TrustRegion` + `Steihaug`, exact Hessian) on the
 /// Eq. 22 stationarity system; any patch count, no voltage limits.
 ///
+/// # Iteration
+/// One argmin `Executor` runs a solver that, at each iteration, first tries the
+/// plain Newton step (Cholesky of the Hessian of `f = -r~`): if the Hessian is
+/// positive definite, the step no longer than the initial trust radius, and it
+/// lowers the residual without raising `f` beyond rounding, it is taken; otherwise
+/// argmin's `TrustRegion` with the `Steihaug` subproblem steps. Near a strict
+/// maximum both propose the same step; the plain one is accepted by a test that
+/// stays meaningful below the rounding of the cost, where the trust region's ratio
+/// of actual to predicted decrease is noise.
+///
 /// # Scaling
-/// argmin works on a normalized problem: with `s_k = sqrt(B_nn / B_kk)` and
-/// `S = diag(s_1 .. s_n, 1)`, the unknowns are `u_k = V_k / s_k` (the voltage at
-/// which patch `k` alone carries the passive reference energy), the forms are
-/// `B~ = S B S / B_nn` (unit diagonal) and `A~ = S A S / (B_nn rho)` with
-/// `rho = ||S A S||_F / ||S B S||_F`, so that `eta = rho r~(u) / (2 pi)`. The
-/// normalized problem is unchanged by scaling `A` or `B` by constants or by a change
-/// of voltage unit per patch, so tolerances are scale-free.
+/// argmin works on a normalized problem. With `D = diag(B_ii)^{-1/2}` (unit
+/// diagonal) and the Cholesky factorization `D B D = L L^H`, the forms become
+/// `C = L^{-1} D A D L^{-H}` and the identity, and the unknowns are the chart
+/// coordinates `y` of `z' = L^H D^{-1} z = c [y, 1]` (`c > 0`), so that
+/// `eta = rho r~(y) / (2 pi)` with `r~(y) = z'^H C~ z' / z'^H z'`,
+/// `C~ = C / rho`, `rho = ||C||_F` (hence `r~ <= 1`). `y` is an affine, invertible
+/// function of `V`; `y = 0` is the voltage that minimizes the reference energy
+/// `z^H B z` (the host's bending) and the passive `V = 0` sits at
+/// `||y||^2 = 1 / s - 1`, `s = L_nn^2` the last pivot of `D B D`. The normalized problem is
+/// unchanged by scaling `A` or `B` by constants and by any invertible linear change
+/// of the voltage coordinates, so tolerances are scale-free; and since `B` becomes
+/// the identity, rounding in `z^H B z` no longer grows with the condition of `B`
+/// (near a resonance `D B D` has condition `10^3` for one patch and `10^9` for
+/// eight, which kept the former diagonal scaling from reaching its tolerance).
+///
+/// # Start
+/// `problem.start` when given. Otherwise the better (larger loss factor) of the
+/// passive `V = 0` and the bending-null voltage `y = 0` (`V_B = -B_vv^{-1} b`,
+/// `b` the last column of `B` above the diagonal): both come from `B` alone, and
+/// the maximizer sits where the bending energy is small.
 ///
 /// # Stopping rule
-/// The residual is `||grad_u r~|| (1 + ||u||^2)`: the Euclidean norm of the real
-/// gradient of the normalized Rayleigh quotient in the normalized unknowns
-/// (`||grad_u r~|| = 2 pi ||2 S dEta/dV*|| / rho`, Eq. 22), times `1 + ||u||^2`,
-/// which bounds the gradient norm in the Fubini-Study metric of the projective space
-/// of `z` and keeps iterates drifting towards a maximizer at infinity (`z_n = 0`,
-/// where the affine gradient decays like `||u||^-3`) from passing as converged.
+/// The residual is `||grad_y r~|| (1 + ||y||^2)`: the Euclidean norm of the real
+/// gradient of the normalized Rayleigh quotient in the normalized unknowns, times
+/// `1 + ||y||^2`. On the whitened problem it equals `2 ||[(C~ - r~ I) z']_{..n}||`
+/// at `z' = [y, 1]` and bounds twice the eigen-residual `||(C~ - r~ I) z^||` of the
+/// unit vector `z^ = z' / ||z'||` (a backward error relative to `||C~||_F = 1`); it
+/// bounds the gradient norm in the Fubini-Study metric of the projective space of
+/// `z'`, which keeps iterates drifting towards a maximizer at infinity (`z_n = 0`,
+/// where the affine gradient decays like `||y||^-3`) from passing as converged.
 /// `Solved` when it is at most [`NewtonSettings::tolerance`] (default `1e-12`),
 /// `AlmostSolved` when at most [`NewtonSettings::reduced_tolerance`] (default
 /// `1e-8`); it is reported in [`Diagnostics::residual`]. Iterates with
-/// `||u|| > 1e4 (1 + ||u_0||)` at the end of an unconverged run, or `> 1e8` at a
+/// `||y|| > 1e4 (1 + ||y_0||)` at the end of an unconverged run, or `> 1e8` at a
 /// converged one, give [`SolveError::AtInfinity`].
 ///
 /// # Second-order check
 /// Every critical point of a generalized Rayleigh quotient other than the top
 /// eigenvector is a saddle or a minimum, so a critical point at which the Hessian of
-/// `-r~` is positive semi-definite is the global maximum. A saddle is escaped along
-/// its direction of ascent (at most [`NewtonSettings::max_restarts`] times).
+/// `-r~` is positive semi-definite (smallest eigenvalue `>= -1e-8` times the largest
+/// magnitude) is the global maximum. A saddle is escaped along its direction of
+/// ascent (at most [`NewtonSettings::max_restarts`] times).
 #[derive(Clone, Debug, Default)]
 pub struct Newton {
     settings: NewtonSettings,
 }
 
-/// The normalized problem and its scales (see [`Newton`]).
-struct Normalized {
-    objective: LossFactorObjective,
-    /// Voltage scales `s_k` (V per normalized unit).
-    scale: Vec<f64>,
-    /// `eta = rho r~ / (2 pi)`.
-    rho: f64,
-}
-
 /// One run of the argmin executor.
 struct Attempt {
     x: Vec<f64>,
+    /// The Hessian of `f = -r~` at `x`.
+    hessian: Option<FlatHessian>,
     grad_norm: f64,
     iterations: usize,
     newton_steps: usize,
-    reason: String,
+    reason: Option<TerminationReason>,
+}
+
+/// What one step of the solve did; written out only if the solve fails.
+enum Tried {
+    Run {
+        from: f64,
+        radius: f64,
+        reason: Option<TerminationReason>,
+        iterations: usize,
+        grad_norm: f64,
+    },
+    Errored {
+        radius: f64,
+        message: String,
+    },
+    Saddle {
+        curvature: f64,
+    },
+}
+
+impl std::fmt::Display for Tried {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Tried::Run {
+                from,
+                radius,
+                reason,
+                iterations,
+                grad_norm,
+            } => write!(
+                f,
+                "trust-region Newton/Steihaug from |y| = {from:.3e} with radius {radius:e}: {} after {iterations} iterations, gradient {grad_norm:.3e}",
+                reason.as_ref().map_or("not terminated", |r| r.text())
+            ),
+            Tried::Errored { radius, message } => {
+                write!(f, "trust region (radius {radius:e}) errored: {message}")
+            }
+            Tried::Saddle { curvature } => write!(
+                f,
+                "second-order check: saddle (curvature {curvature:.3e}), escaping along it"
+            ),
+        }
+    }
+}
+
+fn joined(tried: &[Tried]) -> String {
+    tried
+        .iter()
+        .map(Tried::to_string)
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 impl Newton {
@@ -107,66 +181,6 @@ impl Newton {
         &self.settings
     }
 
-    fn normalize(problem: &ControlProblem) -> Result<Normalized, SolveError> {
-        let (a, b) = (&problem.dissipation, &problem.reference);
-        let m = a.nrows();
-        let n = m - 1;
-        let finite = |x: &Mat<c64>| {
-            (0..m).all(|i| (0..m).all(|j| x[(i, j)].re.is_finite() && x[(i, j)].im.is_finite()))
-        };
-        if !finite(a) || !finite(b) {
-            return Err(SolveError::Failed {
-                solver: NAME.into(),
-                status: "the forms A or B contain non-finite entries".into(),
-            });
-        }
-        let bnn = b[(n, n)].re;
-        let max_diag = (0..m).map(|i| b[(i, i)].re.abs()).fold(0.0, f64::max);
-        if (0..m).any(|i| b[(i, i)].re <= 0.0) || max_diag == 0.0 {
-            let min = (0..m).map(|i| b[(i, i)].re).fold(f64::INFINITY, f64::min);
-            return Err(SolveError::Unbounded {
-                min_eig: if max_diag > 0.0 {
-                    min.min(0.0) / max_diag
-                } else {
-                    0.0
-                },
-            });
-        }
-        let scale: Vec<f64> = (0..n).map(|k| (bnn / b[(k, k)].re).sqrt()).collect();
-        let s = |i: usize| if i < n { scale[i] } else { 1.0 };
-        // Hermitian parts, scaled.
-        let sas = Mat::<c64>::from_fn(m, m, |i, j| {
-            (a[(i, j)] + a[(j, i)].conj()) * (0.5 * s(i) * s(j))
-        });
-        let sbs = Mat::<c64>::from_fn(m, m, |i, j| {
-            (b[(i, j)] + b[(j, i)].conj()) * (0.5 * s(i) * s(j))
-        });
-        let bt = Mat::<c64>::from_fn(m, m, |i, j| sbs[(i, j)] / bnn);
-        let eig = bt
-            .self_adjoint_eigenvalues(Side::Lower)
-            .map_err(|e| SolveError::Failed {
-                solver: NAME.into(),
-                status: format!("eigenvalues of the normalized B failed: {e:?}"),
-            })?;
-        let (lo, hi) = (eig[0], eig[m - 1]);
-        if lo.is_nan() || lo <= 1e-13 * hi {
-            return Err(SolveError::Unbounded { min_eig: lo / hi });
-        }
-        let rho = sas.norm_l2() / sbs.norm_l2();
-        let at = Mat::<c64>::from_fn(m, m, |i, j| {
-            if rho > 0.0 {
-                sas[(i, j)] / (bnn * rho)
-            } else {
-                c64::new(0.0, 0.0)
-            }
-        });
-        Ok(Normalized {
-            objective: LossFactorObjective::new(at, bt),
-            scale,
-            rho,
-        })
-    }
-
     fn attempt(
         &self,
         objective: &LossFactorObjective,
@@ -176,39 +190,27 @@ impl Newton {
         let st = &self.settings;
         let solver = GuardedTrustRegion::new(x0.len(), st.tolerance, radius, st.max_radius)
             .map_err(|e| e.to_string())?;
-        let res = Executor::new(objective.clone(), solver)
+        // A borrowed view: the executor takes its problem by value.
+        let mut res = Executor::new(ObjectiveRef(objective), solver)
             .configure(|s| s.param(x0).max_iters(st.max_iter as u64))
+            .ctrlc(false)
+            .timer(false)
             .run()
             .map_err(|e| e.to_string())?;
-        let state = &res.state;
-        let x = state.get_param().cloned().ok_or("no final parameter")?;
+        let state = &mut res.state;
+        let x = state.take_param().ok_or("no final parameter")?;
         let grad_norm = state
             .get_gradient()
             .map(|g| residual(&x, g))
             .unwrap_or(f64::INFINITY);
         Ok(Attempt {
+            hessian: state.take_hessian(),
             x,
             grad_norm,
             iterations: state.get_iter() as usize,
             newton_steps: res.solver.newton_steps,
-            reason: state
-                .get_termination_reason()
-                .map_or_else(|| "not terminated".to_string(), |r| r.text().to_string()),
+            reason: state.get_termination_reason().cloned(),
         })
-    }
-
-    /// Smallest and largest-magnitude eigenvalue of the Hessian of `f = -r~`, and
-    /// the eigenvector of the smallest.
-    fn curvature(objective: &LossFactorObjective, x: &[f64]) -> Option<(f64, f64, Vec<f64>)> {
-        let h = objective.hessian(&x.to_vec()).ok()?;
-        let m = x.len();
-        let hm = Mat::<f64>::from_fn(m, m, |i, j| 0.5 * (h[i][j] + h[j][i]));
-        let eig = hm.self_adjoint_eigen(Side::Lower).ok()?;
-        let s = eig.S().column_vector();
-        let lo = s[0];
-        let big = (0..m).map(|i| s[i].abs()).fold(0.0, f64::max);
-        let v = (0..m).map(|i| eig.U()[(i, 0)]).collect();
-        Some((lo, big, v))
     }
 
     /// A point below the saddle `x` along `±v` (so the monotone trust region
@@ -249,7 +251,8 @@ impl VoltageSolver for Newton {
     }
 
     /// Maximizes `eta` (Eq. 20) by solving Eq. 22 from `problem.start` (else the
-    /// passive `V = 0`); see [`Newton`] for scaling, stopping and certification.
+    /// better of the passive `V = 0` and the bending-null voltage); see [`Newton`]
+    /// for scaling, start, stopping and certification.
     fn solve(&self, problem: &ControlProblem) -> Result<ControlSolution, SolveError> {
         problem.check_supported(self)?;
         let n = problem.n_patches();
@@ -265,7 +268,7 @@ impl VoltageSolver for Newton {
             }
             None => vec![c64::new(0.0, 0.0); n],
         };
-        let norm_p = Self::normalize(problem)?;
+        let norm_p = normalize::whiten(problem)?;
         if norm_p.rho == 0.0 {
             return Ok(ControlSolution {
                 loss_factor: 0.0,
@@ -278,11 +281,17 @@ impl VoltageSolver for Newton {
             });
         }
         let obj = &norm_p.objective;
-        let scale = &norm_p.scale;
-        let u0: Vec<c64> = start.iter().zip(scale).map(|(v, s)| v / s).collect();
-        let mut x = LossFactorObjective::params(&u0);
+        let mut x = LossFactorObjective::params(&norm_p.chart_of(&start));
+        if problem.start.is_none() {
+            // The bending-null voltage (y = 0, where z^H B z is least) when it beats
+            // the passive start: the maximizer sits where the bending energy is small.
+            let y0 = vec![0.0; x.len()];
+            if obj.rayleigh(&y0) > obj.rayleigh(&x) {
+                x = y0;
+            }
+        }
         let st = &self.settings;
-        let mut tried: Vec<String> = Vec::new();
+        let mut tried: Vec<Tried> = Vec::new();
         let (mut iterations, mut newton_steps, mut restarts) = (0usize, 0usize, 0usize);
         let mut radius = st.initial_radius;
         let mut retried = false;
@@ -290,31 +299,29 @@ impl VoltageSolver for Newton {
         loop {
             let at = match self.attempt(obj, x.clone(), radius) {
                 Ok(at) => at,
-                Err(e) => {
-                    tried.push(format!("trust region (radius {radius:e}) errored: {e}"));
+                Err(message) => {
+                    tried.push(Tried::Errored { radius, message });
+                    let res = residual(&x, &obj.rayleigh_gradient(&x));
                     return Err(SolveError::NoConvergence {
                         solver: NAME.into(),
                         iterations,
-                        residual: obj
-                            .gradient(&x)
-                            .map(|g| residual(&x, &g))
-                            .unwrap_or(f64::MAX),
-                        tried: tried.join("; "),
+                        residual: if res.is_finite() { res } else { f64::MAX },
+                        tried: joined(&tried),
                     });
                 }
             };
             iterations += at.iterations;
             newton_steps += at.newton_steps;
-            tried.push(format!(
-                "trust-region Newton/Steihaug from |u| = {:.3e} with radius {radius:e}: {} after {} iterations, gradient {:.3e}",
-                norm(&x),
-                at.reason,
-                at.iterations,
-                at.grad_norm
-            ));
+            tried.push(Tried::Run {
+                from: norm(&x),
+                radius,
+                reason: at.reason,
+                iterations: at.iterations,
+                grad_norm: at.grad_norm,
+            });
             x = at.x;
             let gn = at.grad_norm;
-            // Iterates running off to |u| -> infinity: the supremum lies on z_n = 0
+            // Iterates running off to |y| -> infinity: the supremum lies on z_n = 0
             // (estimated by the loss factor reached).
             let limit = if gn <= st.reduced_tolerance { 1e8 } else { far };
             if norm(&x) > limit {
@@ -328,16 +335,18 @@ impl VoltageSolver for Newton {
                 }
             }
             if gn <= st.reduced_tolerance && gn.is_finite() {
-                let (lo, big, v) = Self::curvature(obj, &x).ok_or_else(|| SolveError::Failed {
-                    solver: NAME.into(),
-                    status: "eigenvalues of the final Hessian failed".into(),
-                })?;
+                let (lo, big, v) = at
+                    .hessian
+                    .as_ref()
+                    .and_then(dense::extreme_eigen)
+                    .ok_or_else(|| SolveError::Failed {
+                        solver: NAME.into(),
+                        status: "eigenvalues of the final Hessian failed".into(),
+                    })?;
                 if lo < -1e-8 * big.max(f64::MIN_POSITIVE) {
                     if restarts < st.max_restarts {
                         restarts += 1;
-                        tried.push(format!(
-                            "second-order check: saddle (curvature {lo:.3e}), escaping along it"
-                        ));
+                        tried.push(Tried::Saddle { curvature: lo });
                         x = Self::escape(obj, &x, &v);
                         continue;
                     }
@@ -345,11 +354,10 @@ impl VoltageSolver for Newton {
                         solver: NAME.into(),
                         iterations,
                         residual: gn,
-                        tried: tried.join("; "),
+                        tried: joined(&tried),
                     });
                 }
-                let u = obj.voltages(&x);
-                let voltages: Vec<c64> = u.iter().zip(scale).map(|(u, s)| u * s).collect();
+                let voltages = norm_p.voltages_of(&obj.voltages(&x));
                 let loss_factor = problem.loss_factor(&voltages);
                 if !loss_factor.is_finite()
                     || voltages
@@ -376,7 +384,7 @@ impl VoltageSolver for Newton {
                         certificate_gap: None,
                         note: Some(format!(
                             "trust-region Newton (argmin TrustRegion + Steihaug, exact Hessian), \
-                             {newton_steps} Newton endgame steps, {restarts} saddle escapes; \
+                             {newton_steps} plain Newton steps, {restarts} saddle escapes; \
                              second-order check: min curvature / max = {:.3e} (>= 0: global maximum)",
                             lo / big.max(f64::MIN_POSITIVE)
                         )),
@@ -392,7 +400,7 @@ impl VoltageSolver for Newton {
                 solver: NAME.into(),
                 iterations,
                 residual: if gn.is_finite() { gn } else { f64::MAX },
-                tried: tried.join("; "),
+                tried: joined(&tried),
             });
         }
     }

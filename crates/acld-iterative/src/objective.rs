@@ -20,19 +20,40 @@
 //!
 //! [`LossFactorObjective`] exposes these and implements argmin's
 //! [`CostFunction`], [`Gradient`] and [`Hessian`] for the minimization of `f = -r`.
+//! [`Newton`](crate::Newton) runs argmin on a borrowed view of it with a flat
+//! (row-major) Hessian, which avoids copying the forms and the `2n + 1`
+//! allocations of a `Vec<Vec<f64>>` at every iteration.
 
 use argmin::core::{CostFunction, Error, Gradient, Hessian};
+use argmin_math::ArgminDot;
 use faer::Mat;
 use num_complex::Complex64 as c64;
+use std::sync::OnceLock;
+
+const ZERO: c64 = c64 { re: 0.0, im: 0.0 };
+const ONE: c64 = c64 { re: 1.0, im: 0.0 };
+/// Largest `n + 1` whose scratch (`A z`, `B z`) lives on the stack.
+const STACK_M: usize = 16;
+/// The stack scratch for one or two patches (zeroing the full one costs more).
+const SMALL_M: usize = 3;
 
 /// The pencil `(A, B)` seen as the objective `f(x) = -z^H A z / z^H B z` of the
 /// real unknowns `x = [Re V_1 .. Re V_n, Im V_1 .. Im V_n]`, `z = [V, 1]`
 /// (Eqs. 20, 22). Minimizing `f` maximizes the loss factor `eta = -f / (2 pi)`.
 #[derive(Clone, Debug)]
 pub struct LossFactorObjective {
-    a: Mat<c64>,
-    b: Mat<c64>,
+    /// `A` and `B` as faer matrices, built on first request only ([`Newton`]
+    /// never asks, and faer's aligned allocations cost more than a small solve).
+    ///
+    /// [`Newton`]: crate::Newton
+    a: OnceLock<Mat<c64>>,
+    b: OnceLock<Mat<c64>>,
+    /// `A` and `B` row-major, for the inner loops (`bd` is empty when `B = I`).
+    ad: Vec<c64>,
+    bd: Vec<c64>,
     n: usize,
+    /// `B = I`: `B z = z` is not multiplied out (the whitened problem).
+    identity: bool,
 }
 
 /// Wirtinger derivatives of `r` at one point (see the module docs).
@@ -50,6 +71,19 @@ pub struct Wirtinger {
     pub c: Vec<Vec<c64>>,
 }
 
+/// `f(&mut scratch)` with `len` zeroed complex entries, on the stack when small.
+fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [c64]) -> R) -> R {
+    if len <= 2 * SMALL_M {
+        let mut buf = [ZERO; 2 * SMALL_M];
+        f(&mut buf[..len])
+    } else if len <= 2 * STACK_M {
+        let mut buf = [ZERO; 2 * STACK_M];
+        f(&mut buf[..len])
+    } else {
+        f(&mut vec![ZERO; len])
+    }
+}
+
 impl LossFactorObjective {
     /// Wraps the pencil. `A` and `B` must be square of the same size `n + 1 >= 2`;
     /// they are used as given (Hermitian is assumed, only `z^H M z` is evaluated).
@@ -63,7 +97,43 @@ impl LossFactorObjective {
             a.ncols() == m && b.nrows() == m && b.ncols() == m,
             "A and B must be square of the same size"
         );
-        Self { a, b, n: m - 1 }
+        let row_major = |x: &Mat<c64>| (0..m * m).map(|k| x[(k / m, k % m)]).collect::<Vec<c64>>();
+        Self {
+            ad: row_major(&a),
+            bd: row_major(&b),
+            a: OnceLock::from(a),
+            b: OnceLock::from(b),
+            n: m - 1,
+            identity: false,
+        }
+    }
+
+    /// The Rayleigh quotient of `A` alone (`B = I`), as [`Newton`](crate::Newton)
+    /// uses it after whitening; `B z = z` is then not multiplied out.
+    ///
+    /// # Panics
+    /// If `A` is not square or smaller than `2 x 2`.
+    pub fn with_identity_reference(a: Mat<c64>) -> Self {
+        let m = a.nrows();
+        assert!(m >= 2 && a.ncols() == m, "A must be square, at least 2 x 2");
+        Self::identity_row_major(m, (0..m * m).map(|k| a[(k / m, k % m)]).collect())
+    }
+
+    /// [`with_identity_reference`](Self::with_identity_reference) from `A` row-major
+    /// (`m x m`, `m >= 2`), without building a faer matrix.
+    pub(crate) fn identity_row_major(m: usize, ad: Vec<c64>) -> Self {
+        assert!(
+            m >= 2 && ad.len() == m * m,
+            "A must be square, at least 2 x 2"
+        );
+        Self {
+            a: OnceLock::new(),
+            b: OnceLock::new(),
+            ad,
+            bd: Vec::new(),
+            n: m - 1,
+            identity: true,
+        }
     }
 
     /// Number of patches `n` (the objective has `2n` real unknowns).
@@ -73,12 +143,16 @@ impl LossFactorObjective {
 
     /// The dissipation form `A` in use.
     pub fn dissipation(&self) -> &Mat<c64> {
-        &self.a
+        let m = self.n + 1;
+        self.a
+            .get_or_init(|| Mat::<c64>::from_fn(m, m, |i, j| self.ad[i * m + j]))
     }
 
-    /// The reference form `B` in use.
+    /// The reference form `B` in use (the identity after whitening).
     pub fn reference(&self) -> &Mat<c64> {
-        &self.b
+        let m = self.n + 1;
+        self.b
+            .get_or_init(|| Mat::<c64>::from_fn(m, m, |i, j| self.b_at(i, j)))
     }
 
     /// `V_k = x_k + i x_{n+k}`.
@@ -96,43 +170,89 @@ impl LossFactorObjective {
             .collect()
     }
 
-    fn z_of(&self, x: &[f64]) -> Vec<c64> {
-        let mut z = self.voltages(x);
-        z.push(c64::new(1.0, 0.0));
-        z
+    /// `z_j` of `x` (`z_n = 1`).
+    #[inline]
+    fn z(&self, x: &[f64], j: usize) -> c64 {
+        if j < self.n {
+            c64::new(x[j], x[self.n + j])
+        } else {
+            ONE
+        }
     }
 
-    fn mul(m: &Mat<c64>, z: &[c64]) -> Vec<c64> {
-        (0..z.len())
-            .map(|i| (0..z.len()).map(|j| m[(i, j)] * z[j]).sum())
-            .collect()
+    #[inline]
+    fn b_at(&self, i: usize, j: usize) -> c64 {
+        if self.identity {
+            if i == j {
+                ONE
+            } else {
+                ZERO
+            }
+        } else {
+            self.bd[i * (self.n + 1) + j]
+        }
     }
 
-    fn form(z: &[c64], mz: &[c64]) -> f64 {
-        z.iter().zip(mz).map(|(zi, mi)| (zi.conj() * mi).re).sum()
+    /// `A z` into `buf[..m]`, `B z` into `buf[m..]`; returns `(z^H A z, z^H B z)`.
+    fn products(&self, x: &[f64], buf: &mut [c64]) -> (f64, f64) {
+        assert_eq!(x.len(), 2 * self.n, "2n real unknowns");
+        let m = self.n + 1;
+        let (az, bz) = buf.split_at_mut(m);
+        let (mut num, mut den) = (0.0, 0.0);
+        for i in 0..m {
+            let row = &self.ad[i * m..(i + 1) * m];
+            let mut s = ZERO;
+            for (j, aij) in row.iter().enumerate() {
+                s += aij * self.z(x, j);
+            }
+            az[i] = s;
+            bz[i] = if self.identity {
+                self.z(x, i)
+            } else {
+                let row = &self.bd[i * m..(i + 1) * m];
+                let mut t = ZERO;
+                for (j, bij) in row.iter().enumerate() {
+                    t += bij * self.z(x, j);
+                }
+                t
+            };
+            let zi = self.z(x, i).conj();
+            num += (zi * az[i]).re;
+            den += (zi * bz[i]).re;
+        }
+        (num, den)
     }
 
     /// The generalized Rayleigh quotient `r = z^H A z / z^H B z = 2 pi eta` (Eq. 20).
     /// `NaN` when `z^H B z <= 0`.
     pub fn rayleigh(&self, x: &[f64]) -> f64 {
-        let z = self.z_of(x);
-        let d = Self::form(&z, &Self::mul(&self.b, &z));
-        if d > 0.0 {
-            Self::form(&z, &Self::mul(&self.a, &z)) / d
+        let (num, den) = with_scratch(2 * (self.n + 1), |buf| self.products(x, buf));
+        if den > 0.0 {
+            num / den
         } else {
             f64::NAN
         }
     }
 
-    /// `r`, `D`, and the Wirtinger gradient `g = dr/dV*` only (no second derivatives).
+    /// `(r, D)` with `buf[..n]` overwritten by `g = dr/dV*` and `buf[m..m + n]`
+    /// holding `(B z)_{..n}`.
+    fn first_order_into(&self, x: &[f64], buf: &mut [c64]) -> (f64, f64) {
+        let m = self.n + 1;
+        let (num, den) = self.products(x, buf);
+        let r = num / den;
+        for i in 0..self.n {
+            buf[i] = (buf[i] - buf[m + i] * r) / den;
+        }
+        (r, den)
+    }
+
+    /// `r`, `D`, the Wirtinger gradient `g = dr/dV*` and `(B z)_{..n}`.
     fn first_order(&self, x: &[f64]) -> (f64, f64, Vec<c64>, Vec<c64>) {
-        let z = self.z_of(x);
-        let az = Self::mul(&self.a, &z);
-        let bz = Self::mul(&self.b, &z);
-        let den = Self::form(&z, &bz);
-        let r = Self::form(&z, &az) / den;
-        let g = (0..self.n).map(|i| (az[i] - bz[i] * r) / den).collect();
-        (r, den, g, bz)
+        let m = self.n + 1;
+        with_scratch(2 * m, |buf| {
+            let (r, den) = self.first_order_into(x, buf);
+            (r, den, buf[..self.n].to_vec(), buf[m..m + self.n].to_vec())
+        })
     }
 
     /// All Wirtinger derivatives of `r` up to second order at `x` (module docs;
@@ -144,8 +264,8 @@ impl LossFactorObjective {
             .map(|i| {
                 (0..n)
                     .map(|j| {
-                        (self.a[(i, j)]
-                            - self.b[(i, j)] * r
+                        (self.ad[i * (n + 1) + j]
+                            - self.b_at(i, j) * r
                             - g[j].conj() * bz[i]
                             - g[i] * bz[j].conj())
                             / den
@@ -163,30 +283,57 @@ impl LossFactorObjective {
         Wirtinger { r, den, g, h, c }
     }
 
+    /// `sign` times the real gradient of `r` into `out` (`2n` entries).
+    fn real_gradient(&self, x: &[f64], sign: f64, out: &mut [f64]) {
+        let n = self.n;
+        with_scratch(2 * (n + 1), |buf| {
+            self.first_order_into(x, buf);
+            for (k, gk) in buf[..n].iter().enumerate() {
+                out[k] = 2.0 * sign * gk.re;
+                out[n + k] = 2.0 * sign * gk.im;
+            }
+        });
+    }
+
     /// Real gradient of `r`: `dr/dx_k = 2 Re g_k`, `dr/dy_k = 2 Im g_k` (Eq. 22).
     pub fn rayleigh_gradient(&self, x: &[f64]) -> Vec<f64> {
-        let (_, _, g, _) = self.first_order(x);
-        g.iter()
-            .map(|gk| 2.0 * gk.re)
-            .chain(g.iter().map(|gk| 2.0 * gk.im))
-            .collect()
+        let mut out = vec![0.0; 2 * self.n];
+        self.real_gradient(x, 1.0, &mut out);
+        out
     }
 
     /// Real `2n x 2n` Hessian of `r`, from `H` and `C` (module docs), row-major.
     pub fn rayleigh_hessian(&self, x: &[f64]) -> Vec<Vec<f64>> {
+        let k = 2 * self.n;
+        let mut flat = vec![0.0; k * k];
+        self.real_hessian(x, 1.0, &mut flat);
+        flat.chunks(k).map(<[f64]>::to_vec).collect()
+    }
+
+    /// `sign` times the real Hessian of `r` into `out` (`2n x 2n`, row-major), entry
+    /// by entry from the Wirtinger `H` and `C` without storing them.
+    fn real_hessian(&self, x: &[f64], sign: f64, out: &mut [f64]) {
         let n = self.n;
-        let w = self.wirtinger(x);
-        let mut out = vec![vec![0.0; 2 * n]; 2 * n];
-        for i in 0..n {
-            for j in 0..n {
-                let (h, c) = (w.h[i][j], w.c[i][j]);
-                out[i][j] = 2.0 * (h + c).re;
-                out[i][n + j] = 2.0 * (c - h).im;
-                out[n + i][j] = 2.0 * (c + h).im;
-                out[n + i][n + j] = 2.0 * (h - c).re;
+        let (m, k) = (n + 1, 2 * n);
+        with_scratch(2 * m, |buf| {
+            let (r, den) = self.first_order_into(x, buf);
+            let (g, bz) = (&buf[..n], &buf[m..m + n]);
+            let (two, inv) = (2.0 * sign, 1.0 / den);
+            for i in 0..n {
+                for j in 0..n {
+                    let h = (self.ad[i * m + j]
+                        - self.b_at(i, j) * r
+                        - g[j].conj() * bz[i]
+                        - g[i] * bz[j].conj())
+                        * inv;
+                    let c = -(g[j] * bz[i] + g[i] * bz[j]) * inv;
+                    out[i * k + j] = two * (h + c).re;
+                    out[i * k + n + j] = two * (c - h).im;
+                    out[(n + i) * k + j] = two * (c + h).im;
+                    out[(n + i) * k + n + j] = two * (h - c).re;
+                }
             }
-        }
-        out
+        });
     }
 }
 
@@ -207,7 +354,8 @@ impl Gradient for LossFactorObjective {
 
     /// `grad f = -[2 Re dr/dV*, 2 Im dr/dV*]`.
     fn gradient(&self, x: &Self::Param) -> Result<Vec<f64>, Error> {
-        let g: Vec<f64> = self.rayleigh_gradient(x).iter().map(|v| -v).collect();
+        let mut g = vec![0.0; 2 * self.n];
+        self.real_gradient(x, -1.0, &mut g);
         if g.iter().all(|v| v.is_finite()) {
             Ok(g)
         } else {
@@ -222,14 +370,78 @@ impl Hessian for LossFactorObjective {
 
     /// `hess f = -hess r`.
     fn hessian(&self, x: &Self::Param) -> Result<Vec<Vec<f64>>, Error> {
-        let mut h = self.rayleigh_hessian(x);
-        for row in &mut h {
-            for v in row.iter_mut() {
-                *v = -*v;
-            }
+        let k = 2 * self.n;
+        let mut flat = vec![0.0; k * k];
+        self.real_hessian(x, -1.0, &mut flat);
+        if flat.iter().all(|v| v.is_finite()) {
+            Ok(flat.chunks(k).map(<[f64]>::to_vec).collect())
+        } else {
+            Err(Error::msg("non-finite Hessian (z^H B z <= 0?)"))
         }
-        if h.iter().flatten().all(|v| v.is_finite()) {
-            Ok(h)
+    }
+}
+
+/// A square real matrix, row-major: the Hessian type of [`ObjectiveRef`].
+#[derive(Clone, Debug)]
+pub(crate) struct FlatHessian {
+    pub(crate) dim: usize,
+    pub(crate) data: Vec<f64>,
+}
+
+impl FlatHessian {
+    pub(crate) fn at(&self, i: usize, j: usize) -> f64 {
+        self.data[i * self.dim + j]
+    }
+
+    /// `H v`.
+    pub(crate) fn dot_slice(&self, v: &[f64]) -> Vec<f64> {
+        self.data
+            .chunks(self.dim)
+            .map(|row| row.iter().zip(v).map(|(a, b)| a * b).sum())
+            .collect()
+    }
+}
+
+impl ArgminDot<Vec<f64>, Vec<f64>> for FlatHessian {
+    /// The matrix-vector product (what Steihaug and the trust region's model need).
+    fn dot(&self, v: &Vec<f64>) -> Vec<f64> {
+        self.dot_slice(v)
+    }
+}
+
+/// `f = -r` of a borrowed [`LossFactorObjective`] with a [`FlatHessian`]: what
+/// [`Newton`](crate::Newton) hands to argmin's executor (no copy of the forms).
+#[derive(Clone, Copy)]
+pub(crate) struct ObjectiveRef<'a>(pub(crate) &'a LossFactorObjective);
+
+impl CostFunction for ObjectiveRef<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, x: &Self::Param) -> Result<f64, Error> {
+        self.0.cost(x)
+    }
+}
+
+impl Gradient for ObjectiveRef<'_> {
+    type Param = Vec<f64>;
+    type Gradient = Vec<f64>;
+
+    fn gradient(&self, x: &Self::Param) -> Result<Vec<f64>, Error> {
+        self.0.gradient(x)
+    }
+}
+
+impl Hessian for ObjectiveRef<'_> {
+    type Param = Vec<f64>;
+    type Hessian = FlatHessian;
+
+    fn hessian(&self, x: &Self::Param) -> Result<FlatHessian, Error> {
+        let dim = 2 * self.0.n;
+        let mut data = vec![0.0; dim * dim];
+        self.0.real_hessian(x, -1.0, &mut data);
+        if data.iter().all(|v| v.is_finite()) {
+            Ok(FlatHessian { dim, data })
         } else {
             Err(Error::msg("non-finite Hessian (z^H B z <= 0?)"))
         }

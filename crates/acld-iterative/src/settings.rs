@@ -5,12 +5,15 @@ use thiserror::Error;
 
 /// Tuning of the globalized Newton solve of Eq. 22.
 ///
-/// All tolerances refer to the *normalized* problem (see [`Newton`](crate::Newton)):
-/// unknowns `u_k = V_k / s_k` with `s_k = sqrt(B_nn / B_kk)`, and the Rayleigh
-/// quotient divided by `rho = ||S A S||_F / ||S B S||_F`. The residual is the
-/// Euclidean norm of the real gradient of `r / rho` in `u`, times `1 + ||u||^2`
-/// (see [`Newton`](crate::Newton)); it is unchanged when `A` or `B` are multiplied
-/// by a constant or a patch's voltage unit is changed.
+/// All tolerances and radii refer to the *normalized* problem (see
+/// [`Newton`](crate::Newton), "Scaling"): the pencil whitened by the Cholesky factor
+/// of the unit-diagonal `B`, in the chart coordinates `y` (an affine function of the
+/// voltages), with the Rayleigh quotient divided by `rho = ||C||_F`. The residual is
+/// the Euclidean norm of the real gradient of `r / rho` in `y`, times
+/// `1 + ||y||^2`, i.e. twice an eigen-residual of the whitened pencil (see
+/// [`Newton`](crate::Newton), "Stopping rule"); it is unchanged when `A` or `B` are
+/// multiplied by a constant or the voltages by any invertible linear map (such as a
+/// patch's voltage unit).
 #[derive(Clone, Debug, PartialEq)]
 pub struct NewtonSettings {
     /// Largest number of outer (trust-region or Newton) iterations per attempt.
@@ -19,9 +22,10 @@ pub struct NewtonSettings {
     pub tolerance: f64,
     /// Reduced accuracy (`SolveStatus::AlmostSolved`) when it is at most this.
     pub reduced_tolerance: f64,
-    /// Initial trust-region radius, in normalized voltage units.
+    /// Initial trust-region radius, in chart units of `y`; also the longest plain
+    /// Newton step tried outside the trust region (see [`Newton`](crate::Newton)).
     pub initial_radius: f64,
-    /// Largest trust-region radius, in normalized voltage units.
+    /// Largest trust-region radius, in chart units of `y`.
     pub max_radius: f64,
     /// How many times a non-maximal critical point (a saddle of Eq. 22, found by
     /// the second-order check) may be escaped along its direction of ascent.

@@ -143,18 +143,29 @@ fn scale_invariant() {
     }
 }
 
-/// Convergence from the passive start on 240 random pencils with 2-4 patches,
-/// entries ~1e-12 and voltage scales 1e-2, 1 and 1e3 V; reports the iteration
-/// count distribution.
+/// Convergence from the passive start (given explicitly) on 240 random pencils
+/// with 2-4 patches, entries ~1e-12 and voltage scales 1e-2, 1 and 1e3 V; reports
+/// the iteration count distribution.
 #[test]
 fn converges_from_passive_start_on_many_pencils() {
-    let mut rng = Rng::new(99);
+    many_pencils(99, true);
+}
+
+/// The same from the default start (the better of the passive and the
+/// bending-null voltage).
+#[test]
+fn converges_from_default_start_on_many_pencils() {
+    many_pencils(199, false);
+}
+
+fn many_pencils(seed: u64, passive: bool) {
+    let mut rng = Rng::new(seed);
     let solver = Newton::default();
     let mut hist = std::collections::BTreeMap::<usize, usize>::new();
     let (mut worst_e, mut worst_v, mut worst_res) = (0.0f64, 0.0f64, 0.0f64);
     let mut almost = 0;
     let mut escapes = 0;
-    let (mut nonconcave_start, mut endgame) = (0, 0usize);
+    let (mut nonconcave_start, mut plain_steps) = (0, 0usize);
     let total = 240;
     for trial in 0..total {
         let n = 2 + trial % 3;
@@ -163,8 +174,12 @@ fn converges_from_passive_start_on_many_pencils() {
         let a_scale = 1e-12 * (0.1 + rng.uniform());
         let b_scale = 1e-12 * (0.1 + rng.uniform());
         let (a, b) = random_pencil(&mut rng, n, rows, v_scale, a_scale, b_scale);
+        let mut p = problem(a.clone(), b.clone());
+        if passive {
+            p.start = Some(vec![c64::new(0.0, 0.0); n]);
+        }
         let sol = solver
-            .solve(&problem(a.clone(), b.clone()))
+            .solve(&p)
             .unwrap_or_else(|e| panic!("trial {trial} (n {n}, scale {v_scale}): {e}"));
         if sol.status == SolveStatus::AlmostSolved {
             almost += 1;
@@ -187,12 +202,12 @@ fn converges_from_passive_start_on_many_pencils() {
             nonconcave_start += 1;
         }
         let note = sol.diagnostics.note.clone().unwrap_or_default();
-        endgame += note
-            .split(" Newton endgame steps")
+        plain_steps += note
+            .split(" plain Newton steps")
             .next()
             .and_then(|t| t.rsplit(' ').next())
             .and_then(|t| t.parse::<usize>().ok())
-            .expect("note reports endgame steps");
+            .expect("note reports plain Newton steps");
         let (de, dv) = check_against_eigen(&sol, &a, &b, &format!("trial {trial}"));
         worst_e = worst_e.max(de);
         worst_v = worst_v.max(dv);
@@ -205,7 +220,8 @@ fn converges_from_passive_start_on_many_pencils() {
         .collect();
     let mean = iters.iter().sum::<usize>() as f64 / iters.len() as f64;
     println!(
-        "{total} pencils: iterations min {} median {} mean {mean:.1} max {}; histogram {hist:?}",
+        "{total} pencils ({} start): iterations min {} median {} mean {mean:.1} max {}; histogram {hist:?}",
+        if passive { "passive" } else { "default" },
         iters[0],
         iters[iters.len() / 2],
         iters[iters.len() - 1]
@@ -214,10 +230,12 @@ fn converges_from_passive_start_on_many_pencils() {
         "worst rel diff vs eigen: eta {worst_e:.2e}, V {worst_v:.2e}; worst residual {worst_res:.2e}; \
          almost-solved {almost}; runs with saddle escapes {escapes}; \
          passive starts outside the concave region {nonconcave_start}; \
-         Newton endgame steps {endgame} of {} iterations",
+         plain Newton steps {plain_steps} of {} iterations",
         iters.iter().sum::<usize>()
     );
-    assert!(nonconcave_start > 0, "no start exercised the globalization");
+    if passive {
+        assert!(nonconcave_start > 0, "no start exercised the globalization");
+    }
     assert!(almost <= total / 20, "{almost} AlmostSolved");
     assert!(
         iters[iters.len() - 1] <= 100,
