@@ -414,9 +414,10 @@ impl Model {
     }
 }
 
-/// Largest system solved by [`eliminate`]; above it faer's blocked LU is faster
-/// (crossover measured with the `scaling/modes` bench).
-pub const UNBLOCKED_MAX_DOF: usize = 40;
+/// Largest system solved by [`eliminate`]; above it faer's blocked LU is faster.
+/// Measured on the paper-ss model: 25 dofs 9.1 vs 13.8 us, 61 dofs 57 vs 64 us,
+/// 64 dofs (four patches) 92 vs 68 us.
+pub const UNBLOCKED_MAX_DOF: usize = 62;
 
 /// [`Model::pencil`] compiled for the best instruction set found at run time.
 struct Pencil<'a> {
