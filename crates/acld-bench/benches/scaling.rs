@@ -89,27 +89,25 @@ fn scaling(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("patches-respond", np), |b| {
             b.iter(|| m.respond(black_box(w), &mut ws).expect("respond"))
         });
+        check("eigen", np, eigen.solve(&p.free));
         g.bench_with_input(BenchmarkId::new("patches-eigen", np), &p.free, |b, pr| {
-            check("eigen", np, eigen.solve(pr));
             b.iter(|| eigen.solve(black_box(pr)))
         });
+        check("newton", np, newton.solve(&p.free));
         g.bench_with_input(BenchmarkId::new("patches-newton", np), &p.free, |b, pr| {
-            check("newton", np, newton.solve(pr));
             b.iter(|| newton.solve(black_box(pr)))
         });
         let active = limited(&p.free, 0.5);
+        check("dual", np, dual.solve(&active));
         g.bench_with_input(BenchmarkId::new("patches-dual", np), &active, |b, pr| {
-            check("dual", np, dual.solve(pr));
             b.iter(|| dual.solve(black_box(pr)))
         });
         if np == 1 || cfg!(feature = "sdp") {
+            check("clarabel", np, clarabel.solve(&active));
             g.bench_with_input(
                 BenchmarkId::new("patches-clarabel", np),
                 &active,
-                |b, pr| {
-                    check("clarabel", np, clarabel.solve(pr));
-                    b.iter(|| clarabel.solve(black_box(pr)))
-                },
+                |b, pr| b.iter(|| clarabel.solve(black_box(pr))),
             );
         }
         pbases.push((np, w, common::Baseline::new(&m)));
