@@ -296,7 +296,6 @@ impl Model {
         let n = self.n_dof();
         let cols = self.n_patches() + 1;
         let width = row_stride(n, cols);
-        let w2 = omega * omega;
         // One LU with partial pivoting; `(smallest, largest)` pivot magnitude.
         let (lo, hi) = if small {
             pulp::Arch::new().dispatch(Eliminate {
@@ -318,16 +317,7 @@ impl Model {
             // Undamped: Z = K(omega) - omega^2 M is real symmetric and singular exactly on
             // its eigenvalues (rare input; the eigen-decomposition allocates).
             let (vals, _) = self.undamped_eigen(omega)?;
-            let gap = vals
-                .iter()
-                .map(|l| (w2 / l - 1.0).abs())
-                .fold(f64::INFINITY, f64::min);
-            if gap < UNDAMPED_RESONANCE_GAP {
-                return Err(AcldError::SingularDynamicStiffness {
-                    freq_hz: omega / (2.0 * PI),
-                    pivot: gap,
-                });
-            }
+            check_undamped_gap(omega, &vals)?;
         }
         let t = &mut ws.response.transfer;
         if small {
@@ -369,17 +359,7 @@ impl Model {
             });
         }
         if eta_b == 0.0 {
-            let gap = modal
-                .eigenvalues
-                .iter()
-                .map(|l| (w2 / l - 1.0).abs())
-                .fold(f64::INFINITY, f64::min);
-            if gap < UNDAMPED_RESONANCE_GAP {
-                return Err(AcldError::SingularDynamicStiffness {
-                    freq_hz: omega / (2.0 * PI),
-                    pivot: gap,
-                });
-            }
+            check_undamped_gap(omega, &modal.eigenvalues)?;
         }
         let (yr, yi) = ws.column.split_at_mut(n);
         for (j, (&l, f)) in modal.eigenvalues.iter().zip(&modal.load).enumerate() {
@@ -412,6 +392,23 @@ impl Model {
         self.respond(omega, &mut ws)?;
         Ok(ws.response)
     }
+}
+
+/// An undamped system is singular at `omega` when `omega^2` is within
+/// [`UNDAMPED_RESONANCE_GAP`] (relative) of one of its eigenvalues `lambda`.
+fn check_undamped_gap(omega: f64, eigenvalues: &[f64]) -> Result<()> {
+    let w2 = omega * omega;
+    let gap = eigenvalues
+        .iter()
+        .map(|l| (w2 / l - 1.0).abs())
+        .fold(f64::INFINITY, f64::min);
+    if gap < UNDAMPED_RESONANCE_GAP {
+        return Err(AcldError::SingularDynamicStiffness {
+            freq_hz: omega / (2.0 * PI),
+            pivot: gap,
+        });
+    }
+    Ok(())
 }
 
 /// Largest system solved by [`eliminate`]; above it faer's blocked LU is faster.
