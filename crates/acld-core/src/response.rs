@@ -1,5 +1,7 @@
 //! The response at one frequency (Eq. 15): one complex LU of the dynamic
-//! stiffness, then `Ex` and `Fc`, then the pencil `(A, B)` of the control problem.
+//! stiffness (in place on split rows up to [`UNBLOCKED_MAX_DOF`] unknowns, faer's
+//! blocked LU above; a bare beam is diagonal in its modes instead), then `Ex` and
+//! `Fc`, then the pencil `(A, B)` of the control problem.
 //!
 //! The caller owns a [`Workspace`] (after faer): [`Model::respond`] writes into it
 //! and allocates nothing.
@@ -144,8 +146,8 @@ impl Model {
         }
     }
 
-    /// Solves the dynamics at `omega` (rad/s): the scaled sum, one LU, `Ex` and `Fc`
-    /// (Eq. 15), then the pencil `A = T^H (sum_k pi G_k'' K_G^k) T`,
+    /// Solves the dynamics at `omega` (rad/s): the scaled sum, one LU (a modal solve
+    /// for a bare beam), `Ex` and `Fc` (Eq. 15), then the pencil `A = T^H (sum_k pi G_k'' K_G^k) T`,
     /// `B = T^H (K_b / 2) T` (Eqs. 19, 21). Writes into `ws`; allocates nothing.
     pub fn respond(&self, omega: f64, ws: &mut Workspace) -> Result<()> {
         crate::layout::check_frequency("frequency", omega / (2.0 * PI))?;
@@ -411,7 +413,7 @@ fn check_undamped_gap(omega: f64, eigenvalues: &[f64]) -> Result<()> {
     Ok(())
 }
 
-/// Largest system solved by [`eliminate`]; above it faer's blocked LU is faster.
+/// Largest system solved by the unblocked in-place elimination; above it faer's blocked LU is faster.
 /// Measured on the paper-ss model: 25 dofs 9.1 vs 13.8 us, 61 dofs 57 vs 64 us,
 /// 64 dofs (four patches) 92 vs 68 us.
 pub const UNBLOCKED_MAX_DOF: usize = 62;
