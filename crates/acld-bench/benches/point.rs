@@ -11,7 +11,6 @@ mod common;
 use acld::evaluate::{Evaluator, EvaluatorOptions};
 use acld_bench::{layout, model, omega, resonance_hz, scenario};
 use acld_core::c64;
-use acld_core::control::VoltageSolver;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::hint::black_box;
 
@@ -21,7 +20,6 @@ fn point(c: &mut Criterion) {
     let m = model(scenario(SCENARIO, 12, 12));
     let f = resonance_hz(&m);
     let w = omega(f);
-    let eigen = acld_direct::EigenMaximizer::new();
     let mut g = c.benchmark_group("point");
     for sound in [false, true] {
         let tag = if sound { "sound" } else { "no-sound" };
@@ -38,37 +36,9 @@ fn point(c: &mut Criterion) {
             b.iter(|| ev.evaluate_with(black_box(f), &mut ws).expect("point"))
         });
 
-        let mut ws = m.workspace();
-        let rad = m.radiator();
-        let mut rws = rad.workspace();
-        let n5 = m.n_flexural();
-        let mut q0 = vec![c64::new(0.0, 0.0); m.n_dof()];
-        let mut q1 = q0.clone();
-        let zero = [c64::new(0.0, 0.0)];
+        let mut core = common::CorePoint::new(&m);
         g.bench_function(BenchmarkId::new("core", tag), |b| {
-            b.iter(|| {
-                let w = black_box(w);
-                m.respond(w, &mut ws).expect("respond");
-                let sol = eigen.solve(ws.problem()).expect("eigen");
-                let r = ws.response();
-                r.amplitudes_into(&zero, &mut q0);
-                r.amplitudes_into(&sol.voltages, &mut q1);
-                let p = ws.problem();
-                let mut out = [
-                    p.loss_factor(&zero),
-                    p.loss_factor(&sol.voltages),
-                    m.kinetic_energy(w, &q0),
-                    m.kinetic_energy(w, &q1),
-                    0.0,
-                    0.0,
-                ];
-                if sound {
-                    rad.prepare(w, &mut rws);
-                    out[4] = rad.sound_power(&rws, &q0[..n5]);
-                    out[5] = rad.sound_power(&rws, &q1[..n5]);
-                }
-                out
-            })
+            b.iter(|| core.run(black_box(w), sound))
         });
     }
     let mut ws = m.workspace();

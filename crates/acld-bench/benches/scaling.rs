@@ -15,7 +15,6 @@ use acld::evaluate::{Evaluator, EvaluatorOptions};
 use acld_bench::{
     frequencies, layout, limited, model, omega, problems, resonance_hz, scenario, with_patches,
 };
-use acld_core::c64;
 use acld_core::control::VoltageSolver;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::hint::black_box;
@@ -39,39 +38,11 @@ fn scaling(c: &mut Criterion) {
     for n in MODES {
         let m = model(scenario("paper-ss", n, n));
         let w = omega(resonance_hz(&m));
-        let mut ws = m.workspace();
-        let rad = m.radiator();
-        let mut rws = rad.workspace();
-        let n5 = m.n_flexural();
-        let mut q0 = vec![c64::new(0.0, 0.0); m.n_dof()];
-        let mut q1 = q0.clone();
-        let zero = [c64::new(0.0, 0.0)];
+        let mut core = common::CorePoint::new(&m);
         for sound in [false, true] {
             let id = if sound { "modes-sound" } else { "modes" };
             g.bench_function(BenchmarkId::new(id, n), |b| {
-                b.iter(|| {
-                    let w = black_box(w);
-                    m.respond(w, &mut ws).expect("respond");
-                    let sol = eigen.solve(ws.problem()).expect("eigen");
-                    let r = ws.response();
-                    r.amplitudes_into(&zero, &mut q0);
-                    r.amplitudes_into(&sol.voltages, &mut q1);
-                    let p = ws.problem();
-                    let mut out = [
-                        p.loss_factor(&zero),
-                        p.loss_factor(&sol.voltages),
-                        m.kinetic_energy(w, &q0),
-                        m.kinetic_energy(w, &q1),
-                        0.0,
-                        0.0,
-                    ];
-                    if sound {
-                        rad.prepare(w, &mut rws);
-                        out[4] = rad.sound_power(&rws, &q0[..n5]);
-                        out[5] = rad.sound_power(&rws, &q1[..n5]);
-                    }
-                    out
-                })
+                b.iter(|| core.run(black_box(w), sound))
             });
         }
         bases.push((n, w, common::Baseline::new(&m)));

@@ -213,3 +213,58 @@ pub fn eigen2x2<M: std::ops::Index<(usize, usize), Output = c64>>(a: &M, b: &M) 
     let voltage = -(a[(0, 1)] - b[(0, 1)] * lam) / (a[(0, 0)] - b[(0, 0)] * lam);
     (lam, voltage)
 }
+
+/// The core-only frequency point (`point/core`, `scaling/modes`): respond, the eigen
+/// maximizer, passive and maximum loss factors and KE, and with `sound` the radiator
+/// prepared and both sound powers. Owns its buffers, so `run` allocates only the
+/// eigen solution.
+pub struct CorePoint<'a> {
+    model: &'a Model,
+    eigen: acld_direct::EigenMaximizer,
+    ws: acld_core::Workspace,
+    rws: acld_core::acoustics::RadiationWorkspace,
+    q0: Vec<c64>,
+    q1: Vec<c64>,
+}
+
+impl<'a> CorePoint<'a> {
+    pub fn new(model: &'a Model) -> Self {
+        let q0 = vec![c64::new(0.0, 0.0); model.n_dof()];
+        CorePoint {
+            model,
+            eigen: acld_direct::EigenMaximizer::new(),
+            ws: model.workspace(),
+            rws: model.radiator().workspace(),
+            q1: q0.clone(),
+            q0,
+        }
+    }
+
+    /// `[eta_passive, eta_max, KE_passive, KE_max, P_passive, P_max]` at `omega`.
+    pub fn run(&mut self, omega: f64, sound: bool) -> [f64; 6] {
+        use acld_core::control::VoltageSolver;
+        let m = self.model;
+        let zero = [c64::new(0.0, 0.0)];
+        m.respond(omega, &mut self.ws).expect("respond");
+        let sol = self.eigen.solve(self.ws.problem()).expect("eigen");
+        let r = self.ws.response();
+        r.amplitudes_into(&zero, &mut self.q0);
+        r.amplitudes_into(&sol.voltages, &mut self.q1);
+        let p = self.ws.problem();
+        let mut out = [
+            p.loss_factor(&zero),
+            p.loss_factor(&sol.voltages),
+            m.kinetic_energy(omega, &self.q0),
+            m.kinetic_energy(omega, &self.q1),
+            0.0,
+            0.0,
+        ];
+        if sound {
+            let (rad, n5) = (m.radiator(), m.n_flexural());
+            rad.prepare(omega, &mut self.rws);
+            out[4] = rad.sound_power(&self.rws, &self.q0[..n5]);
+            out[5] = rad.sound_power(&self.rws, &self.q1[..n5]);
+        }
+        out
+    }
+}
