@@ -62,14 +62,20 @@ pub struct Model {
     pub(crate) hot: HotPath,
 }
 
-/// Row-major copies of the matrices that [`Model::respond`] reads, restricted to
-/// their nonzero blocks: `K_G^k` touches only the flexural rows and patch `k`'s
-/// rows, `K_b` only the flexural block.
+/// The matrices that [`Model::respond`] reads, laid out for it: the constant part
+/// of `[Z | g_1 .. g_n f_ext]` and `M` as split rows padded to the row stride of
+/// [`crate::response`] (so that assembly is one fused pass over whole SIMD lanes),
+/// and the nonzero blocks of `K_G^k` (the flexural rows and patch `k`'s rows) and
+/// of `K_b` (the flexural block), row-major.
 #[derive(Debug, Clone)]
 pub(crate) struct HotPath {
-    /// `K_e`, `n x n`, row-major.
-    pub(crate) stiffness: Vec<f64>,
-    /// `M`, `n x n`, row-major.
+    /// Row stride of the split rows (`n + cols` rounded up to whole lanes).
+    pub(crate) width: usize,
+    /// `Re [K_e | g_1 .. g_n Re f_ext]`, `n x width`, zero padded.
+    pub(crate) base_re: Vec<f64>,
+    /// `Im [j eta_b K_b | 0 .. 0 Im f_ext]`, `n x width`, zero padded.
+    pub(crate) base_im: Vec<f64>,
+    /// `M`, `n x width`, zero beyond column `n`.
     pub(crate) mass: Vec<f64>,
     /// `K_b` on the flexural block, `N5 x N5`, row-major.
     pub(crate) bending: Vec<f64>,
@@ -94,38 +100,66 @@ pub(crate) struct ModalBasis {
     pub(crate) load: Vec<c64>,
 }
 
+/// The frequency-independent inputs of [`HotPath::new`].
+struct HotInputs<'a> {
+    n5: usize,
+    n3: usize,
+    eta_b: f64,
+    mass: &'a Mat<f64>,
+    stiffness: &'a Mat<f64>,
+    bending: &'a Mat<f64>,
+    shear: &'a [Mat<f64>],
+    control: &'a [Vec<f64>],
+    load: &'a [c64],
+}
+
 impl HotPath {
-    fn new(
-        model_n5: usize,
-        n3: usize,
-        mass: &Mat<f64>,
-        stiffness: &Mat<f64>,
-        bending: &Mat<f64>,
-        shear: &[Mat<f64>],
-    ) -> Self {
-        let n = mass.nrows();
-        let row_major = |m: &Mat<f64>, rows: &[usize]| {
+    fn new(m: HotInputs<'_>) -> Self {
+        let n = m.mass.nrows();
+        let np = m.shear.len();
+        let width = crate::response::row_stride(n, np + 1);
+        let row_major = |a: &Mat<f64>, rows: &[usize]| {
             let mut v = Vec::with_capacity(rows.len() * rows.len());
             for &i in rows {
                 for &j in rows {
-                    v.push(m[(i, j)]);
+                    v.push(a[(i, j)]);
                 }
             }
             v
         };
-        let all: Vec<usize> = (0..n).collect();
-        let flex: Vec<usize> = (0..model_n5).collect();
-        let shear_rows: Vec<Vec<usize>> = (0..shear.len())
+        let flex: Vec<usize> = (0..m.n5).collect();
+        let shear_rows: Vec<Vec<usize>> = (0..np)
             .map(|k| {
-                let off = model_n5 + k * (n3 + 1);
-                (0..model_n5).chain(off..off + n3 + 1).collect()
+                let off = m.n5 + k * (m.n3 + 1);
+                (0..m.n5).chain(off..off + m.n3 + 1).collect()
             })
             .collect();
+        let (mut base_re, mut base_im, mut mass) = (
+            vec![0.0; n * width],
+            vec![0.0; n * width],
+            vec![0.0; n * width],
+        );
+        for i in 0..n {
+            let row = i * width;
+            for j in 0..n {
+                base_re[row + j] = m.stiffness[(i, j)];
+                base_im[row + j] = m.eta_b * m.bending[(i, j)];
+                mass[row + j] = m.mass[(i, j)];
+            }
+            for (k, g) in m.control.iter().enumerate() {
+                base_re[row + n + k] = g[i];
+            }
+            base_re[row + n + np] = m.load[i].re;
+            base_im[row + n + np] = m.load[i].im;
+        }
         HotPath {
-            stiffness: row_major(stiffness, &all),
-            mass: row_major(mass, &all),
-            bending: row_major(bending, &flex),
-            shear: shear
+            width,
+            base_re,
+            base_im,
+            mass,
+            bending: row_major(m.bending, &flex),
+            shear: m
+                .shear
                 .iter()
                 .zip(&shear_rows)
                 .map(|(kg, rows)| row_major(kg, rows))
@@ -261,7 +295,17 @@ impl Model {
             symmetrize(kg);
         }
         let radiator = Radiator::new(a, b, &modes, s.air);
-        let hot = HotPath::new(n5, n3, &mass, &stiffness, &bending, &shear);
+        let hot = HotPath::new(HotInputs {
+            n5,
+            n3,
+            eta_b: beam.loss_factor,
+            mass: &mass,
+            stiffness: &stiffness,
+            bending: &bending,
+            shear: &shear,
+            control: &control,
+            load: &load,
+        });
         Ok(Model {
             hot,
             layout: layout.clone(),

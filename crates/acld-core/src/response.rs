@@ -13,6 +13,7 @@ use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::lu::partial_pivoting::{factor, solve};
 use faer::{Mat, Par};
 use num_complex::Complex64 as c64;
+use pulp::Simd;
 use std::f64::consts::PI;
 
 /// Smallest LU pivot, relative to the largest, below which the dynamic stiffness
@@ -28,10 +29,10 @@ pub const UNDAMPED_RESONANCE_GAP: f64 = 1e-8;
 ///
 /// The dynamic stiffness is assembled row-major with split real and imaginary
 /// parts, augmented by the right-hand sides (`[Z | g_1 .. g_n f_ext]`,
-/// `n x (n + cols)`), so that each block is one contiguous update; it is then
-/// factored in place by faer's partial-pivoting LU.
+/// `n x (n + cols)`, rows padded to [`row_stride`]), so that each block is one
+/// contiguous update; it is then eliminated in place (or copied to faer's LU).
 pub struct Workspace {
-    /// Real parts of `[Z | rhs]`, row-major, row stride `n + cols`.
+    /// Real parts of `[Z | rhs]`, row-major, row stride [`row_stride`].
     re: Vec<f64>,
     /// Imaginary parts of `[Z | rhs]`.
     im: Vec<f64>,
@@ -40,11 +41,12 @@ pub struct Workspace {
     perm: Vec<usize>,
     perm_inv: Vec<usize>,
     buf: MemBuffer,
-    /// One solution column, real parts then imaginary parts (`2 n`).
+    /// The solution columns, real parts (`n x cols`, column-major) then imaginary parts.
     column: Vec<f64>,
-    /// The rows of `T` for one patch's `K_G^k` block, then `K^k T` (compact, `s x cols` each).
-    gather: Vec<c64>,
-    product: Vec<c64>,
+    /// The rows of `T` for one patch's `K_G^k` block, then `K^k T` (compact,
+    /// column-major `s x cols`, real parts then imaginary parts).
+    gather: Vec<f64>,
+    product: Vec<f64>,
     response: Response,
     problem: ControlProblem,
 }
@@ -101,7 +103,7 @@ impl Workspace {
 
 /// Row stride of `[Z | rhs]`: `n + cols` rounded up to a multiple of 4, so that
 /// [`eliminate`]'s row updates run in whole SIMD lanes (the padding stays zero).
-fn row_stride(n: usize, cols: usize) -> usize {
+pub(crate) fn row_stride(n: usize, cols: usize) -> usize {
     (n + cols).div_ceil(4) * 4
 }
 
@@ -123,14 +125,14 @@ impl Model {
             lu: Mat::zeros(n, n),
             perm: vec![0; n],
             perm_inv: vec![0; n],
-            column: vec![0.0; 2 * n],
+            column: vec![0.0; 2 * n * cols],
             buf: MemBuffer::new(
                 factor::lu_in_place_scratch::<usize, c64>(n, n, Par::Seq, Default::default()).or(
                     solve::solve_in_place_scratch::<usize, c64>(n, cols, Par::Seq),
                 ),
             ),
-            gather: vec![c64::new(0.0, 0.0); s * cols],
-            product: vec![c64::new(0.0, 0.0); s * cols],
+            gather: vec![0.0; 2 * s * cols],
+            product: vec![0.0; 2 * s * cols],
             response: Response {
                 omega: 0.0,
                 moduli: vec![c64::new(0.0, 0.0); cols - 1],
@@ -160,11 +162,7 @@ impl Model {
         if let Some(modal) = &hot.modal {
             self.solve_modal(modal, omega, ws)?;
         } else {
-            pulp::Arch::new().dispatch(Assemble {
-                model: self,
-                omega,
-                ws: &mut *ws,
-            });
+            self.assemble(omega, ws);
             self.solve_lu(omega, ws)?;
         }
         ws.response.omega = omega;
@@ -180,7 +178,7 @@ impl Model {
     /// The pencil `A = T^H (sum_k pi G_k'' K_G^k) T`, `B = T^H (K_b / 2) T` (Eqs. 19, 21)
     /// of the transfer matrix in `ws`.
     #[inline(always)]
-    fn pencil(&self, ws: &mut Workspace) {
+    fn pencil<S: Simd>(&self, simd: S, ws: &mut Workspace) {
         let hot = &self.hot;
         let n5 = self.n_flexural();
         let t = &ws.response.transfer;
@@ -194,6 +192,7 @@ impl Model {
             .zip(&ws.response.moduli)
         {
             add_form(
+                simd,
                 &mut ws.problem.dissipation,
                 kg,
                 rows.iter().copied(),
@@ -207,6 +206,7 @@ impl Model {
         hermitian(&mut ws.problem.dissipation);
         ws.problem.reference.fill(c64::new(0.0, 0.0));
         add_form(
+            simd,
             &mut ws.problem.reference,
             &hot.bending,
             0..n5,
@@ -220,47 +220,36 @@ impl Model {
     }
 
     /// `[Z | rhs]` into `ws`'s split rows, with
-    /// `Z = K_e - w^2 M + j eta_b K_b + sum_k G_k K_G^k` added block by block.
+    /// `Z = K_e - w^2 M + j eta_b K_b + sum_k G_k K_G^k`: one fused pass over the
+    /// padded constant part and `M`, then the shear blocks added row by row.
+    pub(crate) fn assemble(&self, omega: f64, ws: &mut Workspace) {
+        pulp::Arch::new().dispatch(Assemble {
+            model: self,
+            omega,
+            ws,
+        })
+    }
+
     #[inline(always)]
-    fn assemble(&self, omega: f64, ws: &mut Workspace) {
+    fn assemble_simd<S: Simd>(&self, simd: S, omega: f64, ws: &mut Workspace) {
         let n = self.n_dof();
         let n5 = self.n_flexural();
-        let np = self.n_patches();
-        let cols = np + 1;
-        let width = row_stride(n, cols);
-        let eta_b = self.host_loss_factor();
-        let w2 = omega * omega;
         let hot = &self.hot;
-        for i in 0..n {
-            let (zr, zi) = (
-                &mut ws.re[i * width..(i + 1) * width],
-                &mut ws.im[i * width..(i + 1) * width],
-            );
-            let (ke, m) = (
-                &hot.stiffness[i * n..(i + 1) * n],
-                &hot.mass[i * n..(i + 1) * n],
-            );
-            for j in 0..n {
-                zr[j] = ke[j] - w2 * m[j];
+        let width = hot.width;
+        let nw2 = -omega * omega;
+        {
+            let (zr, zr_tail) = S::as_mut_simd_f64s(&mut ws.re);
+            let (br, br_tail) = S::as_simd_f64s(&hot.base_re);
+            let (m, m_tail) = S::as_simd_f64s(&hot.mass);
+            let v = simd.splat_f64s(nw2);
+            for ((z, b), m) in zr.iter_mut().zip(br).zip(m) {
+                *z = simd.mul_add_e_f64s(v, *m, *b);
             }
-            zi[..n].fill(0.0);
-            for k in 0..np {
-                zr[n + k] = self.control[k][i];
-                zi[n + k] = 0.0;
-            }
-            zr[n + np] = self.load[i].re;
-            zi[n + np] = self.load[i].im;
-            zr[n + cols..].fill(0.0);
-            zi[n + cols..].fill(0.0);
-        }
-        if eta_b != 0.0 {
-            for i in 0..n5 {
-                let zi = &mut ws.im[i * width..i * width + n5];
-                for (z, kb) in zi.iter_mut().zip(&hot.bending[i * n5..(i + 1) * n5]) {
-                    *z += eta_b * kb;
-                }
+            for ((z, b), m) in zr_tail.iter_mut().zip(br_tail).zip(m_tail) {
+                *z = nw2 * m + b;
             }
         }
+        ws.im.copy_from_slice(&hot.base_im);
         for ((kg, rows), g) in hot
             .shear
             .iter()
@@ -277,13 +266,8 @@ impl Model {
                     &mut ws.im[i * width..i * width + n],
                 );
                 let (kw, kp) = krow.split_at(n5);
-                add_scaled(&mut zr[..n5], &mut zi[..n5], kw, *g);
-                add_scaled(
-                    &mut zr[off..off + kp.len()],
-                    &mut zi[off..off + kp.len()],
-                    kp,
-                    *g,
-                );
+                add_scaled(simd, &mut zr[..n5], &mut zi[..n5], kw, *g);
+                add_scaled(simd, &mut zr[off..], &mut zi[off..], kp, *g);
             }
         }
     }
@@ -297,7 +281,7 @@ impl Model {
     fn solve_lu_with(&self, omega: f64, ws: &mut Workspace, small: bool) -> Result<()> {
         let n = self.n_dof();
         let cols = self.n_patches() + 1;
-        let width = row_stride(n, cols);
+        let width = self.hot.width;
         // One LU with partial pivoting; `(smallest, largest)` pivot magnitude.
         let (lo, hi) = if small {
             pulp::Arch::new().dispatch(Eliminate {
@@ -323,8 +307,16 @@ impl Model {
         }
         let t = &mut ws.response.transfer;
         if small {
-            let (xr, xi) = ws.column.split_at_mut(n);
-            back_substitute(&ws.re, &ws.im, n, width, cols, xr, xi, t);
+            let (xr, xi) = ws.column.split_at_mut(n * cols);
+            pulp::Arch::new().dispatch(BackSubstitute {
+                re: &ws.re,
+                im: &ws.im,
+                n,
+                w: width,
+                xr,
+                xi,
+                t,
+            });
         } else {
             let stack = MemStack::new(&mut ws.buf);
             let perm = faer::perm::PermRef::new_checked(&ws.perm, &ws.perm_inv, n);
@@ -427,8 +419,8 @@ struct Pencil<'a> {
 impl pulp::WithSimd for Pencil<'_> {
     type Output = ();
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _simd: S) {
-        self.model.pencil(self.ws)
+    fn with_simd<S: Simd>(self, simd: S) {
+        self.model.pencil(simd, self.ws)
     }
 }
 
@@ -442,8 +434,8 @@ struct Assemble<'a> {
 impl pulp::WithSimd for Assemble<'_> {
     type Output = ();
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _simd: S) {
-        self.model.assemble(self.omega, self.ws)
+    fn with_simd<S: Simd>(self, simd: S) {
+        self.model.assemble_simd(simd, self.omega, self.ws)
     }
 }
 
@@ -460,8 +452,29 @@ struct Eliminate<'a> {
 impl pulp::WithSimd for Eliminate<'_> {
     type Output = (f64, f64);
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _simd: S) -> (f64, f64) {
-        eliminate(self.re, self.im, self.n, self.w)
+    fn with_simd<S: Simd>(self, simd: S) -> (f64, f64) {
+        eliminate(simd, self.re, self.im, self.n, self.w)
+    }
+}
+
+/// [`back_substitute`] compiled for the best instruction set found at run time.
+struct BackSubstitute<'a> {
+    re: &'a [f64],
+    im: &'a [f64],
+    n: usize,
+    w: usize,
+    xr: &'a mut [f64],
+    xi: &'a mut [f64],
+    t: &'a mut Mat<c64>,
+}
+
+impl pulp::WithSimd for BackSubstitute<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) {
+        back_substitute(
+            simd, self.re, self.im, self.n, self.w, self.xr, self.xi, self.t,
+        )
     }
 }
 
@@ -475,7 +488,7 @@ impl pulp::WithSimd for Eliminate<'_> {
 /// contiguous row update beats a blocked LU: no copy into a complex matrix, no
 /// recursion, and the right-hand sides ride along instead of a separate solve.
 #[inline(always)]
-fn eliminate(re: &mut [f64], im: &mut [f64], n: usize, w: usize) -> (f64, f64) {
+fn eliminate<S: Simd>(simd: S, re: &mut [f64], im: &mut [f64], n: usize, w: usize) -> (f64, f64) {
     debug_assert_eq!(w % 4, 0);
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
     for k in 0..n {
@@ -513,16 +526,34 @@ fn eliminate(re: &mut [f64], im: &mut [f64], n: usize, w: usize) -> (f64, f64) {
         // Update from the lane boundary at or below k + 1: the columns left of k + 1
         // are dead below the pivot row (never read again), so whole lanes are free.
         let j0 = (k + 1) / 4 * 4;
-        let (ur, ui) = (&top_re[k * w + j0..], &top_im[k * w + j0..]);
+        let (ur, ur_tail) = S::as_simd_f64s(&top_re[k * w + j0..]);
+        let (ui, ui_tail) = S::as_simd_f64s(&top_im[k * w + j0..]);
         for (xr, xi) in rest_re.chunks_exact_mut(w).zip(rest_im.chunks_exact_mut(w)) {
             let (ar, ai) = (xr[k], xi[k]);
             if ar == 0.0 && ai == 0.0 {
                 continue;
             }
-            let (lr, li) = (ar * ir - ai * ii, ar * ii + ai * ir);
-            for (((xr, xi), ur), ui) in xr[j0..].iter_mut().zip(&mut xi[j0..]).zip(ur).zip(ui) {
-                *xr -= lr * ur - li * ui;
-                *xi -= lr * ui + li * ur;
+            // x -= l u with l = a / u_kk, as x + (-l) u in two fused steps per part.
+            let (nlr, nli) = (ai * ii - ar * ir, -(ar * ii + ai * ir));
+            let (vr, vi, vni) = (
+                simd.splat_f64s(nlr),
+                simd.splat_f64s(nli),
+                simd.splat_f64s(-nli),
+            );
+            let (xr, xr_tail) = S::as_mut_simd_f64s(&mut xr[j0..]);
+            let (xi, xi_tail) = S::as_mut_simd_f64s(&mut xi[j0..]);
+            for (((xr, xi), ur), ui) in xr.iter_mut().zip(xi.iter_mut()).zip(ur).zip(ui) {
+                *xr = simd.mul_add_e_f64s(vni, *ui, simd.mul_add_e_f64s(vr, *ur, *xr));
+                *xi = simd.mul_add_e_f64s(vi, *ur, simd.mul_add_e_f64s(vr, *ui, *xi));
+            }
+            for (((xr, xi), ur), ui) in xr_tail
+                .iter_mut()
+                .zip(xi_tail.iter_mut())
+                .zip(ur_tail)
+                .zip(ui_tail)
+            {
+                *xr += nlr * ur - nli * ui;
+                *xi += nlr * ui + nli * ur;
             }
         }
     }
@@ -530,32 +561,46 @@ fn eliminate(re: &mut [f64], im: &mut [f64], n: usize, w: usize) -> (f64, f64) {
 }
 
 /// Back substitution `U x = y` for the right-hand sides left by [`eliminate`]
-/// (columns `n..n + cols`), one column at a time into `xr`, `xi` (`n` each, contiguous so
-/// that each step is a dot product of two contiguous slices); writes `T`.
+/// (columns `n..n + cols`), two columns per sweep so that each row of `U` is read
+/// once for both; the solutions go to `xr`, `xi` (column-major `n x cols`, each
+/// column contiguous so that each step is a dot product of contiguous slices), then to `T`.
 #[allow(clippy::too_many_arguments)]
-fn back_substitute(
+#[inline(always)]
+fn back_substitute<S: Simd>(
+    simd: S,
     re: &[f64],
     im: &[f64],
     n: usize,
     w: usize,
-    cols: usize,
     xr: &mut [f64],
     xi: &mut [f64],
     t: &mut Mat<c64>,
 ) {
-    for c in 0..cols {
+    let cols = t.ncols();
+    let mut c = 0;
+    while c < cols {
+        let pair = c + 1 < cols;
+        // With an odd column count the last sweep solves column c twice.
+        let d = if pair { c + 1 } else { c };
         for i in (0..n).rev() {
             let row = i * w;
             let (ur, ui) = (&re[row + i + 1..row + n], &im[row + i + 1..row + n]);
-            let (yr, yi) = (&xr[i + 1..n], &xi[i + 1..n]);
-            let (dr, di) = dot_complex(ur, ui, yr, yi);
-            let (sr, si) = (re[row + n + c] - dr, im[row + n + c] - di);
+            let m = ur.len();
+            let (ar, ai) = (&xr[c * n + i + 1..][..m], &xi[c * n + i + 1..][..m]);
+            let (br, bi) = (&xr[d * n + i + 1..][..m], &xi[d * n + i + 1..][..m]);
+            let [sa, sb] = dot_complex2(simd, ur, ui, [ar, br], [ai, bi]);
             let (pr, pi) = (re[row + i], im[row + i]);
-            xr[i] = sr * pr - si * pi;
-            xi[i] = sr * pi + si * pr;
+            for (col, (sr, si)) in [(c, sa), (d, sb)] {
+                let (yr, yi) = (re[row + n + col] - sr, im[row + n + col] - si);
+                xr[col * n + i] = yr * pr - yi * pi;
+                xi[col * n + i] = yr * pi + yi * pr;
+            }
         }
+        c += if pair { 2 } else { 1 };
+    }
+    for c in 0..cols {
         for i in 0..n {
-            t[(i, c)] = c64::new(xr[i], xi[i]);
+            t[(i, c)] = c64::new(xr[c * n + i], xi[c * n + i]);
         }
     }
 }
@@ -603,94 +648,177 @@ fn factor_blocked(ws: &mut Workspace, n: usize, cols: usize) -> (f64, f64) {
 /// (upper triangle of `out` only; see [`hermitian`]).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn add_form(
+fn add_form<S: Simd>(
+    simd: S,
     out: &mut Mat<c64>,
     k: &[f64],
     rows: impl Iterator<Item = usize>,
     m: usize,
     t: &Mat<c64>,
     s: f64,
-    gather: &mut [c64],
-    product: &mut [c64],
+    gather: &mut [f64],
+    product: &mut [f64],
 ) {
     if s == 0.0 || m == 0 {
         return;
     }
     let cols = t.ncols();
-    // gather: column-major m x cols copy of T's rows.
+    // gather: column-major m x cols copy of T's rows, real parts then imaginary parts.
+    let (gr, gi) = gather[..2 * m * cols].split_at_mut(m * cols);
     for (a, i) in rows.enumerate() {
         for c in 0..cols {
-            gather[c * m + a] = t[(i, c)];
+            let z = t[(i, c)];
+            (gr[c * m + a], gi[c * m + a]) = (z.re, z.im);
         }
     }
     // product = K gather (K symmetric: row a of K times column c).
+    let (pr, pi) = product[..2 * m * cols].split_at_mut(m * cols);
     for c in 0..cols {
-        let tc = &gather[c * m..(c + 1) * m];
+        let (tr, ti) = (&gr[c * m..(c + 1) * m], &gi[c * m..(c + 1) * m]);
         for a in 0..m {
             let krow = &k[a * m..(a + 1) * m];
-            product[c * m + a] = dot_real(krow, tc);
+            (pr[c * m + a], pi[c * m + a]) = dot_real2(simd, krow, tr, ti);
         }
     }
     for a in 0..cols {
-        let ta = &gather[a * m..(a + 1) * m];
+        let (ar, ai) = (&gr[a * m..(a + 1) * m], &gi[a * m..(a + 1) * m]);
         for b in a..cols {
-            let pb = &product[b * m..(b + 1) * m];
-            let mut acc = c64::new(0.0, 0.0);
-            for (x, y) in ta.iter().zip(pb) {
-                acc += x.conj() * y;
-            }
-            out[(a, b)] += acc * s;
+            let (br, bi) = (&pr[b * m..(b + 1) * m], &pi[b * m..(b + 1) * m]);
+            out[(a, b)] += dot_conj(simd, ar, ai, br, bi) * s;
         }
     }
 }
 
-/// `(zr, zi) += g k` for real `k`.
-#[inline]
-fn add_scaled(zr: &mut [f64], zi: &mut [f64], k: &[f64], g: c64) {
-    for ((r, i), v) in zr.iter_mut().zip(zi.iter_mut()).zip(k) {
+/// `(zr, zi) += g k` for real `k` (`zr`, `zi` at least as long as `k`).
+#[inline(always)]
+fn add_scaled<S: Simd>(simd: S, zr: &mut [f64], zi: &mut [f64], k: &[f64], g: c64) {
+    let m = k.len();
+    let (zr, zi) = (&mut zr[..m], &mut zi[..m]);
+    let (gr, gi) = (simd.splat_f64s(g.re), simd.splat_f64s(g.im));
+    let (vr, vr_tail) = S::as_mut_simd_f64s(zr);
+    let (vi, vi_tail) = S::as_mut_simd_f64s(zi);
+    let (vk, vk_tail) = S::as_simd_f64s(k);
+    for ((r, i), v) in vr.iter_mut().zip(vi.iter_mut()).zip(vk) {
+        *r = simd.mul_add_e_f64s(gr, *v, *r);
+        *i = simd.mul_add_e_f64s(gi, *v, *i);
+    }
+    for ((r, i), v) in vr_tail.iter_mut().zip(vi_tail.iter_mut()).zip(vk_tail) {
         *r += g.re * v;
         *i += g.im * v;
     }
 }
 
-/// `sum_j u_j x_j` for split complex `u`, `x`, with independent partial sums (the
-/// back substitution is a chain of these, so their latency is its cost).
-#[inline]
-fn dot_complex(ur: &[f64], ui: &[f64], xr: &[f64], xi: &[f64]) -> (f64, f64) {
+/// `sum_j u_j x_j` for split complex `u` and two split complex `x` (`xr[c]`,
+/// `xi[c]`, as long as `u`), as `(re, im)` each: one read of `u` for both.
+#[inline(always)]
+fn dot_complex2<S: Simd>(
+    simd: S,
+    ur: &[f64],
+    ui: &[f64],
+    xr: [&[f64]; 2],
+    xi: [&[f64]; 2],
+) -> [(f64, f64); 2] {
     let m = ur.len();
-    let (ui, xr, xi) = (&ui[..m], &xr[..m], &xi[..m]);
-    let (mut r, mut i) = ([0.0; 4], [0.0; 4]);
-    let n = m / 4 * 4;
-    for j in (0..n).step_by(4) {
-        for q in 0..4 {
-            r[q] += ur[j + q] * xr[j + q] - ui[j + q] * xi[j + q];
-            i[q] += ur[j + q] * xi[j + q] + ui[j + q] * xr[j + q];
-        }
+    let ui = &ui[..m];
+    let (ar, ai, br, bi) = (&xr[0][..m], &xi[0][..m], &xr[1][..m], &xi[1][..m]);
+    let (vur, tur) = S::as_simd_f64s(ur);
+    let (vui, tui) = S::as_simd_f64s(ui);
+    let (var, tar) = S::as_simd_f64s(ar);
+    let (vai, tai) = S::as_simd_f64s(ai);
+    let (vbr, tbr) = S::as_simd_f64s(br);
+    let (vbi, tbi) = S::as_simd_f64s(bi);
+    let z = simd.splat_f64s(0.0);
+    // Per column: sum ur xr, sum ui xi, sum ur xi, sum ui xr.
+    let (mut a0, mut a1, mut a2, mut a3) = (z, z, z, z);
+    let (mut b0, mut b1, mut b2, mut b3) = (z, z, z, z);
+    for j in 0..vur.len() {
+        let (r, i) = (vur[j], vui[j]);
+        a0 = simd.mul_add_e_f64s(r, var[j], a0);
+        a1 = simd.mul_add_e_f64s(i, vai[j], a1);
+        a2 = simd.mul_add_e_f64s(r, vai[j], a2);
+        a3 = simd.mul_add_e_f64s(i, var[j], a3);
+        b0 = simd.mul_add_e_f64s(r, vbr[j], b0);
+        b1 = simd.mul_add_e_f64s(i, vbi[j], b1);
+        b2 = simd.mul_add_e_f64s(r, vbi[j], b2);
+        b3 = simd.mul_add_e_f64s(i, vbr[j], b3);
     }
-    for j in n..m {
-        r[0] += ur[j] * xr[j] - ui[j] * xi[j];
-        i[0] += ur[j] * xi[j] + ui[j] * xr[j];
+    let mut out = [
+        (
+            simd.reduce_sum_f64s(simd.sub_f64s(a0, a1)),
+            simd.reduce_sum_f64s(simd.add_f64s(a2, a3)),
+        ),
+        (
+            simd.reduce_sum_f64s(simd.sub_f64s(b0, b1)),
+            simd.reduce_sum_f64s(simd.add_f64s(b2, b3)),
+        ),
+    ];
+    for j in 0..tur.len() {
+        let (r, i) = (tur[j], tui[j]);
+        out[0].0 += r * tar[j] - i * tai[j];
+        out[0].1 += r * tai[j] + i * tar[j];
+        out[1].0 += r * tbr[j] - i * tbi[j];
+        out[1].1 += r * tbi[j] + i * tbr[j];
     }
-    ((r[0] + r[1]) + (r[2] + r[3]), (i[0] + i[1]) + (i[2] + i[3]))
+    out
 }
 
-/// `sum_j k_j z_j` for real `k`.
-#[inline]
-fn dot_real(k: &[f64], z: &[c64]) -> c64 {
-    let (mut r0, mut i0, mut r1, mut i1) = (0.0, 0.0, 0.0, 0.0);
-    let mut kc = k.chunks_exact(2);
-    let mut zc = z.chunks_exact(2);
-    for (kk, zz) in (&mut kc).zip(&mut zc) {
-        r0 += kk[0] * zz[0].re;
-        i0 += kk[0] * zz[0].im;
-        r1 += kk[1] * zz[1].re;
-        i1 += kk[1] * zz[1].im;
+/// `sum_j conj(x_j) y_j` for split complex `x`, `y` of one length.
+#[inline(always)]
+fn dot_conj<S: Simd>(simd: S, xr: &[f64], xi: &[f64], yr: &[f64], yi: &[f64]) -> c64 {
+    let m = xr.len();
+    let (xi, yr, yi) = (&xi[..m], &yr[..m], &yi[..m]);
+    let (vxr, txr) = S::as_simd_f64s(xr);
+    let (vxi, txi) = S::as_simd_f64s(xi);
+    let (vyr, tyr) = S::as_simd_f64s(yr);
+    let (vyi, tyi) = S::as_simd_f64s(yi);
+    let z = simd.splat_f64s(0.0);
+    let (mut rr, mut ii, mut ri, mut ir) = (z, z, z, z);
+    for j in 0..vxr.len() {
+        rr = simd.mul_add_e_f64s(vxr[j], vyr[j], rr);
+        ii = simd.mul_add_e_f64s(vxi[j], vyi[j], ii);
+        ri = simd.mul_add_e_f64s(vxr[j], vyi[j], ri);
+        ir = simd.mul_add_e_f64s(vxi[j], vyr[j], ir);
     }
-    for (kk, zz) in kc.remainder().iter().zip(zc.remainder()) {
-        r0 += kk * zz.re;
-        i0 += kk * zz.im;
+    let mut re = simd.reduce_sum_f64s(simd.add_f64s(rr, ii));
+    let mut im = simd.reduce_sum_f64s(simd.sub_f64s(ri, ir));
+    for j in 0..txr.len() {
+        re += txr[j] * tyr[j] + txi[j] * tyi[j];
+        im += txr[j] * tyi[j] - txi[j] * tyr[j];
     }
-    c64::new(r0 + r1, i0 + i1)
+    c64::new(re, im)
+}
+
+/// `(sum_j k_j zr_j, sum_j k_j zi_j)` for real `k` and split complex `z`.
+#[inline(always)]
+fn dot_real2<S: Simd>(simd: S, k: &[f64], zr: &[f64], zi: &[f64]) -> (f64, f64) {
+    let m = k.len();
+    let (zr, zi) = (&zr[..m], &zi[..m]);
+    let (vk, tk) = S::as_simd_f64s(k);
+    let (vr, tr) = S::as_simd_f64s(zr);
+    let (vi, ti) = S::as_simd_f64s(zi);
+    let z = simd.splat_f64s(0.0);
+    // Two partial sums per part: the chain of dependent adds is the cost at this size.
+    let (mut r0, mut i0, mut r1, mut i1) = (z, z, z, z);
+    let pairs = vk.len() / 2;
+    for j in 0..pairs {
+        let (a, b) = (2 * j, 2 * j + 1);
+        r0 = simd.mul_add_e_f64s(vk[a], vr[a], r0);
+        i0 = simd.mul_add_e_f64s(vk[a], vi[a], i0);
+        r1 = simd.mul_add_e_f64s(vk[b], vr[b], r1);
+        i1 = simd.mul_add_e_f64s(vk[b], vi[b], i1);
+    }
+    if vk.len() % 2 == 1 {
+        let a = vk.len() - 1;
+        r0 = simd.mul_add_e_f64s(vk[a], vr[a], r0);
+        i0 = simd.mul_add_e_f64s(vk[a], vi[a], i0);
+    }
+    let mut re = simd.reduce_sum_f64s(simd.add_f64s(r0, r1));
+    let mut im = simd.reduce_sum_f64s(simd.add_f64s(i0, i1));
+    for j in 0..tk.len() {
+        re += tk[j] * tr[j];
+        im += tk[j] * ti[j];
+    }
+    (re, im)
 }
 
 /// Makes `out` exactly Hermitian from its upper triangle.
