@@ -87,6 +87,37 @@ pub(crate) struct HotPath {
     /// For a beam without patches whose stiffness is its bending stiffness, the
     /// modal basis that diagonalizes `Z = (1 + j eta_b) K_b - omega^2 M`.
     pub(crate) modal: Option<ModalBasis>,
+    /// With patches, the arrow structure of `Z` for the patch-first elimination.
+    pub(crate) arrow: Option<Arrow>,
+}
+
+/// `Z` is an arrow: the patches couple only to the flexural rows, through
+/// `G_k K_G^k`, and each patch's own block is diagonal (orthogonal cosines).
+/// [`Model::respond`] eliminates the patch unknowns first, by their diagonal,
+/// and factors only the `N5 x N5` flexural Schur complement.
+#[derive(Debug, Clone)]
+pub(crate) struct Arrow {
+    /// Row stride of the flexural rows `[S | rhs]` (`N5 + cols`, whole lanes).
+    pub(crate) width: usize,
+    /// `Re [K_e | 0 .. 0 Re f_ext]` on the flexural rows, `N5 x width`.
+    pub(crate) base_re: Vec<f64>,
+    /// `Im [j eta_b K_b | 0 .. 0 Im f_ext]` on the flexural rows.
+    pub(crate) base_im: Vec<f64>,
+    /// `M` on the flexural rows, `N5 x width`.
+    pub(crate) mass: Vec<f64>,
+    /// Per patch, `K_G^k` on the flexural block, `N5 x N5`.
+    pub(crate) shear_ww: Vec<Vec<f64>>,
+    /// Per patch, the diagonals of `K_e`, `M` and `K_G^k` on its rows (`N3 + 1` each).
+    pub(crate) diag_stiffness: Vec<Vec<f64>>,
+    pub(crate) diag_mass: Vec<Vec<f64>>,
+    pub(crate) diag_shear: Vec<Vec<f64>>,
+    /// Per patch, the coupling `K_G^k[patch rows, flexural rows]`, `(N3 + 1) x N5`.
+    pub(crate) coupling: Vec<Vec<f64>>,
+    /// Per patch, the largest `|K_G^k|` coupling of each patch row (its column in `Z`).
+    pub(crate) coupling_max: Vec<Vec<f64>>,
+    /// Per patch, the right-hand sides on its rows: `g_k`, then `f_ext`.
+    pub(crate) control: Vec<Vec<f64>>,
+    pub(crate) load: Vec<Vec<c64>>,
 }
 
 /// `K Phi = M Phi Lambda`, `Phi^T M Phi = I`, and the load in modal coordinates.
@@ -166,6 +197,102 @@ impl HotPath {
                 .collect(),
             shear_rows,
             modal: None,
+            arrow: (np > 0 && Arrow::holds(&m)).then(|| Arrow::new(&m)),
+        }
+    }
+}
+
+impl Arrow {
+    /// Whether `Z` has the arrow structure exactly: no mass or elastic coupling
+    /// between flexural and patch rows or between patches, diagonal patch blocks,
+    /// and `K_G^k` only on the flexural rows and patch `k`'s.
+    fn holds(m: &HotInputs<'_>) -> bool {
+        let (n5, p) = (m.n5, m.n3 + 1);
+        let n = m.mass.nrows();
+        let patch = |i: usize| (i >= n5).then(|| (i - n5) / p);
+        (0..n).all(|i| {
+            (0..n).all(|j| {
+                let (pi, pj) = (patch(i), patch(j));
+                let constant_zero = match (pi, pj) {
+                    (None, None) => false,
+                    _ => i != j,
+                };
+                let constant_ok = !constant_zero
+                    || (m.mass[(i, j)] == 0.0
+                        && m.stiffness[(i, j)] == 0.0
+                        && m.bending[(i, j)] == 0.0);
+                let shear_ok = m.shear.iter().enumerate().all(|(k, kg)| {
+                    let inside = |q: Option<usize>| q.is_none_or(|q| q == k);
+                    let zero =
+                        !inside(pi) || !inside(pj) || (pi.is_some() && pj.is_some() && i != j);
+                    !zero || kg[(i, j)] == 0.0
+                });
+                constant_ok && shear_ok
+            })
+        })
+    }
+
+    fn new(m: &HotInputs<'_>) -> Arrow {
+        let (n5, p, np) = (m.n5, m.n3 + 1, m.shear.len());
+        let width = crate::response::row_stride(n5, np + 1);
+        let (mut base_re, mut base_im, mut mass) = (
+            vec![0.0; n5 * width],
+            vec![0.0; n5 * width],
+            vec![0.0; n5 * width],
+        );
+        for i in 0..n5 {
+            let row = i * width;
+            for j in 0..n5 {
+                base_re[row + j] = m.stiffness[(i, j)];
+                base_im[row + j] = m.eta_b * m.bending[(i, j)];
+                mass[row + j] = m.mass[(i, j)];
+            }
+            base_re[row + n5 + np] = m.load[i].re;
+            base_im[row + n5 + np] = m.load[i].im;
+        }
+        let rows = |k: usize| n5 + k * p..n5 + (k + 1) * p;
+        let diag = |a: &Mat<f64>, k: usize| rows(k).map(|i| a[(i, i)]).collect::<Vec<_>>();
+        let coupling: Vec<Vec<f64>> = (0..np)
+            .map(|k| {
+                rows(k)
+                    .flat_map(|i| (0..n5).map(move |j| (i, j)))
+                    .map(|ij| m.shear[k][ij])
+                    .collect()
+            })
+            .collect();
+        Arrow {
+            width,
+            base_re,
+            base_im,
+            mass,
+            shear_ww: m
+                .shear
+                .iter()
+                .map(|kg| {
+                    (0..n5)
+                        .flat_map(|i| (0..n5).map(move |j| (i, j)))
+                        .map(|ij| kg[ij])
+                        .collect()
+                })
+                .collect(),
+            diag_stiffness: (0..np).map(|k| diag(m.stiffness, k)).collect(),
+            diag_mass: (0..np).map(|k| diag(m.mass, k)).collect(),
+            diag_shear: (0..np).map(|k| diag(&m.shear[k], k)).collect(),
+            coupling_max: coupling
+                .iter()
+                .map(|c| {
+                    c.chunks(n5)
+                        .map(|r| r.iter().fold(0.0f64, |a, x| a.max(x.abs())))
+                        .collect()
+                })
+                .collect(),
+            coupling,
+            control: (0..np)
+                .map(|k| rows(k).map(|i| m.control[k][i]).collect())
+                .collect(),
+            load: (0..np)
+                .map(|k| rows(k).map(|i| m.load[i]).collect())
+                .collect(),
         }
     }
 }
@@ -265,16 +392,21 @@ impl Model {
                 let axial_mass =
                     b * (beam.density * beam.thickness * c.c1 * c.c1 + pc.density * pc.thickness);
                 let axial_stiff = b * (a_b * c.c1 * c.c1 + a_c);
+                // The cosines and the constant are orthogonal on the patch: the axial
+                // blocks are diagonal, exactly (quadrature would leave 1e-15 noise),
+                // which the response's patch-first elimination relies on.
                 for i in 0..=n3 {
-                    for j in 0..=n3 {
-                        mass[(off + i, off + j)] += wx * axial_mass * phi[i] * phi[j];
-                        stiffness[(off + i, off + j)] += wx * axial_stiff * dphi[i] * dphi[j];
-                    }
+                    mass[(off + i, off + i)] += wx * axial_mass * phi[i] * phi[i];
+                    stiffness[(off + i, off + i)] += wx * axial_stiff * dphi[i] * dphi[i];
                 }
-                // K_G^k = int b h_v s s^T dx over the W rows and this patch's rows.
+                // K_G^k = int b h_v s s^T dx over the W rows and this patch's rows
+                // (diagonal on the patch's rows, by the same orthogonality).
                 let idx = |r: usize| if r < n5 { r } else { off + r - n5 };
                 for r in 0..sv.len() {
                     for q in 0..sv.len() {
+                        if r >= n5 && q >= n5 && r != q {
+                            continue;
+                        }
                         kg[(idx(r), idx(q))] += wx * b * pv.thickness * sv[r] * sv[q];
                     }
                 }

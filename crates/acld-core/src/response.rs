@@ -6,7 +6,7 @@
 //! The caller owns a [`Workspace`] (after faer): [`Model::respond`] writes into it
 //! and allocates nothing.
 
-use crate::assembly::{ModalBasis, Model};
+use crate::assembly::{Arrow, ModalBasis, Model};
 use crate::control::ControlProblem;
 use crate::error::{AcldError, Result};
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -24,6 +24,12 @@ pub const SINGULAR_PIVOT: f64 = 1e-14;
 /// `|omega^2 / lambda - 1|` to an undamped eigenvalue below which the dynamic
 /// stiffness is reported singular. LU pivots do not show this case reliably.
 pub const UNDAMPED_RESONANCE_GAP: f64 = 1e-8;
+
+/// Threshold pivoting for the patch-first elimination: a patch unknown's diagonal
+/// `d_i` is used as its pivot only if `|d_i| >= PATCH_PIVOT_THRESHOLD * max |Z_mi|`
+/// over its column, so that the Schur update grows entries by at most `1 + 1 /
+/// threshold`; otherwise the whole `Z` is factored with partial pivoting instead.
+pub const PATCH_PIVOT_THRESHOLD: f64 = 0.1;
 
 /// Everything that changes with frequency, owned by the caller and reused.
 ///
@@ -43,6 +49,9 @@ pub struct Workspace {
     buf: MemBuffer,
     /// The solution columns, real parts (`n x cols`, column-major) then imaginary parts.
     column: Vec<f64>,
+    /// `1 / d_i` of the patch unknowns (patch-first elimination), real and imaginary parts.
+    inv_re: Vec<f64>,
+    inv_im: Vec<f64>,
     /// The rows of `T` for one patch's `K_G^k` block, then `K^k T` (compact,
     /// column-major `s x cols`, real parts then imaginary parts).
     gather: Vec<f64>,
@@ -126,6 +135,8 @@ impl Model {
             perm: vec![0; n],
             perm_inv: vec![0; n],
             column: vec![0.0; 2 * n * cols],
+            inv_re: vec![0.0; n - self.n_flexural()],
+            inv_im: vec![0.0; n - self.n_flexural()],
             buf: MemBuffer::new(
                 factor::lu_in_place_scratch::<usize, c64>(n, n, Par::Seq, Default::default()).or(
                     solve::solve_in_place_scratch::<usize, c64>(n, cols, Par::Seq),
@@ -161,7 +172,8 @@ impl Model {
         let hot = &self.hot;
         if let Some(modal) = &hot.modal {
             self.solve_modal(modal, omega, ws)?;
-        } else {
+        } else if !self.solve_arrow(omega, ws)? {
+            // A patch pivot below the threshold: the whole Z, partial pivoting.
             self.assemble(omega, ws);
             self.solve_lu(omega, ws)?;
         }
@@ -237,18 +249,7 @@ impl Model {
         let hot = &self.hot;
         let width = hot.width;
         let nw2 = -omega * omega;
-        {
-            let (zr, zr_tail) = S::as_mut_simd_f64s(&mut ws.re);
-            let (br, br_tail) = S::as_simd_f64s(&hot.base_re);
-            let (m, m_tail) = S::as_simd_f64s(&hot.mass);
-            let v = simd.splat_f64s(nw2);
-            for ((z, b), m) in zr.iter_mut().zip(br).zip(m) {
-                *z = simd.mul_add_e_f64s(v, *m, *b);
-            }
-            for ((z, b), m) in zr_tail.iter_mut().zip(br_tail).zip(m_tail) {
-                *z = nw2 * m + b;
-            }
-        }
+        fused_base(simd, &mut ws.re, &hot.base_re, &hot.mass, nw2);
         ws.im.copy_from_slice(&hot.base_im);
         for ((kg, rows), g) in hot
             .shear
@@ -293,18 +294,7 @@ impl Model {
         } else {
             factor_blocked(ws, n, cols)
         };
-        if lo.is_nan() || lo <= SINGULAR_PIVOT * hi {
-            return Err(AcldError::SingularDynamicStiffness {
-                freq_hz: omega / (2.0 * PI),
-                pivot: lo / hi,
-            });
-        }
-        if self.host_loss_factor() == 0.0 && ws.response.moduli.iter().all(|g| g.im == 0.0) {
-            // Undamped: Z = K(omega) - omega^2 M is real symmetric and singular exactly on
-            // its eigenvalues (rare input; the eigen-decomposition allocates).
-            let (vals, _) = self.undamped_eigen(omega)?;
-            check_undamped_gap(omega, &vals)?;
-        }
+        self.check_pivots(omega, lo, hi, &ws.response.moduli)?;
         let t = &mut ws.response.transfer;
         if small {
             let (xr, xi) = ws.column.split_at_mut(n * cols);
@@ -315,8 +305,8 @@ impl Model {
                 w: width,
                 xr,
                 xi,
-                t,
             });
+            write_columns(t, 0..n, xr, xi, n);
         } else {
             let stack = MemStack::new(&mut ws.buf);
             let perm = faer::perm::PermRef::new_checked(&ws.perm, &ws.perm_inv, n);
@@ -330,6 +320,161 @@ impl Model {
             );
         }
         Ok(())
+    }
+
+    /// The singularity verdicts shared by every path: the pivot ratio, and for an
+    /// undamped system the distance to its eigenvalues.
+    fn check_pivots(&self, omega: f64, lo: f64, hi: f64, moduli: &[c64]) -> Result<()> {
+        if lo.is_nan() || lo <= SINGULAR_PIVOT * hi {
+            return Err(AcldError::SingularDynamicStiffness {
+                freq_hz: omega / (2.0 * PI),
+                pivot: lo / hi,
+            });
+        }
+        if self.host_loss_factor() == 0.0 && moduli.iter().all(|g| g.im == 0.0) {
+            // Undamped: Z = K(omega) - omega^2 M is real symmetric and singular exactly on
+            // its eigenvalues (rare input; the eigen-decomposition allocates).
+            let (vals, _) = self.undamped_eigen(omega)?;
+            check_undamped_gap(omega, &vals)?;
+        }
+        Ok(())
+    }
+
+    /// `T` by the patch-first elimination of the arrow `Z` (see [`Arrow`]): each
+    /// patch unknown by its diagonal pivot, then the `N5 x N5` Schur complement
+    /// `S = Z_WW - sum_k Z_Wk D_k^-1 Z_kW` by partial pivoting, then the patch rows
+    /// back from the flexural ones. `Ok(false)` when a patch pivot fails
+    /// [`PATCH_PIVOT_THRESHOLD`] (nothing is written to `T` then).
+    fn solve_arrow(&self, omega: f64, ws: &mut Workspace) -> Result<bool> {
+        let Some(arrow) = &self.hot.arrow else {
+            return Ok(false);
+        };
+        let Some((lo, hi)) = pulp::Arch::new().dispatch(ArrowSolve {
+            model: self,
+            arrow,
+            omega,
+            ws: &mut *ws,
+        }) else {
+            return Ok(false);
+        };
+        self.check_pivots(omega, lo, hi, &ws.response.moduli)?;
+        pulp::Arch::new().dispatch(ArrowBack {
+            model: self,
+            arrow,
+            ws,
+        });
+        Ok(true)
+    }
+
+    /// The forward part of [`Model::solve_arrow`]: `[S | rhs]` on the flexural rows,
+    /// factored; the smallest and largest pivot of all, or `None` below the threshold.
+    #[inline(always)]
+    fn arrow_forward<S: Simd>(
+        &self,
+        simd: S,
+        arrow: &Arrow,
+        omega: f64,
+        ws: &mut Workspace,
+    ) -> Option<(f64, f64)> {
+        let n5 = self.n_flexural();
+        let p = self.n_longitudinal() + 1;
+        let np = self.n_patches();
+        let w = arrow.width;
+        let nw2 = -omega * omega;
+        let (zr, zi) = (&mut ws.re[..n5 * w], &mut ws.im[..n5 * w]);
+        fused_base(simd, zr, &arrow.base_re, &arrow.mass, nw2);
+        zi.copy_from_slice(&arrow.base_im);
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        for k in 0..np {
+            let g = ws.response.moduli[k];
+            let shear = &arrow.shear_ww[k];
+            for i in 0..n5 {
+                let row = i * w;
+                let kw = &shear[i * n5..(i + 1) * n5];
+                add_scaled(simd, &mut zr[row..], &mut zi[row..], kw, g);
+            }
+            let (er, ei) = (
+                &mut ws.inv_re[k * p..(k + 1) * p],
+                &mut ws.inv_im[k * p..(k + 1) * p],
+            );
+            let coupling = &arrow.coupling[k];
+            for i in 0..p {
+                let d = c64::new(
+                    arrow.diag_stiffness[k][i] + nw2 * arrow.diag_mass[k][i],
+                    0.0,
+                ) + g * arrow.diag_shear[k][i];
+                let dn = d.norm();
+                // Also refuses NaN and a zero pivot (then Z itself may be regular).
+                let floor = PATCH_PIVOT_THRESHOLD * g.norm() * arrow.coupling_max[k][i];
+                if !(dn > 0.0 && dn.is_finite() && dn >= floor) {
+                    return None;
+                }
+                lo = lo.min(dn);
+                hi = hi.max(dn);
+                let e = d.inv();
+                (er[i], ei[i]) = (e.re, e.im);
+                // S -= (G c_i) e_i (G c_i)^T and the right-hand sides' share,
+                // rhs -= (G c_i) e_i [g_k | f_ext]_i, one flexural row m at a time.
+                let c = &coupling[i * n5..(i + 1) * n5];
+                let (ge, gg) = (e * g, e * g * g);
+                let (gk, f) = (arrow.control[k][i], arrow.load[k][i]);
+                for (m, &cm) in c.iter().enumerate() {
+                    if cm == 0.0 {
+                        continue;
+                    }
+                    let row = m * w;
+                    add_scaled(simd, &mut zr[row..], &mut zi[row..], c, -gg * cm);
+                    let a = ge * cm;
+                    let rk = a * gk;
+                    zr[row + n5 + k] -= rk.re;
+                    zi[row + n5 + k] -= rk.im;
+                    let rf = a * f;
+                    zr[row + n5 + np] -= rf.re;
+                    zi[row + n5 + np] -= rf.im;
+                }
+            }
+        }
+        let (slo, shi) = eliminate(simd, zr, zi, n5, w);
+        if slo.is_nan() {
+            return Some((f64::NAN, hi.max(shi)));
+        }
+        Some((lo.min(slo), hi.max(shi)))
+    }
+
+    /// The backward part of [`Model::solve_arrow`]: the flexural rows of `T` from
+    /// `S`, then each patch row `T_i = (rhs_i - G c_i^T T_W) / d_i`.
+    #[inline(always)]
+    fn arrow_back<S: Simd>(&self, simd: S, arrow: &Arrow, ws: &mut Workspace) {
+        let n5 = self.n_flexural();
+        let p = self.n_longitudinal() + 1;
+        let np = self.n_patches();
+        let cols = np + 1;
+        let w = arrow.width;
+        let (xr, xi) = ws.column.split_at_mut(n5 * cols);
+        let xi = &mut xi[..n5 * cols];
+        back_substitute(simd, &ws.re, &ws.im, n5, w, cols, xr, xi);
+        let t = &mut ws.response.transfer;
+        write_columns(t, 0..n5, xr, xi, n5);
+        for k in 0..np {
+            let g = ws.response.moduli[k];
+            let off = n5 + k * p;
+            for i in 0..p {
+                let c = &arrow.coupling[k][i * n5..(i + 1) * n5];
+                let e = c64::new(ws.inv_re[k * p + i], ws.inv_im[k * p + i]);
+                for col in 0..cols {
+                    let x = col * n5..(col + 1) * n5;
+                    let (sr, si) = dot_real2(simd, c, &xr[x.clone()], &xi[x]);
+                    let rhs = if col == k {
+                        c64::new(arrow.control[k][i], 0.0)
+                    } else if col == np {
+                        arrow.load[k][i]
+                    } else {
+                        c64::new(0.0, 0.0)
+                    };
+                    t[(off + i, col)] = (rhs - g * c64::new(sr, si)) * e;
+                }
+            }
+        }
     }
 
     /// `T = Phi D^-1 Phi^T f` with `D = (1 + j eta_b) Lambda - omega^2` (bare beam).
@@ -457,6 +602,38 @@ impl pulp::WithSimd for Eliminate<'_> {
     }
 }
 
+/// [`Model::arrow_forward`] compiled for the best instruction set found at run time.
+struct ArrowSolve<'a> {
+    model: &'a Model,
+    arrow: &'a Arrow,
+    omega: f64,
+    ws: &'a mut Workspace,
+}
+
+impl pulp::WithSimd for ArrowSolve<'_> {
+    type Output = Option<(f64, f64)>;
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) -> Option<(f64, f64)> {
+        self.model
+            .arrow_forward(simd, self.arrow, self.omega, self.ws)
+    }
+}
+
+/// [`Model::arrow_back`] compiled for the best instruction set found at run time.
+struct ArrowBack<'a> {
+    model: &'a Model,
+    arrow: &'a Arrow,
+    ws: &'a mut Workspace,
+}
+
+impl pulp::WithSimd for ArrowBack<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) {
+        self.model.arrow_back(simd, self.arrow, self.ws)
+    }
+}
+
 /// [`back_substitute`] compiled for the best instruction set found at run time.
 struct BackSubstitute<'a> {
     re: &'a [f64],
@@ -465,15 +642,15 @@ struct BackSubstitute<'a> {
     w: usize,
     xr: &'a mut [f64],
     xi: &'a mut [f64],
-    t: &'a mut Mat<c64>,
 }
 
 impl pulp::WithSimd for BackSubstitute<'_> {
     type Output = ();
     #[inline(always)]
     fn with_simd<S: Simd>(self, simd: S) {
+        let cols = self.xr.len() / self.n;
         back_substitute(
-            simd, self.re, self.im, self.n, self.w, self.xr, self.xi, self.t,
+            simd, self.re, self.im, self.n, self.w, cols, self.xr, self.xi,
         )
     }
 }
@@ -563,7 +740,7 @@ fn eliminate<S: Simd>(simd: S, re: &mut [f64], im: &mut [f64], n: usize, w: usiz
 /// Back substitution `U x = y` for the right-hand sides left by [`eliminate`]
 /// (columns `n..n + cols`), two columns per sweep so that each row of `U` is read
 /// once for both; the solutions go to `xr`, `xi` (column-major `n x cols`, each
-/// column contiguous so that each step is a dot product of contiguous slices), then to `T`.
+/// column contiguous so that each step is a dot product of contiguous slices).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn back_substitute<S: Simd>(
@@ -572,11 +749,10 @@ fn back_substitute<S: Simd>(
     im: &[f64],
     n: usize,
     w: usize,
+    cols: usize,
     xr: &mut [f64],
     xi: &mut [f64],
-    t: &mut Mat<c64>,
 ) {
-    let cols = t.ncols();
     let mut c = 0;
     while c < cols {
         let pair = c + 1 < cols;
@@ -598,10 +774,35 @@ fn back_substitute<S: Simd>(
         }
         c += if pair { 2 } else { 1 };
     }
-    for c in 0..cols {
-        for i in 0..n {
-            t[(i, c)] = c64::new(xr[c * n + i], xi[c * n + i]);
+}
+
+/// Rows `rows` of `T` from the column-major split solutions (`stride` per column).
+fn write_columns(
+    t: &mut Mat<c64>,
+    rows: std::ops::Range<usize>,
+    xr: &[f64],
+    xi: &[f64],
+    stride: usize,
+) {
+    for c in 0..t.ncols() {
+        for (a, i) in rows.clone().enumerate() {
+            t[(i, c)] = c64::new(xr[c * stride + a], xi[c * stride + a]);
         }
+    }
+}
+
+/// `z = base + s m`, elementwise over whole padded rows.
+#[inline(always)]
+fn fused_base<S: Simd>(simd: S, z: &mut [f64], base: &[f64], m: &[f64], s: f64) {
+    let (zv, zt) = S::as_mut_simd_f64s(z);
+    let (bv, bt) = S::as_simd_f64s(base);
+    let (mv, mt) = S::as_simd_f64s(m);
+    let v = simd.splat_f64s(s);
+    for ((z, b), m) in zv.iter_mut().zip(bv).zip(mv) {
+        *z = simd.mul_add_e_f64s(v, *m, *b);
+    }
+    for ((z, b), m) in zt.iter_mut().zip(bt).zip(mt) {
+        *z = s * m + b;
     }
 }
 
@@ -878,6 +1079,102 @@ mod tests {
                 assert!(e < 1e-11, "{name} N={n5} at {f} Hz: {e:e}");
             }
         }
+    }
+
+    fn with_patches(name: &str, n5: usize, patches: &[(f64, f64)]) -> Model {
+        let mut s = scenarios::builtin(name).expect("scenario");
+        s.modes.flexural = n5;
+        s.modes.longitudinal = n5;
+        s.patches = patches
+            .iter()
+            .map(|&(a, b)| crate::layout::Patch::paper(a, b))
+            .collect();
+        Model::new(&Layout::new(s).expect("layout")).expect("model")
+    }
+
+    /// The patch-first elimination agrees with the partial-pivoting LU of the whole
+    /// `Z` (unblocked and blocked) on 1-8 patches over 1 Hz - 10 kHz, and its
+    /// threshold sends hardly any point to the full LU.
+    #[test]
+    fn patch_first_elimination_matches_full_lu() {
+        let layouts: [&[(f64, f64)]; 4] = [
+            &[(0.3, 0.6)],
+            &[(0.05, 0.25), (0.55, 0.8)],
+            &[(0.02, 0.2), (0.25, 0.45), (0.5, 0.7), (0.75, 0.95)],
+            &[
+                (0.0, 0.1),
+                (0.12, 0.22),
+                (0.25, 0.35),
+                (0.38, 0.48),
+                (0.5, 0.6),
+                (0.62, 0.72),
+                (0.75, 0.85),
+                (0.88, 1.0),
+            ],
+        ];
+        let mut refused = Vec::new();
+        for name in ["paper-ss", "paper-clamped", "paper-cantilever"] {
+            for (l, patches) in layouts.iter().enumerate() {
+                let n5 = [12, 10, 8, 6][l];
+                let m = with_patches(name, n5, patches);
+                let (mut a, mut b, mut c) = (m.workspace(), m.workspace(), m.workspace());
+                for j in 0..200 {
+                    let f = 10f64.powf(4.0 * j as f64 / 199.0);
+                    let w = 2.0 * PI * f;
+                    for g in [&mut a, &mut b, &mut c] {
+                        for (x, y) in g.response.moduli.iter_mut().zip(m.moduli_at(w)) {
+                            *x = y;
+                        }
+                    }
+                    if !m.solve_arrow(w, &mut a).expect("arrow") {
+                        // Refused: the full LU answers instead (checked below).
+                        refused.push(format!("{name}, {} patches, {f:.0} Hz", patches.len()));
+                        m.respond(w, &mut a).expect("full LU");
+                    }
+                    m.assemble(w, &mut b);
+                    m.solve_lu_with(w, &mut b, true).expect("unblocked");
+                    m.assemble(w, &mut c);
+                    m.solve_lu_with(w, &mut c, false).expect("blocked");
+                    for (other, how) in [(&b, "unblocked"), (&c, "blocked")] {
+                        let e = max_rel(&a.response.transfer, &other.response.transfer);
+                        assert!(
+                            e < 1e-10,
+                            "{name}, {} patches, {f} Hz: arrow vs {how} LU {e:e}",
+                            patches.len()
+                        );
+                    }
+                }
+            }
+        }
+        // Measured: refused once, at 10 kHz on eight short cantilever patches.
+        assert!(refused.len() <= 5, "refused at: {refused:?}");
+    }
+
+    /// With an elastic core (real `G`), the rigid unknown's diagonal
+    /// `G K_G - omega^2 M` vanishes at one frequency although `Z` is regular there:
+    /// the patch pivot is refused and the full LU answers, as accurately.
+    #[test]
+    fn vanishing_patch_pivot_falls_back_to_full_lu() {
+        let mut s = scenarios::builtin("paper-ss").expect("scenario");
+        s.beam.loss_factor = 0.01;
+        s.patches[0].viscoelastic.modulus = crate::viscoelastic::ModulusModel::Constant(
+            crate::viscoelastic::ConstantModulus::new(1e5, 0.0).expect("modulus"),
+        );
+        let m = Model::new(&Layout::new(s).expect("layout")).expect("model");
+        let c = m.rigid_index(0);
+        let w = (1e5 * m.shear()[0][(c, c)] / m.mass()[(c, c)]).sqrt();
+        let mut a = m.workspace();
+        for (x, y) in a.response.moduli.iter_mut().zip(m.moduli_at(w)) {
+            *x = y;
+        }
+        assert!(!m.solve_arrow(w, &mut a).expect("arrow"), "pivot accepted");
+        m.respond(w, &mut a).expect("full LU");
+        let mut b = m.workspace();
+        b.response.moduli.clone_from(&a.response.moduli);
+        m.assemble(w, &mut b);
+        m.solve_lu_with(w, &mut b, false).expect("blocked");
+        let e = max_rel(&a.response.transfer, &b.response.transfer);
+        assert!(e < 1e-10, "fallback vs blocked {e:e}");
     }
 
     /// A bare beam's modal solution equals the LU solution, damped and undamped.
