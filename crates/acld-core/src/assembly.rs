@@ -113,6 +113,12 @@ pub(crate) struct Arrow {
     pub(crate) diag_shear: Vec<Vec<f64>>,
     /// Per patch, the coupling `K_G^k[patch rows, flexural rows]`, `(N3 + 1) x N5`.
     pub(crate) coupling: Vec<Vec<f64>>,
+    /// The same by groups of 4 flexural columns: for each group `j`, the rows'
+    /// entries `c_i[4j..4j + 4]` for every patch row `i` in turn (whole SIMD lanes
+    /// for the Schur update; the columns beyond the last whole group are left out).
+    pub(crate) coupling_lanes: Vec<Vec<f64>>,
+    /// Per patch, whether `f_ext` has a share on its rows (it has not for loads on the host).
+    pub(crate) load_on_patch: Vec<bool>,
     /// Per patch, the largest `|K_G^k|` coupling of each patch row (its column in `Z`).
     pub(crate) coupling_max: Vec<Vec<f64>>,
     /// Per patch, the right-hand sides on its rows: `g_k`, then `f_ext`.
@@ -260,8 +266,22 @@ impl Arrow {
                     .collect()
             })
             .collect();
+        let coupling_lanes = coupling
+            .iter()
+            .map(|c| {
+                (0..n5 / 4)
+                    .flat_map(|j| (0..p).flat_map(move |i| (0..4).map(move |q| (i, 4 * j + q))))
+                    .map(|(i, col)| c[i * n5 + col])
+                    .collect()
+            })
+            .collect();
+        let load_on_patch = (0..np)
+            .map(|k| rows(k).any(|i| m.load[i] != c64::new(0.0, 0.0)))
+            .collect();
         Arrow {
             width,
+            coupling_lanes,
+            load_on_patch,
             base_re,
             base_im,
             mass,

@@ -52,6 +52,8 @@ pub struct Workspace {
     /// `1 / d_i` of the patch unknowns (patch-first elimination), real and imaginary parts.
     inv_re: Vec<f64>,
     inv_im: Vec<f64>,
+    /// Per-patch scalars of the patch-first elimination (`8 (N3 + 1)`).
+    arrow_scratch: Vec<f64>,
     /// The rows of `T` for one patch's `K_G^k` block, then `K^k T` (compact,
     /// column-major `s x cols`, real parts then imaginary parts).
     gather: Vec<f64>,
@@ -137,6 +139,7 @@ impl Model {
             column: vec![0.0; 2 * n * cols],
             inv_re: vec![0.0; n - self.n_flexural()],
             inv_im: vec![0.0; n - self.n_flexural()],
+            arrow_scratch: vec![0.0; 8 * (self.n_longitudinal() + 1)],
             buf: MemBuffer::new(
                 factor::lu_in_place_scratch::<usize, c64>(n, n, Par::Seq, Default::default()).or(
                     solve::solve_in_place_scratch::<usize, c64>(n, cols, Par::Seq),
@@ -397,7 +400,10 @@ impl Model {
                 &mut ws.inv_re[k * p..(k + 1) * p],
                 &mut ws.inv_im[k * p..(k + 1) * p],
             );
-            let coupling = &arrow.coupling[k];
+            // Per patch unknown i: 1 / d_i, and the scalars of its Schur share,
+            // h_i = -G^2 / d_i and the right-hand sides' u_i = G g_i / d_i, v_i = G f_i / d_i.
+            let (h, rest) = ws.arrow_scratch.split_at_mut(2 * p);
+            let (uv, a) = rest.split_at_mut(4 * p);
             for i in 0..p {
                 let d = c64::new(
                     arrow.diag_stiffness[k][i] + nw2 * arrow.diag_mass[k][i],
@@ -413,24 +419,59 @@ impl Model {
                 hi = hi.max(dn);
                 let e = d.inv();
                 (er[i], ei[i]) = (e.re, e.im);
-                // S -= (G c_i) e_i (G c_i)^T and the right-hand sides' share,
-                // rhs -= (G c_i) e_i [g_k | f_ext]_i, one flexural row m at a time.
-                let c = &coupling[i * n5..(i + 1) * n5];
-                let (ge, gg) = (e * g, e * g * g);
-                let (gk, f) = (arrow.control[k][i], arrow.load[k][i]);
-                for (m, &cm) in c.iter().enumerate() {
-                    if cm == 0.0 {
-                        continue;
+                let ge = g * e;
+                (h[i], h[p + i]) = ((-ge * g).re, (-ge * g).im);
+                let u = ge * arrow.control[k][i];
+                let v = ge * arrow.load[k][i];
+                (uv[i], uv[p + i], uv[2 * p + i], uv[3 * p + i]) = (u.re, u.im, v.re, v.im);
+            }
+            // S_m -= sum_i h_i c_im c_i and rhs_m -= sum_i c_im [u_i | v_i], row by
+            // row of S, each lane group of a row kept in registers over the patch unknowns.
+            let coupling = &arrow.coupling[k];
+            let (cv, _) = S::as_simd_f64s(&arrow.coupling_lanes[k]);
+            let (ar, ai) = a[..2 * p].split_at_mut(p);
+            let load = arrow.load_on_patch[k];
+            for m in 0..n5 {
+                let (mut uk, mut vf) = (c64::new(0.0, 0.0), c64::new(0.0, 0.0));
+                for i in 0..p {
+                    let c = coupling[i * n5 + m];
+                    (ar[i], ai[i]) = (h[i] * c, h[p + i] * c);
+                    uk += c64::new(uv[i], uv[p + i]) * c;
+                }
+                if load {
+                    for i in 0..p {
+                        vf += c64::new(uv[2 * p + i], uv[3 * p + i]) * coupling[i * n5 + m];
                     }
-                    let row = m * w;
-                    add_scaled(simd, &mut zr[row..], &mut zi[row..], c, -gg * cm);
-                    let a = ge * cm;
-                    let rk = a * gk;
-                    zr[row + n5 + k] -= rk.re;
-                    zi[row + n5 + k] -= rk.im;
-                    let rf = a * f;
-                    zr[row + n5 + np] -= rf.re;
-                    zi[row + n5 + np] -= rf.im;
+                }
+                let row = m * w;
+                zr[row + n5 + k] -= uk.re;
+                zi[row + n5 + k] -= uk.im;
+                zr[row + n5 + np] -= vf.re;
+                zi[row + n5 + np] -= vf.im;
+                // coupling_lanes: for each group j of 4 columns, the p vectors c_i[j]
+                // in a row (laid out for 4 lanes; other widths take the scalar loop).
+                let vector = S::F64_LANES == 4;
+                let base = if vector { n5 / 4 * 4 } else { 0 };
+                if vector {
+                    let (sr, _) = S::as_mut_simd_f64s(&mut zr[row..row + base]);
+                    let (si, _) = S::as_mut_simd_f64s(&mut zi[row..row + base]);
+                    for ((sr, si), cj) in sr.iter_mut().zip(si.iter_mut()).zip(cv.chunks_exact(p)) {
+                        let (mut xr, mut xi) = (*sr, *si);
+                        for ((c, a_r), a_i) in cj.iter().zip(&*ar).zip(&*ai) {
+                            xr = simd.mul_add_e_f64s(simd.splat_f64s(*a_r), *c, xr);
+                            xi = simd.mul_add_e_f64s(simd.splat_f64s(*a_i), *c, xi);
+                        }
+                        (*sr, *si) = (xr, xi);
+                    }
+                }
+                for col in base..n5 {
+                    let (mut xr, mut xi) = (zr[row + col], zi[row + col]);
+                    for i in 0..p {
+                        let c = coupling[i * n5 + col];
+                        xr += ar[i] * c;
+                        xi += ai[i] * c;
+                    }
+                    (zr[row + col], zi[row + col]) = (xr, xi);
                 }
             }
         }
@@ -689,9 +730,16 @@ fn eliminate<S: Simd>(simd: S, re: &mut [f64], im: &mut [f64], n: usize, w: usiz
             return (0.0, hi);
         }
         if p != k {
+            // From the lane boundary: the columns left of k are dead in both rows.
+            let j = k / 4 * 4;
             for part in [&mut *re, &mut *im] {
                 let (top, bottom) = part.split_at_mut(p * w);
-                top[k * w + k..(k + 1) * w].swap_with_slice(&mut bottom[k..w]);
+                let (a, a_tail) = S::as_mut_simd_f64s(&mut top[k * w + j..(k + 1) * w]);
+                let (b, b_tail) = S::as_mut_simd_f64s(&mut bottom[j..w]);
+                for (x, y) in a.iter_mut().zip(b.iter_mut()) {
+                    std::mem::swap(x, y);
+                }
+                a_tail.swap_with_slice(b_tail);
             }
         }
         let (pr, pi) = (re[k * w + k], im[k * w + k]);
