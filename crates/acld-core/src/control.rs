@@ -44,17 +44,19 @@ impl ControlProblem {
     /// Loss factor `z^H A z / (2 pi z^H B z)` for a voltage vector (Eq. 20).
     pub fn loss_factor(&self, voltages: &[c64]) -> f64 {
         assert_eq!(voltages.len(), self.n_patches(), "one voltage per patch");
-        let z = self.z_of(voltages);
-        rayleigh(&self.dissipation, &self.reference, &z) / (2.0 * PI)
+        with_z(voltages, |z| {
+            rayleigh(&self.dissipation, &self.reference, z) / (2.0 * PI)
+        })
     }
 
     /// Dissipated energy per cycle `z^H A z` (J) and reference energy `z^H B z` (J).
     pub fn energies(&self, voltages: &[c64]) -> (f64, f64) {
-        let z = self.z_of(voltages);
-        (
-            hermitian_form(&self.dissipation, &z),
-            hermitian_form(&self.reference, &z),
-        )
+        with_z(voltages, |z| {
+            (
+                hermitian_form(&self.dissipation, z),
+                hermitian_form(&self.reference, z),
+            )
+        })
     }
 
     /// Wirtinger gradient `d eta / d V*` (one entry per patch), Eq. 22 divided by `U^2`.
@@ -83,24 +85,38 @@ impl ControlProblem {
     /// elsewhere the gradient terms are included. Row-major `n x n`.
     pub fn second_variation(&self, voltages: &[c64]) -> Vec<Vec<c64>> {
         let n = self.n_patches();
-        let z = self.z_of(voltages);
-        let (a, b) = (&self.dissipation, &self.reference);
-        let den = hermitian_form(b, &z);
-        let r = hermitian_form(a, &z) / den;
-        let row = |m: &Mat<c64>, i: usize| -> c64 { (0..=n).map(|j| m[(i, j)] * z[j]).sum() };
-        let bz: Vec<c64> = (0..n).map(|i| row(b, i)).collect();
-        let g: Vec<c64> = (0..n).map(|i| (row(a, i) - bz[i] * r) / den).collect();
-        (0..n)
-            .map(|i| {
-                (0..n)
-                    .map(|j| {
-                        (a[(i, j)] - b[(i, j)] * r - g[j].conj() * bz[i] - g[i] * bz[j].conj())
-                            / den
-                            / (2.0 * PI)
-                    })
-                    .collect()
+        let mut h = vec![c64::new(0.0, 0.0); n * n];
+        self.second_variation_into(voltages, &mut h);
+        h.chunks(n.max(1)).take(n).map(<[c64]>::to_vec).collect()
+    }
+
+    /// [`ControlProblem::second_variation`] into `out` (row-major `n x n`);
+    /// allocates nothing below [`STACK_PATCHES`] patches.
+    pub fn second_variation_into(&self, voltages: &[c64], out: &mut [c64]) {
+        let n = self.n_patches();
+        assert_eq!(out.len(), n * n, "n x n entries");
+        with_z(voltages, |z| {
+            let (a, b) = (&self.dissipation, &self.reference);
+            let den = hermitian_form(b, z);
+            let r = hermitian_form(a, z) / den;
+            let row = |m: &Mat<c64>, i: usize| -> c64 { (0..=n).map(|j| m[(i, j)] * z[j]).sum() };
+            // bz_i, then g_i = ((A z)_i - bz_i r) / den, in one buffer of 2n.
+            with_buffer(2 * n, |buf| {
+                let (bz, g) = buf.split_at_mut(n);
+                for i in 0..n {
+                    bz[i] = row(b, i);
+                    g[i] = (row(a, i) - bz[i] * r) / den;
+                }
+                for i in 0..n {
+                    for j in 0..n {
+                        out[i * n + j] =
+                            (a[(i, j)] - b[(i, j)] * r - g[j].conj() * bz[i] - g[i] * bz[j].conj())
+                                / den
+                                / (2.0 * PI);
+                    }
+                }
             })
-            .collect()
+        })
     }
 
     /// Checks that `solver` can honour this problem (patch count, limits); a
@@ -123,6 +139,36 @@ impl ControlProblem {
             });
         }
         Ok(())
+    }
+}
+
+/// Patch counts below which the per-evaluation vectors (`z = [V, 1]` and the
+/// like) live on the stack: the loss factor is evaluated several times per
+/// frequency point.
+pub const STACK_PATCHES: usize = 16;
+
+/// `f(z)` with `z = [V, 1]`, on the stack below [`STACK_PATCHES`] patches.
+pub fn with_z<R>(voltages: &[c64], f: impl FnOnce(&[c64]) -> R) -> R {
+    let n = voltages.len();
+    if n < STACK_PATCHES {
+        let mut buf = [c64::new(0.0, 0.0); STACK_PATCHES];
+        buf[..n].copy_from_slice(voltages);
+        buf[n] = c64::new(1.0, 0.0);
+        f(&buf[..=n])
+    } else {
+        let mut z = voltages.to_vec();
+        z.push(c64::new(1.0, 0.0));
+        f(&z)
+    }
+}
+
+/// `f` on `len` zeroed scratch values, on the stack up to `2 STACK_PATCHES`.
+fn with_buffer<R>(len: usize, f: impl FnOnce(&mut [c64]) -> R) -> R {
+    if len <= 2 * STACK_PATCHES {
+        let mut buf = [c64::new(0.0, 0.0); 2 * STACK_PATCHES];
+        f(&mut buf[..len])
+    } else {
+        f(&mut vec![c64::new(0.0, 0.0); len])
     }
 }
 

@@ -1,7 +1,14 @@
-//! The response at one frequency (Eq. 15): one complex LU of the dynamic
-//! stiffness (in place on split rows up to [`UNBLOCKED_MAX_DOF`] unknowns, faer's
-//! blocked LU above; a bare beam is diagonal in its modes instead), then `Ex` and
-//! `Fc`, then the pencil `(A, B)` of the control problem.
+//! The response at one frequency (Eq. 15): `T = [Fc | Ex] = Z^-1 [g | f]`, then
+//! the pencil `(A, B)` of the control problem.
+//!
+//! `Z` is solved by the cheapest exact route that applies:
+//! - a bare beam is diagonal in its modes;
+//! - with patches, `Z` is an arrow with diagonal patch blocks: the
+//!   patch unknowns are eliminated by their diagonal pivots (threshold pivoting,
+//!   [`PATCH_PIVOT_THRESHOLD`]) and only the `N5 x N5` Schur complement is factored;
+//! - otherwise (a patch pivot refused) one LU with partial pivoting of the whole
+//!   `Z`: in place on split rows up to [`UNBLOCKED_MAX_DOF`] unknowns, faer's
+//!   blocked LU above.
 //!
 //! The caller owns a [`Workspace`] (after faer): [`Model::respond`] writes into it
 //! and allocates nothing.
@@ -35,7 +42,7 @@ pub const PATCH_PIVOT_THRESHOLD: f64 = 0.1;
 ///
 /// The dynamic stiffness is assembled row-major with split real and imaginary
 /// parts, augmented by the right-hand sides (`[Z | g_1 .. g_n f_ext]`,
-/// `n x (n + cols)`, rows padded to [`row_stride`]), so that each block is one
+/// `n x (n + cols)`, rows padded to whole SIMD lanes), so that each block is one
 /// contiguous update; it is then eliminated in place (or copied to faer's LU).
 pub struct Workspace {
     /// Real parts of `[Z | rhs]`, row-major, row stride [`row_stride`].
@@ -80,12 +87,12 @@ impl Response {
         let t = &self.transfer;
         let n = v.len();
         assert_eq!(n + 1, t.ncols(), "one voltage per patch");
-        for (i, qi) in q.iter_mut().enumerate() {
-            let mut s = t[(i, n)];
-            for (k, vk) in v.iter().enumerate() {
-                s += t[(i, k)] * vk;
+        // Column by column (contiguous), in the same order of additions as row by row.
+        q.copy_from_slice(t.col_as_slice(n));
+        for (k, vk) in v.iter().enumerate() {
+            for (qi, tk) in q.iter_mut().zip(t.col_as_slice(k)) {
+                *qi += tk * vk;
             }
-            *qi = s;
         }
     }
 
@@ -591,9 +598,10 @@ fn check_undamped_gap(omega: f64, eigenvalues: &[f64]) -> Result<()> {
     Ok(())
 }
 
-/// Largest system solved by the unblocked in-place elimination; above it faer's blocked LU is faster.
-/// Measured on the paper-ss model: 25 dofs 9.1 vs 13.8 us, 61 dofs 57 vs 64 us,
-/// 64 dofs (four patches) 92 vs 68 us.
+/// Largest system solved by the unblocked in-place elimination when the whole `Z`
+/// is factored (the fallback of the patch-first route); above it faer's blocked
+/// LU is faster. Measured on the paper-ss model before the vector rewrite: 25
+/// dofs 9.1 vs 13.8 us, 61 dofs 57 vs 64 us, 64 dofs (four patches) 92 vs 68 us.
 pub const UNBLOCKED_MAX_DOF: usize = 62;
 
 /// [`Model::pencil`] compiled for the best instruction set found at run time.

@@ -518,17 +518,25 @@ pub fn critical_points(problem: &ControlProblem) -> Result<Vec<CriticalPoint>, S
 /// Negative at the (strict) maximum; positive at the one-patch minimum. Returns
 /// `+inf` where the second variation is not finite (`z^H B z = 0` at `v`).
 pub fn second_variation_top(problem: &ControlProblem, v: &[c64]) -> f64 {
+    let n = problem.n_patches();
+    if n == 1 {
+        // The per-point case: no allocation.
+        let mut h = [c64::new(0.0, 0.0)];
+        problem.second_variation_into(v, &mut h);
+        let h = h[0];
+        return if h.re.is_finite() && h.im.is_finite() {
+            h.re
+        } else {
+            f64::INFINITY
+        };
+    }
     let h = problem.second_variation(v);
-    let n = h.len();
     let finite = h
         .iter()
         .flatten()
         .all(|x| x.re.is_finite() && x.im.is_finite());
     if n == 0 || !finite {
         return f64::INFINITY;
-    }
-    if n == 1 {
-        return h[0][0].re;
     }
     let hm = Mat::<c64>::from_fn(n, n, |i, j| (h[i][j] + h[j][i].conj()) * 0.5);
     match hm.self_adjoint_eigenvalues(Side::Lower) {
