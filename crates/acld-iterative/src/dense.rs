@@ -3,96 +3,143 @@
 //! sizes met here (a few patches) faer's dispatch and aligned allocations cost more
 //! than the arithmetic; above [`JACOBI_MAX`] the eigenvalues come from faer.
 
+use crate::dim::{with_dim, Dim};
 use crate::objective::FlatHessian;
 use faer::{Mat, Side};
 
 /// Largest dimension whose eigenvalues are found by cyclic Jacobi.
 const JACOBI_MAX: usize = 8;
 
-/// `(H + H^T) / 2`, row-major.
-fn symmetric(h: &FlatHessian) -> Vec<f64> {
-    let k = h.dim;
-    let mut s = vec![0.0; k * k];
+/// Largest dimension whose `k x k` workspace lives on the stack.
+const STACK_K: usize = 8;
+
+/// `f(&mut workspace)` with `len` zeroed entries, on the stack up to `STACK_K^2`.
+fn with_workspace<R>(len: usize, f: impl FnOnce(&mut [f64]) -> R) -> R {
+    if len <= 4 * 4 {
+        f(&mut [0.0; 4 * 4][..len])
+    } else if len <= STACK_K * STACK_K {
+        f(&mut [0.0; STACK_K * STACK_K][..len])
+    } else {
+        f(&mut vec![0.0; len])
+    }
+}
+
+/// `(H + H^T) / 2` into `s`, row-major.
+#[inline(always)]
+fn symmetric_into<D: Dim>(d: D, h: &FlatHessian, s: &mut [f64]) {
+    let k = d.get();
+    let (h, s) = (&h.data[..k * k], &mut s[..k * k]);
     for i in 0..k {
         for j in 0..k {
-            s[i * k + j] = 0.5 * (h.at(i, j) + h.at(j, i));
+            s[i * k + j] = 0.5 * (h[i * k + j] + h[j * k + i]);
         }
     }
-    s
 }
 
 /// The Newton step `-H^{-1} g` if `H` is positive definite (Cholesky succeeds and
 /// the step is finite), else `None`.
+#[cfg(test)]
 pub(crate) fn newton_step(h: &FlatHessian, g: &[f64]) -> Option<Vec<f64>> {
+    let mut p = vec![0.0; g.len()];
+    newton_step_into(h, g, &mut p).then_some(p)
+}
+
+/// Writes the Newton step `-H^{-1} g` into `p` and returns `true` if `H` is positive
+/// definite (Cholesky succeeds) and the step is finite; `false` (with `p`
+/// unspecified) otherwise.
+pub(crate) fn newton_step_into(h: &FlatHessian, g: &[f64], p: &mut [f64]) -> bool {
     let k = h.dim;
-    let mut l = symmetric(h);
+    assert!(g.len() == k && p.len() == k && h.data.len() == k * k);
+    with_workspace(
+        k * k,
+        |l| with_dim!(k, [2, 4], d => cholesky_solve(d, h, g, p, l)),
+    )
+}
+
+#[inline(always)]
+fn cholesky_solve<D: Dim>(d: D, h: &FlatHessian, g: &[f64], p: &mut [f64], l: &mut [f64]) -> bool {
+    let k = d.get();
+    let (g, p, l) = (&g[..k], &mut p[..k], &mut l[..k * k]);
+    symmetric_into(d, h, l);
     // In-place Cholesky, lower triangle.
     for j in 0..k {
-        let mut d = l[j * k + j];
-        for p in 0..j {
-            d -= l[j * k + p] * l[j * k + p];
+        let mut s = l[j * k + j];
+        for q in 0..j {
+            s -= l[j * k + q] * l[j * k + q];
         }
-        if d.is_nan() || d <= 0.0 {
-            return None;
+        if s.is_nan() || s <= 0.0 {
+            return false;
         }
-        let ljj = d.sqrt();
+        let ljj = s.sqrt();
         l[j * k + j] = ljj;
         for i in j + 1..k {
             let mut s = l[i * k + j];
-            for p in 0..j {
-                s -= l[i * k + p] * l[j * k + p];
+            for q in 0..j {
+                s -= l[i * k + q] * l[j * k + q];
             }
             l[i * k + j] = s / ljj;
         }
     }
     // L y = -g, then L^T p = y.
-    let mut p: Vec<f64> = g.iter().map(|v| -v).collect();
     for i in 0..k {
+        let mut s = -g[i];
         for q in 0..i {
-            p[i] -= l[i * k + q] * p[q];
+            s -= l[i * k + q] * p[q];
         }
-        p[i] /= l[i * k + i];
+        p[i] = s / l[i * k + i];
     }
     for i in (0..k).rev() {
+        let mut s = p[i];
         for q in i + 1..k {
-            p[i] -= l[q * k + i] * p[q];
+            s -= l[q * k + i] * p[q];
         }
-        p[i] /= l[i * k + i];
+        p[i] = s / l[i * k + i];
     }
-    p.iter().all(|v| v.is_finite()).then_some(p)
+    p.iter().all(|v| v.is_finite())
 }
 
 /// Smallest eigenvalue of the symmetric part of `H`, the largest eigenvalue
 /// magnitude, and a unit eigenvector of the smallest; `None` if not finite.
 pub(crate) fn extreme_eigen(h: &FlatHessian) -> Option<(f64, f64, Vec<f64>)> {
     let k = h.dim;
-    let a = symmetric(h);
-    if !a.iter().all(|v| v.is_finite()) {
-        return None;
-    }
-    let (vals, vecs) = if k <= JACOBI_MAX {
-        jacobi(a, k)?
-    } else {
-        let m = Mat::<f64>::from_fn(k, k, |i, j| a[i * k + j]);
-        let eig = m.self_adjoint_eigen(Side::Lower).ok()?;
-        let s = eig.S().column_vector();
-        let vals = (0..k).map(|i| s[i]).collect();
-        let vecs = (0..k * k).map(|p| eig.U()[(p / k, p % k)]).collect();
-        (vals, vecs)
-    };
-    // `vecs` holds eigenvectors as columns, row-major.
-    let lo_idx = (0..k).min_by(|&p, &q| vals[p].total_cmp(&vals[q]))?;
-    let big = vals.iter().map(|v: &f64| v.abs()).fold(0.0, f64::max);
-    let v = (0..k).map(|i| vecs[i * k + lo_idx]).collect();
-    Some((vals[lo_idx], big, v))
+    assert_eq!(h.data.len(), k * k);
+    with_workspace(k * k, |a| {
+        with_dim!(k, [2, 4], d => symmetric_into(d, h, a));
+        if !a.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        if k <= JACOBI_MAX {
+            with_workspace(k * k, |vecs| {
+                with_dim!(k, [2, 4], d => jacobi(d, a, vecs))?;
+                // Eigenvalues on the diagonal of `a`, eigenvectors as columns of `vecs`.
+                let lo_idx = (0..k).min_by(|&p, &q| a[p * k + p].total_cmp(&a[q * k + q]))?;
+                let big = (0..k).map(|i| a[i * k + i].abs()).fold(0.0, f64::max);
+                let v = (0..k).map(|i| vecs[i * k + lo_idx]).collect();
+                Some((a[lo_idx * k + lo_idx], big, v))
+            })
+        } else {
+            let m = Mat::<f64>::from_fn(k, k, |i, j| a[i * k + j]);
+            let eig = m.self_adjoint_eigen(Side::Lower).ok()?;
+            let s = eig.S().column_vector();
+            let lo_idx = (0..k).min_by(|&p, &q| s[p].total_cmp(&s[q]))?;
+            let big = (0..k).map(|i| s[i].abs()).fold(0.0, f64::max);
+            let v = (0..k).map(|i| eig.U()[(i, lo_idx)]).collect();
+            Some((s[lo_idx], big, v))
+        }
+    })
 }
 
-/// Cyclic Jacobi: eigenvalues (unordered) and eigenvectors (columns of a
-/// row-major `k x k`), or `None` without convergence. An off-diagonal entry is
-/// negligible below `eps` times the geometric mean of its diagonal pair (or the
-/// norm, for a zero pair); the iteration ends after a sweep without a rotation.
-fn jacobi(mut a: Vec<f64>, k: usize) -> Option<(Vec<f64>, Vec<f64>)> {
-    let mut v = vec![0.0; k * k];
+/// Cyclic Jacobi on the symmetric `a` (`k x k`, row-major, overwritten: the
+/// eigenvalues, unordered, end on its diagonal) with the eigenvectors as the
+/// columns of `v` (`k x k`, row-major); `None` without convergence. An off-diagonal
+/// entry is negligible below `eps` times the geometric mean of its diagonal pair
+/// (or the norm, for a zero pair); the iteration ends after a sweep without a
+/// rotation.
+#[inline(always)]
+fn jacobi<D: Dim>(d: D, a: &mut [f64], v: &mut [f64]) -> Option<()> {
+    let k = d.get();
+    let (a, v) = (&mut a[..k * k], &mut v[..k * k]);
+    v.fill(0.0);
     for i in 0..k {
         v[i * k + i] = 1.0;
     }
@@ -133,7 +180,7 @@ fn jacobi(mut a: Vec<f64>, k: usize) -> Option<(Vec<f64>, Vec<f64>)> {
             }
         }
         if !rotated {
-            return Some(((0..k).map(|i| a[i * k + i]).collect(), v));
+            return Some(());
         }
     }
     None

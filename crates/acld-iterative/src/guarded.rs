@@ -15,10 +15,12 @@
 //! trust region steps. This keeps the quadratic convergence to the root of Eq. 22
 //! down to rounding and spares the trust region's bookkeeping (an inner executor
 //! per step) where plain Newton already works; the trust region does the
-//! globalization where `r` is not concave or the Newton step is long.
+//! globalization where `r` is not concave or the Newton step is long. A plain step
+//! evaluates the cost, gradient and Hessian at its new point in one pass, into the
+//! buffers of the state's previous iterate.
 
-use crate::dense::newton_step;
-use crate::objective::{FlatHessian, ObjectiveRef};
+use crate::dense::newton_step_into;
+use crate::objective::{zeros, FlatHessian, ObjectiveRef};
 use argmin::core::{
     Error, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,
 };
@@ -78,54 +80,121 @@ impl GuardedTrustRegion {
     }
 }
 
+/// The objective inside argmin's `Problem`. The plain Newton steps evaluate it
+/// directly: `Problem`'s per-call evaluation counter (a `HashMap` keyed by name,
+/// which this crate never reads) costs as much as the evaluation itself here, so
+/// argmin's function counts cover the trust region's evaluations only.
+fn objective<'a>(problem: &Problem<ObjectiveRef<'a>>) -> Result<ObjectiveRef<'a>, Error> {
+    problem
+        .problem
+        .as_ref()
+        .copied()
+        .ok_or_else(|| Error::msg("no problem"))
+}
+
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
 impl<'a> Solver<ObjectiveRef<'a>, St> for GuardedTrustRegion {
     fn name(&self) -> &str {
         "trust-region Newton (Steihaug) with plain Newton steps"
     }
 
+    /// Cost, gradient and Hessian at the start in one evaluation, then argmin's
+    /// `TrustRegion::init` (which keeps what the state already holds).
     fn init(
         &mut self,
         problem: &mut Problem<ObjectiveRef<'a>>,
         state: St,
     ) -> Result<(St, Option<KV>), Error> {
+        let state = match state.get_param() {
+            Some(x) if state.get_gradient().is_none() && state.get_hessian().is_none() => {
+                let k = x.len();
+                let (mut g, mut h) = (zeros(k), zeros(k * k));
+                let cost = objective(problem)?
+                    .0
+                    .cost_gradient_hessian(x, &mut g, &mut h);
+                // Non-finite derivatives: left to `TrustRegion::init`, which reports them.
+                if cost.is_finite() && all_finite(&g) && all_finite(&h) {
+                    state
+                        .cost(cost)
+                        .gradient(g)
+                        .hessian(FlatHessian { dim: k, data: h })
+                } else {
+                    state
+                }
+            }
+            _ => state,
+        };
         self.tr.init(problem, state)
     }
 
     fn next_iter(
         &mut self,
         problem: &mut Problem<ObjectiveRef<'a>>,
-        state: St,
+        mut state: St,
     ) -> Result<(St, Option<KV>), Error> {
+        // The plain Newton step, into the storage of the previous iterate (argmin
+        // keeps it as history only; reusing it spares an allocation per step).
+        let k = state.get_param().map_or(0, Vec::len);
+        let mut xn = state
+            .take_prev_param()
+            .unwrap_or_else(|| Vec::with_capacity(k));
+        let gn = {
+            let x = state
+                .get_param()
+                .ok_or_else(|| Error::msg("no parameter"))?;
+            let g = state
+                .get_gradient()
+                .ok_or_else(|| Error::msg("no gradient"))?;
+            xn.clear();
+            xn.resize(x.len(), 0.0);
+            let stepped = state
+                .get_hessian()
+                .is_some_and(|h| newton_step_into(h, g, &mut xn))
+                && norm(&xn) <= self.max_newton_step;
+            if stepped {
+                for (a, b) in xn.iter_mut().zip(x) {
+                    *a += b;
+                }
+                Some(residual(x, g))
+            } else {
+                None
+            }
+        };
+        if let Some(gn) = gn {
+            let mut gnew = state
+                .take_prev_gradient()
+                .unwrap_or_else(|| Vec::with_capacity(k));
+            gnew.resize(k, 0.0);
+            let mut hnew = state.take_prev_hessian().unwrap_or_else(|| FlatHessian {
+                dim: k,
+                data: Vec::with_capacity(k * k),
+            });
+            hnew.data.resize(k * k, 0.0);
+            let cost = objective(problem)?
+                .0
+                .cost_gradient_hessian(&xn, &mut gnew, &mut hnew.data);
+            if all_finite(&gnew) && residual(&xn, &gnew) < gn {
+                let f = state.get_cost();
+                // Downhill in f (uphill in the loss factor), up to rounding.
+                if cost <= f + 8.0 * f64::EPSILON * f.abs() {
+                    if !all_finite(&hnew.data) {
+                        return Err(Error::msg("non-finite Hessian (z^H B z <= 0?)"));
+                    }
+                    let state = state.param(xn).cost(cost).gradient(gnew).hessian(hnew);
+                    self.reseed = true;
+                    self.stalled = 0;
+                    self.newton_steps += 1;
+                    return Ok((state, None));
+                }
+            }
+        }
         let x = state
             .get_param()
             .cloned()
             .ok_or_else(|| Error::msg("no parameter"))?;
-        let g = state
-            .get_gradient()
-            .ok_or_else(|| Error::msg("no gradient"))?;
-        let gn = residual(&x, g);
-        let step = state
-            .get_hessian()
-            .and_then(|h| newton_step(h, g))
-            .filter(|p| norm(p) <= self.max_newton_step);
-        if let Some(p) = step {
-            let xn: Vec<f64> = x.iter().zip(&p).map(|(a, b)| a + b).collect();
-            if let Ok(gnew) = problem.gradient(&xn) {
-                if residual(&xn, &gnew) < gn {
-                    let f = state.get_cost();
-                    let cost = problem.cost(&xn)?;
-                    // Downhill in f (uphill in the loss factor), up to rounding.
-                    if cost <= f + 8.0 * f64::EPSILON * f.abs() {
-                        let hess = problem.hessian(&xn)?;
-                        let state = state.param(xn).cost(cost).gradient(gnew).hessian(hess);
-                        self.reseed = true;
-                        self.stalled = 0;
-                        self.newton_steps += 1;
-                        return Ok((state, None));
-                    }
-                }
-            }
-        }
         let state = if self.reseed {
             self.reseed = false;
             self.tr.init(problem, state)?.0

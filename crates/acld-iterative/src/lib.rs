@@ -26,6 +26,7 @@
 #![warn(missing_docs)]
 
 mod dense;
+mod dim;
 mod guarded;
 mod normalize;
 mod objective;
@@ -43,6 +44,7 @@ use guarded::{norm, residual, GuardedTrustRegion};
 use num_complex::Complex64 as c64;
 use objective::{FlatHessian, ObjectiveRef};
 use std::f64::consts::PI;
+use std::fmt::Write as _;
 
 /// Name under which [`Newton`] registers (`--solver newton`).
 pub const NAME: &str = "newton";
@@ -160,6 +162,36 @@ impl std::fmt::Display for Tried {
             ),
         }
     }
+}
+
+/// Room for the success note without regrowing it.
+const NOTE_CAPACITY: usize = 192;
+
+/// `eta = z^H A z / (2 pi z^H B z)` of the original pencil at `V` (Eq. 20), as
+/// `ControlProblem::loss_factor` (the same sums in the same order) without building
+/// `z`.
+fn loss_factor(problem: &ControlProblem, voltages: &[c64]) -> f64 {
+    let (a, b) = (&problem.dissipation, &problem.reference);
+    let n = voltages.len();
+    let z = |j: usize| {
+        if j < n {
+            voltages[j]
+        } else {
+            c64::new(1.0, 0.0)
+        }
+    };
+    let (mut num, mut den) = (c64::new(0.0, 0.0), c64::new(0.0, 0.0));
+    for i in 0..=n {
+        let (mut ra, mut rb) = (c64::new(0.0, 0.0), c64::new(0.0, 0.0));
+        for j in 0..=n {
+            // Column slices: faer's checked indexing costs more than the product.
+            ra += a.col_as_slice(j)[i] * z(j);
+            rb += b.col_as_slice(j)[i] * z(j);
+        }
+        num += z(i).conj() * ra;
+        den += z(i).conj() * rb;
+    }
+    num.re / den.re / (2.0 * PI)
 }
 
 fn joined(tried: &[Tried]) -> String {
@@ -281,13 +313,12 @@ impl VoltageSolver for Newton {
             });
         }
         let obj = &norm_p.objective;
-        let mut x = LossFactorObjective::params(&norm_p.chart_of(&start));
+        let mut x = norm_p.chart_params_of(&start);
         if problem.start.is_none() {
             // The bending-null voltage (y = 0, where z^H B z is least) when it beats
             // the passive start: the maximizer sits where the bending energy is small.
-            let y0 = vec![0.0; x.len()];
-            if obj.rayleigh(&y0) > obj.rayleigh(&x) {
-                x = y0;
+            if obj.rayleigh_at_centre() > obj.rayleigh(&x) {
+                x.fill(0.0);
             }
         }
         let st = &self.settings;
@@ -312,13 +343,15 @@ impl VoltageSolver for Newton {
             };
             iterations += at.iterations;
             newton_steps += at.newton_steps;
-            tried.push(Tried::Run {
+            // Recorded (for a failure's message) once the attempt is known not to
+            // have ended the solve.
+            let run = Tried::Run {
                 from: norm(&x),
                 radius,
                 reason: at.reason,
                 iterations: at.iterations,
                 grad_norm: at.grad_norm,
-            });
+            };
             x = at.x;
             let gn = at.grad_norm;
             // Iterates running off to |y| -> infinity: the supremum lies on z_n = 0
@@ -344,6 +377,7 @@ impl VoltageSolver for Newton {
                         status: "eigenvalues of the final Hessian failed".into(),
                     })?;
                 if lo < -1e-8 * big.max(f64::MIN_POSITIVE) {
+                    tried.push(run);
                     if restarts < st.max_restarts {
                         restarts += 1;
                         tried.push(Tried::Saddle { curvature: lo });
@@ -357,8 +391,8 @@ impl VoltageSolver for Newton {
                         tried: joined(&tried),
                     });
                 }
-                let voltages = norm_p.voltages_of(&obj.voltages(&x));
-                let loss_factor = problem.loss_factor(&voltages);
+                let voltages = norm_p.voltages_of_params(&x);
+                let loss_factor = loss_factor(problem, &voltages);
                 if !loss_factor.is_finite()
                     || voltages
                         .iter()
@@ -374,6 +408,15 @@ impl VoltageSolver for Newton {
                 } else {
                     SolveStatus::AlmostSolved
                 };
+                let mut note = String::with_capacity(NOTE_CAPACITY);
+                // Writing into a String cannot fail.
+                let _ = write!(
+                    note,
+                    "trust-region Newton (argmin TrustRegion + Steihaug, exact Hessian), \
+                     {newton_steps} plain Newton steps, {restarts} saddle escapes; \
+                     second-order check: min curvature / max = {:.3e} (>= 0: global maximum)",
+                    lo / big.max(f64::MIN_POSITIVE)
+                );
                 return Ok(ControlSolution {
                     voltages,
                     loss_factor,
@@ -382,15 +425,11 @@ impl VoltageSolver for Newton {
                         iterations,
                         residual: gn,
                         certificate_gap: None,
-                        note: Some(format!(
-                            "trust-region Newton (argmin TrustRegion + Steihaug, exact Hessian), \
-                             {newton_steps} plain Newton steps, {restarts} saddle escapes; \
-                             second-order check: min curvature / max = {:.3e} (>= 0: global maximum)",
-                            lo / big.max(f64::MIN_POSITIVE)
-                        )),
+                        note: Some(note),
                     },
                 });
             }
+            tried.push(run);
             if !retried {
                 retried = true;
                 radius = (st.initial_radius * 0.1).min(st.max_radius);

@@ -9,34 +9,14 @@
 //! (passive) maps to a finite `y`. The objective is the Rayleigh quotient of
 //! `C~ = C / ||C||_F` with the identity as reference form.
 
-use crate::objective::LossFactorObjective;
+use crate::dim::{with_dim, Dim};
+use crate::objective::{zeros, LossFactorObjective};
 use crate::NAME;
 use acld_core::control::{ControlProblem, SolveError};
 use faer::{Mat, Side};
 use num_complex::Complex64 as c64;
 
-/// Square complex matrix, row-major (the sizes here are `n + 1` for a few patches,
-/// where faer's dispatch costs more than the arithmetic).
-#[derive(Clone, Debug)]
-struct Dense {
-    m: usize,
-    data: Vec<c64>,
-}
-
-impl Dense {
-    fn zeros(m: usize) -> Self {
-        Self {
-            m,
-            data: vec![c64::new(0.0, 0.0); m * m],
-        }
-    }
-    fn at(&self, i: usize, j: usize) -> c64 {
-        self.data[i * self.m + j]
-    }
-    fn set(&mut self, i: usize, j: usize, v: c64) {
-        self.data[i * self.m + j] = v;
-    }
-}
+const ZERO: c64 = c64 { re: 0.0, im: 0.0 };
 
 /// The whitened, normalized problem and the maps between `V` and the chart `y`.
 pub(crate) struct Whitened {
@@ -44,48 +24,86 @@ pub(crate) struct Whitened {
     pub(crate) objective: LossFactorObjective,
     /// `||C||_F`: `eta = rho r~ / (2 pi)`; zero when `A = 0`.
     pub(crate) rho: f64,
+    /// `n + 1`.
+    m: usize,
     /// `sqrt(B_ii)`, `i = 0 .. n`.
     sqrt_b: Vec<f64>,
-    /// The Cholesky factor `L` of `B~` (lower triangular).
-    l: Dense,
-    /// `L^{-1}` (lower triangular).
-    l_inv: Dense,
+    /// The Cholesky factor `L` of `B~` (lower triangular) and then `L^{-1}` (lower
+    /// triangular), each `m x m` row-major (the sizes here are `n + 1` for a few
+    /// patches, where faer's dispatch costs more than the arithmetic).
+    factors: Vec<c64>,
 }
 
 impl Whitened {
-    /// `y` of the voltages `V`: `z' = L^H D^{-1} [V, 1]`, `y = z'_v / z'_n`.
-    pub(crate) fn chart_of(&self, voltages: &[c64]) -> Vec<c64> {
-        let m = self.l.m;
+    /// `L_ij`.
+    #[inline]
+    fn l(&self, i: usize, j: usize) -> c64 {
+        self.factors[i * self.m + j]
+    }
+
+    /// `(L^{-1})_ij`.
+    #[inline]
+    fn l_inv(&self, i: usize, j: usize) -> c64 {
+        self.factors[self.m * self.m + i * self.m + j]
+    }
+
+    /// `(L^H D^{-1} [V, 1])_i = sum_{j >= i} conj(L_ji) sqrt(B_jj) z_j`.
+    fn lifted(&self, voltages: &[c64], i: usize) -> c64 {
+        let m = self.m;
         let n = m - 1;
-        let w: Vec<c64> = (0..m)
-            .map(|i| {
-                if i < n {
-                    voltages[i] * self.sqrt_b[i]
-                } else {
-                    c64::new(self.sqrt_b[n], 0.0)
-                }
-            })
-            .collect();
-        // (L^H w)_i = sum_{j >= i} conj(L_ji) w_j.
-        let zp: Vec<c64> = (0..m)
-            .map(|i| (i..m).map(|j| self.l.at(j, i).conj() * w[j]).sum())
-            .collect();
-        (0..n).map(|i| zp[i] / zp[n]).collect()
+        let mut s = ZERO;
+        for (j, v) in voltages[..n].iter().enumerate().skip(i) {
+            s += self.l(j, i).conj() * (v * self.sqrt_b[j]);
+        }
+        s + self.l(n, i).conj() * self.sqrt_b[n]
+    }
+
+    /// `y` of the voltages `V`: `z' = L^H D^{-1} [V, 1]`, `y = z'_v / z'_n`.
+    #[cfg(test)]
+    pub(crate) fn chart_of(&self, voltages: &[c64]) -> Vec<c64> {
+        let n = self.m - 1;
+        let zn = self.lifted(voltages, n);
+        (0..n).map(|i| self.lifted(voltages, i) / zn).collect()
+    }
+
+    /// `x = [Re y, Im y]` of the voltages `V` (see [`chart_of`](Self::chart_of)).
+    pub(crate) fn chart_params_of(&self, voltages: &[c64]) -> Vec<f64> {
+        let n = self.m - 1;
+        let zn = self.lifted(voltages, n);
+        let mut x = zeros(2 * n);
+        for i in 0..n {
+            let y = self.lifted(voltages, i) / zn;
+            x[i] = y.re;
+            x[n + i] = y.im;
+        }
+        x
     }
 
     /// The voltages `V` of a chart point `y`: `w = L^{-H} [y, 1]`, `V_k = w_k
     /// sqrt(B_nn / B_kk) / w_n`.
+    #[cfg(test)]
     pub(crate) fn voltages_of(&self, y: &[c64]) -> Vec<c64> {
-        let m = self.l.m;
-        let n = m - 1;
-        let zp = |j: usize| if j < n { y[j] } else { c64::new(1.0, 0.0) };
-        // (L^{-H} z')_i = sum_{j >= i} conj(Linv_ji) z'_j.
-        let w: Vec<c64> = (0..m)
-            .map(|i| (i..m).map(|j| self.l_inv.at(j, i).conj() * zp(j)).sum())
-            .collect();
-        (0..n)
-            .map(|k| w[k] / w[n] * (self.sqrt_b[n] / self.sqrt_b[k]))
-            .collect()
+        self.voltages_of_params(&LossFactorObjective::params(y))
+    }
+
+    /// The voltages `V` of the chart point `x = [Re y, Im y]` (see
+    /// [`voltages_of`](Self::voltages_of)).
+    pub(crate) fn voltages_of_params(&self, x: &[f64]) -> Vec<c64> {
+        let n = self.m - 1;
+        // (L^{-H} z')_i = sum_{j >= i} conj(Linv_ji) z'_j, z' = [y, 1].
+        let w = |i: usize| -> c64 {
+            let mut s = ZERO;
+            for j in i..n {
+                s += self.l_inv(j, i).conj() * c64::new(x[j], x[n + j]);
+            }
+            s + self.l_inv(n, i).conj()
+        };
+        let wn = w(n);
+        let mut v = Vec::with_capacity(n);
+        for k in 0..n {
+            v.push(w(k) / wn * (self.sqrt_b[n] / self.sqrt_b[k]));
+        }
+        v
     }
 }
 
@@ -96,15 +114,129 @@ fn failed(status: String) -> SolveError {
     }
 }
 
-/// The smallest eigenvalue of `B~` relative to its largest (only on the rare path
-/// where the Cholesky factor does not settle definiteness by itself).
-fn min_eig_ratio(bt: &Dense) -> Result<f64, SolveError> {
-    let m = bt.m;
-    let mat = Mat::<c64>::from_fn(m, m, |i, j| bt.at(i, j));
+/// The smallest eigenvalue of `B~` (`m x m`, row-major) relative to its largest
+/// (only on the rare path where the Cholesky factor does not settle definiteness by
+/// itself).
+fn min_eig_ratio(bt: &[c64], m: usize) -> Result<f64, SolveError> {
+    let mat = Mat::<c64>::from_fn(m, m, |i, j| bt[i * m + j]);
     let eig = mat
         .self_adjoint_eigenvalues(Side::Lower)
         .map_err(|e| failed(format!("eigenvalues of the normalized B failed: {e:?}")))?;
     Ok(eig[0] / eig[m - 1])
+}
+
+/// `f(&mut scratch)` with `len` zeroed complex entries, on the stack for a few
+/// patches.
+fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [c64]) -> R) -> R {
+    if len <= 3 * 3 * 3 {
+        f(&mut [ZERO; 3 * 3 * 3][..len])
+    } else if len <= 3 * 9 * 9 {
+        f(&mut [ZERO; 3 * 9 * 9][..len])
+    } else {
+        f(&mut vec![ZERO; len])
+    }
+}
+
+/// The factorization of [`whiten`] for `m = d`: `L`, `L^{-1}` and `C = L^{-1} A~ L^{-H}`
+/// (all `m x m`, row-major) from `A`, `B` and `sqrt(B_ii)`; `scratch` holds `3 m^2`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn factor<D: Dim>(
+    d: D,
+    a: &Mat<c64>,
+    b: &Mat<c64>,
+    sqrt_b: &[f64],
+    l: &mut [c64],
+    l_inv: &mut [c64],
+    c: &mut [c64],
+    scratch: &mut [c64],
+) -> Result<(), SolveError> {
+    let m = d.get();
+    let (sqrt_b, l, l_inv, c) = (
+        &sqrt_b[..m],
+        &mut l[..m * m],
+        &mut l_inv[..m * m],
+        &mut c[..m * m],
+    );
+    let scratch = &mut scratch[..3 * m * m];
+    // Hermitian parts, scaled to the unit diagonal of B, row-major; then a row
+    // of T = L^{-1} A~.
+    let (at, rest) = scratch.split_at_mut(m * m);
+    let (bt, t) = rest.split_at_mut(m * m);
+    for j in 0..m {
+        let (aj, bj) = (a.col_as_slice(j), b.col_as_slice(j));
+        for i in 0..m {
+            let scale = 0.5 / (sqrt_b[i] * sqrt_b[j]);
+            // (i, j) gets x_ij / 2 here and conj(x_ji) / 2 from column i.
+            at[i * m + j] += aj[i] * scale;
+            bt[i * m + j] += bj[i] * scale;
+            at[j * m + i] += aj[i].conj() * scale;
+            bt[j * m + i] += bj[i].conj() * scale;
+        }
+    }
+    // Cholesky B~ = L L^H; a non-positive pivot means B is not definite.
+    for j in 0..m {
+        let mut piv = bt[j * m + j].re;
+        for k in 0..j {
+            piv -= l[j * m + k].norm_sqr();
+        }
+        if piv.is_nan() || piv <= 0.0 {
+            return Err(SolveError::Unbounded {
+                min_eig: min_eig_ratio(bt, m)?,
+            });
+        }
+        let ljj = piv.sqrt();
+        l[j * m + j] = c64::new(ljj, 0.0);
+        for i in j + 1..m {
+            let mut s = bt[i * m + j];
+            for k in 0..j {
+                s -= l[i * m + k] * l[j * m + k].conj();
+            }
+            l[i * m + j] = s / ljj;
+        }
+    }
+    // L^{-1} by forward substitution on the identity.
+    for col in 0..m {
+        for i in col..m {
+            let mut s = if i == col { c64::new(1.0, 0.0) } else { ZERO };
+            for k in col..i {
+                s -= l[i * m + k] * l_inv[k * m + col];
+            }
+            l_inv[i * m + col] = s / l[i * m + i].re;
+        }
+    }
+    // lambda_min(B~) >= 1 / ||L^{-1}||_F^2 and lambda_max(B~) <= trace = m: when
+    // the bound clears the threshold no eigenvalues are needed; otherwise decide
+    // exactly.
+    let inv_fro2: f64 = l_inv.iter().map(|v| v.norm_sqr()).sum();
+    if inv_fro2.is_nan() || 1.0 / inv_fro2 <= 1e-13 * m as f64 {
+        let ratio = min_eig_ratio(bt, m)?;
+        if ratio.is_nan() || ratio <= 1e-13 {
+            return Err(SolveError::Unbounded { min_eig: ratio });
+        }
+    }
+    // C = L^{-1} A~ L^{-H}, Hermitian by construction up to rounding; row i of
+    // T = L^{-1} A~ gives row i of the lower triangle of C.
+    let t = &mut t[..m];
+    for i in 0..m {
+        for j in 0..m {
+            let mut s = ZERO;
+            for k in 0..i + 1 {
+                s += l_inv[i * m + k] * at[k * m + j];
+            }
+            t[j] = s;
+        }
+        for j in 0..i + 1 {
+            let mut v = ZERO;
+            for k in 0..j + 1 {
+                v += t[k] * l_inv[j * m + k].conj();
+            }
+            c[i * m + j] = v;
+            c[j * m + i] = v.conj();
+        }
+        c[i * m + i].im = 0.0;
+    }
+    Ok(())
 }
 
 /// Whitens the pencil of `problem` (module docs). Errors: malformed shapes or
@@ -122,15 +254,21 @@ pub(crate) fn whiten(problem: &ControlProblem) -> Result<Whitened, SolveError> {
             b.ncols()
         )));
     }
+    // Column slices: faer's checked indexing costs more than the arithmetic here.
     let finite = |x: &Mat<c64>| {
-        (0..m).all(|i| (0..m).all(|j| x[(i, j)].re.is_finite() && x[(i, j)].im.is_finite()))
+        (0..m).all(|j| {
+            x.col_as_slice(j)
+                .iter()
+                .all(|v| v.re.is_finite() && v.im.is_finite())
+        })
     };
     if !finite(a) || !finite(b) {
         return Err(failed("the forms A or B contain non-finite entries".into()));
     }
-    let max_diag = (0..m).map(|i| b[(i, i)].re.abs()).fold(0.0, f64::max);
-    if (0..m).any(|i| b[(i, i)].re <= 0.0) || max_diag == 0.0 {
-        let min = (0..m).map(|i| b[(i, i)].re).fold(f64::INFINITY, f64::min);
+    let b_diag = |i: usize| b.col_as_slice(i)[i].re;
+    let max_diag = (0..m).map(|i| b_diag(i).abs()).fold(0.0, f64::max);
+    if (0..m).any(|i| b_diag(i) <= 0.0) || max_diag == 0.0 {
+        let min = (0..m).map(b_diag).fold(f64::INFINITY, f64::min);
         return Err(SolveError::Unbounded {
             min_eig: if max_diag > 0.0 {
                 min.min(0.0) / max_diag
@@ -139,93 +277,28 @@ pub(crate) fn whiten(problem: &ControlProblem) -> Result<Whitened, SolveError> {
             },
         });
     }
-    let sqrt_b: Vec<f64> = (0..m).map(|i| b[(i, i)].re.sqrt()).collect();
-    // Hermitian parts, scaled to the unit diagonal of B.
-    let mut at = Dense::zeros(m);
-    let mut bt = Dense::zeros(m);
-    for i in 0..m {
-        for j in 0..m {
-            let d = 0.5 / (sqrt_b[i] * sqrt_b[j]);
-            at.set(i, j, (a[(i, j)] + a[(j, i)].conj()) * d);
-            bt.set(i, j, (b[(i, j)] + b[(j, i)].conj()) * d);
-        }
-    }
-    // Cholesky B~ = L L^H; a non-positive pivot means B is not definite.
-    let mut l = Dense::zeros(m);
-    for j in 0..m {
-        let mut d = bt.at(j, j).re;
-        for k in 0..j {
-            d -= l.at(j, k).norm_sqr();
-        }
-        if d.is_nan() || d <= 0.0 {
-            return Err(SolveError::Unbounded {
-                min_eig: min_eig_ratio(&bt)?,
-            });
-        }
-        let ljj = d.sqrt();
-        l.set(j, j, c64::new(ljj, 0.0));
-        for i in j + 1..m {
-            let mut s = bt.at(i, j);
-            for k in 0..j {
-                s -= l.at(i, k) * l.at(j, k).conj();
-            }
-            l.set(i, j, s / ljj);
-        }
-    }
-    // L^{-1} by forward substitution on the identity.
-    let mut l_inv = Dense::zeros(m);
-    for c in 0..m {
-        for i in c..m {
-            let mut s = if i == c {
-                c64::new(1.0, 0.0)
-            } else {
-                c64::new(0.0, 0.0)
-            };
-            for k in c..i {
-                s -= l.at(i, k) * l_inv.at(k, c);
-            }
-            l_inv.set(i, c, s / l.at(i, i).re);
-        }
-    }
-    // lambda_min(B~) >= 1 / ||L^{-1}||_F^2 and lambda_max(B~) <= trace = m: when the
-    // bound clears the threshold no eigenvalues are needed; otherwise decide exactly.
-    let inv_fro2: f64 = l_inv.data.iter().map(|v| v.norm_sqr()).sum();
-    if inv_fro2.is_nan() || 1.0 / inv_fro2 <= 1e-13 * m as f64 {
-        let ratio = min_eig_ratio(&bt)?;
-        if ratio.is_nan() || ratio <= 1e-13 {
-            return Err(SolveError::Unbounded { min_eig: ratio });
-        }
-    }
-    // C = L^{-1} A~ L^{-H}, Hermitian by construction up to rounding.
-    let mut t = Dense::zeros(m); // L^{-1} A~
-    for i in 0..m {
-        for j in 0..m {
-            t.set(i, j, (0..=i).map(|k| l_inv.at(i, k) * at.at(k, j)).sum());
-        }
-    }
-    let mut c = Dense::zeros(m);
-    for i in 0..m {
-        for j in 0..=i {
-            let v: c64 = (0..=j).map(|k| t.at(i, k) * l_inv.at(j, k).conj()).sum();
-            c.set(i, j, v);
-            c.set(j, i, v.conj());
-        }
-        let d = c.at(i, i).re;
-        c.set(i, i, c64::new(d, 0.0));
-    }
-    let rho = c.data.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
+    let sqrt_b: Vec<f64> = (0..m).map(|i| b_diag(i).sqrt()).collect();
+    let mut factors = vec![ZERO; 2 * m * m];
+    let (l, l_inv) = factors.split_at_mut(m * m);
+    let mut c = vec![ZERO; m * m];
+    with_scratch(
+        3 * m * m,
+        |scratch| with_dim!(m, [2, 3], d => factor(d, a, b, &sqrt_b, l, l_inv, &mut c, scratch)),
+    )?;
+    let rho = c.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
     if !rho.is_finite() {
         return Err(failed("the whitened dissipation form is not finite".into()));
     }
     let inv = if rho > 0.0 { 1.0 / rho } else { 0.0 };
-    let objective =
-        LossFactorObjective::identity_row_major(m, c.data.iter().map(|v| v * inv).collect());
+    for v in &mut c {
+        *v *= inv;
+    }
     Ok(Whitened {
-        objective,
+        objective: LossFactorObjective::identity_row_major(m, c),
         rho,
+        m,
         sqrt_b,
-        l,
-        l_inv,
+        factors,
     })
 }
 
@@ -314,7 +387,7 @@ mod tests {
                 assert!(energy(&moved) >= e0, "n {n}: V_B is not the minimum");
             }
             let y_p = w.chart_of(&vec![c64::new(0.0, 0.0); n]);
-            let s = w.l.at(n, n).re.powi(2);
+            let s = w.l(n, n).re.powi(2);
             let ny2: f64 = y_p.iter().map(|y| y.norm_sqr()).sum();
             assert!((ny2 - (1.0 / s - 1.0)).abs() <= 1e-10 * (1.0 / s), "n {n}");
         }

@@ -24,6 +24,7 @@
 //! (row-major) Hessian, which avoids copying the forms and the `2n + 1`
 //! allocations of a `Vec<Vec<f64>>` at every iteration.
 
+use crate::dim::{with_dim, Dim, Dyn};
 use argmin::core::{CostFunction, Error, Gradient, Hessian};
 use argmin_math::ArgminDot;
 use faer::Mat;
@@ -32,7 +33,7 @@ use std::sync::OnceLock;
 
 const ZERO: c64 = c64 { re: 0.0, im: 0.0 };
 const ONE: c64 = c64 { re: 1.0, im: 0.0 };
-/// Largest `n + 1` whose scratch (`A z`, `B z`) lives on the stack.
+/// Largest `n + 1` whose scratch (`A z`, `B z`, `z`) lives on the stack.
 const STACK_M: usize = 16;
 /// The stack scratch for one or two patches (zeroing the full one costs more).
 const SMALL_M: usize = 3;
@@ -73,15 +74,23 @@ pub struct Wirtinger {
 
 /// `f(&mut scratch)` with `len` zeroed complex entries, on the stack when small.
 fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [c64]) -> R) -> R {
-    if len <= 2 * SMALL_M {
-        let mut buf = [ZERO; 2 * SMALL_M];
+    if len <= 3 * SMALL_M {
+        let mut buf = [ZERO; 3 * SMALL_M];
         f(&mut buf[..len])
-    } else if len <= 2 * STACK_M {
-        let mut buf = [ZERO; 2 * STACK_M];
+    } else if len <= 3 * STACK_M {
+        let mut buf = [ZERO; 3 * STACK_M];
         f(&mut buf[..len])
     } else {
         f(&mut vec![ZERO; len])
     }
+}
+
+/// `len` zeros without `calloc` (which glibc serves more slowly than `malloc` for
+/// the few-element vectors met here).
+pub(crate) fn zeros(len: usize) -> Vec<f64> {
+    let mut v = Vec::with_capacity(len);
+    v.resize(len, 0.0);
+    v
 }
 
 impl LossFactorObjective {
@@ -170,16 +179,6 @@ impl LossFactorObjective {
             .collect()
     }
 
-    /// `z_j` of `x` (`z_n = 1`).
-    #[inline]
-    fn z(&self, x: &[f64], j: usize) -> c64 {
-        if j < self.n {
-            c64::new(x[j], x[self.n + j])
-        } else {
-            ONE
-        }
-    }
-
     #[inline]
     fn b_at(&self, i: usize, j: usize) -> c64 {
         if self.identity {
@@ -193,32 +192,50 @@ impl LossFactorObjective {
         }
     }
 
-    /// `A z` into `buf[..m]`, `B z` into `buf[m..]`; returns `(z^H A z, z^H B z)`.
-    fn products(&self, x: &[f64], buf: &mut [c64]) -> (f64, f64) {
-        assert_eq!(x.len(), 2 * self.n, "2n real unknowns");
-        let m = self.n + 1;
-        let (az, bz) = buf.split_at_mut(m);
+    /// Scratch length of [`products`](Self::products).
+    #[inline]
+    fn scratch_len(&self) -> usize {
+        3 * (self.n + 1)
+    }
+
+    /// `A z` into `buf[..m]`, `B z` into `buf[m..2m]` (and `z` into `buf[2m..]`);
+    /// returns `(z^H A z, z^H B z)`. `d` is `m = n + 1`.
+    #[inline(always)]
+    fn products<D: Dim>(&self, d: D, x: &[f64], buf: &mut [c64]) -> (f64, f64) {
+        let m = d.get();
+        let n = m - 1;
+        assert!(m == self.n + 1 && x.len() == 2 * n, "2n real unknowns");
+        let (ad, x, buf) = (&self.ad[..m * m], &x[..2 * n], &mut buf[..3 * m]);
+        let (az, rest) = buf.split_at_mut(m);
+        let (bz, z) = rest.split_at_mut(m);
+        for j in 0..n {
+            z[j] = c64::new(x[j], x[n + j]);
+        }
+        z[n] = ONE;
         let (mut num, mut den) = (0.0, 0.0);
         for i in 0..m {
-            let row = &self.ad[i * m..(i + 1) * m];
             let mut s = ZERO;
-            for (j, aij) in row.iter().enumerate() {
-                s += aij * self.z(x, j);
+            for j in 0..m {
+                s += ad[i * m + j] * z[j];
             }
             az[i] = s;
-            bz[i] = if self.identity {
-                self.z(x, i)
-            } else {
-                let row = &self.bd[i * m..(i + 1) * m];
-                let mut t = ZERO;
-                for (j, bij) in row.iter().enumerate() {
-                    t += bij * self.z(x, j);
+            num += (z[i].conj() * s).re;
+        }
+        if self.identity {
+            for i in 0..m {
+                bz[i] = z[i];
+                den += z[i].norm_sqr();
+            }
+        } else {
+            let bd = &self.bd[..m * m];
+            for i in 0..m {
+                let mut s = ZERO;
+                for j in 0..m {
+                    s += bd[i * m + j] * z[j];
                 }
-                t
-            };
-            let zi = self.z(x, i).conj();
-            num += (zi * az[i]).re;
-            den += (zi * bz[i]).re;
+                bz[i] = s;
+                den += (z[i].conj() * s).re;
+            }
         }
         (num, den)
     }
@@ -226,7 +243,10 @@ impl LossFactorObjective {
     /// The generalized Rayleigh quotient `r = z^H A z / z^H B z = 2 pi eta` (Eq. 20).
     /// `NaN` when `z^H B z <= 0`.
     pub fn rayleigh(&self, x: &[f64]) -> f64 {
-        let (num, den) = with_scratch(2 * (self.n + 1), |buf| self.products(x, buf));
+        let (num, den) = with_scratch(
+            self.scratch_len(),
+            |buf| with_dim!(self.n + 1, [2, 3], d => self.products(d, x, buf)),
+        );
         if den > 0.0 {
             num / den
         } else {
@@ -236,12 +256,14 @@ impl LossFactorObjective {
 
     /// `(r, D)` with `buf[..n]` overwritten by `g = dr/dV*` and `buf[m..m + n]`
     /// holding `(B z)_{..n}`.
-    fn first_order_into(&self, x: &[f64], buf: &mut [c64]) -> (f64, f64) {
-        let m = self.n + 1;
-        let (num, den) = self.products(x, buf);
+    #[inline(always)]
+    fn first_order_into<D: Dim>(&self, d: D, x: &[f64], buf: &mut [c64]) -> (f64, f64) {
+        let m = d.get();
+        let (num, den) = self.products(d, x, buf);
         let r = num / den;
-        for i in 0..self.n {
-            buf[i] = (buf[i] - buf[m + i] * r) / den;
+        let (g, bz) = buf[..2 * m].split_at_mut(m);
+        for i in 0..m - 1 {
+            g[i] = (g[i] - bz[i] * r) / den;
         }
         (r, den)
     }
@@ -249,8 +271,8 @@ impl LossFactorObjective {
     /// `r`, `D`, the Wirtinger gradient `g = dr/dV*` and `(B z)_{..n}`.
     fn first_order(&self, x: &[f64]) -> (f64, f64, Vec<c64>, Vec<c64>) {
         let m = self.n + 1;
-        with_scratch(2 * m, |buf| {
-            let (r, den) = self.first_order_into(x, buf);
+        with_scratch(self.scratch_len(), |buf| {
+            let (r, den) = self.first_order_into(Dyn(m), x, buf);
             (r, den, buf[..self.n].to_vec(), buf[m..m + self.n].to_vec())
         })
     }
@@ -285,14 +307,23 @@ impl LossFactorObjective {
 
     /// `sign` times the real gradient of `r` into `out` (`2n` entries).
     fn real_gradient(&self, x: &[f64], sign: f64, out: &mut [f64]) {
-        let n = self.n;
-        with_scratch(2 * (n + 1), |buf| {
-            self.first_order_into(x, buf);
-            for (k, gk) in buf[..n].iter().enumerate() {
-                out[k] = 2.0 * sign * gk.re;
-                out[n + k] = 2.0 * sign * gk.im;
-            }
+        with_scratch(self.scratch_len(), |buf| {
+            with_dim!(self.n + 1, [2, 3], d => {
+                self.first_order_into(d, x, buf);
+                Self::write_gradient(d, buf, sign, out);
+            })
         });
+    }
+
+    /// `sign` times the real gradient from the Wirtinger `g` in `buf[..n]`.
+    #[inline(always)]
+    fn write_gradient<D: Dim>(d: D, buf: &[c64], sign: f64, out: &mut [f64]) {
+        let n = d.get() - 1;
+        let (g, out) = (&buf[..n], &mut out[..2 * n]);
+        for k in 0..n {
+            out[k] = 2.0 * sign * g[k].re;
+            out[n + k] = 2.0 * sign * g[k].im;
+        }
     }
 
     /// Real gradient of `r`: `dr/dx_k = 2 Re g_k`, `dr/dy_k = 2 Im g_k` (Eq. 22).
@@ -313,27 +344,75 @@ impl LossFactorObjective {
     /// `sign` times the real Hessian of `r` into `out` (`2n x 2n`, row-major), entry
     /// by entry from the Wirtinger `H` and `C` without storing them.
     fn real_hessian(&self, x: &[f64], sign: f64, out: &mut [f64]) {
-        let n = self.n;
-        let (m, k) = (n + 1, 2 * n);
-        with_scratch(2 * m, |buf| {
-            let (r, den) = self.first_order_into(x, buf);
-            let (g, bz) = (&buf[..n], &buf[m..m + n]);
-            let (two, inv) = (2.0 * sign, 1.0 / den);
-            for i in 0..n {
-                for j in 0..n {
-                    let h = (self.ad[i * m + j]
-                        - self.b_at(i, j) * r
-                        - g[j].conj() * bz[i]
-                        - g[i] * bz[j].conj())
-                        * inv;
-                    let c = -(g[j] * bz[i] + g[i] * bz[j]) * inv;
-                    out[i * k + j] = two * (h + c).re;
-                    out[i * k + n + j] = two * (c - h).im;
-                    out[(n + i) * k + j] = two * (c + h).im;
-                    out[(n + i) * k + n + j] = two * (h - c).re;
-                }
-            }
+        with_scratch(self.scratch_len(), |buf| {
+            with_dim!(self.n + 1, [2, 3], d => {
+                let (r, den) = self.first_order_into(d, x, buf);
+                self.write_hessian(d, buf, r, den, sign, out);
+            })
         });
+    }
+
+    /// `sign` times the real Hessian from `g` (`buf[..n]`) and `(B z)_{..n}`
+    /// (`buf[m..m + n]`) left by [`first_order_into`](Self::first_order_into).
+    #[inline(always)]
+    fn write_hessian<D: Dim>(
+        &self,
+        d: D,
+        buf: &[c64],
+        r: f64,
+        den: f64,
+        sign: f64,
+        out: &mut [f64],
+    ) {
+        let m = d.get();
+        let (n, k) = (m - 1, 2 * (m - 1));
+        let (g, bz) = (&buf[..n], &buf[m..m + n]);
+        let (ad, out) = (&self.ad[..m * m], &mut out[..k * k]);
+        let (two, inv) = (2.0 * sign, 1.0 / den);
+        for i in 0..n {
+            for j in 0..n {
+                let h = (ad[i * m + j]
+                    - self.b_at(i, j) * r
+                    - g[j].conj() * bz[i]
+                    - g[i] * bz[j].conj())
+                    * inv;
+                let c = -(g[j] * bz[i] + g[i] * bz[j]) * inv;
+                out[i * k + j] = two * (h + c).re;
+                out[i * k + n + j] = two * (c - h).im;
+                out[(n + i) * k + j] = two * (c + h).im;
+                out[(n + i) * k + n + j] = two * (h - c).re;
+            }
+        }
+    }
+
+    /// `f = -r` (`+inf` where it is not finite) with its gradient into `grad`
+    /// (`2n`) and Hessian into `hess` (`2n x 2n`, row-major) from one evaluation of
+    /// `A z` and `B z`: what one Newton iteration needs at its new point.
+    pub(crate) fn cost_gradient_hessian(
+        &self,
+        x: &[f64],
+        grad: &mut [f64],
+        hess: &mut [f64],
+    ) -> f64 {
+        let r = with_scratch(self.scratch_len(), |buf| {
+            with_dim!(self.n + 1, [2, 3], d => {
+                let (r, den) = self.first_order_into(d, x, buf);
+                Self::write_gradient(d, buf, -1.0, grad);
+                self.write_hessian(d, buf, r, den, -1.0, hess);
+                r
+            })
+        });
+        if r.is_finite() {
+            -r
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// `r` at the chart centre `x = 0` of a `B = I` objective: `A_nn`.
+    pub(crate) fn rayleigh_at_centre(&self) -> f64 {
+        debug_assert!(self.identity);
+        self.ad[self.n * (self.n + 1) + self.n].re
     }
 }
 
@@ -354,7 +433,7 @@ impl Gradient for LossFactorObjective {
 
     /// `grad f = -[2 Re dr/dV*, 2 Im dr/dV*]`.
     fn gradient(&self, x: &Self::Param) -> Result<Vec<f64>, Error> {
-        let mut g = vec![0.0; 2 * self.n];
+        let mut g = zeros(2 * self.n);
         self.real_gradient(x, -1.0, &mut g);
         if g.iter().all(|v| v.is_finite()) {
             Ok(g)
@@ -371,7 +450,7 @@ impl Hessian for LossFactorObjective {
     /// `hess f = -hess r`.
     fn hessian(&self, x: &Self::Param) -> Result<Vec<Vec<f64>>, Error> {
         let k = 2 * self.n;
-        let mut flat = vec![0.0; k * k];
+        let mut flat = zeros(k * k);
         self.real_hessian(x, -1.0, &mut flat);
         if flat.iter().all(|v| v.is_finite()) {
             Ok(flat.chunks(k).map(<[f64]>::to_vec).collect())
@@ -389,6 +468,7 @@ pub(crate) struct FlatHessian {
 }
 
 impl FlatHessian {
+    #[cfg(test)]
     pub(crate) fn at(&self, i: usize, j: usize) -> f64 {
         self.data[i * self.dim + j]
     }
@@ -438,7 +518,7 @@ impl Hessian for ObjectiveRef<'_> {
 
     fn hessian(&self, x: &Self::Param) -> Result<FlatHessian, Error> {
         let dim = 2 * self.0.n;
-        let mut data = vec![0.0; dim * dim];
+        let mut data = zeros(dim * dim);
         self.0.real_hessian(x, -1.0, &mut data);
         if data.iter().all(|v| v.is_finite()) {
             Ok(FlatHessian { dim, data })
