@@ -171,24 +171,7 @@ impl HotPath {
                 (0..m.n5).chain(off..off + m.n3 + 1).collect()
             })
             .collect();
-        let (mut base_re, mut base_im, mut mass) = (
-            vec![0.0; n * width],
-            vec![0.0; n * width],
-            vec![0.0; n * width],
-        );
-        for i in 0..n {
-            let row = i * width;
-            for j in 0..n {
-                base_re[row + j] = m.stiffness[(i, j)];
-                base_im[row + j] = m.eta_b * m.bending[(i, j)];
-                mass[row + j] = m.mass[(i, j)];
-            }
-            for (k, g) in m.control.iter().enumerate() {
-                base_re[row + n + k] = g[i];
-            }
-            base_re[row + n + np] = m.load[i].re;
-            base_im[row + n + np] = m.load[i].im;
-        }
+        let (base_re, base_im, mass) = padded_rows(&m, n, width);
         HotPath {
             width,
             base_re,
@@ -206,6 +189,31 @@ impl HotPath {
             arrow: (np > 0 && Arrow::holds(&m)).then(|| Arrow::new(&m)),
         }
     }
+}
+
+/// `Re [K_e | g_1 .. g_n f_ext]`, `Im [j eta_b K_b | 0 .. 0 f_ext]` and `[M | 0]` on
+/// the leading `rows x rows` block, as split rows of stride `width`, zero padded.
+fn padded_rows(m: &HotInputs<'_>, rows: usize, width: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let np = m.shear.len();
+    let (mut re, mut im, mut mass) = (
+        vec![0.0; rows * width],
+        vec![0.0; rows * width],
+        vec![0.0; rows * width],
+    );
+    for i in 0..rows {
+        let row = i * width;
+        for j in 0..rows {
+            re[row + j] = m.stiffness[(i, j)];
+            im[row + j] = m.eta_b * m.bending[(i, j)];
+            mass[row + j] = m.mass[(i, j)];
+        }
+        for (k, g) in m.control.iter().enumerate() {
+            re[row + rows + k] = g[i];
+        }
+        re[row + rows + np] = m.load[i].re;
+        im[row + rows + np] = m.load[i].im;
+    }
+    (re, im, mass)
 }
 
 impl Arrow {
@@ -241,21 +249,8 @@ impl Arrow {
     fn new(m: &HotInputs<'_>) -> Arrow {
         let (n5, p, np) = (m.n5, m.n3 + 1, m.shear.len());
         let width = crate::response::row_stride(n5, np + 1);
-        let (mut base_re, mut base_im, mut mass) = (
-            vec![0.0; n5 * width],
-            vec![0.0; n5 * width],
-            vec![0.0; n5 * width],
-        );
-        for i in 0..n5 {
-            let row = i * width;
-            for j in 0..n5 {
-                base_re[row + j] = m.stiffness[(i, j)];
-                base_im[row + j] = m.eta_b * m.bending[(i, j)];
-                mass[row + j] = m.mass[(i, j)];
-            }
-            base_re[row + n5 + np] = m.load[i].re;
-            base_im[row + n5 + np] = m.load[i].im;
-        }
+        // The flexural rows' share of g (zero: the piezo forces act on the axial rows).
+        let (base_re, base_im, mass) = padded_rows(m, n5, width);
         let rows = |k: usize| n5 + k * p..n5 + (k + 1) * p;
         let diag = |a: &Mat<f64>, k: usize| rows(k).map(|i| a[(i, i)]).collect::<Vec<_>>();
         let coupling: Vec<Vec<f64>> = (0..np)
