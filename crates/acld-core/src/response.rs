@@ -44,6 +44,7 @@ pub const PATCH_PIVOT_THRESHOLD: f64 = 0.1;
 /// parts, augmented by the right-hand sides (`[Z | g_1 .. g_n f_ext]`,
 /// `n x (n + cols)`, rows padded to whole SIMD lanes), so that each block is one
 /// contiguous update; it is then eliminated in place (or copied to faer's LU).
+/// The patch-first route uses only the leading `N5` rows, with their own stride.
 pub struct Workspace {
     /// Real parts of `[Z | rhs]`, row-major, row stride [`row_stride`].
     re: Vec<f64>,
@@ -407,6 +408,7 @@ impl Model {
                 &mut ws.inv_re[k * p..(k + 1) * p],
                 &mut ws.inv_im[k * p..(k + 1) * p],
             );
+            let threshold = PATCH_PIVOT_THRESHOLD * g.norm();
             // Per patch unknown i: 1 / d_i, and the scalars of its Schur share,
             // h_i = -G^2 / d_i and the right-hand sides' u_i = G g_i / d_i, v_i = G f_i / d_i.
             let (h, rest) = ws.arrow_scratch.split_at_mut(2 * p);
@@ -418,7 +420,7 @@ impl Model {
                 ) + g * arrow.diag_shear[k][i];
                 let dn = d.norm();
                 // Also refuses NaN and a zero pivot (then Z itself may be regular).
-                let floor = PATCH_PIVOT_THRESHOLD * g.norm() * arrow.coupling_max[k][i];
+                let floor = threshold * arrow.coupling_max[k][i];
                 if !(dn > 0.0 && dn.is_finite() && dn >= floor) {
                     return None;
                 }
@@ -600,8 +602,8 @@ fn check_undamped_gap(omega: f64, eigenvalues: &[f64]) -> Result<()> {
 
 /// Largest system solved by the unblocked in-place elimination when the whole `Z`
 /// is factored (the fallback of the patch-first route); above it faer's blocked
-/// LU is faster. Measured on the paper-ss model before the vector rewrite: 25
-/// dofs 9.1 vs 13.8 us, 61 dofs 57 vs 64 us, 64 dofs (four patches) 92 vs 68 us.
+/// LU is used. Chosen where the two crossed on the paper-ss model (between 61 and
+/// 64 dofs), measured before the vector rewrite and not measured since.
 pub const UNBLOCKED_MAX_DOF: usize = 62;
 
 /// [`Model::pencil`] compiled for the best instruction set found at run time.

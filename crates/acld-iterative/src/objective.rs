@@ -212,31 +212,17 @@ impl LossFactorObjective {
             z[j] = c64::new(x[j], x[n + j]);
         }
         z[n] = ONE;
-        let (mut num, mut den) = (0.0, 0.0);
-        for i in 0..m {
-            let mut s = ZERO;
-            for j in 0..m {
-                s += ad[i * m + j] * z[j];
-            }
-            az[i] = s;
-            num += (z[i].conj() * s).re;
-        }
-        if self.identity {
+        let num = form_into(ad, z, az);
+        let den = if self.identity {
+            let mut den = 0.0;
             for i in 0..m {
                 bz[i] = z[i];
                 den += z[i].norm_sqr();
             }
+            den
         } else {
-            let bd = &self.bd[..m * m];
-            for i in 0..m {
-                let mut s = ZERO;
-                for j in 0..m {
-                    s += bd[i * m + j] * z[j];
-                }
-                bz[i] = s;
-                den += (z[i].conj() * s).re;
-            }
-        }
+            form_into(&self.bd[..m * m], z, bz)
+        };
         (num, den)
     }
 
@@ -526,4 +512,20 @@ impl Hessian for ObjectiveRef<'_> {
             Err(Error::msg("non-finite Hessian (z^H B z <= 0?)"))
         }
     }
+}
+
+/// `out = M z` for row-major `M` (`m x m`, `m = z.len()`); returns `Re z^H M z`.
+#[inline(always)]
+fn form_into(mat: &[c64], z: &[c64], out: &mut [c64]) -> f64 {
+    let m = z.len();
+    let mut form = 0.0;
+    for i in 0..m {
+        let mut s = ZERO;
+        for j in 0..m {
+            s += mat[i * m + j] * z[j];
+        }
+        out[i] = s;
+        form += (z[i].conj() * s).re;
+    }
+    form
 }
