@@ -159,8 +159,121 @@ impl ShearModulus for ConstantModulus {
     }
 }
 
-/// The modulus model of a patch, as written in a scenario (`model = "paper-eq24"`
-/// or `model = "constant"`), or a user's own model from Rust.
+/// One GHM mini-oscillator: `alpha (s^2 + 2 zeta W s) / (s^2 + 2 zeta W s + W^2)`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GhmTerm {
+    /// `alpha_i` (-): this term's share of the high-frequency stiffening.
+    pub alpha: f64,
+    /// `zeta_i` (-): the mini-oscillator's damping ratio.
+    pub zeta: f64,
+    /// `W_i` (rad/s): the mini-oscillator's frequency.
+    pub omega_hat: f64,
+}
+
+/// The Golla-Hughes-McTavish modulus
+/// `G(s) = g0 [1 + sum_i alpha_i (s^2 + 2 zeta_i W_i s) / (s^2 + 2 zeta_i W_i s + W_i^2)]`,
+/// evaluated at `s = j omega`. Each term is a mass-spring-damper in the time domain, so
+/// the modulus is realizable as internal (dissipation) coordinates. The one-term GHM with
+/// the paper's `kappa, alpha, zeta, omega_hat` has exactly Eq. 24b as its storage modulus;
+/// its loss factor has `4 (1 + alpha) z^2 - 2 - alpha` where Eq. 24c prints
+/// `4 (1 + alpha) z^2 - 1` in the denominator's middle term ([`Ghm::from_eq24`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ghm {
+    /// `g0` (Pa): the static (relaxed) shear modulus.
+    pub g0: f64,
+    /// The mini-oscillators, one or more.
+    pub terms: Vec<GhmTerm>,
+}
+
+impl Ghm {
+    /// A validated GHM modulus.
+    pub fn new(g0: f64, terms: Vec<GhmTerm>) -> Result<Ghm> {
+        let m = Ghm { g0, terms };
+        m.validate("modulus")?;
+        Ok(m)
+    }
+
+    /// The one-term GHM with the parameters of an Eq. 24 fit (same storage modulus).
+    pub fn from_eq24(p: &PaperEq24) -> Ghm {
+        Ghm {
+            g0: p.kappa,
+            terms: vec![GhmTerm {
+                alpha: p.alpha,
+                zeta: p.zeta,
+                omega_hat: p.omega_hat,
+            }],
+        }
+    }
+
+    /// Checks the parameters; `field` is the dotted path used in messages.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        positive_in(&format!("{field}.g0"), self.g0, limits::MODULUS, "Pa")?;
+        if self.terms.is_empty() || self.terms.len() > limits::GHM_TERMS_MAX {
+            return Err(invalid(
+                format!("{field}.terms"),
+                format!("{} terms", self.terms.len()),
+                format!("from 1 to {} terms", limits::GHM_TERMS_MAX),
+            ));
+        }
+        for (i, t) in self.terms.iter().enumerate() {
+            let f = format!("{field}.terms[{}]", i + 1);
+            non_negative_at_most(
+                &format!("{f}.alpha"),
+                t.alpha,
+                limits::EQ24_DIMENSIONLESS_MAX,
+                "",
+            )?;
+            positive_in(
+                &format!("{f}.zeta"),
+                t.zeta,
+                (f64::MIN_POSITIVE, limits::EQ24_DIMENSIONLESS_MAX),
+                "",
+            )?;
+            positive_in(
+                &format!("{f}.omega_hat"),
+                t.omega_hat,
+                limits::OMEGA_HAT,
+                "rad/s",
+            )?;
+        }
+        Ok(())
+    }
+
+    /// `G(s)` at a complex Laplace variable `s` (rad/s), e.g. at a closed-loop pole.
+    /// Each term is evaluated in `r = s / W_i` (or `1 / r` above 1), free of overflow.
+    pub fn at_laplace(&self, s: c64) -> c64 {
+        let one = c64::new(1.0, 0.0);
+        let sum: c64 = self
+            .terms
+            .iter()
+            .map(|t| {
+                let r = s / t.omega_hat;
+                if r.norm() <= 1.0 {
+                    let n = r * r + r * (2.0 * t.zeta);
+                    t.alpha * n / (n + one)
+                } else {
+                    // 1 - 1/(n + 1) in u = 1/r: no overflow, and the small imaginary
+                    // part keeps its own relative accuracy at high frequency.
+                    let u = one / r;
+                    let u2 = u * u;
+                    t.alpha * (one - u2 / (one + u * (2.0 * t.zeta) + u2))
+                }
+            })
+            .sum();
+        self.g0 * (one + sum)
+    }
+}
+
+impl ShearModulus for Ghm {
+    fn modulus(&self, w: f64) -> c64 {
+        self.at_laplace(c64::new(0.0, w))
+    }
+}
+
+/// The modulus model of a patch, as written in a scenario (`model = "paper-eq24"`,
+/// `model = "constant"` or `model = "ghm"`), or a user's own model from Rust.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(tag = "model", rename_all = "kebab-case")]
 pub enum ModulusModel {
@@ -168,6 +281,8 @@ pub enum ModulusModel {
     PaperEq24(PaperEq24),
     /// A constant complex modulus.
     Constant(ConstantModulus),
+    /// Golla-Hughes-McTavish mini-oscillators (realizable in the time domain).
+    Ghm(Ghm),
     /// Any [`ShearModulus`] (Rust API only; not serializable).
     #[serde(skip)]
     Custom(Arc<dyn ShearModulus>),
@@ -178,6 +293,7 @@ impl PartialEq for ModulusModel {
         match (self, other) {
             (Self::PaperEq24(a), Self::PaperEq24(b)) => a == b,
             (Self::Constant(a), Self::Constant(b)) => a == b,
+            (Self::Ghm(a), Self::Ghm(b)) => a == b,
             (Self::Custom(a), Self::Custom(b)) => Arc::ptr_eq(a, b),
             _ => false,
         }
@@ -203,6 +319,7 @@ impl ModulusModel {
                     "",
                 )
             }
+            Self::Ghm(g) => g.validate(field),
             Self::Custom(_) => Ok(()),
         }
     }
@@ -213,6 +330,7 @@ impl ShearModulus for ModulusModel {
         match self {
             Self::PaperEq24(p) => p.modulus(w),
             Self::Constant(c) => c.modulus(w),
+            Self::Ghm(g) => g.modulus(w),
             Self::Custom(m) => m.modulus(w),
         }
     }
@@ -235,6 +353,8 @@ pub mod limits {
     pub const LOSS_FACTOR_MAX: f64 = 100.0;
     /// Eq. 24's dimensionless `alpha` and `zeta`: at most this.
     pub const EQ24_DIMENSIONLESS_MAX: f64 = 1e6;
+    /// GHM mini-oscillators per modulus: at most this.
+    pub const GHM_TERMS_MAX: usize = 32;
     /// Eq. 24's `omega_hat` (rad/s).
     pub const OMEGA_HAT: (f64, f64) = (1e-6, 1e12);
 }
@@ -300,5 +420,62 @@ mod tests {
                 "f = {f}: {g}"
             );
         }
+    }
+
+    /// The one-term GHM has exactly Eq. 24b as its storage modulus, and its loss
+    /// factor is Eq. 24c with `-2 - alpha` in place of `-1` (closed form, by hand).
+    #[test]
+    fn ghm_one_term_is_eq24b_exactly() {
+        let p = PaperEq24::ISD112;
+        let g = Ghm::from_eq24(&p);
+        for f in [0.1, 1.0, 30.0, 150.0, 1000.0, 1e4, 1e6] {
+            let w = 2.0 * std::f64::consts::PI * f;
+            let (gg, ge) = (g.modulus(w), p.modulus(w));
+            assert!((gg.re / ge.re - 1.0).abs() < 1e-13, "f = {f}: {gg} vs {ge}");
+            let (a, z, wh) = (p.alpha, p.zeta, p.omega_hat);
+            let (w2, wh2) = (w * w, wh * wh);
+            let eta = a * 2.0 * z * wh2 * wh * w
+                / ((1.0 + a) * w2 * w2
+                    + (4.0 * (1.0 + a) * z * z - 2.0 - a) * wh2 * w2
+                    + wh2 * wh2);
+            assert!((gg.im / gg.re / eta - 1.0).abs() < 1e-12, "f = {f}");
+        }
+    }
+
+    /// Two terms add; at s = 0 the modulus is g0, as s grows g0 (1 + sum alpha).
+    #[test]
+    fn ghm_limits_and_toml() {
+        let g = Ghm::new(
+            1e5,
+            vec![
+                GhmTerm {
+                    alpha: 2.0,
+                    zeta: 1.5,
+                    omega_hat: 1e3,
+                },
+                GhmTerm {
+                    alpha: 5.0,
+                    zeta: 0.7,
+                    omega_hat: 1e5,
+                },
+            ],
+        )
+        .unwrap();
+        assert!((g.at_laplace(c64::new(0.0, 0.0)).re / 1e5 - 1.0).abs() < 1e-15);
+        let hi = g.at_laplace(c64::new(0.0, 1e300));
+        assert!((hi.re / 8e5 - 1.0).abs() < 1e-12 && hi.im.abs() < 1e-6 * hi.re);
+        let text =
+            "model = \"ghm\"\ng0 = 1e5\nterms = [{ alpha = 2.0, zeta = 1.5, omega_hat = 1e3 }]\n";
+        let m: ModulusModel = toml::from_str(text).unwrap();
+        assert!(matches!(m, ModulusModel::Ghm(_)));
+        let bad = Ghm {
+            g0: 1e5,
+            terms: vec![],
+        };
+        let e = ModulusModel::Ghm(bad).validate("patch[1].viscoelastic.modulus");
+        assert!(e
+            .unwrap_err()
+            .to_string()
+            .contains("patch[1].viscoelastic.modulus.terms"));
     }
 }
