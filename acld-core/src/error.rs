@@ -59,6 +59,18 @@ pub enum AcldError {
         /// Frequency (Hz).
         freq_hz: f64,
     },
+    /// A tabulated modulus evaluated outside its (reduced) frequency range.
+    #[error("reduced frequency {reduced_hz:e} Hz is outside the modulus table {table} ({lo_hz:e} to {hi_hz:e} Hz, reduced to the reference temperature); stay in range or set `extrapolation = \"constant\"` or `\"log-linear\"` in the modulus")]
+    OutsideTable {
+        /// The table's file, or `(inline)`.
+        table: String,
+        /// The reduced frequency `f a_T` asked for (Hz).
+        reduced_hz: f64,
+        /// The table's lowest reduced frequency (Hz).
+        lo_hz: f64,
+        /// The table's highest reduced frequency (Hz).
+        hi_hz: f64,
+    },
     /// A control-voltage solver failed; see [`crate::control::SolveError`].
     #[error(transparent)]
     Solve(#[from] crate::control::SolveError),

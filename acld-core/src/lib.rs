@@ -15,12 +15,15 @@ pub mod control;
 pub mod damped;
 pub mod energy;
 pub mod error;
+pub mod fractional;
 pub mod layout;
 pub mod modes;
 pub mod natural;
 pub mod quadrature;
 pub mod response;
 pub mod scenarios;
+pub mod tabulated;
+pub mod temperature;
 pub mod viscoelastic;
 
 pub use assembly::Model;

@@ -1,11 +1,16 @@
 //! Complex shear moduli of the viscoelastic layer (Eq. 24 and a constant model).
 //!
 //! A model is anything that implements [`ShearModulus`]; the embedded scenarios use
-//! [`PaperEq24`] with the 3M ISD 112 values of Table 1. To add a model (a
-//! fractional-derivative law, a measured table), implement the trait and put it
-//! in [`ModulusModel::Custom`].
+//! [`PaperEq24`] with the 3M ISD 112 values of Table 1. Besides: a constant, GHM
+//! mini-oscillators, the fractional-derivative law ([`crate::fractional`]) and a
+//! measured table ([`crate::tabulated`]); any of them with a temperature shift
+//! ([`crate::temperature`], [`ModulusModel::Shifted`]). A user's own model goes in
+//! [`ModulusModel::Custom`].
 
 use crate::error::{invalid, Result};
+pub use crate::fractional::Fractional;
+pub use crate::tabulated::{Extrapolation, TableModulus, TableRow};
+use crate::temperature::{Arrhenius, TemperatureShift, Wlf};
 use num_complex::Complex64 as c64;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -14,6 +19,12 @@ use std::sync::Arc;
 pub trait ShearModulus: Send + Sync + std::fmt::Debug {
     /// `G` at angular frequency `omega_rad_s` (> 0).
     fn modulus(&self, omega_rad_s: f64) -> c64;
+
+    /// `G` at `omega_rad_s`, or why not (a table outside its range). The model's
+    /// per-frequency path calls this one.
+    fn try_modulus(&self, omega_rad_s: f64) -> Result<c64> {
+        Ok(self.modulus(omega_rad_s))
+    }
 }
 
 /// The paper's Eq. 24 (a one-term GHM-like law), with `w` in rad/s.
@@ -273,9 +284,9 @@ impl ShearModulus for Ghm {
 }
 
 /// The modulus model of a patch, as written in a scenario (`model = "paper-eq24"`,
-/// `model = "constant"` or `model = "ghm"`), or a user's own model from Rust.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(tag = "model", rename_all = "kebab-case")]
+/// `"constant"`, `"ghm"`, `"fractional"` or `"table"`, with an optional `wlf = {..}` or
+/// `arrhenius = {..}` shift), or a user's own model from Rust.
+#[derive(Clone, Debug)]
 pub enum ModulusModel {
     /// Eq. 24.
     PaperEq24(PaperEq24),
@@ -283,9 +294,24 @@ pub enum ModulusModel {
     Constant(ConstantModulus),
     /// Golla-Hughes-McTavish mini-oscillators (realizable in the time domain).
     Ghm(Ghm),
+    /// The four-parameter fractional-derivative law.
+    Fractional(Fractional),
+    /// A measured table, interpolated monotonically in log-log.
+    Table(TableModulus),
+    /// Any other model with a temperature shift; its [`ShearModulus::modulus`] is
+    /// the base model's at the reference temperature (the model applies `a_T`).
+    Shifted(Box<ShiftedModulus>),
     /// Any [`ShearModulus`] (Rust API only; not serializable).
-    #[serde(skip)]
     Custom(Arc<dyn ShearModulus>),
+}
+
+/// A model with a temperature shift law: `G(f, T) = G_base(f a_T)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShiftedModulus {
+    /// The model at the reference temperature (never itself shifted).
+    pub base: ModulusModel,
+    /// The shift law.
+    pub shift: TemperatureShift,
 }
 
 impl PartialEq for ModulusModel {
@@ -294,13 +320,184 @@ impl PartialEq for ModulusModel {
             (Self::PaperEq24(a), Self::PaperEq24(b)) => a == b,
             (Self::Constant(a), Self::Constant(b)) => a == b,
             (Self::Ghm(a), Self::Ghm(b)) => a == b,
+            (Self::Fractional(a), Self::Fractional(b)) => a == b,
+            (Self::Table(a), Self::Table(b)) => a == b,
+            (Self::Shifted(a), Self::Shifted(b)) => a == b,
             (Self::Custom(a), Self::Custom(b)) => Arc::ptr_eq(a, b),
             _ => false,
         }
     }
 }
 
+/// The serialized models (tag `model`), without the shift.
+#[derive(Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "kebab-case")]
+enum BaseSpec {
+    PaperEq24(PaperEq24),
+    Constant(ConstantModulus),
+    Ghm(Ghm),
+    Fractional(Fractional),
+    Table(TableModulus),
+}
+
+#[derive(Serialize, Deserialize)]
+struct ModulusSpec {
+    #[serde(flatten)]
+    base: BaseSpec,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    wlf: Option<Wlf>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    arrhenius: Option<Arrhenius>,
+}
+
+impl Serialize for ModulusModel {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        use serde::ser::Error;
+        let (base, shift) = match self {
+            Self::Shifted(m) => (&m.base, Some(m.shift)),
+            m => (m, None),
+        };
+        let base = match base {
+            Self::PaperEq24(p) => BaseSpec::PaperEq24(*p),
+            Self::Constant(c) => BaseSpec::Constant(*c),
+            Self::Ghm(g) => BaseSpec::Ghm(g.clone()),
+            Self::Fractional(f) => BaseSpec::Fractional(*f),
+            Self::Table(t) => BaseSpec::Table(t.clone()),
+            Self::Shifted(_) => return Err(S::Error::custom("a doubly shifted modulus")),
+            Self::Custom(_) => {
+                return Err(S::Error::custom(
+                    "a custom (Rust) modulus model cannot be written as TOML",
+                ))
+            }
+        };
+        ModulusSpec {
+            base,
+            wlf: match shift {
+                Some(TemperatureShift::Wlf(w)) => Some(w),
+                _ => None,
+            },
+            arrhenius: match shift {
+                Some(TemperatureShift::Arrhenius(a)) => Some(a),
+                _ => None,
+            },
+        }
+        .serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for ModulusModel {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        use serde::de::Error;
+        let spec = ModulusSpec::deserialize(d)?;
+        let base = match spec.base {
+            BaseSpec::PaperEq24(p) => Self::PaperEq24(p),
+            BaseSpec::Constant(c) => Self::Constant(c),
+            BaseSpec::Ghm(g) => Self::Ghm(g),
+            BaseSpec::Fractional(f) => Self::Fractional(f),
+            BaseSpec::Table(t) => Self::Table(t),
+        };
+        let shift = match (spec.wlf, spec.arrhenius) {
+            (Some(_), Some(_)) => {
+                return Err(D::Error::custom(
+                    "a modulus has one shift law: `wlf` or `arrhenius`, not both",
+                ))
+            }
+            (Some(w), None) => Some(TemperatureShift::Wlf(w)),
+            (None, Some(a)) => Some(TemperatureShift::Arrhenius(a)),
+            (None, None) => None,
+        };
+        let mut m = match shift {
+            Some(shift) => Self::Shifted(Box::new(ShiftedModulus { base, shift })),
+            None => base,
+        };
+        // An inline table is interpolated now; a `file` one when the file is read.
+        // Range errors are reported by `validate` (naming the field) if this fails.
+        let _ = m.build_inline_table("modulus");
+        Ok(m)
+    }
+}
+
 impl ModulusModel {
+    /// The model with a temperature shift law (replacing any it had).
+    pub fn with_shift(self, shift: TemperatureShift) -> Result<ModulusModel> {
+        let base = match self {
+            Self::Shifted(m) => m.base,
+            m => m,
+        };
+        let mut m = Self::Shifted(Box::new(ShiftedModulus { base, shift }));
+        m.build_inline_table("modulus")?;
+        Ok(m)
+    }
+
+    /// The model at the reference temperature (itself if it has no shift).
+    pub fn base(&self) -> &ModulusModel {
+        match self {
+            Self::Shifted(m) => &m.base,
+            m => m,
+        }
+    }
+
+    /// The shift law, if any.
+    pub fn shift(&self) -> Option<&TemperatureShift> {
+        match self {
+            Self::Shifted(m) => Some(&m.shift),
+            _ => None,
+        }
+    }
+
+    /// `a_T` at `temperature_c` (C): 1 without a temperature (the reference one) or
+    /// without a shift law (a temperature-independent model); `field` names the
+    /// temperature in messages.
+    pub fn shift_factor(&self, temperature_c: Option<f64>, field: &str) -> Result<f64> {
+        match (temperature_c, self.shift()) {
+            (None, _) => Ok(1.0),
+            (Some(t), None) => {
+                crate::temperature::check_temperature(field, t)?;
+                Ok(1.0)
+            }
+            (Some(t), Some(s)) => s.shift_factor(t, field),
+        }
+    }
+
+    /// `G` at `freq_hz` and `temperature_c` (see [`ModulusModel::shift_factor`]).
+    pub fn at(&self, freq_hz: f64, temperature_c: Option<f64>) -> Result<c64> {
+        let a = self.shift_factor(temperature_c, "temperature_c")?;
+        self.try_modulus(2.0 * std::f64::consts::PI * freq_hz * a)
+    }
+
+    fn table_mut(&mut self) -> (Option<&mut TableModulus>, Option<TemperatureShift>) {
+        match self {
+            Self::Table(t) => (Some(t), None),
+            Self::Shifted(m) => {
+                let shift = m.shift;
+                match &mut m.base {
+                    Self::Table(t) => (Some(t), Some(shift)),
+                    _ => (None, None),
+                }
+            }
+            _ => (None, None),
+        }
+    }
+
+    fn build_inline_table(&mut self, field: &str) -> Result<()> {
+        match self.table_mut() {
+            (Some(t), shift) if t.file.is_none() => t.build(shift.as_ref(), field),
+            _ => Ok(()),
+        }
+    }
+
+    /// Reads a `table` model's CSV `file`, relative to `base_dir` (the scenario file's
+    /// directory); nothing for the other models. `field` names the modulus.
+    pub fn load_files(&mut self, base_dir: &std::path::Path, field: &str) -> Result<()> {
+        match self.table_mut() {
+            (Some(t), shift) => match t.file.clone() {
+                Some(file) => t.load_file(&base_dir.join(file), shift.as_ref(), field),
+                None => t.build(shift.as_ref(), field),
+            },
+            _ => Ok(()),
+        }
+    }
+
     /// Checks the parameters; `field` is the dotted path used in messages.
     pub fn validate(&self, field: &str) -> Result<()> {
         match self {
@@ -320,6 +517,44 @@ impl ModulusModel {
                 )
             }
             Self::Ghm(g) => g.validate(field),
+            Self::Fractional(f) => f.validate(field),
+            Self::Table(t) => {
+                if t.is_loaded() {
+                    Ok(())
+                } else {
+                    let mut t = t.clone();
+                    match &t.file {
+                        // Not read: the scenario came from a string, not a file.
+                        Some(file) => Err(crate::error::invalid(
+                            format!("{field}.file"),
+                            file,
+                            "a CSV file read with the scenario (Scenario::from_toml_file or Scenario::load_files)",
+                        )),
+                        None => t.build(None, field),
+                    }
+                }
+            }
+            Self::Shifted(m) => {
+                m.shift.validate(field)?;
+                if matches!(m.base, Self::Shifted(_)) {
+                    return Err(crate::error::invalid(
+                        field,
+                        "a shifted shifted modulus",
+                        "one shift law",
+                    ));
+                }
+                if let Self::Table(t) = &m.base {
+                    if !t.is_loaded() {
+                        if t.file.is_none() {
+                            let mut t = t.clone();
+                            return t.build(Some(&m.shift), field);
+                        }
+                        return m.base.validate(field);
+                    }
+                    return Ok(());
+                }
+                m.base.validate(field)
+            }
             Self::Custom(_) => Ok(()),
         }
     }
@@ -331,7 +566,19 @@ impl ShearModulus for ModulusModel {
             Self::PaperEq24(p) => p.modulus(w),
             Self::Constant(c) => c.modulus(w),
             Self::Ghm(g) => g.modulus(w),
+            Self::Fractional(f) => f.modulus(w),
+            Self::Table(t) => t.modulus(w),
+            Self::Shifted(m) => m.base.modulus(w),
             Self::Custom(m) => m.modulus(w),
+        }
+    }
+
+    fn try_modulus(&self, w: f64) -> Result<c64> {
+        match self {
+            Self::Table(t) => t.try_modulus(w),
+            Self::Shifted(m) => m.base.try_modulus(w),
+            Self::Custom(m) => m.try_modulus(w),
+            m => Ok(m.modulus(w)),
         }
     }
 }
@@ -477,5 +724,30 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("patch[1].viscoelastic.modulus.terms"));
+    }
+}
+
+#[cfg(test)]
+mod spec_tests {
+    use super::*;
+
+    /// The shift keys parse beside any model; a misspelt key is still refused.
+    #[test]
+    fn shifted_toml_round_trip_and_unknown_keys() {
+        let text = "model = \"fractional\"\ng0 = 2e5\ng_inf = 3e8\nalpha = 0.5\ntau = 1e-4\nwlf = { c1 = 9.0, c2 = 100.0, t_ref_c = 20.0 }\n";
+        let m: ModulusModel = toml::from_str(text).unwrap();
+        assert!(matches!(m.base(), ModulusModel::Fractional(_)));
+        assert!(matches!(m.shift(), Some(TemperatureShift::Wlf(_))));
+        let back: ModulusModel = toml::from_str(&toml::to_string(&m).unwrap()).unwrap();
+        assert_eq!(back, m);
+        let bad = text.replace("wlf", "wfl");
+        assert!(toml::from_str::<ModulusModel>(&bad).is_err());
+        let both = format!("{text}arrhenius = {{ activation_energy_j_mol = 1e5, t_ref_c = 20.0 }}\n");
+        assert!(toml::from_str::<ModulusModel>(&both).is_err());
+        let inline = "model = \"table\"\nfreq_hz = [1.0, 10.0]\nstorage_pa = [1e5, 2e5]\nloss_factor = [0.5, 0.7]\n";
+        let t: ModulusModel = toml::from_str(inline).unwrap();
+        assert!(t.validate("m").is_ok());
+        assert!((t.at(1.0, None).unwrap().re - 1e5).abs() < 1e-9);
+        assert!(t.at(100.0, None).is_err());
     }
 }
