@@ -43,6 +43,8 @@ pub struct Model {
     n_dof: usize,
     patch: Vec<PatchConstants>,
     moduli: Vec<ModulusModel>,
+    /// `a_T` of each patch's modulus at its temperature (1 without a shift).
+    shift_factors: Vec<f64>,
     /// `M`.
     pub(crate) mass: Mat<f64>,
     /// `K_e` (host bending, patch bending, axial).
@@ -466,6 +468,16 @@ impl Model {
                 .iter()
                 .map(|p| p.viscoelastic.modulus.clone())
                 .collect(),
+            shift_factors: s
+                .patches
+                .iter()
+                .enumerate()
+                .map(|(k, p)| {
+                    p.viscoelastic
+                        .modulus
+                        .shift_factor(s.patch_temperature_c(k), "temperature_c")
+                })
+                .collect::<Result<_>>()?,
             mass,
             stiffness,
             shear,
@@ -540,9 +552,28 @@ impl Model {
     pub fn rigid_index(&self, patch: usize) -> usize {
         self.n5 + patch * (self.n3 + 1) + self.n3
     }
-    /// Shear modulus of each patch at `omega` (Pa).
+    /// Shear modulus of each patch at `omega` (Pa), each at its temperature (the
+    /// reduced frequency `omega a_T`). A table outside its range holds its end values
+    /// here; [`Model::try_moduli_into`] refuses instead.
     pub fn moduli_at(&self, omega: f64) -> impl Iterator<Item = c64> + '_ {
-        self.moduli.iter().map(move |m| m.modulus(omega))
+        self.moduli
+            .iter()
+            .zip(&self.shift_factors)
+            .map(move |(m, a)| m.modulus(omega * a))
+    }
+
+    /// Shear modulus of each patch at `omega` (Pa) into `out`, or why not (a table
+    /// outside its range). Allocates nothing.
+    pub fn try_moduli_into(&self, omega: f64, out: &mut [c64]) -> Result<()> {
+        for ((g, m), a) in out.iter_mut().zip(&self.moduli).zip(&self.shift_factors) {
+            *g = m.try_modulus(omega * a)?;
+        }
+        Ok(())
+    }
+
+    /// `a_T` of each patch's modulus at its temperature (1 without a shift law).
+    pub fn shift_factors(&self) -> &[f64] {
+        &self.shift_factors
     }
     /// The mass matrix `M`.
     pub fn mass(&self) -> &Mat<f64> {

@@ -88,6 +88,9 @@ pub struct ViscoLayer {
     pub thickness: f64,
     /// Density `rho_v` (kg/m^3).
     pub density: f64,
+    /// Temperature of this layer (C), overriding the scenario's `temperature_c`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub temperature_c: Option<f64>,
     /// Complex shear modulus model.
     pub modulus: ModulusModel,
 }
@@ -208,6 +211,10 @@ pub struct Scenario {
     /// One line on what it is.
     #[serde(default)]
     pub description: String,
+    /// Temperature of the viscoelastic layers (C) where a patch gives none; without
+    /// one, each shifted modulus is at its reference temperature.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub temperature_c: Option<f64>,
     /// The host beam.
     pub beam: Beam,
     /// The ACLD patches (`[[patch]]`).
@@ -231,6 +238,45 @@ impl Scenario {
     /// Parses TOML; a syntax error is reported with its line and column.
     pub fn from_toml_str(text: &str) -> Result<Scenario> {
         toml::from_str(text).map_err(|e| AcldError::Parse(e.to_string()))
+    }
+
+    /// Reads a scenario file, then the CSV files its `table` moduli name (relative to
+    /// the scenario file's directory).
+    pub fn from_toml_file(path: &std::path::Path) -> Result<Scenario> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| AcldError::Parse(format!("cannot read {}: {e}", path.display())))?;
+        let mut s = Scenario::from_toml_str(&text)?;
+        s.load_files(path.parent().unwrap_or(std::path::Path::new("")))?;
+        Ok(s)
+    }
+
+    /// Reads the CSV files of the `table` moduli, relative to `base_dir`.
+    pub fn load_files(&mut self, base_dir: &std::path::Path) -> Result<()> {
+        for (k, p) in self.patches.iter_mut().enumerate() {
+            p.viscoelastic
+                .modulus
+                .load_files(base_dir, &format!("patch[{k}].viscoelastic.modulus"))?;
+        }
+        Ok(())
+    }
+
+    /// One temperature (C) for every viscoelastic layer: the scenario's, with the
+    /// patches' own cleared.
+    pub fn with_temperature(mut self, temperature_c: f64) -> Scenario {
+        self.temperature_c = Some(temperature_c);
+        for p in &mut self.patches {
+            p.viscoelastic.temperature_c = None;
+        }
+        self
+    }
+
+    /// The temperature (C) of patch `k`'s viscoelastic layer: its own, else the
+    /// scenario's, else none (the reference temperature of a shifted modulus).
+    pub fn patch_temperature_c(&self, k: usize) -> Option<f64> {
+        self.patches[k]
+            .viscoelastic
+            .temperature_c
+            .or(self.temperature_c)
     }
 
     /// Writes the scenario as TOML that [`Scenario::from_toml_str`] reads back.
@@ -319,6 +365,13 @@ impl Scenario {
             p.viscoelastic
                 .modulus
                 .validate(&f("viscoelastic.modulus"))?;
+            let t_field = match p.viscoelastic.temperature_c {
+                Some(_) => f("viscoelastic.temperature_c"),
+                None => "temperature_c".to_string(),
+            };
+            p.viscoelastic
+                .modulus
+                .shift_factor(self.patch_temperature_c(k), &t_field)?;
             positive_in(&f("piezo.thickness"), p.piezo.thickness, THICKNESS, "m")?;
             positive_in(
                 &f("piezo.youngs_modulus"),
@@ -471,6 +524,7 @@ impl Patch {
             start,
             end,
             viscoelastic: ViscoLayer {
+                temperature_c: None,
                 thickness: 0.25e-3,
                 density: 1250.0,
                 modulus: ModulusModel::PaperEq24(PaperEq24::ISD112),

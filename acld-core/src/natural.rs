@@ -28,8 +28,10 @@ impl Model {
     /// eigenvalues ascending (rad^2/s^2) and M-normalized eigenvectors as columns.
     pub fn undamped_eigen(&self, omega: f64) -> Result<(Vec<f64>, Mat<f64>)> {
         let n = self.n_dof();
+        let mut g_at = vec![crate::c64::new(0.0, 0.0); self.n_patches()];
+        self.try_moduli_into(omega, &mut g_at)?;
         let mut k = self.stiffness.clone();
-        for (kg, g) in self.shear.iter().zip(self.moduli_at(omega)) {
+        for (kg, g) in self.shear.iter().zip(g_at) {
             for j in 0..n {
                 for i in 0..n {
                     k[(i, j)] += g.re * kg[(i, j)];

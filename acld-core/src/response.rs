@@ -177,9 +177,7 @@ impl Model {
         crate::layout::check_frequency("frequency", omega / (2.0 * PI))?;
         let np = self.n_patches();
         let cols = np + 1;
-        for (g, m) in ws.response.moduli.iter_mut().zip(self.moduli_at(omega)) {
-            *g = m;
-        }
+        self.try_moduli_into(omega, &mut ws.response.moduli)?;
         let hot = &self.hot;
         if let Some(modal) = &hot.modal {
             self.solve_modal(modal, omega, ws)?;
