@@ -27,13 +27,17 @@ pub use acld_core as core;
 pub use acld_direct as direct;
 #[cfg(feature = "iterative")]
 pub use acld_iterative as iterative;
+#[cfg(feature = "material")]
+pub use acld_material as material;
 #[cfg(feature = "multi")]
 pub use acld_multi as multi;
 
 pub mod evaluate;
+pub mod material_plot;
 pub mod optimize;
 pub mod plots;
 pub mod report;
 pub mod solvers;
 pub mod strategies;
 pub mod sweep;
+pub mod temperature_map;

@@ -335,7 +335,11 @@ impl TableModulus {
         let n = c.x.len();
         let (x0, x1) = (c.x[0], c.x[n - 1]);
         if lf < x0 || lf > x1 {
-            let (i, j, xe) = if lf < x0 { (0, 1, x0) } else { (n - 2, n - 1, x1) };
+            let (i, j, xe) = if lf < x0 {
+                (0, 1, x0)
+            } else {
+                (n - 2, n - 1, x1)
+            };
             let e = if lf < x0 { 0 } else { n - 1 };
             return match self.extrapolation {
                 Extrapolation::Error => None,
@@ -455,7 +459,9 @@ pub fn parse_csv(text: &str, source: &str, field: &str) -> Result<Vec<TableRow>>
             "a header line `freq_hz,storage_pa,loss_factor` (optionally `,temperature_c`), comma separated",
         )
     };
-    let (_, header) = lines.next().ok_or_else(|| head_err("an empty file".into()))?;
+    let (_, header) = lines
+        .next()
+        .ok_or_else(|| head_err("an empty file".into()))?;
     let names: Vec<&str> = header.split(',').map(|c| c.trim()).collect();
     let mut idx = [usize::MAX; 4];
     for (j, n) in names.iter().enumerate() {
@@ -540,8 +546,14 @@ mod tests {
                 let fr = f[i] * (f[i + 1] / f[i]).powf(s as f64 / 200.0);
                 let m = t.try_at(2.0 * PI * fr).unwrap();
                 let eta = m.im / m.re;
-                assert!((m.re - pg) * (g[i + 1] - g[i]) >= -1e-9 * m.re, "G' not monotone in [{i}]");
-                assert!((eta - pe) * (e[i + 1] - e[i]) >= -1e-12, "eta not monotone in [{i}]");
+                assert!(
+                    (m.re - pg) * (g[i + 1] - g[i]) >= -1e-9 * m.re,
+                    "G' not monotone in [{i}]"
+                );
+                assert!(
+                    (eta - pe) * (e[i + 1] - e[i]) >= -1e-12,
+                    "eta not monotone in [{i}]"
+                );
                 let (lo, hi) = (e[i].min(e[i + 1]), e[i].max(e[i + 1]));
                 assert!(eta >= lo * (1.0 - 1e-12) && eta <= hi * (1.0 + 1e-12));
                 pg = m.re;
@@ -564,9 +576,16 @@ mod tests {
         )
         .unwrap_err()
         .to_string();
-        assert!(e.contains("row 2") && e.contains("storage_pa") && e.contains("d.csv"), "{e}");
-        let r = parse_csv("freq_hz,storage_pa,loss_factor\n2,1e5,0.1\n1,1e5,0.1\n", "d.csv", "m")
-            .unwrap();
+        assert!(
+            e.contains("row 2") && e.contains("storage_pa") && e.contains("d.csv"),
+            "{e}"
+        );
+        let r = parse_csv(
+            "freq_hz,storage_pa,loss_factor\n2,1e5,0.1\n1,1e5,0.1\n",
+            "d.csv",
+            "m",
+        )
+        .unwrap();
         let e = TableModulus::from_rows(r, Extrapolation::Error, None)
             .unwrap_err()
             .to_string();

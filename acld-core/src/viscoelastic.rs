@@ -742,7 +742,8 @@ mod spec_tests {
         assert_eq!(back, m);
         let bad = text.replace("wlf", "wfl");
         assert!(toml::from_str::<ModulusModel>(&bad).is_err());
-        let both = format!("{text}arrhenius = {{ activation_energy_j_mol = 1e5, t_ref_c = 20.0 }}\n");
+        let both =
+            format!("{text}arrhenius = {{ activation_energy_j_mol = 1e5, t_ref_c = 20.0 }}\n");
         assert!(toml::from_str::<ModulusModel>(&both).is_err());
         let inline = "model = \"table\"\nfreq_hz = [1.0, 10.0]\nstorage_pa = [1e5, 2e5]\nloss_factor = [0.5, 0.7]\n";
         let t: ModulusModel = toml::from_str(inline).unwrap();

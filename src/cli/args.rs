@@ -132,6 +132,11 @@ enum Command {
         #[arg(long, value_name = "FILE.toml")]
         out: PathBuf,
     },
+    /// Viscoelastic material data: fit a modulus model to measured data, show a modulus.
+    Material {
+        #[command(subcommand)]
+        action: MaterialAction,
+    },
     /// Reproduce the paper's Figs. 5-18: sweeps, SVG figures, summary.json, report.md.
     ///
     /// Runs the four embedded scenarios (validation, paper-ss, paper-clamped,
@@ -181,6 +186,52 @@ pub struct StrategyArgs {
 }
 
 #[derive(Subcommand, Debug)]
+enum MaterialAction {
+    /// Fit `fractional` or `ghm:N` to a CSV (freq_hz,storage_pa,loss_factor
+    /// [,temperature_c]) by least squares on ln G' and ln eta; writes [modulus]
+    /// (nothing is written if the fit fails).
+    #[cfg(feature = "material")]
+    Fit {
+        /// The measured data (CSV with a header line).
+        data: PathBuf,
+        /// `fractional` or `ghm:N` (N mini-oscillators, 1 to 8).
+        #[arg(long)]
+        model: String,
+        /// The data has a temperature_c column: reduce it to one master curve with
+        /// --wlf or --arrhenius (kept in the fitted modulus).
+        #[arg(long)]
+        temperature_column: bool,
+        /// WLF shift law: C1,C2,T_REF_C.
+        #[arg(long, value_name = "C1,C2,T_REF_C", allow_negative_numbers = true)]
+        wlf: Option<String>,
+        /// Arrhenius shift law: EA_J_MOL,T_REF_C.
+        #[arg(long, value_name = "EA,T_REF_C", allow_negative_numbers = true)]
+        arrhenius: Option<String>,
+        /// Output material TOML (written whole: temporary file, then rename).
+        #[arg(long, value_name = "FILE.toml")]
+        out: PathBuf,
+    },
+    /// The modulus of a material file at a point (--freq [--temperature]), or the
+    /// figure of G' and the loss factor over reduced frequency with the fit's data.
+    Show {
+        /// A material TOML with a [modulus] table.
+        file: PathBuf,
+        /// Frequency (Hz).
+        #[arg(long = "freq", value_name = "HZ", allow_negative_numbers = true)]
+        freq_hz: Option<f64>,
+        /// Temperature (C), with --freq.
+        #[arg(long, value_name = "C", allow_negative_numbers = true)]
+        temperature: Option<f64>,
+        /// Print JSON (with --freq).
+        #[arg(long)]
+        json: bool,
+        /// The figure's SVG file (default: FILE.svg).
+        #[arg(long, value_name = "FILE.svg")]
+        out: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand, Debug)]
 enum ScenarioAction {
     /// Print the scenario NAME as TOML.
     Show {
@@ -206,6 +257,11 @@ pub struct ModelArgs {
     /// One voltage-amplitude limit for every patch (V).
     #[arg(long, value_name = "V", allow_negative_numbers = true)]
     pub max_voltage: Option<f64>,
+    /// Temperature of every viscoelastic layer (C; overrides the scenario's); it moves
+    /// moduli with a `wlf` or `arrhenius` shift. `acld sweep` also takes FROM:TO:STEP:
+    /// the map over frequency and temperature.
+    #[arg(long, value_name = "C", allow_negative_numbers = true)]
+    pub temperature: Option<String>,
 }
 
 /// Parses the command line and runs the command.
@@ -276,6 +332,31 @@ pub fn run() -> Result<(), String> {
             iters,
             &out,
         ),
+        #[cfg(feature = "material")]
+        Command::Material {
+            action:
+                MaterialAction::Fit {
+                    data,
+                    model,
+                    temperature_column,
+                    wlf,
+                    arrhenius,
+                    out,
+                },
+        } => {
+            let shift = super::material::shift_from_flags(wlf.as_deref(), arrhenius.as_deref())?;
+            super::material::fit(&data, &model, temperature_column, shift, &out)
+        }
+        Command::Material {
+            action:
+                MaterialAction::Show {
+                    file,
+                    freq_hz,
+                    temperature,
+                    json,
+                    out,
+                },
+        } => super::material::show(&file, freq_hz, temperature, json, out),
         Command::Reproduce {
             out,
             step,

@@ -11,8 +11,7 @@ use std::path::Path;
 pub fn load_scenario(name: &str) -> Result<Scenario, String> {
     let path = std::path::Path::new(name);
     if path.is_file() {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {name}: {e}"))?;
-        Scenario::from_toml_str(&text).map_err(|e| format!("{name}: {e}"))
+        Scenario::from_toml_file(path).map_err(|e| format!("{name}: {e}"))
     } else if name.ends_with(".toml") || name.contains('/') {
         Err(format!("no such scenario file: {name}"))
     } else {
@@ -22,6 +21,32 @@ pub fn load_scenario(name: &str) -> Result<Scenario, String> {
 
 /// Applies the overrides and validates.
 pub fn layout(args: &ModelArgs) -> Result<Layout, String> {
+    let mut s = scenario_with_overrides(args)?;
+    if let Some(t) = &args.temperature {
+        if t.contains(':') {
+            return Err(format!(
+                "invalid input: `--temperature` = {t}; allowed: one temperature in C (FROM:TO:STEP only with `acld sweep`)"
+            ));
+        }
+        s = s.with_temperature(acld::temperature_map::parse_temperatures(t)?[0]);
+        warn_if_no_shift(&s);
+    }
+    Layout::new(s).map_err(|e| e.to_string())
+}
+
+/// A temperature does nothing to a modulus without a shift law: say so.
+fn warn_if_no_shift(s: &Scenario) {
+    if !s
+        .patches
+        .iter()
+        .any(|p| p.viscoelastic.modulus.shift().is_some())
+    {
+        eprintln!("note: no patch's modulus has a `wlf` or `arrhenius` shift: --temperature changes nothing");
+    }
+}
+
+/// The scenario with every override but the temperature, not validated.
+fn scenario_with_overrides(args: &ModelArgs) -> Result<Scenario, String> {
     let mut s = load_scenario(&args.scenario)?;
     if let Some(n) = args.modes_flexural {
         s.modes.flexural = n;
@@ -43,7 +68,7 @@ pub fn layout(args: &ModelArgs) -> Result<Layout, String> {
         }
         s = s.with_max_voltage(Some(v));
     }
-    Layout::new(s).map_err(|e| e.to_string())
+    Ok(s)
 }
 
 /// "0.05-0.25,0.55-0.75" -> [(0.05, 0.25), (0.55, 0.75)].
@@ -269,6 +294,19 @@ pub fn sweep(
     strategies: &StrategyArgs,
     out: &Path,
 ) -> Result<(), String> {
+    if let Some(t) = args.temperature.as_deref().filter(|t| t.contains(':')) {
+        return temperature_sweep(
+            args,
+            t,
+            range,
+            points,
+            log,
+            solver,
+            sound_power,
+            strategies,
+            out,
+        );
+    }
     let layout = layout(args)?;
     let freqs = grid(&layout, range, points, log).frequencies()?;
     let ev = evaluator(&layout, solver, sound_power, strategies)?;
@@ -289,6 +327,79 @@ pub fn sweep(
     if let Some(f) = sweep::failure_summary(&rows) {
         eprintln!("note: {f} (empty cells; see the status columns)");
     }
+    Ok(())
+}
+
+/// `acld sweep --temperature FROM:TO:STEP`: the long-format map CSV, the carpet SVG
+/// beside it, and the per-temperature summary on stdout.
+#[allow(clippy::too_many_arguments)]
+fn temperature_sweep(
+    args: &ModelArgs,
+    temperatures: &str,
+    range: &RangeArgs,
+    points: Option<usize>,
+    log: bool,
+    solver: Option<String>,
+    sound_power: bool,
+    strategies: &StrategyArgs,
+    out: &Path,
+) -> Result<(), String> {
+    use acld::temperature_map as tm;
+    let temps = tm::parse_temperatures(temperatures)?;
+    let s = scenario_with_overrides(args)?;
+    warn_if_no_shift(&s);
+    // Validated at the first temperature: the grid and the flags' errors come first.
+    let first = Layout::new(s.clone().with_temperature(temps[0]))
+        .map_err(|e| format!("at --temperature {}: {e}", temps[0]))?;
+    let freqs = grid(&first, range, points, log).frequencies()?;
+    let extras = acld::strategies::parse_list(&strategies.strategies, strategies.at)?;
+    let opts = EvaluatorOptions {
+        solver,
+        sound_power,
+    };
+    let start = std::time::Instant::now();
+    let pb = acld::report::progress_bar((freqs.len() * temps.len()) as u64, true);
+    let map = tm::run(&s, &temps, &freqs, &opts, &extras, &|| pb.inc(1))?;
+    pb.finish_and_clear();
+    let svg = out.with_extension("svg");
+    let fig = tm::carpet(
+        &format!(
+            "{}: loss factor over frequency, {} to {} C",
+            s.name,
+            temps[0],
+            temps[temps.len() - 1]
+        ),
+        &map,
+    );
+    let svg_text = acld::plots::render(&fig)?;
+    write_file(out, &tm::csv(&map, s.patches.len(), sound_power))?;
+    write_file(&svg, &svg_text)?;
+    let sum = tm::summary(&map);
+    println!(
+        "{:>8}  {:>13}  {:>13}  {:>13}  {:>13}",
+        "T (C)", "passive mean", "max mean", "passive peak", "max peak"
+    );
+    for t in &sum {
+        println!(
+            "{:>8}  {:>13.5}  {:>13.5}  {:>13.5}  {:>13.5}",
+            t.temperature_c, t.passive_mean, t.max_mean, t.passive_peak, t.max_peak
+        );
+    }
+    if let Some((lo, hi)) = tm::working_band(&sum, 0.5) {
+        println!(
+            "band where the band-mean maximum loss factor is at least half its best: {lo} to {hi} C"
+        );
+    }
+    eprintln!(
+        "wrote {} and {} ({} temperatures x {} frequencies, {} to {} Hz, {:.2} s)",
+        out.display(),
+        svg.display(),
+        temps.len(),
+        freqs.len(),
+        freqs[0],
+        freqs[freqs.len() - 1],
+        start.elapsed().as_secs_f64()
+    );
     Ok(())
 }
 

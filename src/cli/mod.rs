@@ -2,5 +2,6 @@
 
 mod args;
 mod commands;
+mod material;
 
 pub use args::run;
