@@ -141,12 +141,26 @@ pub fn working_band(s: &[TemperatureSummary], share: f64) -> Option<(f64, f64)> 
     Some((*ok.first()?, *ok.last()?))
 }
 
+/// Most temperatures drawn in the carpet (evenly picked from the map, ends included).
+pub const CARPET_CURVES: usize = 7;
+
 /// The carpet: maximum (solid) and passive (dashed) loss factor against frequency,
-/// one colour per temperature from blue (coldest) to red (hottest).
+/// one colour per temperature from blue (coldest) to red (hottest), at most
+/// [`CARPET_CURVES`] temperatures (the CSV has all).
 pub fn carpet(title: &str, map: &[TemperatureSweep]) -> Figure {
     let mut fig = Figure::new(title, crate::plots::FREQ, "Loss factor (-)", YScale::Log);
-    let n = map.len().max(2) - 1;
-    for (i, m) in map.iter().enumerate() {
+    let picked: Vec<&TemperatureSweep> = if map.len() <= CARPET_CURVES {
+        map.iter().collect()
+    } else {
+        let last = map.len() - 1;
+        let mut idx: Vec<usize> = (0..CARPET_CURVES)
+            .map(|i| (i * last + (CARPET_CURVES - 1) / 2) / (CARPET_CURVES - 1))
+            .collect();
+        idx.dedup();
+        idx.into_iter().map(|i| &map[i]).collect()
+    };
+    let n = picked.len().max(2) - 1;
+    for (i, m) in picked.into_iter().enumerate() {
         let u = i as f64 / n as f64;
         let color = plotters::style::RGBColor(
             (40.0 + 200.0 * u) as u8,
