@@ -17,6 +17,10 @@ use std::f64::consts::PI;
 /// Frequencies accepted in a table (Hz): master curves span many decades.
 pub const TABLE_FREQUENCY: (f64, f64) = (1e-30, 1e30);
 
+/// Tolerance in `ln f` at the table's ends (a reduced frequency that rounds onto an
+/// end node is inside).
+const END_TOL: f64 = 1e-9;
+
 /// Largest number of rows accepted.
 pub const MAX_ROWS: usize = 100_000;
 
@@ -334,7 +338,8 @@ impl TableModulus {
         let c = self.curve.as_ref()?;
         let n = c.x.len();
         let (x0, x1) = (c.x[0], c.x[n - 1]);
-        if lf < x0 || lf > x1 {
+        // The ends within rounding (1e-9 relative in f) count as inside.
+        if lf < x0 - END_TOL || lf > x1 + END_TOL {
             let (i, j, xe) = if lf < x0 {
                 (0, 1, x0)
             } else {
@@ -352,6 +357,7 @@ impl TableModulus {
                 }
             };
         }
+        let lf = lf.clamp(x0, x1);
         let k = c.x.partition_point(|&xi| xi <= lf).clamp(1, n - 1) - 1;
         let h = c.x[k + 1] - c.x[k];
         let t = (lf - c.x[k]) / h;
