@@ -1,0 +1,178 @@
+//! `acld material` and the temperature flags, as a user runs them.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn acld(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
+        .args(args)
+        .output()
+        .expect("run acld");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+fn examples() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/materials")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("acld-materials-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+/// `material show --json` at a point equals Eq. 24 as printed (independent
+/// evaluation, Python double precision, as in acld-core's reference test).
+#[test]
+fn show_json_at_a_point() {
+    let f = examples().join("isd112-eq24.toml");
+    let (rc, out, err) = acld(&[
+        "material",
+        "show",
+        f.to_str().unwrap(),
+        "--freq",
+        "150",
+        "--json",
+    ]);
+    assert_eq!(rc, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let g1 = v["storage_pa"].as_f64().unwrap();
+    let eta = v["loss_factor"].as_f64().unwrap();
+    assert!((g1 / 1582701.413450916 - 1.0).abs() < 1e-13);
+    assert!((eta / (1440321.2414378347 / 1582701.413450916) - 1.0).abs() < 1e-12);
+}
+
+/// A fit that cannot run leaves the existing output file untouched; a good one
+/// writes [modulus] that `material show` reads back.
+#[test]
+fn fit_writes_atomically_and_never_on_failure() {
+    let out = tmp("fit.toml");
+    std::fs::write(&out, "keep me").unwrap();
+    let bad = tmp("bad.csv");
+    std::fs::write(
+        &bad,
+        "freq_hz,storage_pa,loss_factor\n1,1e5,0.1\n2,-3,0.1\n",
+    )
+    .unwrap();
+    let (rc, _, err) = acld(&[
+        "material",
+        "fit",
+        bad.to_str().unwrap(),
+        "--model",
+        "ghm:1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_ne!(rc, 0);
+    assert!(err.contains("row 2") && err.contains("storage_pa"), "{err}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "keep me");
+    let data = examples().join("isd112-eq24-table.csv");
+    let (rc, stdout, err) = acld(&[
+        "material",
+        "fit",
+        data.to_str().unwrap(),
+        "--model",
+        "ghm:2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(rc, 0, "{err}");
+    assert!(stdout.contains("rms log residual"), "{stdout}");
+    let (rc, _, err) = acld(&[
+        "material",
+        "show",
+        out.to_str().unwrap(),
+        "--freq",
+        "100",
+        "--json",
+    ]);
+    assert_eq!(rc, 0, "{err}");
+    let (rc, _, err) = acld(&[
+        "material",
+        "fit",
+        data.to_str().unwrap(),
+        "--model",
+        "ghm:0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_ne!(rc, 0);
+    assert!(err.contains("--model"), "{err}");
+}
+
+/// The temperature map: long format with `temperature [C]` in front, one block per
+/// temperature; at T_ref its rows equal the plain sweep's.
+#[test]
+fn temperature_map_csv() {
+    let s = examples().join("paper-ss-wlf.toml");
+    let map = tmp("map.csv");
+    let (rc, stdout, err) = acld(&[
+        "sweep",
+        s.to_str().unwrap(),
+        "--temperature",
+        "10:30:10",
+        "--from",
+        "100",
+        "--to",
+        "110",
+        "--step",
+        "5",
+        "--no-sound-power",
+        "--out",
+        map.to_str().unwrap(),
+    ]);
+    assert_eq!(rc, 0, "{err}");
+    assert!(stdout.contains("max mean"), "{stdout}");
+    let text = std::fs::read_to_string(&map).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert!(lines[0].starts_with("temperature [C],freq [Hz],"));
+    assert_eq!(lines.len(), 1 + 3 * 3);
+    assert!(map.with_extension("svg").exists());
+    let plain = tmp("plain.csv");
+    let (rc, _, err) = acld(&[
+        "sweep",
+        s.to_str().unwrap(),
+        "--temperature",
+        "20",
+        "--from",
+        "100",
+        "--to",
+        "110",
+        "--step",
+        "5",
+        "--no-sound-power",
+        "--out",
+        plain.to_str().unwrap(),
+    ]);
+    assert_eq!(rc, 0, "{err}");
+    let plain = std::fs::read_to_string(&plain).unwrap();
+    for (a, b) in plain.lines().skip(1).zip(&lines[4..7]) {
+        assert_eq!(format!("20,{a}"), *b);
+    }
+    for bad in ["30:10:5", "0:10:0", "x"] {
+        let (rc, _, err) = acld(&[
+            "sweep",
+            s.to_str().unwrap(),
+            "--temperature",
+            bad,
+            "--out",
+            map.to_str().unwrap(),
+        ]);
+        assert_ne!(rc, 0);
+        assert!(err.contains("--temperature"), "{bad}: {err}");
+    }
+    let (rc, _, err) = acld(&[
+        "eval",
+        s.to_str().unwrap(),
+        "--freq",
+        "100",
+        "--temperature",
+        "0:10:5",
+    ]);
+    assert_ne!(rc, 0);
+    assert!(err.contains("--temperature"), "{err}");
+}
