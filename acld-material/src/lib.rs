@@ -244,12 +244,12 @@ fn starts(model: FitModel, data: &[Point]) -> Vec<Vec<f64>> {
     match model {
         FitModel::Fractional => {
             let mut v = Vec::new();
-            for a in [0.3, 0.5, 0.7, 0.9] {
+            for a in [0.3f64, 0.5, 0.7, 0.9] {
                 for dw in [-2.0, 0.0, 2.0] {
                     v.push(vec![
                         lg_min,
                         (lg_min.exp() * (ratio - 1.0)).ln(),
-                        (a / (1.0 - a) as f64).ln(),
+                        (a / (1.0 - a)).ln(),
                         -(peak + dw),
                     ]);
                 }

@@ -34,6 +34,7 @@ pub struct FitInfo {
     pub points: usize,
 }
 
+#[cfg_attr(not(feature = "material"), allow(dead_code))]
 fn parse_list<const N: usize>(text: &str, flag: &str, what: &str) -> Result<[f64; N], String> {
     let v: Vec<f64> = text
         .split(',')
@@ -45,6 +46,7 @@ fn parse_list<const N: usize>(text: &str, flag: &str, what: &str) -> Result<[f64
 }
 
 /// The shift law from `--wlf C1,C2,T_REF_C` or `--arrhenius EA,T_REF_C`, checked.
+#[cfg_attr(not(feature = "material"), allow(dead_code))]
 pub fn shift_from_flags(
     wlf: Option<&str>,
     arrhenius: Option<&str>,
