@@ -9,7 +9,7 @@ use acld_core::{c64, AcldError, Layout, Model, Workspace};
 use serde::Serialize;
 use std::f64::consts::PI;
 
-/// Loss factor of the bare beam behind the "no damping" curves (MODEL.md section 6).
+/// Loss factor of the bare beam behind the "no damping" curves (`docs/model.md` section 11).
 pub const BARE_LOSS_FACTOR: f64 = 1e-3;
 
 /// How to evaluate.

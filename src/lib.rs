@@ -5,6 +5,8 @@
 //! radiated sound. This facade re-exports the workspace's crates and adds what
 //! the `acld` program is made of, so that every command is a library call first:
 //! [`evaluate`] (the strategies at one frequency) and [`solvers`] (backends by name).
+//! The model itself, with the paper's equation numbers, is stated in the
+//! repository's model document, `docs/model.md`.
 //!
 //! ```
 //! use acld::core::{Beam, Boundary, Layout, Patch};

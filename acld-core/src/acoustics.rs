@@ -1,5 +1,5 @@
-//! Radiated sound power of the baffled beam (Eq. 25, MODEL.md section 6) and
-//! the dB scales of section 6.
+//! Radiated sound power of the baffled beam (Eq. 25, `docs/model.md` section 11) and
+//! the dB scales of that section.
 //!
 //! Far field: `P = j omega rho0 e^{-jkr}/(2 pi r) int int v e^{j k sin th (x cos ph + y sin ph)} dy dx`,
 //! `Pi = int_0^{2pi} int_0^{pi/2} |P|^2 r^2 sin th / (2 rho0 c) dth dph` (Eq. 25a). With
@@ -298,7 +298,7 @@ impl Radiator {
     }
 }
 
-/// Sound power (W) by elemental radiators (the check of MODEL.md section 6):
+/// Sound power (W) by elemental radiators (the check of `docs/model.md` section 11):
 /// `elements_x` strips along x, enough elements across the width that each is
 /// at most `0.1/k` wide, velocities at element centres, `Pi = v^H R v` with
 /// `R_ij = omega^2 rho0 A_e^2/(4 pi c) sin(k r_ij)/(k r_ij)`.

@@ -1,4 +1,4 @@
-//! The frequency-independent matrices of Eqs. 12-14 (MODEL.md section 3), built once per layout.
+//! The frequency-independent matrices of Eqs. 12-14 (`docs/model.md` section 5), built once per layout.
 //!
 //! Unknowns `q`: the `N5` flexural amplitudes `W_m`, then for each patch its `N3`
 //! axial amplitudes `U_{k,i}` and its rigid amplitude `C_k`. Dynamics:
@@ -18,7 +18,7 @@ use std::f64::consts::PI;
 /// 2 rad of the fastest mode shape (products then at most 4 rad: exact to round-off).
 const PANEL_ORDER: usize = 16;
 
-/// Derived constants of one patch (Eq. 2 and MODEL.md section 1).
+/// Derived constants of one patch (Eq. 2 and `docs/model.md` section 2).
 #[derive(Clone, Debug)]
 pub struct PatchConstants {
     /// `x1` (m).

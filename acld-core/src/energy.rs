@@ -1,4 +1,4 @@
-//! Energies, loss factor and power balance of a response (Eqs. 16-20; MODEL.md sections 5, 6).
+//! Energies, loss factor and power balance of a response (Eqs. 16-20; `docs/model.md` sections 7, 11).
 
 use crate::assembly::Model;
 use crate::response::Response;

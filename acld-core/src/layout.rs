@@ -1,4 +1,4 @@
-//! Inputs: beam, patches, excitation, mode counts and air (MODEL.md sections 1 and 7).
+//! Inputs: beam, patches, excitation, mode counts and air (`docs/model.md` sections 2 and 15).
 //!
 //! A [`Scenario`] is what a TOML file or a Rust user writes, in SI units with patch
 //! extents in `xi = x / a`. [`Layout::new`] validates it; only a `Layout` can be

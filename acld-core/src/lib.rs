@@ -1,7 +1,7 @@
 //! # acld-core
 //!
 //! The model of active constrained layer damping (ACLD) on a beam, as stated in
-//! `MODEL.md`: inputs ([`layout`]), assumed modes ([`modes`]), the
+//! the repository's model document, `docs/model.md`: inputs ([`layout`]), assumed modes ([`modes`]), the
 //! frequency-independent matrices ([`assembly`]), viscoelastic moduli
 //! ([`viscoelastic`]), the response at one frequency ([`response`]), energies and
 //! loss factors ([`energy`]), radiated sound power ([`acoustics`]), natural

@@ -1,4 +1,4 @@
-//! Assumed flexural mode shapes `X_m(xi)`, `xi = x/a` (Appendix A, MODEL.md section 2).
+//! Assumed flexural mode shapes `X_m(xi)`, `xi = x/a` (Appendix A, `docs/model.md` section 3).
 //!
 //! Clamped and cantilever shapes are evaluated in the overflow-free form
 //! `X = (1-s)/2 e^{b xi} + (1+s)/2 e^{-b xi} - cos(b xi) + s sin(b xi)`, with

@@ -1,4 +1,4 @@
-//! Natural frequencies: the self-consistent fixed point of MODEL.md section 6,
+//! Natural frequencies: the self-consistent fixed point of `docs/model.md` section 12,
 //! `omega^2 = lambda_i(K_e + sum_k G_k'(omega) K_G^k, M)`.
 
 use crate::assembly::Model;

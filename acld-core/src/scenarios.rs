@@ -1,4 +1,4 @@
-//! The embedded scenarios of MODEL.md section 7 (Table 1 of the paper).
+//! The embedded scenarios of `docs/model.md` section 15 (Table 1 of the paper).
 
 use crate::error::{AcldError, Result};
 use crate::layout::Scenario;

@@ -403,7 +403,7 @@ mod tests {
     /// Eq. 24 as printed, against an independent evaluation (Python, double precision).
     /// Note: Eq. 24c is not exactly the loss factor of the GHM term whose storage part
     /// is Eq. 24b (that would have `4(1+alpha)z^2 - 2 - alpha` in the middle term); the
-    /// paper's formula is implemented as written, per MODEL.md section 4.
+    /// paper's formula is implemented as written, per `docs/model.md` section 6.
     #[test]
     fn eq24_reference_values() {
         let reference = [

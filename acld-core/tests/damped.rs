@@ -310,7 +310,7 @@ impl Sandwich {
     }
 
     /// Mode n of the fully covered, simply supported beam, `w = W sin(k x)`,
-    /// `u_c = U cos(k x)`, `k = n pi / a`: with MODEL.md section 3's energies (per
+    /// `u_c = U cos(k x)`, `k = n pi / a`: with `docs/model.md` section 4's energies (per
     /// unit width, common factor a/2 dropped) the rigid `C` decouples (`int cos = 0`)
     /// and `(W, U)` obey the 2x2 pencil
     ///
@@ -401,7 +401,7 @@ fn full_coverage(eta_b: f64, modulus: ModulusModel) -> Scenario {
 
 /// (4) The fully covered simply supported sandwich beam against the closed-form
 /// 2x2 solution per mode (sixth-order sandwich theory, Mead-Markus / DiTaranto form,
-/// for MODEL.md's energies): the assembled bases contain the exact shapes
+/// for the energies of `docs/model.md`): the assembled bases contain the exact shapes
 /// `sin(n pi x/a)` and `cos(n pi x/a)`, so acld must reproduce it to round-off.
 /// Then RKU beside it (approximate: no axial inertia).
 #[test]

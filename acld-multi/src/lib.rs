@@ -1,4 +1,4 @@
-//! Loss-factor maximization under per-patch voltage limits (MODEL.md section 5,
+//! Loss-factor maximization under per-patch voltage limits (`docs/model.md` section 10,
 //! paper Eqs. 19-23).
 //!
 //! With `z = [V_1 .. V_n, 1]` the loss factor is the generalized Rayleigh

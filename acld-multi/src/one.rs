@@ -6,7 +6,7 @@
 //! limited, `A` and `B` the Hermitian parts divided by `tr B`):
 //!
 //! * **Unconstrained maximizer.** The critical points of the loss factor (Eq. 20)
-//!   are the generalized eigenvectors of `(A, B)` (MODEL.md section 5; for one
+//!   are the generalized eigenvectors of `(A, B)` (`docs/model.md` section 8; for one
 //!   patch, the two roots of Eq. 23), the maximum the top one. Both pairs come
 //!   from the exact eigenvectors `[1, +-p] / sqrt 2` of the equilibrated
 //!   `S B S = [[1, beta], [conj beta, 1]]` (`S = diag(1 / sqrt(B_ii))`,

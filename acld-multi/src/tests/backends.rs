@@ -1,4 +1,4 @@
-//! Behaviour of the `dual` and `clarabel` backends (MODEL.md section 5, Eqs. 20-23).
+//! Behaviour of the `dual` and `clarabel` backends (`docs/model.md` section 10, Eqs. 20-23).
 
 use super::support::*;
 use crate::{Clarabel, Dual, DualSettings, SettingsError};
