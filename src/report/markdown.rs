@@ -88,7 +88,7 @@ pub fn report(sum: &Summary) -> String {
     );
     let _ = writeln!(
         s,
-        "Written by `acld reproduce` (acld {}), from the model of `MODEL.md` with the embedded scenarios unchanged. \
+        "Written by `acld reproduce` (acld {}), from the model of `docs/model.md` with the embedded scenarios unchanged. \
          Sweep: {} to {} Hz in steps of {} Hz; uniform pressure 1 Pa; kinetic energy in dB re 1e-12 J, sound power in dB re 1e-12 W. \
          \"Active\" is the paper's root rule (the smaller-magnitude root of Eq. 23); the true maximum of the loss factor (the top generalized eigenvector) is shown beside it. \
          The numbers below are in `summary.json`; every curve is in the scenario's `sweep.csv`.\n",
@@ -266,7 +266,7 @@ fn differences(s: &mut String, sum: &Summary) {
                  (the bare beam: {b:.1} Hz), while the paper's first-mode voltage plateau (74 to 84 Hz) places it near 79 Hz. \
                  The 0.762 mm PZT (7600 kg/m³) over the middle 40% nearly doubles the mass per length there, while the soft ISD 112 core \
                  (G' of order 1 MPa) couples the PZT's stiffness to the host only weakly, so the treated beam is heavier but hardly stiffer. \
-                 MODEL.md states the model the paper describes; the inputs are not tuned to move the modes. \
+                 `docs/model.md` states the model the paper describes; the inputs are not tuned to move the modes. \
                  All band positions (and with them the voltages, which scale with the response) shift accordingly."
             );
         }
@@ -276,8 +276,8 @@ fn differences(s: &mut String, sum: &Summary) {
             let _ = writeln!(
                 s,
                 "- **Validation frequencies.** acld gives {} and {} Hz for the validation cantilever against the paper's model {} and {} Hz \
-                 ({:+.1}% and {:+.1}%) and the experiment {} and {} Hz ({:+.1}% and {:+.1}%). The seed gives no patch position beyond \
-                 \"about 40% of the length near the clamped end\"; MODEL.md fixes it at xi 0-0.4 and it is not tuned (MODEL.md section 8).",
+                 ({:+.1}% and {:+.1}%) and the experiment {} and {} Hz ({:+.1}% and {:+.1}%). The paper gives no patch position beyond \
+                 \"about 40% of the length near the clamped end\"; `docs/model.md` fixes it at xi 0-0.4 and it is not tuned (`docs/model.md` section 16).",
                 v.acld_hz[0], v.acld_hz[1], v.paper_model_hz[0], v.paper_model_hz[1],
                 v.vs_paper_model_pct[0], v.vs_paper_model_pct[1],
                 v.experiment_hz[0], v.experiment_hz[1], v.vs_experiment_pct[0], v.vs_experiment_pct[1]
@@ -297,7 +297,7 @@ fn differences(s: &mut String, sum: &Summary) {
         s,
         "- **The paper's root rule is not the maximum.** The smaller-magnitude root of Eq. 23 is the maximum of the loss factor only in bands \
          around the resonances (share of frequencies: {}); elsewhere it is the minimum, which is why the paper's active loss factor falls \
-         below the passive one off resonance. The true maximum (the top generalized eigenvector, MODEL.md section 5) is never below passive; \
+         below the passive one off resonance. The true maximum (the top generalized eigenvector, `docs/model.md` section 8) is never below passive; \
          the figures show both and the `paper-rule-vs-max` figures shade where each holds.",
         shares.join(", ")
     );
@@ -311,7 +311,7 @@ fn differences(s: &mut String, sum: &Summary) {
     let _ = writeln!(
         s,
         "- **Reference levels.** Kinetic energy is the host's time-averaged flexural energy and sound power the time-averaged far-field power \
-         (MODEL.md sections 6 and 8); the \"no damping\" curves are the bare beam with eta_b = 1e-3. The paper does not state its dB \
+         (`docs/model.md` sections 11 and 16); the \"no damping\" curves are the bare beam with eta_b = 1e-3. The paper does not state its dB \
          references or averaging, so absolute levels may differ by a constant; reductions do not.\n"
     );
 }
