@@ -4,7 +4,7 @@
 use crate::solvers;
 use crate::strategies::{self, Objective};
 use acld_core::acoustics::{energy_db, power_db, RadiationWorkspace};
-use acld_core::control::{ControlProblem, VoltageSolver};
+use acld_core::control::{ControlProblem, SolveOptions, VoltageSolver};
 use acld_core::{c64, AcldError, Layout, Model, Workspace};
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -282,7 +282,7 @@ impl Evaluator {
     ) -> Result<(Vec<c64>, strategies::Method), strategies::StrategyError> {
         let rad = self.sound_power.then_some(&ws.radiation);
         let q = strategies::quadratic(&self.model, &ws.treated, rad, objective)?;
-        let lim = ws.treated.problem().max_voltage.clone();
+        let lim = ws.treated.options().max_voltage.clone();
         q.minimize(lim.as_deref())
     }
 
@@ -380,10 +380,8 @@ impl Evaluator {
         }
         // The paper's rule knows no voltage limits: apply it unconstrained and say
         // in its note when it breaks them, rather than refuse.
-        let limits = ws.treated.problem_mut().max_voltage.take();
-        let mut paper = self.strategy(ws, &*self.paper);
-        ws.treated.problem_mut().max_voltage = limits;
-        if let (Outcome::Ok(r), Some(lim)) = (&mut paper, &ws.treated.problem().max_voltage) {
+        let mut paper = self.strategy(ws, &*self.paper, Some(&SolveOptions::unlimited()));
+        if let (Outcome::Ok(r), Some(lim)) = (&mut paper, &ws.treated.options().max_voltage) {
             if r.voltages.iter().zip(lim).any(|(v, l)| v.abs > *l) {
                 let note = r.note.take().unwrap_or_default();
                 r.note = Some(format!(
@@ -391,7 +389,7 @@ impl Evaluator {
                 ));
             }
         }
-        let max = self.strategy(ws, &*self.max);
+        let max = self.strategy(ws, &*self.max, None);
         let (mut min_ke, mut min_power, mut min_disp) = (None, None, None);
         for &o in &self.extras {
             let r = Some(self.extra_strategy(ws, o));
@@ -436,8 +434,18 @@ impl Evaluator {
         })
     }
 
-    fn strategy(&self, ws: &mut PointWorkspace, solver: &dyn VoltageSolver) -> Outcome {
-        match solver.solve(ws.treated.problem()) {
+    /// `solver`'s answer under `options` (the layout's limits when `None`).
+    fn strategy(
+        &self,
+        ws: &mut PointWorkspace,
+        solver: &dyn VoltageSolver,
+        options: Option<&SolveOptions>,
+    ) -> Outcome {
+        let solved = match options {
+            Some(o) => ws.treated.solve_with(solver, o),
+            None => ws.treated.solve(solver),
+        };
+        match solved {
             Ok(sol) => {
                 let h = second_variation_top(ws.treated.problem(), &sol.voltages);
                 let mut r = self.measure(ws, &sol.voltages, Some(h));

@@ -2,7 +2,8 @@
 //! layouts of 2 to 4 patches. The exact eigen maximizer is the reference; it is
 //! itself checked against a dense grid and Eq. 23.
 
-use acld::core::{c64, scenarios, ControlProblem, Layout, Model, Patch, VoltageSolver};
+use acld::core::{c64, scenarios, Layout, Model, Patch, VoltageSolver};
+use acld_testkit::{Problem, SolveCase};
 use acld::direct::{paper_roots, EigenMaximizer};
 use std::f64::consts::PI;
 
@@ -17,7 +18,7 @@ impl Lcg {
     }
 }
 
-fn problem(name: &str, patches: Option<Vec<Patch>>, freq_hz: f64) -> ControlProblem {
+fn problem(name: &str, patches: Option<Vec<Patch>>, freq_hz: f64) -> Problem {
     let mut s = scenarios::builtin(name).unwrap();
     if let Some(p) = patches {
         s.patches = p;
@@ -26,6 +27,7 @@ fn problem(name: &str, patches: Option<Vec<Patch>>, freq_hz: f64) -> ControlProb
         .unwrap()
         .control_problem(2.0 * PI * freq_hz)
         .unwrap()
+        .into()
 }
 
 /// Non-overlapping random patches in 0..1.
@@ -49,7 +51,7 @@ fn paper_roots_are_the_eigenvectors_and_no_grid_point_beats_the_maximum() {
     for name in scenarios::names() {
         for f in FREQS {
             let p = problem(name, None, f);
-            let max = EigenMaximizer::new().solve(&p).unwrap();
+            let max = EigenMaximizer::new().solve_case(&p).unwrap();
             let roots = paper_roots(&p).unwrap();
             let etas: Vec<f64> = roots.roots.iter().map(|r| r.loss_factor()).collect();
             let top = etas.iter().cloned().fold(f64::MIN, f64::max);
@@ -108,7 +110,7 @@ fn paper_roots_are_the_eigenvectors_and_no_grid_point_beats_the_maximum() {
 fn newton_agrees_with_eigen_on_model_pencils() {
     let newton = acld::iterative::Newton::default();
     let mut rng = Lcg(11);
-    let mut cases: Vec<(String, ControlProblem)> = Vec::new();
+    let mut cases: Vec<(String, Problem)> = Vec::new();
     for name in scenarios::names() {
         for f in FREQS {
             cases.push((format!("{name} {f} Hz"), problem(name, None, f)));
@@ -128,9 +130,9 @@ fn newton_agrees_with_eigen_on_model_pencils() {
         }
     }
     for (label, p) in cases {
-        let e = EigenMaximizer::new().solve(&p).unwrap();
+        let e = EigenMaximizer::new().solve_case(&p).unwrap();
         let nw = newton
-            .solve(&p)
+            .solve_case(&p)
             .unwrap_or_else(|err| panic!("{label}: {err}"));
         assert!(
             (nw.loss_factor - e.loss_factor).abs() <= 1e-8 * e.loss_factor,
@@ -164,11 +166,11 @@ fn voltage_limits_on_model_pencils() {
     for name in ["paper-ss", "paper-clamped", "paper-cantilever"] {
         for f in FREQS {
             let mut p = problem(name, None, f);
-            let free = EigenMaximizer::new().solve(&p).unwrap();
+            let free = EigenMaximizer::new().solve_case(&p).unwrap();
             let vmax = free.voltages[0].norm();
             // Inactive: a limit above the free optimum.
             p.max_voltage = Some(vec![2.0 * vmax]);
-            let d = dual.solve(&p).unwrap();
+            let d = dual.solve_case(&p).unwrap();
             assert!(
                 (d.voltages[0] - free.voltages[0]).norm() <= 1e-9 * vmax,
                 "{name} {f}: inactive"
@@ -176,8 +178,8 @@ fn voltage_limits_on_model_pencils() {
             // Active: half the free optimum; brute force on the circle |V| = Vmax.
             let lim = 0.5 * vmax;
             p.max_voltage = Some(vec![lim]);
-            let d = dual.solve(&p).unwrap();
-            let c = Clarabel::default().solve(&p).unwrap();
+            let d = dual.solve_case(&p).unwrap();
+            let c = Clarabel::default().solve_case(&p).unwrap();
             assert!(
                 d.voltages[0].norm() <= lim * (1.0 + 1e-9)
                     && c.voltages[0].norm() <= lim * (1.0 + 1e-9)

@@ -2,7 +2,8 @@
 //! viscoelastic model, each plugged in through a trait without touching acld.
 
 use acld::core::control::{
-    Capabilities, ControlProblem, ControlSolution, Diagnostics, SolveError, SolveStatus,
+    Capabilities, ControlProblem, ControlSolution, Diagnostics, SolveError, SolveOptions,
+    SolveStatus, SolverWorkspace,
 };
 use acld::core::viscoelastic::{ConstantModulus, ModulusModel, ShearModulus};
 use acld::core::{c64, scenarios, Layout, Model, VoltageSolver};
@@ -11,8 +12,18 @@ use std::sync::Arc;
 
 /// A toy backend: coordinate search over |V| and phase for one patch. Slow and
 /// approximate, but it shows the whole contract: name, capabilities, a status
-/// and diagnostics, a typed error for what it cannot do.
+/// and diagnostics. A backend writes `solve_supported` only: the trait's `solve`
+/// validates the pencil and checks the capabilities first (a typed error for what
+/// it cannot do). `ws` is the caller's scratch, kept from point to point: a backend
+/// that needs buffers keeps them there (`ws.state::<MyBuffers>()`) instead of
+/// allocating per frequency.
 struct PolarSearch;
+
+/// PolarSearch's scratch in the caller's workspace: the grid's loss factors.
+#[derive(Default)]
+struct PolarBuffers {
+    grid: Vec<f64>,
+}
 
 impl VoltageSolver for PolarSearch {
     fn name(&self) -> &'static str {
@@ -24,22 +35,34 @@ impl VoltageSolver for PolarSearch {
             voltage_limits: false,
         }
     }
-    fn solve(&self, problem: &ControlProblem) -> Result<ControlSolution, SolveError> {
-        problem.check_supported(self)?;
+    fn solve_supported(
+        &self,
+        problem: &ControlProblem,
+        _options: &SolveOptions,
+        ws: &mut SolverWorkspace,
+    ) -> Result<ControlSolution, SolveError> {
         let mut best = (
             problem.loss_factor(&[c64::new(0.0, 0.0)]),
             c64::new(0.0, 0.0),
         );
         let mut iterations = 0;
         // Coarse polar grid over 8 decades, then shrinking local refinement.
+        let grid = &mut ws.state::<PolarBuffers>().grid;
+        grid.clear();
+        let at = |i: usize, j: usize| {
+            c64::from_polar(
+                10f64.powf(-4.0 + 8.0 * i as f64 / 399.0),
+                2.0 * PI * j as f64 / 90.0,
+            )
+        };
         for i in 0..400 {
-            let mag = 10f64.powf(-4.0 + 8.0 * i as f64 / 399.0);
             for j in 0..90 {
-                let v = c64::from_polar(mag, 2.0 * PI * j as f64 / 90.0);
-                let e = problem.loss_factor(&[v]);
-                if e > best.0 {
-                    best = (e, v);
-                }
+                grid.push(problem.loss_factor(&[at(i, j)]));
+            }
+        }
+        for (k, &e) in grid.iter().enumerate() {
+            if e > best.0 {
+                best = (e, at(k / 90, k % 90));
             }
         }
         let mut step = 0.05 * best.1.norm().max(1e-6);
@@ -78,10 +101,14 @@ impl VoltageSolver for PolarSearch {
 #[test]
 fn a_user_backend_plugs_in_and_agrees_with_eigen() {
     let model = Model::new(&Layout::new(scenarios::builtin("paper-ss").unwrap()).unwrap()).unwrap();
+    // One workspace per thread, reused at every frequency, as the sweep does; the
+    // backend is used as the CLI uses it, through `&dyn VoltageSolver`.
+    let ours_dyn: &dyn VoltageSolver = &PolarSearch;
+    let mut ws = model.workspace();
     for f in [40.0, 63.0, 600.0] {
-        let p = model.control_problem(2.0 * PI * f).unwrap();
-        let ours = PolarSearch.solve(&p).unwrap();
-        let exact = acld::direct::EigenMaximizer::new().solve(&p).unwrap();
+        model.respond(2.0 * PI * f, &mut ws).unwrap();
+        let ours = ws.solve(ours_dyn).unwrap();
+        let exact = ws.solve(&acld::direct::EigenMaximizer::new()).unwrap();
         assert!(
             (ours.loss_factor / exact.loss_factor - 1.0).abs() < 1e-9,
             "{f} Hz"
@@ -99,7 +126,13 @@ fn a_user_backend_plugs_in_and_agrees_with_eigen() {
         .control_problem(2.0 * PI * 80.0)
         .unwrap();
     assert!(matches!(
-        PolarSearch.solve(&two),
+        PolarSearch.solve_once(&two, &SolveOptions::unlimited()),
+        Err(SolveError::Unsupported { .. })
+    ));
+    // So is a limit it does not honour.
+    let p = model.control_problem(2.0 * PI * 80.0).unwrap();
+    assert!(matches!(
+        PolarSearch.solve_once(&p, &SolveOptions::with_limits(Some(vec![10.0]))),
         Err(SolveError::Unsupported { .. })
     ));
 }

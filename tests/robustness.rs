@@ -5,7 +5,8 @@
 //! the fuzz harness's check run over a generated corpus (mutations of the embedded
 //! scenarios).
 
-use acld::core::control::{ControlProblem, SolveError, VoltageSolver};
+use acld::core::control::{SolveError, VoltageSolver};
+use acld_testkit::{Problem, SolveCase};
 use acld::core::{c64, scenarios, Layout, Model, Scenario};
 use acld::direct::EigenMaximizer;
 use acld::evaluate::{Evaluator, EvaluatorOptions, Outcome};
@@ -69,15 +70,16 @@ fn model(s: Scenario) -> Model {
     Model::new(&Layout::new(s).unwrap()).unwrap()
 }
 
-fn problem(name: &str, f: f64) -> ControlProblem {
+fn problem(name: &str, f: f64) -> Problem {
     model(scenarios::builtin(name).unwrap())
         .control_problem(2.0 * PI * f)
         .unwrap()
+        .into()
 }
 
 /// A one-patch pencil with the given real entries (built on a real problem, so that
 /// this test needs no direct faer dependency).
-fn pencil(a: [[f64; 2]; 2], b: [[f64; 2]; 2]) -> ControlProblem {
+fn pencil(a: [[f64; 2]; 2], b: [[f64; 2]; 2]) -> Problem {
     let mut p = problem("paper-ss", 80.0);
     for i in 0..2 {
         for j in 0..2 {
@@ -201,7 +203,7 @@ fn degenerate_pencils_are_typed_errors() {
     // A = diag(1, 0), B = I: the top eigenvector is [1, 0], z_n = 0.
     let p = pencil([[1.0, 0.0], [0.0, 0.0]], [[1.0, 0.0], [0.0, 1.0]]);
     for s in [&eigen, &general] {
-        let e = s.solve(&p).unwrap_err();
+        let e = s.solve_case(&p).unwrap_err();
         assert!(matches!(e, SolveError::AtInfinity { .. }), "{e}");
         let m = e.to_string();
         assert!(
@@ -212,19 +214,19 @@ fn degenerate_pencils_are_typed_errors() {
     // B rank one.
     let p = pencil([[1.0, 0.2], [0.2, 1.0]], [[1.0, 1.0], [1.0, 1.0]]);
     for s in [&eigen, &general] {
-        let e = s.solve(&p).unwrap_err();
+        let e = s.solve_case(&p).unwrap_err();
         assert!(matches!(e, SolveError::Unbounded { .. }), "{e}");
     }
     // A = 3 B: every voltage is critical.
     let p = pencil([[3.0, 0.3], [0.3, 3.0]], [[1.0, 0.1], [0.1, 1.0]]);
-    let e = eigen.solve(&p).unwrap_err();
+    let e = eigen.solve_case(&p).unwrap_err();
     assert!(matches!(e, SolveError::NotUnique { .. }), "{e}");
-    assert!(acld::direct::PaperRule.solve(&p).is_err());
+    assert!(acld::direct::PaperRule.solve_case(&p).is_err());
     // Non-finite entries are refused, not propagated.
     let mut p = pencil([[1.0, 0.2], [0.2, 1.0]], [[1.0, 0.1], [0.1, 1.0]]);
     p.dissipation[(0, 1)] = c64::new(f64::NAN, 0.0);
     for s in [&eigen as &dyn VoltageSolver, &acld::direct::PaperRule] {
-        let e = s.solve(&p).unwrap_err();
+        let e = s.solve_case(&p).unwrap_err();
         assert!(e.to_string().contains("non-finite"), "{e}");
     }
 }
@@ -245,8 +247,8 @@ fn newton_without_convergence_is_reported() {
     let mut failed = 0;
     for f in [37.0, 80.0, 410.0, 777.0] {
         let p = problem("paper-ss", f);
-        let best = EigenMaximizer::new().solve(&p).unwrap();
-        match newton.solve(&p) {
+        let best = EigenMaximizer::new().solve_case(&p).unwrap();
+        match newton.solve_case(&p) {
             Err(SolveError::NoConvergence {
                 solver,
                 iterations,
@@ -277,7 +279,7 @@ fn newton_without_convergence_is_reported() {
 fn conic_and_dual_solvers_stalled_are_reported() {
     use acld::multi::{Clarabel, Dual, DualSettings};
     let mut p = problem("paper-ss", 80.0);
-    let free = EigenMaximizer::new().solve(&p).unwrap();
+    let free = EigenMaximizer::new().solve_case(&p).unwrap();
     let lim = 0.3 * free.voltages[0].norm();
     p.max_voltage = Some(vec![lim]);
     let stalled = Clarabel {
@@ -286,7 +288,7 @@ fn conic_and_dual_solvers_stalled_are_reported() {
     };
     let dual = Dual::new(DualSettings::builder().max_iterations(1).build().unwrap());
     for s in [&stalled as &dyn VoltageSolver, &dual] {
-        match s.solve(&p) {
+        match s.solve_case(&p) {
             Err(e) => {
                 let m = e.to_string();
                 assert!(m.contains(s.name()), "{m}");
@@ -305,7 +307,7 @@ fn conic_and_dual_solvers_stalled_are_reported() {
             &Clarabel::default() as &dyn VoltageSolver,
             &Dual::new(Default::default()),
         ] {
-            assert!(s.solve(&p).is_err(), "{} accepted {bad}", s.name());
+            assert!(s.solve_case(&p).is_err(), "{} accepted {bad}", s.name());
         }
     }
 }
@@ -513,13 +515,13 @@ fn outputs_are_written_whole_or_not_at_all() {
 // Solver properties
 // ---------------------------------------------------------------------------
 
-fn two_patch_problem(f: f64, boundary: usize) -> ControlProblem {
+fn two_patch_problem(f: f64, boundary: usize) -> Problem {
     let mut s = scenarios::builtin("paper-ss").unwrap();
     s.beam.boundary = acld::core::Boundary::ALL[boundary];
     s.modes.flexural = 6;
     s.modes.longitudinal = 4;
     let s = s.with_patch_extents(&[(0.05, 0.3), (0.55, 0.85)]).unwrap();
-    model(s).control_problem(2.0 * PI * f).unwrap()
+    model(s).control_problem(2.0 * PI * f).unwrap().into()
 }
 
 fn voltage() -> impl Strategy<Value = c64> {
@@ -537,7 +539,7 @@ proptest! {
         vs in prop::collection::vec(prop::collection::vec(voltage(), 2), 8),
     ) {
         let p = two_patch_problem(f, boundary);
-        let best = EigenMaximizer::new().solve(&p).unwrap();
+        let best = EigenMaximizer::new().solve_case(&p).unwrap();
         let eta0 = p.loss_factor(&[c64::new(0.0, 0.0); 2]);
         prop_assert!(best.loss_factor >= eta0 * (1.0 - 1e-12));
         for v in &vs {
@@ -558,11 +560,11 @@ proptest! {
         vs in prop::collection::vec(prop::collection::vec((0.0f64..1.0, 0.0f64..(2.0 * PI)), 2), 6),
     ) {
         let mut p = two_patch_problem(f, boundary);
-        let free = EigenMaximizer::new().solve(&p).unwrap();
+        let free = EigenMaximizer::new().solve_case(&p).unwrap();
         let lim: Vec<f64> = (0..2).map(|k| frac[k] * free.voltages[k].norm()).collect();
         p.max_voltage = Some(lim.clone());
         let dual = acld::multi::Dual::new(Default::default());
-        let sol = dual.solve(&p).unwrap();
+        let sol = dual.solve_case(&p).unwrap();
         for (k, (v, l)) in sol.voltages.iter().zip(&lim).enumerate() {
             prop_assert!(v.norm() <= l * (1.0 + 1e-9) + 1e-300,
                 "patch {}: |V| = {} > {}", k, v.norm(), l);

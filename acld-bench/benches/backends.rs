@@ -7,7 +7,7 @@
 mod common;
 
 use acld_bench::{model, problems, scenario, SCENARIOS};
-use acld_core::control::{ControlProblem, VoltageSolver};
+use acld_core::control::{ControlProblem, SolveOptions, SolverWorkspace, VoltageSolver};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::hint::black_box;
 
@@ -21,14 +21,20 @@ fn bench_solver(
     for name in SCENARIOS {
         let p = problems(&model(scenario(name, 12, 12)));
         for &(case, _) in cases {
-            let prob: &ControlProblem = match case {
+            let opts: &SolveOptions = match case {
                 "free" => &p.free,
                 "inactive" => &p.inactive,
                 "active" => &p.active,
                 _ => unreachable!(),
             };
-            g.bench_with_input(BenchmarkId::new(case, name), prob, |b, prob| {
-                b.iter(|| solver.solve(black_box(prob)).expect("solve"))
+            // One caller-owned workspace, reused from solve to solve as in a sweep.
+            let mut ws = SolverWorkspace::new();
+            g.bench_with_input(BenchmarkId::new(case, name), &p.pencil, |b, prob| {
+                b.iter(|| {
+                    solver
+                        .solve(black_box(prob), opts, &mut ws)
+                        .expect("solve")
+                })
             });
         }
     }
@@ -52,7 +58,7 @@ fn backends(c: &mut Criterion) {
     // Baseline: the 2x2 pencil's largest eigenvalue in closed form (what `eigen` computes).
     let mut g = c.benchmark_group("baseline");
     for name in SCENARIOS {
-        let p = problems(&model(scenario(name, 12, 12))).free;
+        let p = problems(&model(scenario(name, 12, 12))).pencil;
         g.bench_with_input(BenchmarkId::new("eigen2x2", name), &p, |b, p| {
             b.iter(|| eigen2x2(black_box(p)))
         });

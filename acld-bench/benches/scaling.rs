@@ -15,7 +15,7 @@ use acld::evaluate::{Evaluator, EvaluatorOptions};
 use acld_bench::{
     frequencies, layout, limited, model, omega, problems, resonance_hz, scenario, with_patches,
 };
-use acld_core::control::VoltageSolver;
+use acld_core::control::{SolverWorkspace, VoltageSolver};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::hint::black_box;
 
@@ -60,25 +60,26 @@ fn scaling(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("patches-respond", np), |b| {
             b.iter(|| m.respond(black_box(w), &mut ws).expect("respond"))
         });
-        check("eigen", np, eigen.solve(&p.free));
-        g.bench_with_input(BenchmarkId::new("patches-eigen", np), &p.free, |b, pr| {
-            b.iter(|| eigen.solve(black_box(pr)))
+        let mut sws = SolverWorkspace::new();
+        check("eigen", np, eigen.solve(&p.pencil, &p.free, &mut sws));
+        g.bench_with_input(BenchmarkId::new("patches-eigen", np), &p.pencil, |b, pr| {
+            b.iter(|| eigen.solve(black_box(pr), &p.free, &mut sws))
         });
-        check("newton", np, newton.solve(&p.free));
-        g.bench_with_input(BenchmarkId::new("patches-newton", np), &p.free, |b, pr| {
-            b.iter(|| newton.solve(black_box(pr)))
+        check("newton", np, newton.solve(&p.pencil, &p.free, &mut sws));
+        g.bench_with_input(BenchmarkId::new("patches-newton", np), &p.pencil, |b, pr| {
+            b.iter(|| newton.solve(black_box(pr), &p.free, &mut sws))
         });
-        let active = limited(&p.free, 0.5);
-        check("dual", np, dual.solve(&active));
-        g.bench_with_input(BenchmarkId::new("patches-dual", np), &active, |b, pr| {
-            b.iter(|| dual.solve(black_box(pr)))
+        let active = limited(&p.pencil, 0.5);
+        check("dual", np, dual.solve(&p.pencil, &active, &mut sws));
+        g.bench_with_input(BenchmarkId::new("patches-dual", np), &p.pencil, |b, pr| {
+            b.iter(|| dual.solve(black_box(pr), &active, &mut sws))
         });
         if np == 1 || cfg!(feature = "sdp") {
-            check("clarabel", np, clarabel.solve(&active));
+            check("clarabel", np, clarabel.solve(&p.pencil, &active, &mut sws));
             g.bench_with_input(
                 BenchmarkId::new("patches-clarabel", np),
-                &active,
-                |b, pr| b.iter(|| clarabel.solve(black_box(pr))),
+                &p.pencil,
+                |b, pr| b.iter(|| clarabel.solve(black_box(pr), &active, &mut sws)),
             );
         }
         pbases.push((np, w, common::Baseline::new(&m)));

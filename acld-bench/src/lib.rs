@@ -11,7 +11,7 @@
 //! `target/criterion` into a markdown table.
 #![warn(missing_docs)]
 
-use acld_core::control::{ControlProblem, VoltageSolver};
+use acld_core::control::{ControlProblem, SolveOptions, VoltageSolver};
 use acld_core::{c64, Layout, Model, Patch, Scenario};
 use std::f64::consts::PI;
 
@@ -81,42 +81,43 @@ pub fn resonance_hz(model: &Model) -> f64 {
 /// The free (unlimited) optimum of `problem`: the eigen maximizer's voltages.
 pub fn free_optimum(problem: &ControlProblem) -> Vec<c64> {
     acld_direct::EigenMaximizer::new()
-        .solve(problem)
+        .solve_once(problem, &SolveOptions::unlimited())
         .expect("eigen maximizer")
         .voltages
 }
 
-/// `problem` with the same limit on every patch: `factor` times the largest free
+/// The same limit on every patch of `problem`: `factor` times the largest free
 /// optimum magnitude (`0.5`: active; `10`: inactive).
-pub fn limited(problem: &ControlProblem, factor: f64) -> ControlProblem {
+pub fn limited(problem: &ControlProblem, factor: f64) -> SolveOptions {
     let v = free_optimum(problem);
     let vmax = v.iter().map(|z| z.norm()).fold(0.0, f64::max);
-    let mut p = problem.clone();
-    p.max_voltage = Some(vec![factor * vmax; problem.n_patches()]);
-    p
+    SolveOptions::with_limits(Some(vec![factor * vmax; problem.n_patches()]))
 }
 
-/// The three control problems of a benchmark: free, limit inactive, limit active.
+/// The pencil of a benchmark and its three options: free, limit inactive, limit active.
 pub struct Problems {
     /// Frequency (Hz).
     pub freq_hz: f64,
+    /// The pencil.
+    pub pencil: ControlProblem,
     /// No limit.
-    pub free: ControlProblem,
+    pub free: SolveOptions,
     /// Limit at 10x the free optimum.
-    pub inactive: ControlProblem,
+    pub inactive: SolveOptions,
     /// Limit at half the free optimum.
-    pub active: ControlProblem,
+    pub active: SolveOptions,
 }
 
 /// [`Problems`] of `model` near its first strong resonance.
 pub fn problems(model: &Model) -> Problems {
     let freq_hz = resonance_hz(model);
-    let free = model.control_problem(omega(freq_hz)).expect("problem");
+    let pencil = model.control_problem(omega(freq_hz)).expect("problem");
     Problems {
         freq_hz,
-        inactive: limited(&free, 10.0),
-        active: limited(&free, 0.5),
-        free,
+        inactive: limited(&pencil, 10.0),
+        active: limited(&pencil, 0.5),
+        free: SolveOptions::unlimited(),
+        pencil,
     }
 }
 

@@ -3,7 +3,8 @@
 //! With `z = [V_1 .. V_n, 1]` the dissipated energy per cycle is `z^H A z` and the
 //! reference strain energy is `z^H B z`, so the loss factor is the generalized
 //! Rayleigh quotient `eta(z) = z^H A z / (2 pi z^H B z)` (Eq. 20). A backend
-//! ([`VoltageSolver`]) takes a [`ControlProblem`] and returns a [`ControlSolution`]
+//! ([`VoltageSolver`]) takes a [`ControlProblem`] (the pencil), [`SolveOptions`]
+//! (limits, start) and a caller-owned [`SolverWorkspace`], and returns a [`ControlSolution`]
 //! or a typed [`SolveError`]; it never returns NaN.
 
 use faer::Mat;
@@ -11,9 +12,11 @@ use num_complex::Complex64 as c64;
 use std::f64::consts::PI;
 use thiserror::Error;
 
-/// The Hermitian pencil `(A, B)` at one frequency, with optional voltage limits
-/// and an optional start. `A` and `B` are `(n+1) x (n+1)`; index `n` is the
-/// constant 1 of `z` (the external load), indices `0..n` are the patch voltages.
+/// The Hermitian pencil `(A, B)` at one frequency. `A` and `B` are `(n+1) x (n+1)`;
+/// index `n` is the constant 1 of `z` (the external load), indices `0..n` are the
+/// patch voltages. What a solve may use besides the pencil (limits, a start) is in
+/// [`SolveOptions`]; its linear algebra (validation, whitening, the verdicts) in
+/// [`crate::pencil`].
 #[derive(Clone, Debug)]
 pub struct ControlProblem {
     /// Angular frequency, rad/s (for diagnostics only).
@@ -22,10 +25,89 @@ pub struct ControlProblem {
     pub dissipation: Mat<c64>,
     /// Reference-energy form `B = T^H (K_b / 2) T` (J per V^2).
     pub reference: Mat<c64>,
-    /// Per-patch amplitude limits `|V_k| <= max_voltage[k]` (V), if any.
+}
+
+/// What a solve may use besides the pencil: voltage limits and a start.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SolveOptions {
+    /// Per-patch amplitude limits `|V_k| <= max_voltage[k]` (V, `+inf` for none), if any.
     pub max_voltage: Option<Vec<f64>>,
     /// A start for iterative backends (V); the passive `V = 0` when absent.
     pub start: Option<Vec<c64>>,
+}
+
+impl SolveOptions {
+    /// No limits, no start.
+    pub const fn unlimited() -> Self {
+        Self {
+            max_voltage: None,
+            start: None,
+        }
+    }
+
+    /// Per-patch limits (V), `+inf` for an unlimited patch.
+    pub fn with_limits(max_voltage: Option<Vec<f64>>) -> Self {
+        Self {
+            max_voltage,
+            start: None,
+        }
+    }
+
+    /// The limit of patch `k` (`+inf` for none).
+    pub fn limit(&self, k: usize) -> f64 {
+        self.max_voltage
+            .as_ref()
+            .and_then(|v| v.get(k).copied())
+            .unwrap_or(f64::INFINITY)
+    }
+
+    /// Whether some patch has a finite limit (a limit of 0 counts: it holds the patch at 0).
+    pub fn any_finite_limit(&self) -> bool {
+        self.max_voltage
+            .as_ref()
+            .is_some_and(|v| v.iter().any(|x| x.is_finite()))
+    }
+}
+
+/// Scratch owned by the caller of [`VoltageSolver::solve`] (as faer's scratch): one
+/// per thread, reused from point to point, so that a backend keeps its buffers,
+/// matrices and solvers between solves instead of allocating them per point.
+/// Each backend keeps its own state, by type ([`SolverWorkspace::state`]); one
+/// workspace serves any number of backends.
+#[derive(Default)]
+pub struct SolverWorkspace {
+    states: Vec<Box<dyn std::any::Any + Send>>,
+}
+
+impl std::fmt::Debug for SolverWorkspace {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SolverWorkspace")
+            .field("states", &self.states.len())
+            .finish()
+    }
+}
+
+impl SolverWorkspace {
+    /// An empty workspace; backends fill it on first use.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The backend state of type `T`, created with `T::default()` on first use and
+    /// kept for the next solve. A backend names its own private type, so states of
+    /// different backends never meet.
+    pub fn state<T: std::any::Any + Send + Default>(&mut self) -> &mut T {
+        let pos = match self.states.iter().position(|s| s.is::<T>()) {
+            Some(i) => i,
+            None => {
+                self.states.push(Box::new(T::default()));
+                self.states.len() - 1
+            }
+        };
+        self.states[pos]
+            .downcast_mut::<T>()
+            .expect("the state at this position has type T")
+    }
 }
 
 impl ControlProblem {
@@ -44,19 +126,15 @@ impl ControlProblem {
     /// Loss factor `z^H A z / (2 pi z^H B z)` for a voltage vector (Eq. 20).
     pub fn loss_factor(&self, voltages: &[c64]) -> f64 {
         assert_eq!(voltages.len(), self.n_patches(), "one voltage per patch");
-        with_z(voltages, |z| {
-            rayleigh(&self.dissipation, &self.reference, z) / (2.0 * PI)
-        })
+        crate::pencil::loss_factor_at(&self.dissipation, &self.reference, voltages)
     }
 
     /// Dissipated energy per cycle `z^H A z` (J) and reference energy `z^H B z` (J).
     pub fn energies(&self, voltages: &[c64]) -> (f64, f64) {
-        with_z(voltages, |z| {
-            (
-                hermitian_form(&self.dissipation, z),
-                hermitian_form(&self.reference, z),
-            )
-        })
+        (
+            crate::pencil::form_at(&self.dissipation, voltages),
+            crate::pencil::form_at(&self.reference, voltages),
+        )
     }
 
     /// Wirtinger gradient `d eta / d V*` (one entry per patch), Eq. 22 divided by `U^2`.
@@ -118,28 +196,6 @@ impl ControlProblem {
             })
         })
     }
-
-    /// Checks that `solver` can honour this problem (patch count, limits); a
-    /// clear [`SolveError::Unsupported`] otherwise, never a silent fallback.
-    pub fn check_supported(&self, solver: &dyn VoltageSolver) -> Result<(), SolveError> {
-        let caps = solver.capabilities();
-        let n = self.n_patches();
-        if let Some(max) = caps.max_patches {
-            if n > max {
-                return Err(SolveError::Unsupported {
-                    solver: solver.name().into(),
-                    reason: format!("it handles at most {max} patch(es), the layout has {n}"),
-                });
-            }
-        }
-        if self.max_voltage.is_some() && !caps.voltage_limits {
-            return Err(SolveError::Unsupported {
-                solver: solver.name().into(),
-                reason: "it does not honour voltage limits (use `dual` or `clarabel`)".into(),
-            });
-        }
-        Ok(())
-    }
 }
 
 /// Patch counts below which the per-evaluation vectors (`z = [V, 1]` and the
@@ -172,18 +228,7 @@ fn with_buffer<R>(len: usize, f: impl FnOnce(&mut [c64]) -> R) -> R {
     }
 }
 
-/// `z^H M z` (real part; `M` Hermitian).
-pub fn hermitian_form(m: &Mat<c64>, z: &[c64]) -> f64 {
-    let mut s = c64::new(0.0, 0.0);
-    for i in 0..z.len() {
-        let mut row = c64::new(0.0, 0.0);
-        for (j, zj) in z.iter().enumerate() {
-            row += m[(i, j)] * zj;
-        }
-        s += z[i].conj() * row;
-    }
-    s.re
-}
+pub use crate::pencil::hermitian_form;
 
 /// `z^H A z / z^H B z`.
 pub fn rayleigh(a: &Mat<c64>, b: &Mat<c64>, z: &[c64]) -> f64 {
@@ -229,6 +274,15 @@ pub struct ControlSolution {
 /// Numerical trouble in a control solve, reported as such.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum SolveError {
+    /// The pencil or the options are malformed (shapes, non-finite or non-Hermitian
+    /// entries, a limit per patch that is not `>= 0`).
+    #[error("`{solver}` refused the problem: {reason}")]
+    InvalidProblem {
+        /// Backend name.
+        solver: String,
+        /// What is wrong, in words.
+        reason: String,
+    },
     /// The backend cannot honour the request.
     #[error("solver `{solver}` cannot solve this problem: {reason}")]
     Unsupported {
@@ -279,7 +333,7 @@ pub enum SolveError {
     },
 }
 
-/// What a backend can do: checked by [`ControlProblem::check_supported`].
+/// What a backend can do: checked by [`VoltageSolver::check_supported`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Capabilities {
     /// Largest patch count it handles (`None`: any).
@@ -290,12 +344,75 @@ pub struct Capabilities {
 
 /// A control-voltage backend. Implement this in your own crate to plug in a
 /// solver; the CLI and the sweep take any `&dyn VoltageSolver`.
+///
+/// Callers use [`solve`](VoltageSolver::solve), which validates the pencil and the
+/// options ([`crate::pencil::validate`]) and checks the [`capabilities`](VoltageSolver::capabilities)
+/// before it calls [`solve_supported`](VoltageSolver::solve_supported), the one
+/// method a backend writes: it may take the problem as well formed and within its
+/// capabilities.
 pub trait VoltageSolver: Send + Sync {
     /// Short name, as given to `--solver`.
     fn name(&self) -> &'static str;
+
     /// What the backend can honour.
     fn capabilities(&self) -> Capabilities;
-    /// Solves one problem. Implementations should call
-    /// [`ControlProblem::check_supported`] first.
-    fn solve(&self, problem: &ControlProblem) -> Result<ControlSolution, SolveError>;
+
+    /// Solves a problem that [`check_supported`](VoltageSolver::check_supported)
+    /// accepted, with `ws` for scratch (kept by the caller between solves).
+    fn solve_supported(
+        &self,
+        problem: &ControlProblem,
+        options: &SolveOptions,
+        ws: &mut SolverWorkspace,
+    ) -> Result<ControlSolution, SolveError>;
+
+    /// Checks the pencil and the options ([`crate::pencil::validate`]: shapes,
+    /// finiteness, Hermitian symmetry, one limit `>= 0` per patch) and that this
+    /// backend can honour them (patch count, limits): a clear
+    /// [`SolveError::InvalidProblem`] or [`SolveError::Unsupported`], never a silent fallback.
+    fn check_supported(
+        &self,
+        problem: &ControlProblem,
+        options: &SolveOptions,
+    ) -> Result<(), SolveError> {
+        let n = crate::pencil::validate(problem, options, self.name())?;
+        let caps = self.capabilities();
+        if let Some(max) = caps.max_patches {
+            if n > max {
+                return Err(SolveError::Unsupported {
+                    solver: self.name().into(),
+                    reason: format!("it handles at most {max} patch(es), the layout has {n}"),
+                });
+            }
+        }
+        if options.max_voltage.is_some() && !caps.voltage_limits {
+            return Err(SolveError::Unsupported {
+                solver: self.name().into(),
+                reason: "it does not honour voltage limits (use `dual` or `clarabel`)".into(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Checks the problem ([`check_supported`](VoltageSolver::check_supported)),
+    /// then solves it ([`solve_supported`](VoltageSolver::solve_supported)).
+    fn solve(
+        &self,
+        problem: &ControlProblem,
+        options: &SolveOptions,
+        ws: &mut SolverWorkspace,
+    ) -> Result<ControlSolution, SolveError> {
+        self.check_supported(problem, options)?;
+        self.solve_supported(problem, options, ws)
+    }
+
+    /// [`solve`](VoltageSolver::solve) with a fresh workspace: for a single problem
+    /// (it allocates the workspace; a loop over frequencies keeps one and calls `solve`).
+    fn solve_once(
+        &self,
+        problem: &ControlProblem,
+        options: &SolveOptions,
+    ) -> Result<ControlSolution, SolveError> {
+        self.solve(problem, options, &mut SolverWorkspace::new())
+    }
 }

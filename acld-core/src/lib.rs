@@ -6,7 +6,8 @@
 //! ([`viscoelastic`]), the response at one frequency ([`response`]), energies and
 //! loss factors ([`energy`]), radiated sound power ([`acoustics`]), natural
 //! frequencies ([`natural`]), damped modes ([`damped`]), and the control problem
-//! with the solver trait ([`control`]). Equation numbers are the paper's.
+//! with the solver trait ([`control`]) and the linear algebra of its pencil
+//! ([`pencil`]). Equation numbers are the paper's.
 #![warn(missing_docs)]
 
 pub mod acoustics;
@@ -18,6 +19,7 @@ pub mod error;
 pub mod layout;
 pub mod modes;
 pub mod natural;
+pub mod pencil;
 pub mod quadrature;
 pub mod response;
 pub mod scenarios;
@@ -25,8 +27,8 @@ pub mod viscoelastic;
 
 pub use assembly::Model;
 pub use control::{
-    Capabilities, ControlProblem, ControlSolution, Diagnostics, SolveError, SolveStatus,
-    VoltageSolver,
+    Capabilities, ControlProblem, ControlSolution, Diagnostics, SolveError, SolveOptions,
+    SolveStatus, SolverWorkspace, VoltageSolver,
 };
 pub use damped::DampedMode;
 pub use error::{AcldError, Result};

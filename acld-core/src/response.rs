@@ -14,7 +14,9 @@
 //! and allocates nothing.
 
 use crate::assembly::{Arrow, ModalBasis, Model};
-use crate::control::ControlProblem;
+use crate::control::{
+    ControlProblem, ControlSolution, SolveError, SolveOptions, SolverWorkspace, VoltageSolver,
+};
 use crate::error::{AcldError, Result};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::lu::partial_pivoting::{factor, solve};
@@ -68,6 +70,10 @@ pub struct Workspace {
     product: Vec<f64>,
     response: Response,
     problem: ControlProblem,
+    /// The layout's voltage limits, no start.
+    options: SolveOptions,
+    /// The control backends' scratch, kept from point to point.
+    solver: SolverWorkspace,
 }
 
 /// `q = T z` with `T = [Fc | Ex]` and `z = [V, 1]` at one frequency.
@@ -110,13 +116,35 @@ impl Workspace {
     pub fn response(&self) -> &Response {
         &self.response
     }
-    /// The control problem (pencil) of the last response; limits from the layout.
+    /// The control problem (pencil) of the last response.
     pub fn problem(&self) -> &ControlProblem {
         &self.problem
     }
-    /// Mutable access to the problem, e.g. to set a start or limits.
+    /// Mutable access to the pencil.
     pub fn problem_mut(&mut self) -> &mut ControlProblem {
         &mut self.problem
+    }
+    /// The solve options of the layout: its voltage limits, no start.
+    pub fn options(&self) -> &SolveOptions {
+        &self.options
+    }
+    /// Mutable access to the solve options, e.g. to set a start.
+    pub fn options_mut(&mut self) -> &mut SolveOptions {
+        &mut self.options
+    }
+    /// Solves the last response's control problem with `solver` under the layout's
+    /// options, with this workspace's solver scratch (no allocation per point for
+    /// the built-in one-patch backends).
+    pub fn solve(&mut self, solver: &dyn VoltageSolver) -> Result<ControlSolution, SolveError> {
+        solver.solve(&self.problem, &self.options, &mut self.solver)
+    }
+    /// [`Workspace::solve`] with other options (e.g. without the limits).
+    pub fn solve_with(
+        &mut self,
+        solver: &dyn VoltageSolver,
+        options: &SolveOptions,
+    ) -> Result<ControlSolution, SolveError> {
+        solver.solve(&self.problem, options, &mut self.solver)
     }
 }
 
@@ -164,9 +192,9 @@ impl Model {
                 omega: 0.0,
                 dissipation: Mat::zeros(cols, cols),
                 reference: Mat::zeros(cols, cols),
-                max_voltage: self.layout().max_voltages(),
-                start: None,
             },
+            options: SolveOptions::with_limits(self.layout().max_voltages()),
+            solver: SolverWorkspace::new(),
         }
     }
 

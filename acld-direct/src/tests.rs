@@ -3,36 +3,13 @@
 
 use super::*;
 use acld_core::control::hermitian_form;
+use acld_testkit::{Problem, Rng, SolveCase};
+
+const ONE: c64 = c64 { re: 1.0, im: 0.0 };
 
 // ---------------------------------------------------------------------------
-// Seeded randomness (splitmix64; no external dependency)
+// Seeded randomness (acld-testkit)
 // ---------------------------------------------------------------------------
-
-struct Rng(u64);
-
-impl Rng {
-    fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    /// Uniform in (0, 1).
-    fn uniform(&mut self) -> f64 {
-        ((self.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        let (u1, u2) = (self.uniform(), self.uniform());
-        (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
-    }
-    fn cnormal(&mut self) -> c64 {
-        c64::new(self.normal(), self.normal())
-    }
-}
 
 fn cmat(rows: usize, cols: usize, rng: &mut Rng) -> Vec<Vec<c64>> {
     (0..rows)
@@ -66,11 +43,13 @@ fn congruence(t: &[Vec<c64>], p: &[Vec<c64>]) -> Mat<c64> {
     })
 }
 
-fn problem(a: Mat<c64>, b: Mat<c64>) -> ControlProblem {
-    ControlProblem {
-        omega: 1.0,
-        dissipation: a,
-        reference: b,
+fn problem(a: Mat<c64>, b: Mat<c64>) -> Problem {
+    Problem {
+        pencil: ControlProblem {
+            omega: 1.0,
+            dissipation: a,
+            reference: b,
+        },
         max_voltage: None,
         start: None,
     }
@@ -78,14 +57,14 @@ fn problem(a: Mat<c64>, b: Mat<c64>) -> ControlProblem {
 
 /// `A = T^H P T`, `B = T^H Q T` with complex `T` (m x (n+1)), `P` PSD of rank `rank_p`,
 /// `Q` PSD of full rank.
-fn random_problem(rng: &mut Rng, n: usize, m: usize, rank_p: usize) -> ControlProblem {
+fn random_problem(rng: &mut Rng, n: usize, m: usize, rank_p: usize) -> Problem {
     let t = cmat(m, n + 1, rng);
     let p = gram(&cmat(m, rank_p, rng));
     let q = gram(&cmat(m, m, rng));
     problem(congruence(&t, &p), congruence(&t, &q))
 }
 
-fn scaled(p: &ControlProblem, sa: f64, sb: f64) -> ControlProblem {
+fn scaled(p: &Problem, sa: f64, sb: f64) -> Problem {
     let m = p.dissipation.nrows();
     problem(
         Mat::from_fn(m, m, |i, j| p.dissipation[(i, j)] * sa),
@@ -114,7 +93,7 @@ fn frob(m: &Mat<c64>) -> f64 {
 }
 
 /// `||A z - lambda B z|| / (||A|| ||z||)` with `lambda` the Rayleigh quotient, computed here.
-fn eig_residual(p: &ControlProblem, z: &[c64]) -> f64 {
+fn eig_residual(p: &Problem, z: &[c64]) -> f64 {
     let lambda = hermitian_form(&p.dissipation, z) / hermitian_form(&p.reference, z);
     let (az, bz) = (matvec(&p.dissipation, z), matvec(&p.reference, z));
     let r: Vec<c64> = az.iter().zip(&bz).map(|(x, y)| x - y * lambda).collect();
@@ -123,7 +102,7 @@ fn eig_residual(p: &ControlProblem, z: &[c64]) -> f64 {
 
 /// Independent 2x2 generalized eigenvalues (descending) of a Hermitian pencil from
 /// `det(A - lambda B) = 0` with the textbook quadratic formula.
-fn naive_eigs2(p: &ControlProblem) -> [f64; 2] {
+fn naive_eigs2(p: &Problem) -> [f64; 2] {
     let (a, b) = (&p.dissipation, &p.reference);
     let pa = b[(0, 0)].re * b[(1, 1)].re - b[(0, 1)].norm_sqr();
     let qa = a[(0, 0)].re * b[(1, 1)].re + a[(1, 1)].re * b[(0, 0)].re
@@ -142,7 +121,7 @@ fn crel(a: &[c64], b: &[c64]) -> f64 {
     norm(&d) / norm(a).max(norm(b))
 }
 
-fn eta_real(p: &ControlProblem, x: &[f64]) -> f64 {
+fn eta_real(p: &Problem, x: &[f64]) -> f64 {
     let n = x.len() / 2;
     let v: Vec<c64> = (0..n).map(|i| c64::new(x[2 * i], x[2 * i + 1])).collect();
     p.loss_factor(&v)
@@ -205,7 +184,7 @@ fn one_patch_roots_are_the_generalized_eigenvectors() {
             assert!(e <= 1e-10, "critical value {k}: {e}");
         }
         // The note's max/min verdict is right.
-        let sol = PaperRule.solve(&p).unwrap();
+        let sol = PaperRule.solve_case(&p).unwrap();
         let is_max = rel(sol.loss_factor, etas[0]) <= 1e-12;
         assert_eq!(is_max, roots.applied_is_maximum());
         let note = sol.diagnostics.note.unwrap();
@@ -233,8 +212,8 @@ fn one_patch_closed_form_agrees_with_general_path() {
     let (mut dv, mut de) = (0.0f64, 0.0f64);
     for trial in 0..500 {
         let p = random_problem(&mut rng, 1, 8, 1 + trial % 3);
-        let s1 = EigenMaximizer::new().solve(&p).unwrap();
-        let s2 = EigenMaximizer::general().solve(&p).unwrap();
+        let s1 = EigenMaximizer::new().solve_case(&p).unwrap();
+        let s2 = EigenMaximizer::general().solve_case(&p).unwrap();
         dv = dv.max(crel(&s1.voltages, &s2.voltages));
         de = de.max(rel(s1.loss_factor, s2.loss_factor));
         // and the paper's roots contain the maximizer
@@ -262,7 +241,7 @@ fn one_patch_grid_never_beats_eigen_maximum() {
     let mut worst_gap = 0.0f64;
     for trial in 0..4 {
         let p = random_problem(&mut rng, 1, 8, 1 + trial % 3);
-        let sol = EigenMaximizer::new().solve(&p).unwrap();
+        let sol = EigenMaximizer::new().solve_case(&p).unwrap();
         let (v0, eta0) = (sol.voltages[0], sol.loss_factor);
         let r0 = v0.norm();
         // 400 x 400 polar grid around the origin, |V| over 1e-3..1e3 |V*| ...
@@ -314,7 +293,7 @@ fn multi_patch_maximizer_is_stationary_and_global() {
         let (mut worst_grad, mut worst_excess, mut worst_res) = (0.0f64, f64::NEG_INFINITY, 0.0f64);
         for trial in 0..3 {
             let p = random_problem(&mut rng, n, 8 + n, 1 + (trial + n) % 4);
-            let sol = EigenMaximizer::new().solve(&p).unwrap();
+            let sol = EigenMaximizer::new().solve_case(&p).unwrap();
             let (v0, eta0) = (sol.voltages.clone(), sol.loss_factor);
             // gradient (Eq. 22), made dimensionless: |d eta / dV*| |z| / eta
             let g = p.gradient(&v0);
@@ -330,10 +309,10 @@ fn multi_patch_maximizer_is_stationary_and_global() {
             let mut best = f64::NEG_INFINITY;
             for k in 0..100_000 {
                 let v: Vec<c64> = if k % 2 == 0 {
-                    let r = r0 * 10f64.powf(-6.0 + 7.0 * rng.uniform());
+                    let r = r0 * 10f64.powf(-6.0 + 7.0 * rng.uniform_open());
                     v0.iter().map(|x| x + rng.cnormal() * r).collect()
                 } else {
-                    let r = r0 * 10f64.powf(-3.0 + 6.0 * rng.uniform());
+                    let r = r0 * 10f64.powf(-3.0 + 6.0 * rng.uniform_open());
                     (0..n).map(|_| rng.cnormal() * r).collect()
                 };
                 best = best.max(p.loss_factor(&v));
@@ -367,7 +346,7 @@ fn multi_patch_maximizer_is_stationary_and_global() {
 
 /// Central finite differences of eta in (Re V, Im V): returns the brief's
 /// `K_ij = 1/4 [(f_xixj + f_yiyj) + i (f_xiyj - f_yixj)]` (= d^2 f / dV_i dV_j*).
-fn fd_hessian(p: &ControlProblem, v: &[c64], h: f64) -> Vec<Vec<c64>> {
+fn fd_hessian(p: &Problem, v: &[c64], h: f64) -> Vec<Vec<c64>> {
     let n = v.len();
     let x0: Vec<f64> = v.iter().flat_map(|z| [z.re, z.im]).collect();
     let f = |x: &[f64]| eta_real(p, x);
@@ -420,7 +399,7 @@ fn second_variation_matches_finite_differences() {
         let (mut worst_t, mut worst_k) = (0.0f64, 0.0f64);
         for trial in 0..3 {
             let p = random_problem(&mut rng, n, 8, 1 + trial % 3);
-            let sol = EigenMaximizer::new().solve(&p).unwrap();
+            let sol = EigenMaximizer::new().solve_case(&p).unwrap();
             let vstar = sol.voltages.clone();
             let generic: Vec<c64> = vstar.iter().map(|x| x + rng.cnormal() * x.norm()).collect();
             for v in [&vstar, &generic] {
@@ -501,11 +480,11 @@ fn singular_b_is_unbounded() {
         for eps in [0.0, 1e-15] {
             let bb = Mat::from_fn(m, m, |i, j| b[(i, j)] + bt[(i, j)] * eps);
             let pr = problem(a.clone(), bb);
-            assert_unbounded(EigenMaximizer::new().solve(&pr));
-            assert_unbounded(EigenMaximizer::general().solve(&pr));
+            assert_unbounded(EigenMaximizer::new().solve_case(&pr));
+            assert_unbounded(EigenMaximizer::general().solve_case(&pr));
             assert_unbounded(critical_points(&pr));
             if n == 1 {
-                assert_unbounded(PaperRule.solve(&pr));
+                assert_unbounded(PaperRule.solve_case(&pr));
                 assert_unbounded(paper_roots(&pr));
             }
         }
@@ -515,12 +494,12 @@ fn singular_b_is_unbounded() {
             bz[(0, i)] = ZERO;
             bz[(i, 0)] = ZERO;
         }
-        assert_unbounded(EigenMaximizer::new().solve(&problem(a.clone(), bz)));
+        assert_unbounded(EigenMaximizer::new().solve_case(&problem(a.clone(), bz)));
     }
 }
 
 /// A pencil whose top generalized eigenvector is `[x, 0]` (z_n = 0), eigenvalues `lams`.
-fn at_infinity_problem(rng: &mut Rng, n: usize, lams: &[f64]) -> ControlProblem {
+fn at_infinity_problem(rng: &mut Rng, n: usize, lams: &[f64]) -> Problem {
     let m = n + 1;
     let t = cmat(8, m, rng);
     let b = congruence(&t, &gram(&cmat(8, 8, rng)));
@@ -555,7 +534,7 @@ fn direction_at_infinity_is_reported() {
         let lams: Vec<f64> = (0..=n).map(|k| 5.0 / (1.0 + k as f64)).collect();
         let p = at_infinity_problem(&mut rng, n, &lams);
         for solver in [EigenMaximizer::new(), EigenMaximizer::general()] {
-            match solver.solve(&p) {
+            match solver.solve_case(&p) {
                 Err(SolveError::AtInfinity {
                     sup_loss_factor,
                     z_n,
@@ -593,7 +572,7 @@ fn direction_at_infinity_is_reported() {
             assert!(eig_residual(&p, &[voltage, ONE]) <= 1e-12);
             assert!(rel(roots.other_root().loss_factor(), 5.0 / (2.0 * PI)) <= 1e-12);
             assert!(!roots.applied_is_maximum());
-            let sol = PaperRule.solve(&p).unwrap();
+            let sol = PaperRule.solve_case(&p).unwrap();
             assert!(finite_solution(&sol));
             assert!(sol.diagnostics.note.unwrap().contains("minimum"));
         }
@@ -611,7 +590,7 @@ fn repeated_top_eigenvalue_is_not_unique() {
             p0.reference.clone(),
         );
         for solver in [EigenMaximizer::new(), EigenMaximizer::general()] {
-            match solver.solve(&p) {
+            match solver.solve_case(&p) {
                 Err(SolveError::NotUnique { loss_factor }) => {
                     assert!(rel(loss_factor, 0.3 / (2.0 * PI)) <= 1e-12)
                 }
@@ -625,13 +604,13 @@ fn repeated_top_eigenvalue_is_not_unique() {
     // repeated top, distinct rest (n = 2): lams = 4, 4, 1 with finite top vectors
     let p = at_infinity_problem(&mut rng, 2, &[4.0, 4.0, 1.0]);
     assert!(matches!(
-        EigenMaximizer::new().solve(&p),
+        EigenMaximizer::new().solve_case(&p),
         Err(SolveError::NotUnique { .. })
     ));
     // zero A: every loss factor is 0
     let z = problem(Mat::zeros(3, 3), p.reference.clone());
     assert!(matches!(
-        EigenMaximizer::new().solve(&z),
+        EigenMaximizer::new().solve_case(&z),
         Err(SolveError::NotUnique { loss_factor }) if loss_factor == 0.0
     ));
 }
@@ -640,23 +619,23 @@ fn repeated_top_eigenvalue_is_not_unique() {
 fn malformed_and_non_finite_pencils_are_errors() {
     let p = problem(Mat::zeros(2, 2), Mat::zeros(3, 3));
     assert!(matches!(
-        EigenMaximizer::new().solve(&p),
-        Err(SolveError::Failed { .. })
+        EigenMaximizer::new().solve_case(&p),
+        Err(SolveError::InvalidProblem { .. })
     ));
     let mut rng = Rng::new(10);
     let mut p = random_problem(&mut rng, 1, 8, 2);
     p.dissipation[(0, 1)] = c64::new(f64::NAN, 0.0);
     assert!(matches!(
-        PaperRule.solve(&p),
-        Err(SolveError::Failed { .. })
+        PaperRule.solve_case(&p),
+        Err(SolveError::InvalidProblem { .. })
     ));
     assert!(matches!(
         critical_points(&p),
-        Err(SolveError::Failed { .. })
+        Err(SolveError::InvalidProblem { .. })
     ));
     let p2 = random_problem(&mut rng, 2, 8, 2);
     assert!(matches!(
-        PaperRule.solve(&p2),
+        PaperRule.solve_case(&p2),
         Err(SolveError::Unsupported { .. })
     ));
     assert!(matches!(
@@ -667,11 +646,11 @@ fn malformed_and_non_finite_pencils_are_errors() {
     let mut p3 = random_problem(&mut rng, 1, 8, 2);
     p3.max_voltage = Some(vec![1.0]);
     assert!(matches!(
-        PaperRule.solve(&p3),
+        PaperRule.solve_case(&p3),
         Err(SolveError::Unsupported { .. })
     ));
     assert!(matches!(
-        EigenMaximizer::new().solve(&p3),
+        EigenMaximizer::new().solve_case(&p3),
         Err(SolveError::Unsupported { .. })
     ));
 }
@@ -687,8 +666,8 @@ fn scale_invariance() {
     for n in 1..=4 {
         for trial in 0..20 {
             let p = random_problem(&mut rng, n, 8, 1 + trial % 3);
-            let base = EigenMaximizer::new().solve(&p).unwrap();
-            let base_paper = (n == 1).then(|| PaperRule.solve(&p).unwrap());
+            let base = EigenMaximizer::new().solve_case(&p).unwrap();
+            let base_paper = (n == 1).then(|| PaperRule.solve_case(&p).unwrap());
             for (sa, sb) in [
                 (1e-15, 1e-15),
                 (1e5, 1e5),
@@ -698,8 +677,8 @@ fn scale_invariance() {
             ] {
                 let q = scaled(&p, sa, sb);
                 let ratio = sa / sb;
-                let s = EigenMaximizer::new().solve(&q).unwrap();
-                let g = EigenMaximizer::general().solve(&q).unwrap();
+                let s = EigenMaximizer::new().solve_case(&q).unwrap();
+                let g = EigenMaximizer::general().solve_case(&q).unwrap();
                 for x in [&s, &g] {
                     dv = dv.max(crel(&x.voltages, &base.voltages));
                     de = de.max(rel(x.loss_factor, base.loss_factor * ratio));
@@ -707,7 +686,7 @@ fn scale_invariance() {
                 let cps = critical_points(&q).unwrap();
                 de = de.max(rel(cps[0].loss_factor, base.loss_factor * ratio));
                 if let Some(bp) = &base_paper {
-                    let sp = PaperRule.solve(&q).unwrap();
+                    let sp = PaperRule.solve_case(&q).unwrap();
                     dv = dv.max(crel(&sp.voltages, &bp.voltages));
                     // relative to the maximum (the paper's root may be the minimum, 0 for rank-1 A)
                     let scale = base.loss_factor * ratio;
@@ -722,7 +701,7 @@ fn scale_invariance() {
                 Mat::from_fn(m, m, |i, j| p.dissipation[(i, j)] * d(i) * d(j)),
                 Mat::from_fn(m, m, |i, j| p.reference[(i, j)] * d(i) * d(j)),
             );
-            let s = EigenMaximizer::new().solve(&q).unwrap();
+            let s = EigenMaximizer::new().solve_case(&q).unwrap();
             let back: Vec<c64> = s.voltages.iter().map(|x| x * u).collect();
             dv = dv.max(crel(&back, &base.voltages));
             de = de.max(rel(s.loss_factor, base.loss_factor));

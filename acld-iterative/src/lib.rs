@@ -14,11 +14,12 @@
 //! at a saddle, and a final second-order check certifies it.
 //!
 //! ```no_run
-//! use acld_core::control::VoltageSolver;
+//! use acld_core::control::{SolveOptions, SolverWorkspace, VoltageSolver};
 //! use acld_iterative::{Newton, NewtonSettings};
 //! # fn demo(problem: &acld_core::control::ControlProblem) -> Result<(), Box<dyn std::error::Error>> {
 //! let solver = Newton::new(NewtonSettings::builder().tolerance(1e-12).build()?);
-//! let sol = solver.solve(problem)?;
+//! let mut ws = SolverWorkspace::new();
+//! let sol = solver.solve(problem, &SolveOptions::unlimited(), &mut ws)?;
 //! println!("eta = {} after {} iterations", sol.loss_factor, sol.diagnostics.iterations);
 //! # Ok(()) }
 //! ```
@@ -36,8 +37,8 @@ pub use objective::{LossFactorObjective, Wirtinger};
 pub use settings::{NewtonSettings, NewtonSettingsBuilder, SettingsError};
 
 use acld_core::control::{
-    Capabilities, ControlProblem, ControlSolution, Diagnostics, SolveError, SolveStatus,
-    VoltageSolver,
+    Capabilities, ControlProblem, ControlSolution, Diagnostics, SolveError, SolveOptions,
+    SolveStatus, SolverWorkspace, VoltageSolver,
 };
 use argmin::core::{CostFunction, Executor, State, TerminationReason};
 use guarded::{norm, residual, GuardedTrustRegion};
@@ -79,7 +80,7 @@ pub const NAME: &str = "newton";
 /// eight, which kept the former diagonal scaling from reaching its tolerance).
 ///
 /// # Start
-/// `problem.start` when given. Otherwise the better (larger loss factor) of the
+/// `options.start` when given. Otherwise the better (larger loss factor) of the
 /// passive `V = 0` and the bending-null voltage `y = 0` (`V_B = -B_vv^{-1} b`,
 /// `b` the last column of `B` above the diagonal): both come from `B` alone, and
 /// the maximizer sits where the bending energy is small.
@@ -167,31 +168,9 @@ impl std::fmt::Display for Tried {
 /// Room for the success note without regrowing it.
 const NOTE_CAPACITY: usize = 192;
 
-/// `eta = z^H A z / (2 pi z^H B z)` of the original pencil at `V` (Eq. 20), as
-/// `ControlProblem::loss_factor` (the same sums in the same order) without building
-/// `z`.
+/// `eta = z^H A z / (2 pi z^H B z)` of the original pencil at `V` (Eq. 20).
 fn loss_factor(problem: &ControlProblem, voltages: &[c64]) -> f64 {
-    let (a, b) = (&problem.dissipation, &problem.reference);
-    let n = voltages.len();
-    let z = |j: usize| {
-        if j < n {
-            voltages[j]
-        } else {
-            c64::new(1.0, 0.0)
-        }
-    };
-    let (mut num, mut den) = (c64::new(0.0, 0.0), c64::new(0.0, 0.0));
-    for i in 0..=n {
-        let (mut ra, mut rb) = (c64::new(0.0, 0.0), c64::new(0.0, 0.0));
-        for j in 0..=n {
-            // Column slices: faer's checked indexing costs more than the product.
-            ra += a.col_as_slice(j)[i] * z(j);
-            rb += b.col_as_slice(j)[i] * z(j);
-        }
-        num += z(i).conj() * ra;
-        den += z(i).conj() * rb;
-    }
-    num.re / den.re / (2.0 * PI)
+    acld_core::pencil::loss_factor_at(&problem.dissipation, &problem.reference, voltages)
 }
 
 fn joined(tried: &[Tried]) -> String {
@@ -282,22 +261,19 @@ impl VoltageSolver for Newton {
         }
     }
 
-    /// Maximizes `eta` (Eq. 20) by solving Eq. 22 from `problem.start` (else the
+    /// Maximizes `eta` (Eq. 20) by solving Eq. 22 from `options.start` (else the
     /// better of the passive `V = 0` and the bending-null voltage); see [`Newton`]
     /// for scaling, start, stopping and certification.
-    fn solve(&self, problem: &ControlProblem) -> Result<ControlSolution, SolveError> {
-        problem.check_supported(self)?;
+    fn solve_supported(
+        &self,
+        problem: &ControlProblem,
+        options: &SolveOptions,
+        _ws: &mut SolverWorkspace,
+    ) -> Result<ControlSolution, SolveError> {
         let n = problem.n_patches();
-        let start: Vec<c64> = match &problem.start {
-            Some(v) if v.len() == n && v.iter().all(|c| c.re.is_finite() && c.im.is_finite()) => {
-                v.clone()
-            }
-            Some(v) => {
-                return Err(SolveError::Failed {
-                    solver: NAME.into(),
-                    status: format!("start has {} finite entries, expected {n}", v.len()),
-                })
-            }
+        // The start was validated with the options (one finite entry per patch).
+        let start: Vec<c64> = match &options.start {
+            Some(v) => v.clone(),
             None => vec![c64::new(0.0, 0.0); n],
         };
         let norm_p = normalize::whiten(problem)?;
@@ -314,7 +290,7 @@ impl VoltageSolver for Newton {
         }
         let obj = &norm_p.objective;
         let mut x = norm_p.chart_params_of(&start);
-        if problem.start.is_none() {
+        if options.start.is_none() {
             // The bending-null voltage (y = 0, where z^H B z is least) when it beats
             // the passive start: the maximizer sits where the bending energy is small.
             if obj.rayleigh_at_centre() > obj.rayleigh(&x) {

@@ -6,7 +6,7 @@
 
 mod common;
 
-use acld_core::control::{ControlProblem, SolveError, SolveStatus, VoltageSolver};
+use acld_core::control::{SolveError, SolveStatus};
 use acld_core::{Layout, Model, Patch};
 use acld_direct::EigenMaximizer;
 use acld_iterative::Newton;
@@ -34,7 +34,7 @@ fn paper_ss(count: usize) -> Model {
 }
 
 /// Condition number of the unit-diagonal `D B D`.
-fn condition_of_b(p: &ControlProblem) -> f64 {
+fn condition_of_b(p: &Problem) -> f64 {
     let b = &p.reference;
     let m = b.nrows();
     let d: Vec<f64> = (0..m).map(|i| 1.0 / b[(i, i)].re.sqrt()).collect();
@@ -50,9 +50,9 @@ fn condition_of_b(p: &ControlProblem) -> f64 {
 /// itself: `z^H B z` at the maximizer is a small difference of large terms, so two
 /// evaluations at the same `V` in different summation orders differ by up to about
 /// `eps cond(D B D)` (`4e-8` was seen at `cond = 3e9`, eight patches at 59 Hz).
-fn check(label: &str, p: &ControlProblem) -> (f64, f64, usize) {
-    let s = Newton::default().solve(p);
-    let e = match EigenMaximizer::new().solve(p) {
+fn check(label: &str, p: &Problem) -> (f64, f64, usize) {
+    let s = Newton::default().solve_case(p);
+    let e = match EigenMaximizer::new().solve_case(p) {
         Ok(e) => e,
         // A symmetric layout at an antisymmetric mode: the maximizer has z_n = 0.
         Err(SolveError::AtInfinity {
@@ -98,9 +98,10 @@ fn check(label: &str, p: &ControlProblem) -> (f64, f64, usize) {
 #[test]
 fn scaling_bench_problems_agree_with_eigen() {
     for (count, f_hz) in [(1, 63.0), (2, 62.0), (4, 60.0), (8, 59.0)] {
-        let p = paper_ss(count)
+        let p: Problem = paper_ss(count)
             .control_problem(2.0 * PI * f_hz)
-            .expect("problem");
+            .expect("problem")
+            .into();
         let (dv, de, iterations) = check(&format!("{count} patches at {f_hz} Hz"), &p);
         println!(
             "{count} patches at {f_hz} Hz: cond(B~) {:.1e}, V rel diff {dv:.1e}, eta rel diff {de:.1e}, {iterations} iterations",
@@ -118,9 +119,10 @@ fn patch_layouts_over_frequency_agree_with_eigen() {
     for count in [1, 2, 4, 8] {
         let model = paper_ss(count);
         for f_hz in (20..=1000).step_by(49) {
-            let p = model
+            let p: Problem = model
                 .control_problem(2.0 * PI * f_hz as f64)
-                .expect("problem");
+                .expect("problem")
+                .into();
             let (dv, de, it) = check(&format!("{count} patches at {f_hz} Hz"), &p);
             if it > 8 {
                 println!("{count} patches at {f_hz} Hz: {it} iterations");

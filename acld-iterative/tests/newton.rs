@@ -109,7 +109,7 @@ fn agrees_with_eigen_maximizer() {
         for s in [1.0, 1e-15] {
             let (a, b) = (scaled(&a, s), scaled(&b, s));
             let sol = solver
-                .solve(&problem(a.clone(), b.clone()))
+                .solve_case(&problem(a.clone(), b.clone()))
                 .unwrap_or_else(|e| panic!("trial {trial}: {e}"));
             assert_eq!(sol.status, SolveStatus::Solved, "trial {trial}");
             let (de, dv) = check_against_eigen(&sol, &a, &b, &format!("trial {trial} scale {s}"));
@@ -128,9 +128,9 @@ fn scale_invariant() {
     let solver = Newton::default();
     for n in 1..=4 {
         let (a, b) = random_pencil(&mut rng, n, 12, 1.0, 1.0, 1.0);
-        let s1 = solver.solve(&problem(a.clone(), b.clone())).unwrap();
+        let s1 = solver.solve_case(&problem(a.clone(), b.clone())).unwrap();
         let s2 = solver
-            .solve(&problem(scaled(&a, 1e-15), scaled(&b, 3e-15)))
+            .solve_case(&problem(scaled(&a, 1e-15), scaled(&b, 3e-15)))
             .unwrap();
         assert!(rel_diff(&s2.voltages, &s1.voltages) < 1e-9);
         assert!((s2.loss_factor * 3.0 - s1.loss_factor).abs() < 1e-10 * s1.loss_factor);
@@ -179,7 +179,7 @@ fn many_pencils(seed: u64, passive: bool) {
             p.start = Some(vec![c64::new(0.0, 0.0); n]);
         }
         let sol = solver
-            .solve(&p)
+            .solve_case(&p)
             .unwrap_or_else(|e| panic!("trial {trial} (n {n}, scale {v_scale}): {e}"));
         if sol.status == SolveStatus::AlmostSolved {
             almost += 1;
@@ -260,7 +260,7 @@ fn escapes_saddle_start() {
             let g: f64 = p.gradient(v_k).iter().map(|g| g.norm()).sum();
             assert!(g.is_finite() && eta_k.is_finite());
             p.start = Some(v_k.clone());
-            let sol = solver.solve(&p).unwrap_or_else(|e| panic!("n {n}: {e}"));
+            let sol = solver.solve_case(&p).unwrap_or_else(|e| panic!("n {n}: {e}"));
             check_against_eigen(&sol, &a, &b, &format!("saddle start n {n}"));
             if !sol
                 .diagnostics
@@ -321,7 +321,7 @@ fn typed_errors_not_nan() {
     let solver = Newton::default();
     // Singular B: T with fewer rows than n + 1 columns.
     let (a, b) = random_pencil(&mut rng, 3, 2, 1.0, 1.0, 1.0);
-    match solver.solve(&problem(a.clone(), b)) {
+    match solver.solve_case(&problem(a.clone(), b)) {
         Err(SolveError::Unbounded { min_eig }) => assert!(min_eig.is_finite()),
         other => panic!("expected Unbounded, got {other:?}"),
     }
@@ -330,13 +330,13 @@ fn typed_errors_not_nan() {
     let mut p = problem(a, b);
     p.max_voltage = Some(vec![1.0, 1.0]);
     assert!(matches!(
-        solver.solve(&p),
+        solver.solve_case(&p),
         Err(SolveError::Unsupported { .. })
     ));
     // Too few iterations: NoConvergence, with a finite residual.
     p.max_voltage = None;
     let tight = Newton::new(NewtonSettings::builder().max_iter(1).build().unwrap());
-    match tight.solve(&p) {
+    match tight.solve_case(&p) {
         Err(SolveError::NoConvergence {
             residual, tried, ..
         }) => {
@@ -360,7 +360,7 @@ fn maximizer_at_infinity_is_reported() {
         let d = |i: usize| if i == 0 { 3.0 } else { 1.0 + 0.1 * i as f64 };
         let a = Mat::<c64>::from_fn(m, m, |i, j| c64::new(if i == j { d(i) } else { 0.0 }, 0.0));
         let b = Mat::<c64>::identity(m, m);
-        match solver.solve(&problem(a, b)) {
+        match solver.solve_case(&problem(a, b)) {
             Err(SolveError::AtInfinity {
                 sup_loss_factor,
                 z_n,

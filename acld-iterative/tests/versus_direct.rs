@@ -2,7 +2,6 @@
 
 mod common;
 
-use acld_core::control::VoltageSolver;
 use acld_direct::EigenMaximizer;
 use acld_iterative::Newton;
 use common::*;
@@ -18,10 +17,10 @@ fn agrees_with_acld_direct_eigen_maximizer() {
         let (a, b) = random_pencil(&mut rng, n, 12, v_scale, 1e-12, 1e-12);
         let p = problem(a, b);
         let s = newton
-            .solve(&p)
+            .solve_case(&p)
             .unwrap_or_else(|e| panic!("newton {trial}: {e}"));
         let d = eigen
-            .solve(&p)
+            .solve_case(&p)
             .unwrap_or_else(|e| panic!("eigen {trial}: {e}"));
         let de = (s.loss_factor - d.loss_factor).abs() / d.loss_factor;
         let dv = rel_diff(&s.voltages, &d.voltages);

@@ -8,8 +8,9 @@
 //!   from the cone's dual variable, which is the Shor matrix
 //!   `Z = [[y0 + y1, y2 + i y3], [y2 - i y3, y0 - y1]]` (`w = Z_01 / Z_11`); the
 //!   candidate with the larger loss factor after clipping to the limit is kept.
-//!   The program has a fixed shape (with and without the limit), so each thread
-//!   keeps one clarabel solver per shape and settings and only updates its data;
+//!   The program has a fixed shape (with and without the limit), so the caller's
+//!   [`SolverWorkspace`] keeps one clarabel solver per shape and settings and only
+//!   updates its data;
 //!   no presolve, equilibration (the data are already scaled) or iterative
 //!   refinement, which makes a kept solver's answer identical to a fresh one's.
 //! * Any patch count (cargo feature `sdp`): the Shor relaxation (after
@@ -28,15 +29,15 @@ use crate::linalg::form;
 use crate::one::{self, M2};
 use crate::prep::Prepared;
 use acld_core::control::{
-    Capabilities, ControlProblem, ControlSolution, Diagnostics, SolveError, SolveStatus,
-    VoltageSolver,
+    Capabilities, ControlProblem, ControlSolution, Diagnostics, SolveError, SolveOptions,
+    SolveStatus, SolverWorkspace, VoltageSolver,
 };
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
+use faer::Mat;
 use num_complex::Complex64 as c64;
-use std::cell::RefCell;
 use std::f64::consts::PI;
 
 /// The conic backend (`"clarabel"`). In the default build it handles one patch
@@ -139,9 +140,13 @@ impl VoltageSolver for Clarabel {
         }
     }
 
-    fn solve(&self, problem: &ControlProblem) -> Result<ControlSolution, SolveError> {
-        problem.check_supported(self)?;
-        let prep = Prepared::new(problem, NAME)?;
+    fn solve_supported(
+        &self,
+        problem: &ControlProblem,
+        options: &SolveOptions,
+        ws: &mut SolverWorkspace,
+    ) -> Result<ControlSolution, SolveError> {
+        let prep = Prepared::new(problem, options)?;
         let dual = DualTop::new(&prep)?; // B definite, else Unbounded
         let (w, mu, status, iterations, note) = match prep.m() {
             0 => (
@@ -151,7 +156,7 @@ impl VoltageSolver for Clarabel {
                 0,
                 "all patches held at V = 0".to_string(),
             ),
-            1 => self.solve_soc(&prep)?,
+            1 => self.solve_soc(&prep, ws.state::<SocSolvers>())?,
             _ => self.solve_sdp(&prep)?,
         };
         let (w, bound, note) = if prep.m() == 0 {
@@ -214,11 +219,11 @@ struct SocKey {
 /// A kept one-patch solver with what it was built for.
 type KeptSolver = Option<(SocKey, DefaultSolver<f64>)>;
 
-thread_local! {
-    /// One kept one-patch solver per thread, without and with the limit: the
-    /// setup (KKT assembly, symbolic factorization) is done once, not per frequency.
-    static SOC_SOLVERS: RefCell<[KeptSolver; 2]> = const { RefCell::new([None, None]) };
-}
+/// The kept one-patch solvers in the caller's [`SolverWorkspace`], without and
+/// with the limit: the setup (KKT assembly, symbolic factorization) is done once,
+/// not per frequency.
+#[derive(Default)]
+struct SocSolvers([KeptSolver; 2]);
 
 /// The dual function `g(mu) = lambda_max(A - sum mu_k D_k, B)` of the scaled
 /// pencil with its top eigenvector: in closed form for one kept patch (2x2), the
@@ -236,7 +241,7 @@ impl<'a> DualTop<'a> {
             one::geig2(&a, &b)?;
             Ok(Self::One { a, b })
         } else {
-            Ok(Self::General(DualFn::new(prep)?))
+            Ok(Self::General(DualFn::new(prep, Mat::zeros(0, 0))?))
         }
     }
 
@@ -246,8 +251,8 @@ impl<'a> DualTop<'a> {
             Self::One { a, b } => {
                 let m = mu.first().copied().unwrap_or(0.0);
                 let shifted = [[a[0][0] - m, a[0][1]], [a[1][0], a[1][1] + m]];
-                let (lam, x) = one::geig2(&shifted, b)?;
-                Ok((lam[0], x[0].to_vec()))
+                let e = one::geig2(&shifted, b)?;
+                Ok((e.lambda[0], e.x[0].to_vec()))
             }
             Self::General(df) => {
                 let ev = df.eval(mu)?;
@@ -259,7 +264,7 @@ impl<'a> DualTop<'a> {
 
 impl Clarabel {
     /// One patch: the dual as a 4-dimensional second-order cone (plus `mu >= 0`).
-    fn solve_soc(&self, prep: &Prepared) -> Result<Conic, SolveError> {
+    fn solve_soc(&self, prep: &Prepared, kept: &mut SocSolvers) -> Result<Conic, SolveError> {
         let (a, b) = (&prep.a, &prep.b);
         let limited = prep.limited[0];
         // s = bv - Ax, x = (t, mu): s = (p + r, p - r, 2 Re q, 2 Im q [, mu]).
@@ -289,7 +294,7 @@ impl Clarabel {
         let cached = if self.verbose {
             None
         } else {
-            SOC_SOLVERS.with(|c| c.borrow_mut()[limited as usize].take())
+            kept.0[limited as usize].take()
         };
         let mut solver = match cached {
             Some((k, mut solver)) if k == key => {
@@ -303,9 +308,9 @@ impl Clarabel {
         };
         solver.solve();
         let out = self.soc_solution(prep, &solver);
-        // Kept for the next problem on this thread only after a clean solve.
+        // Kept for the next problem only after a clean solve.
         if out.is_ok() && !self.verbose {
-            SOC_SOLVERS.with(|c| c.borrow_mut()[limited as usize] = Some((key, solver)));
+            kept.0[limited as usize] = Some((key, solver));
         }
         out
     }
@@ -421,7 +426,6 @@ impl Clarabel {
     #[cfg(feature = "sdp")]
     fn solve_sdp(&self, prep: &Prepared) -> Result<Conic, SolveError> {
         use crate::linalg::heig_desc;
-        use faer::Mat;
         let (a, b) = (&prep.a, &prep.b);
         let n1 = prep.m() + 1;
         let last = n1 - 1;

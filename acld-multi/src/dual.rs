@@ -31,10 +31,13 @@
 use crate::linalg::{col, congruence, heig_desc, Whitener};
 use crate::prep::Prepared;
 use acld_core::control::{
-    Capabilities, ControlProblem, ControlSolution, Diagnostics, SolveError, SolveStatus,
-    VoltageSolver,
+    Capabilities, ControlProblem, ControlSolution, Diagnostics, SolveError, SolveOptions,
+    SolveStatus, SolverWorkspace, VoltageSolver,
 };
+use acld_core::pencil::{self, AT_INFINITY_TOL};
+use acld_direct::EigenMaximizer;
 use faer::Mat;
+use std::cell::RefCell;
 use num_complex::Complex64 as c64;
 use std::f64::consts::PI;
 use thiserror::Error;
@@ -196,16 +199,65 @@ impl VoltageSolver for Dual {
         }
     }
 
-    fn solve(&self, problem: &ControlProblem) -> Result<ControlSolution, SolveError> {
-        problem.check_supported(self)?;
+    fn solve_supported(
+        &self,
+        problem: &ControlProblem,
+        options: &SolveOptions,
+        ws: &mut SolverWorkspace,
+    ) -> Result<ControlSolution, SolveError> {
+        if !options.any_finite_limit() {
+            // No active limit can exist: the eigen maximizer's answer and verdicts
+            // (mu = 0, the bound is the maximum itself).
+            let eigen = EigenMaximizer {
+                one_patch_closed_form: self.settings.one_patch_closed_form,
+            };
+            let sol = eigen.solve_supported(problem, &SolveOptions::unlimited(), ws)?;
+            let bound = 2.0 * PI * sol.loss_factor;
+            return finish(
+                problem,
+                sol.voltages,
+                Some(bound),
+                0,
+                sol.diagnostics.residual,
+                "unconstrained maximum (no limits; the eigen maximizer)".into(),
+                &self.settings,
+            );
+        }
         if self.settings.one_patch_closed_form {
-            if let Some(solution) = crate::one::solve(problem, &self.settings)? {
+            if let Some(solution) = crate::one::solve(problem, options, &self.settings)? {
                 return Ok(solution);
             }
         }
-        let prep = Prepared::new(problem, self.name())?;
-        solve_prepared(problem, &prep, &self.settings)
+        let prep = Prepared::new(problem, options)?;
+        if prep.m() == 0 {
+            // Every patch held at zero: the passive loss factor.
+            return finish(
+                problem,
+                prep.voltages(&[]),
+                None,
+                0,
+                0.0,
+                "all patches held at V = 0".into(),
+                &self.settings,
+            );
+        }
+        let scratch = ws
+            .state::<DualScratch>()
+            .c
+            .take()
+            .unwrap_or_else(|| Mat::zeros(0, 0));
+        let df = DualFn::new(&prep, scratch)?;
+        let out = solve_prepared(problem, &prep, &df, &self.settings);
+        ws.state::<DualScratch>().c = Some(df.c.into_inner());
+        out
     }
+}
+
+/// The dual backend's scratch in a [`SolverWorkspace`]: the matrix `C(mu)`, kept
+/// from evaluation to evaluation and from solve to solve.
+#[derive(Default)]
+struct DualScratch {
+    c: Option<Mat<c64>>,
 }
 
 /// Eigen-decomposition of `C(mu) = W^H (A - sum mu_k D_k) W`.
@@ -225,10 +277,13 @@ pub(crate) struct DualFn<'a> {
     g: Vec<Mat<c64>>,
     /// Kept-patch index of each multiplier.
     pub lim: Vec<usize>,
+    /// `C(mu)`, overwritten by each evaluation.
+    c: RefCell<Mat<c64>>,
 }
 
 impl<'a> DualFn<'a> {
-    pub fn new(prep: &'a Prepared) -> Result<Self, SolveError> {
+    /// The dual function of `prep`, with `scratch` (any size) for `C(mu)`.
+    pub fn new(prep: &'a Prepared, mut scratch: Mat<c64>) -> Result<Self, SolveError> {
         let wh = Whitener::new(&prep.b)?;
         let c0 = wh.whiten(&prep.a);
         let m = prep.m();
@@ -242,12 +297,14 @@ impl<'a> DualFn<'a> {
                 wh.whiten(&d)
             })
             .collect();
+        scratch.resize_with(m + 1, m + 1, |_, _| c64::new(0.0, 0.0));
         Ok(Self {
             prep,
             wh,
             c0,
             g,
             lim,
+            c: RefCell::new(scratch),
         })
     }
 
@@ -265,7 +322,8 @@ impl<'a> DualFn<'a> {
             });
         }
         let n1 = self.c0.nrows();
-        let mut c = self.c0.clone();
+        let mut c = self.c.borrow_mut();
+        c.copy_from(&self.c0);
         for (k, &mk) in mu.iter().enumerate() {
             if mk != 0.0 {
                 for i in 0..n1 {
@@ -769,46 +827,28 @@ pub(crate) fn purify(mut f: Mat<c64>, mut eq: Vec<Mat<c64>>, mut ineq: Vec<Mat<c
 }
 
 /// Runs the dual method on a prepared problem and builds the solution.
-pub(crate) fn solve_prepared(
+fn solve_prepared(
     problem: &ControlProblem,
     prep: &Prepared,
+    df: &DualFn,
     settings: &DualSettings,
 ) -> Result<ControlSolution, SolveError> {
     let m = prep.m();
-    if m == 0 {
-        // Every patch held at zero: the passive loss factor.
-        return finish(
-            problem,
-            prep.voltages(&[]),
-            None,
-            0,
-            0.0,
-            "all patches held at V = 0".into(),
-            settings,
-        );
-    }
-    let df = DualFn::new(prep)?;
     // Unconstrained maximizer (mu = 0): the top generalized eigenvector.
     let ev0 = df.eval(&vec![0.0; df.p()])?;
     let x0 = df.top_x(&ev0);
     let xnorm = x0.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
     let zn = x0[m].norm() / xnorm;
     let lam0 = ev0.lam[0];
-    let repeated = ev0.lam.len() > 1 && lam0 - ev0.lam[1] <= 1e-10 * lam0.abs().max(1e-300);
+    let last = ev0.lam[ev0.lam.len() - 1];
+    let repeated = ev0.lam.len() > 1
+        && pencil::repeated(lam0, ev0.lam[1], lam0.abs().max(last.abs()));
     if !prep.any_limit() {
-        if zn <= 1e-10 {
-            return Err(SolveError::AtInfinity {
-                sup_loss_factor: lam0 / (2.0 * PI),
-                z_n: zn,
-            });
-        }
-        if repeated {
-            return Err(SolveError::NotUnique {
-                loss_factor: lam0 / (2.0 * PI),
-            });
-        }
+        // Every kept patch unlimited (the others held at 0): the verdicts of the
+        // unlimited maximum.
+        pencil::check_top(lam0, ev0.lam[1], lam0.abs().max(last.abs()), zn)?;
     }
-    if zn > 1e-10 && !repeated {
+    if zn > AT_INFINITY_TOL && !repeated {
         let w: Vec<c64> = (0..m).map(|i| x0[i] / x0[m]).collect();
         let feasible = (0..m).all(|i| !prep.limited[i] || w[i].norm() <= 1.0);
         if feasible {
@@ -829,7 +869,7 @@ pub(crate) fn solve_prepared(
         }
     }
     // Projected Newton on the dual function.
-    let (mu, ev, residual, iters) = newton(&df, settings)?;
+    let (mu, ev, residual, iters) = newton(df, settings)?;
     let bound = ev.lam[0];
     let x = df.top_x(&ev);
     let at_infinity = x[m].norm() <= 1e-12 * x.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
@@ -879,7 +919,7 @@ pub(crate) fn solve_prepared(
         Some(sol)
     };
     // Repeated top eigenvalue at the optimum: barrier + rank reduction.
-    let bo = barrier(&df, &mu)?;
+    let bo = barrier(df, &mu)?;
     let evb = df.eval(&bo.mu)?;
     let bound = bound.min(evb.lam[0]);
     let n1 = m + 1;

@@ -1,4 +1,4 @@
-//! Validation, reduction and scaling of a [`ControlProblem`] shared by the backends.
+//! Reduction and scaling of a validated [`ControlProblem`] shared by the backends.
 //!
 //! The voltages are rescaled as `V_k = s_k w_k` with `s_k = Vmax_k` for a
 //! limited patch (so the limit reads `|w_k| <= 1`, i.e. `D_k = e_k e_k^T - e_n e_n^T`)
@@ -7,7 +7,7 @@
 //! factor `eta = z^H A z / (2 pi z^H B z)` (Eq. 20) is invariant under both steps.
 //! Patches with `Vmax_k = 0` are held at `V_k = 0` and removed.
 
-use acld_core::control::{ControlProblem, SolveError};
+use acld_core::control::{ControlProblem, SolveError, SolveOptions};
 use faer::Mat;
 use num_complex::Complex64 as c64;
 
@@ -27,84 +27,10 @@ pub(crate) struct Prepared {
     pub b: Mat<c64>,
 }
 
-fn unsupported(solver: &str, reason: String) -> SolveError {
-    SolveError::Unsupported {
-        solver: solver.into(),
-        reason,
-    }
-}
-
-/// Checks the shapes (square, equal, `n+1 >= 2`), finiteness and Hermitian symmetry
-/// of `A` and `B` and the limits (one per patch, each `>= 0`, `+inf` for none);
-/// returns `n`. Allocation-free, so the one-patch closed form shares it.
-pub(crate) fn validate(problem: &ControlProblem, solver: &str) -> Result<usize, SolveError> {
-    let (a0, b0) = (&problem.dissipation, &problem.reference);
-    let big = a0.nrows();
-    if big < 2 || a0.ncols() != big || b0.nrows() != big || b0.ncols() != big {
-        return Err(unsupported(
-            solver,
-            format!(
-                "A and B must be square of equal size >= 2 (got {}x{} and {}x{})",
-                a0.nrows(),
-                a0.ncols(),
-                b0.nrows(),
-                b0.ncols()
-            ),
-        ));
-    }
-    let n = big - 1;
-    for (name, m) in [("A", a0), ("B", b0)] {
-        let mut scale = 0.0f64;
-        let mut asym = 0.0f64;
-        for i in 0..big {
-            for j in 0..big {
-                let v = m[(i, j)];
-                if !v.re.is_finite() || !v.im.is_finite() {
-                    return Err(unsupported(
-                        solver,
-                        format!("{name} has a non-finite entry"),
-                    ));
-                }
-                scale = scale.max(v.norm());
-                asym = asym.max((v - m[(j, i)].conj()).norm());
-            }
-        }
-        if asym > 1e-8 * scale {
-            return Err(unsupported(
-                solver,
-                format!(
-                    "{name} is not Hermitian (asymmetry {:e} relative)",
-                    asym / scale
-                ),
-            ));
-        }
-    }
-    if let Some(v) = &problem.max_voltage {
-        if v.len() != n {
-            return Err(unsupported(
-                solver,
-                format!("max_voltage has {} entries for {n} patches", v.len()),
-            ));
-        }
-        if let Some((k, x)) = v.iter().enumerate().find(|(_, x)| x.is_nan() || **x < 0.0) {
-            return Err(unsupported(
-                solver,
-                format!("max_voltage[{k}] = {x} (limits are >= 0; +inf for none)"),
-            ));
-        }
-    }
-    Ok(n)
-}
-
-/// The limit of patch `k` of a [`validate`]d problem (`+inf` for none).
-pub(crate) fn limit(problem: &ControlProblem, k: usize) -> f64 {
-    problem.max_voltage.as_ref().map_or(f64::INFINITY, |v| v[k])
-}
-
 /// The scale `s_k` of patch `k` (`V_k = s_k w_k`): `Vmax_k` when limited, else
 /// `sqrt(B_nn / B_kk)` (1 where a diagonal entry is not positive).
-pub(crate) fn patch_scale(problem: &ControlProblem, k: usize) -> f64 {
-    let vmax = limit(problem, k);
+pub(crate) fn patch_scale(problem: &ControlProblem, options: &SolveOptions, k: usize) -> f64 {
+    let vmax = options.limit(k);
     if vmax.is_finite() {
         return vmax;
     }
@@ -119,15 +45,15 @@ pub(crate) fn patch_scale(problem: &ControlProblem, k: usize) -> f64 {
 }
 
 impl Prepared {
-    /// Validates the shapes, finiteness, Hermitian symmetry and limits, then reduces and scales.
-    pub fn new(problem: &ControlProblem, solver: &str) -> Result<Self, SolveError> {
-        let n = validate(problem, solver)?;
+    /// Reduces and scales a problem that passed [`acld_core::pencil::validate`].
+    pub fn new(problem: &ControlProblem, options: &SolveOptions) -> Result<Self, SolveError> {
+        let n = problem.n_patches();
         let (a0, b0) = (&problem.dissipation, &problem.reference);
-        let limits: Vec<f64> = (0..n).map(|k| limit(problem, k)).collect();
+        let limits: Vec<f64> = (0..n).map(|k| options.limit(k)).collect();
         let keep: Vec<usize> = (0..n).filter(|&k| limits[k] > 0.0).collect();
         let m = keep.len();
         let idx: Vec<usize> = keep.iter().copied().chain(std::iter::once(n)).collect();
-        let mut s: Vec<f64> = keep.iter().map(|&k| patch_scale(problem, k)).collect();
+        let mut s: Vec<f64> = keep.iter().map(|&k| patch_scale(problem, options, k)).collect();
         s.push(1.0);
         let limited: Vec<bool> = keep.iter().map(|&k| limits[k].is_finite()).collect();
         let mut a = Mat::from_fn(m + 1, m + 1, |i, j| a0[(idx[i], idx[j])] * (s[i] * s[j]));

@@ -242,11 +242,10 @@ impl<'a> CorePoint<'a> {
 
     /// `[eta_passive, eta_max, KE_passive, KE_max, P_passive, P_max]` at `omega`.
     pub fn run(&mut self, omega: f64, sound: bool) -> [f64; 6] {
-        use acld_core::control::VoltageSolver;
         let m = self.model;
         let zero = [c64::new(0.0, 0.0)];
         m.respond(omega, &mut self.ws).expect("respond");
-        let sol = self.eigen.solve(self.ws.problem()).expect("eigen");
+        let sol = self.ws.solve(&self.eigen).expect("eigen");
         let r = self.ws.response();
         r.amplitudes_into(&zero, &mut self.q0);
         r.amplitudes_into(&sol.voltages, &mut self.q1);

@@ -6,38 +6,10 @@ use acld_core::control::ControlProblem;
 use faer::{Mat, Side};
 use num_complex::Complex64 as c64;
 
-/// SplitMix64: small, seeded, dependency-free.
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in (0, 1).
-    pub fn uniform(&mut self) -> f64 {
-        ((self.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    pub fn normal(&mut self) -> f64 {
-        let (u1, u2) = (self.uniform(), self.uniform());
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-    }
-    pub fn complex(&mut self) -> c64 {
-        c64::new(self.normal(), self.normal())
-    }
-    pub fn below(&mut self, k: usize) -> usize {
-        (self.next_u64() % k as u64) as usize
-    }
-}
+pub use acld_testkit::{Problem, Rng, SolveCase};
 
 fn random_psd(rng: &mut Rng, k: usize) -> Mat<c64> {
-    let r = Mat::<c64>::from_fn(k, k, |_, _| rng.complex());
+    let r = Mat::<c64>::from_fn(k, k, |_, _| rng.cnormal());
     r.adjoint() * &r
 }
 
@@ -52,7 +24,7 @@ pub fn random_pencil(
     b_scale: f64,
 ) -> (Mat<c64>, Mat<c64>) {
     let t = Mat::<c64>::from_fn(rows, n + 1, |_, j| {
-        let c = rng.complex();
+        let c = rng.cnormal();
         if j < n {
             c / v_scale
         } else {
@@ -71,11 +43,13 @@ pub fn random_pencil(
     )
 }
 
-pub fn problem(a: Mat<c64>, b: Mat<c64>) -> ControlProblem {
-    ControlProblem {
-        omega: 1.0,
-        dissipation: a,
-        reference: b,
+pub fn problem(a: Mat<c64>, b: Mat<c64>) -> Problem {
+    Problem {
+        pencil: ControlProblem {
+            omega: 1.0,
+            dissipation: a,
+            reference: b,
+        },
         max_voltage: None,
         start: None,
     }

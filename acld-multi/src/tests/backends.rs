@@ -32,7 +32,7 @@ fn unconstrained_maximizer_within_limits_is_returned_unchanged() {
         for seed in 0..5 {
             let p = with_limits(random_problem(n, 100 + seed), &vec![1.5; n]);
             let (v_ref, eta_ref) = unconstrained_reference(&p);
-            let s = Dual::default().solve(&p).unwrap();
+            let s = Dual::default().solve_case(&p).unwrap();
             assert_eq!(s.status, SolveStatus::Solved);
             assert_eq!(s.diagnostics.iterations, 0, "mu = 0: no dual iterations");
             assert!(s.diagnostics.note.as_deref().unwrap().contains("mu = 0"));
@@ -57,7 +57,7 @@ fn unconstrained_maximizer_within_limits_is_returned_unchanged() {
 fn no_limits_gives_the_unconstrained_maximum() {
     let p = random_problem(2, 7);
     let (v_ref, eta_ref) = unconstrained_reference(&p);
-    let s = Dual::default().solve(&p).unwrap();
+    let s = Dual::default().solve_case(&p).unwrap();
     assert!(rel(s.loss_factor, eta_ref) < 1e-12);
     for (a, b) in v_ref.iter().zip(&s.voltages) {
         assert!((a - b).norm() <= 1e-9 * a.norm().max(1.0));
@@ -71,7 +71,7 @@ fn one_patch_active_limit_matches_brute_force() {
         for f in limited_cases(1) {
             let p = with_limits(random_problem(1, 200 + seed), &f);
             let vmax = p.max_voltage.as_ref().unwrap()[0];
-            let s = Dual::default().solve(&p).unwrap();
+            let s = Dual::default().solve_case(&p).unwrap();
             assert_eq!(s.status, SolveStatus::Solved);
             let (eta_bf, v_bf) = brute_force_one_patch(&p, vmax);
             let e = rel(s.loss_factor, eta_bf);
@@ -105,7 +105,7 @@ fn one_patch_active_limit_matches_brute_force() {
 
 /// Largest eta over `count` random feasible points: each `|V_k|` on the limit
 /// with probability 1/3, else uniform in the disk; phases uniform.
-fn sample_max(p: &ControlProblem, count: usize, seed: u64) -> f64 {
+fn sample_max(p: &Problem, count: usize, seed: u64) -> f64 {
     let vmax = p.max_voltage.as_ref().unwrap();
     let mut rng = Rng::new(seed);
     let mut best = f64::NEG_INFINITY;
@@ -132,7 +132,7 @@ fn two_and_three_patches_no_sampled_point_beats_the_dual() {
         for seed in 0..3 {
             for f in limited_cases(n) {
                 let p = with_limits(random_problem(n, 300 + 10 * n as u64 + seed), &f);
-                let s = Dual::default().solve(&p).unwrap();
+                let s = Dual::default().solve_case(&p).unwrap();
                 assert_eq!(s.status, SolveStatus::Solved, "{:?}", s.diagnostics);
                 assert!(limit_excess(&p, &s) <= 1e-9);
                 let vmax = p.max_voltage.as_ref().unwrap();
@@ -168,8 +168,8 @@ fn compare_dual_clarabel(n: usize, seeds: u64) -> (f64, f64) {
     for seed in 0..seeds {
         for f in limited_cases(n) {
             let p = with_limits(random_problem(n, 400 + 10 * n as u64 + seed), &f);
-            let d = Dual::default().solve(&p).unwrap();
-            let c = Clarabel::default().solve(&p).unwrap();
+            let d = Dual::default().solve_case(&p).unwrap();
+            let c = Clarabel::default().solve_case(&p).unwrap();
             assert!(limit_excess(&p, &c) <= 1e-9);
             let e = rel(c.loss_factor, d.loss_factor);
             assert!(
@@ -220,7 +220,7 @@ fn dual_and_clarabel_agree_two_and_three_patches() {
 #[test]
 fn clarabel_without_sdp_rejects_two_patches() {
     let p = with_limits(random_problem(2, 1), &[0.5, 0.5]);
-    match Clarabel::default().solve(&p) {
+    match Clarabel::default().solve_case(&p) {
         Err(SolveError::Unsupported { solver, .. }) => assert_eq!(solver, "clarabel"),
         other => panic!("expected Unsupported, got {other:?}"),
     }
@@ -229,16 +229,18 @@ fn clarabel_without_sdp_rejects_two_patches() {
 /// Diagonal pencils: eta is linear-fractional in `u_k = |w_k|^2`, so the maximum
 /// over the limits is at a vertex of the box, attained for every phase. The top
 /// eigenvalue of the dual is then repeated at its optimum (the nonsmooth case).
-fn diagonal_problem(a: &[f64], b: &[f64], vmax: &[f64]) -> ControlProblem {
+fn diagonal_problem(a: &[f64], b: &[f64], vmax: &[f64]) -> Problem {
     let n1 = a.len();
-    ControlProblem {
-        omega: 1.0,
-        dissipation: Mat::from_fn(n1, n1, |i, j| {
-            c64::new(if i == j { a[i] * 1e-12 } else { 0.0 }, 0.0)
-        }),
-        reference: Mat::from_fn(n1, n1, |i, j| {
-            c64::new(if i == j { b[i] * 1e-12 } else { 0.0 }, 0.0)
-        }),
+    Problem {
+        pencil: ControlProblem {
+            omega: 1.0,
+            dissipation: Mat::from_fn(n1, n1, |i, j| {
+                c64::new(if i == j { a[i] * 1e-12 } else { 0.0 }, 0.0)
+            }),
+            reference: Mat::from_fn(n1, n1, |i, j| {
+                c64::new(if i == j { b[i] * 1e-12 } else { 0.0 }, 0.0)
+            }),
+        },
         max_voltage: Some(vmax.to_vec()),
         start: None,
     }
@@ -274,7 +276,7 @@ fn repeated_top_eigenvalue_at_the_dual_optimum() {
     for (a, b, vmax) in cases {
         let p = diagonal_problem(a, b, vmax);
         let exact = vertex_max(a, b, vmax);
-        let s = Dual::default().solve(&p).unwrap();
+        let s = Dual::default().solve_case(&p).unwrap();
         assert!(limit_excess(&p, &s) <= 1e-9);
         let e = rel(s.loss_factor, exact);
         let gap = s.diagnostics.certificate_gap.unwrap();
@@ -287,7 +289,7 @@ fn repeated_top_eigenvalue_at_the_dual_optimum() {
         assert!(gap.abs() < 1e-8 * exact);
         assert_eq!(s.status, SolveStatus::Solved);
         if vmax.len() == 1 || Clarabel::has_sdp() {
-            let c = Clarabel::default().solve(&p).unwrap();
+            let c = Clarabel::default().solve_case(&p).unwrap();
             assert!(limit_excess(&p, &c) <= 1e-9);
             let ec = rel(c.loss_factor, exact);
             eprintln!(
@@ -303,7 +305,7 @@ fn repeated_top_eigenvalue_at_the_dual_optimum() {
 fn zero_limit_holds_the_patch_at_zero() {
     let mut p = with_limits(random_problem(3, 9), &[0.5, 1.0, 0.5]);
     p.max_voltage.as_mut().unwrap()[1] = 0.0;
-    let s = Dual::default().solve(&p).unwrap();
+    let s = Dual::default().solve_case(&p).unwrap();
     assert_eq!(s.voltages[1], c64::new(0.0, 0.0));
     assert!(limit_excess(&p, &s) <= 1e-9);
     assert!(s.diagnostics.certificate_gap.unwrap().abs() < 1e-6 * s.loss_factor);
@@ -317,7 +319,7 @@ fn singular_reference_form_is_unbounded() {
     let v = [c64::new(1.0, 0.5), c64::new(-0.3, 0.2), c64::new(0.7, 0.0)];
     p.reference = Mat::from_fn(n1, n1, |i, j| v[i] * v[j].conj() * 1e-12);
     assert!(matches!(
-        Dual::default().solve(&p),
+        Dual::default().solve_case(&p),
         Err(SolveError::Unbounded { .. })
     ));
 }

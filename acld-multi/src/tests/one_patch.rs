@@ -6,7 +6,7 @@
 use super::support::*;
 use crate::one::{circle_max, geig2, M2};
 use crate::{Clarabel, Dual, DualSettings};
-use acld_core::control::{ControlProblem, ControlSolution, SolveError, SolveStatus, VoltageSolver};
+use acld_core::control::{ControlProblem, ControlSolution, SolveError, SolveStatus};
 use acld_core::{Layout, Model};
 use faer::Mat;
 use num_complex::Complex64 as c64;
@@ -23,7 +23,7 @@ fn general() -> Dual {
 
 /// A random 2x2 Hermitian pencil: `A` Hermitian (indefinite when `definite_a` is
 /// false), `B` positive definite, voltage row scaled by `sv`, overall ~1e-12.
-fn random_pencil(rng: &mut Rng, sv: f64, definite_a: bool) -> ControlProblem {
+fn random_pencil(rng: &mut Rng, sv: f64, definite_a: bool) -> Problem {
     let herm = |rng: &mut Rng, definite: bool| -> Mat<c64> {
         if definite {
             let g = Mat::from_fn(3, 2, |_, _| rng.cnormal());
@@ -49,16 +49,18 @@ fn random_pencil(rng: &mut Rng, sv: f64, definite_a: bool) -> ControlProblem {
     let b = herm(rng, true);
     let s = [sv, 1.0];
     let scale = |m: &Mat<c64>| Mat::from_fn(2, 2, |i, j| m[(i, j)] * (s[i] * s[j] * 1e-12));
-    ControlProblem {
-        omega: 1.0,
-        dissipation: scale(&a),
-        reference: scale(&b),
+    Problem {
+        pencil: ControlProblem {
+            omega: 1.0,
+            dissipation: scale(&a),
+            reference: scale(&b),
+        },
         max_voltage: None,
         start: None,
     }
 }
 
-fn limited(p: &ControlProblem, vmax: f64) -> ControlProblem {
+fn limited(p: &Problem, vmax: f64) -> Problem {
     let mut p = p.clone();
     p.max_voltage = Some(vec![vmax]);
     p
@@ -66,7 +68,7 @@ fn limited(p: &ControlProblem, vmax: f64) -> ControlProblem {
 
 /// The general-path checks every solution must pass: finite, within the limit,
 /// a certificate that is non-negative up to rounding.
-fn check(p: &ControlProblem, s: &ControlSolution, what: &str) {
+fn check(p: &Problem, s: &ControlSolution, what: &str) {
     assert!(s.loss_factor.is_finite(), "{what}");
     if p.max_voltage.is_some() {
         assert!(limit_excess(p, s) <= 1e-12, "{what}: limit broken");
@@ -82,9 +84,9 @@ fn check(p: &ControlProblem, s: &ControlSolution, what: &str) {
 /// limit; returns `(rel eta vs general, |dV|/Vmax vs general, rel eta vs brute)`,
 /// the first two 0 where the general path does not certify its own answer
 /// (projected Newton stalls where `mu` is tiny and falls back to the barrier).
-fn compare(p: &ControlProblem, what: &str) -> (f64, f64, f64) {
+fn compare(p: &Problem, what: &str) -> (f64, f64, f64) {
     let vmax = p.max_voltage.as_ref().unwrap()[0];
-    let c = Dual::default().solve(p).unwrap();
+    let c = Dual::default().solve_case(p).unwrap();
     check(p, &c, what);
     assert_eq!(c.status, SolveStatus::Solved, "{what}: {:?}", c.diagnostics);
     assert_eq!(c.diagnostics.iterations, 0, "{what}: closed form");
@@ -92,7 +94,7 @@ fn compare(p: &ControlProblem, what: &str) -> (f64, f64, f64) {
     let gap = c.diagnostics.certificate_gap.unwrap();
     assert!(gap <= 1e-10 * scale, "{what}: gap {gap:e}");
     let (mut e_gen, mut dv) = (0.0, 0.0);
-    if let Ok(g) = general().solve(p) {
+    if let Ok(g) = general().solve_case(p) {
         if limit_excess(p, &g) <= 1e-9 {
             // Whatever the general path found is feasible: the exact answer is no worse.
             assert!(
@@ -154,7 +156,8 @@ fn closed_form_eigenpairs_of_random_pencils() {
         let p = random_pencil(&mut rng, sv, case % 2 == 0);
         let m = |x: &Mat<c64>| -> M2 { [[x[(0, 0)], x[(0, 1)]], [x[(1, 0)], x[(1, 1)]]] };
         let (a, b) = (m(&p.dissipation), m(&p.reference));
-        let (lam, x) = geig2(&a, &b).unwrap();
+        let e = geig2(&a, &b).unwrap();
+        let (lam, x) = (e.lambda, e.x);
         assert!(lam[0] >= lam[1]);
         let mv = |m: &M2, v: &[c64; 2]| {
             [
@@ -221,10 +224,10 @@ fn closed_form_matches_the_general_path_on_random_pencils() {
         let sv = 10f64.powf(-3.0 + 6.0 * rng.uniform());
         let free = random_pencil(&mut rng, sv, case % 3 != 0);
         // Unconstrained maximizer, when finite and unique.
-        let Ok(u) = Dual::default().solve(&free) else {
+        let Ok(u) = Dual::default().solve_case(&free) else {
             continue;
         };
-        let g = general().solve(&free).unwrap();
+        let g = general().solve_case(&free).unwrap();
         assert!(
             rel(u.loss_factor, g.loss_factor) < 1e-12,
             "case {case}: free"
@@ -244,12 +247,13 @@ fn closed_form_matches_the_general_path_on_random_pencils() {
     );
 }
 
-fn paper_problem(name: &str, freq_hz: f64) -> ControlProblem {
+fn paper_problem(name: &str, freq_hz: f64) -> Problem {
     let s = acld_core::scenarios::builtin(name).unwrap();
     Model::new(&Layout::new(s).unwrap())
         .unwrap()
         .control_problem(2.0 * PI * freq_hz)
         .unwrap()
+        .into()
 }
 
 #[test]
@@ -263,7 +267,7 @@ fn closed_form_matches_the_general_path_on_the_paper_scenarios() {
     ] {
         for f in [20.0, 63.0, 80.0, 151.0, 290.0, 420.0, 700.0] {
             let free = paper_problem(name, f);
-            let u = Dual::default().solve(&free).unwrap();
+            let u = Dual::default().solve_case(&free).unwrap();
             let v0 = u.voltages[0].norm();
             for fac in [1e-9, 1e-3, 0.3, 0.5, 0.9, 1.0, 2.0] {
                 let what = format!("{name} {f} Hz, {fac} |V*|");
@@ -283,11 +287,11 @@ fn limit_exactly_at_the_unconstrained_optimum() {
     for seed in 0..20 {
         let free = random_problem(1, 500 + seed);
         let (_, eta_ref) = unconstrained_reference(&free);
-        let u = Dual::default().solve(&free).unwrap();
+        let u = Dual::default().solve_case(&free).unwrap();
         let p = limited(&free, u.voltages[0].norm());
         for s in [
-            Dual::default().solve(&p).unwrap(),
-            general().solve(&p).unwrap(),
+            Dual::default().solve_case(&p).unwrap(),
+            general().solve_case(&p).unwrap(),
         ] {
             check(&p, &s, "at the optimum");
             assert!(rel(s.loss_factor, eta_ref) < 1e-12, "seed {seed}");
@@ -302,23 +306,23 @@ fn zero_tiny_and_huge_limits() {
     for seed in 0..10 {
         let free = random_problem(1, 600 + seed);
         let passive = free.loss_factor(&[c64::new(0.0, 0.0)]);
-        let v0 = Dual::default().solve(&free).unwrap().voltages[0].norm();
+        let v0 = Dual::default().solve_case(&free).unwrap().voltages[0].norm();
         // 0: the patch is held at V = 0, the passive loss factor, no certificate needed.
         let p = limited(&free, 0.0);
-        let s = Dual::default().solve(&p).unwrap();
+        let s = Dual::default().solve_case(&p).unwrap();
         assert_eq!(s.voltages[0], c64::new(0.0, 0.0));
         assert!(rel(s.loss_factor, passive) < 1e-14);
         // Tiny: the loss factor tends to the passive one, the limit is active.
         let mut last = f64::INFINITY;
         for fac in [1e-3, 1e-6, 1e-9, 1e-12, 1e-15] {
             let p = limited(&free, fac * v0);
-            let s = Dual::default().solve(&p).unwrap();
+            let s = Dual::default().solve_case(&p).unwrap();
             check(&p, &s, "tiny");
             assert!(s.voltages[0].norm() >= p.max_voltage.as_ref().unwrap()[0] * (1.0 - 1e-12));
             // The certificate stays tight, and the multiplier's stationarity holds.
             assert!(s.diagnostics.certificate_gap.unwrap() <= 1e-12 * s.loss_factor);
             assert!(s.diagnostics.residual <= 1e-12, "{:?}", s.diagnostics);
-            let c = Clarabel::default().solve(&p).unwrap();
+            let c = Clarabel::default().solve_case(&p).unwrap();
             assert!(
                 rel(c.loss_factor, s.loss_factor) < 1e-12,
                 "clarabel, tiny {fac}"
@@ -338,20 +342,22 @@ fn zero_tiny_and_huge_limits() {
         }
         // Huge: inactive, the unconstrained maximizer unchanged.
         let p = limited(&free, 1e12 * v0);
-        let s = Dual::default().solve(&p).unwrap();
+        let s = Dual::default().solve_case(&p).unwrap();
         assert!(s.diagnostics.note.as_deref().unwrap().contains("mu = 0"));
         let p = limited(&free, f64::INFINITY);
-        let s = Dual::default().solve(&p).unwrap();
+        let s = Dual::default().solve_case(&p).unwrap();
         assert!(s.diagnostics.note.as_deref().unwrap().contains("no limits"));
     }
 }
 
-fn pencil(a: [[f64; 2]; 2], b: [[f64; 2]; 2], vmax: Option<f64>) -> ControlProblem {
+fn pencil(a: [[f64; 2]; 2], b: [[f64; 2]; 2], vmax: Option<f64>) -> Problem {
     let m = |x: [[f64; 2]; 2]| Mat::from_fn(2, 2, |i, j| c64::new(x[i][j] * 1e-12, 0.0));
-    ControlProblem {
-        omega: 1.0,
-        dissipation: m(a),
-        reference: m(b),
+    Problem {
+        pencil: ControlProblem {
+            omega: 1.0,
+            dissipation: m(a),
+            reference: m(b),
+        },
         max_voltage: vmax.map(|v| vec![v]),
         start: None,
     }
@@ -363,34 +369,34 @@ fn degenerate_pencils_give_the_general_paths_verdicts() {
     // the circle.
     let p = pencil([[1.0, 0.0], [0.0, 0.0]], [[1.0, 0.0], [0.0, 1.0]], None);
     for d in [Dual::default(), general()] {
-        assert!(matches!(d.solve(&p), Err(SolveError::AtInfinity { .. })));
+        assert!(matches!(d.solve_case(&p), Err(SolveError::AtInfinity { .. })));
     }
     let p = pencil(
         [[1.0, 0.0], [0.0, 0.0]],
         [[1.0, 0.0], [0.0, 1.0]],
         Some(3.0),
     );
-    let s = Dual::default().solve(&p).unwrap();
+    let s = Dual::default().solve_case(&p).unwrap();
     assert!(rel(s.loss_factor, 9.0 / 10.0 / (2.0 * PI)) < 1e-14);
     assert!(s.diagnostics.certificate_gap.unwrap().abs() < 1e-14);
     // A = 3 B: every voltage is critical; limited, every voltage is optimal.
     let p = pencil([[3.0, 0.3], [0.3, 3.0]], [[1.0, 0.1], [0.1, 1.0]], None);
     for d in [Dual::default(), general()] {
-        assert!(matches!(d.solve(&p), Err(SolveError::NotUnique { .. })));
+        assert!(matches!(d.solve_case(&p), Err(SolveError::NotUnique { .. })));
     }
     let p = pencil(
         [[3.0, 0.3], [0.3, 3.0]],
         [[1.0, 0.1], [0.1, 1.0]],
         Some(2.0),
     );
-    let s = Dual::default().solve(&p).unwrap();
+    let s = Dual::default().solve_case(&p).unwrap();
     check(&p, &s, "A = 3 B");
     assert!(rel(s.loss_factor, 3.0 / (2.0 * PI)) < 1e-14);
     // B singular (rank one), with or without a limit.
     for vmax in [None, Some(1.0), Some(1e-9)] {
         let p = pencil([[1.0, 0.2], [0.2, 1.0]], [[1.0, 1.0], [1.0, 1.0]], vmax);
         for d in [Dual::default(), general()] {
-            assert!(matches!(d.solve(&p), Err(SolveError::Unbounded { .. })));
+            assert!(matches!(d.solve_case(&p), Err(SolveError::Unbounded { .. })));
         }
     }
     // Non-finite or non-Hermitian input, or a bad limit: typed errors.
@@ -401,7 +407,7 @@ fn degenerate_pencils_give_the_general_paths_verdicts() {
     );
     p.dissipation[(0, 1)] = c64::new(f64::NAN, 0.0);
     assert!(Dual::default()
-        .solve(&p)
+        .solve_case(&p)
         .unwrap_err()
         .to_string()
         .contains("non-finite"));
@@ -412,7 +418,7 @@ fn degenerate_pencils_give_the_general_paths_verdicts() {
     );
     p.reference[(0, 1)] = c64::new(0.5e-12, 0.0);
     assert!(Dual::default()
-        .solve(&p)
+        .solve_case(&p)
         .unwrap_err()
         .to_string()
         .contains("Hermitian"));
@@ -423,26 +429,26 @@ fn degenerate_pencils_give_the_general_paths_verdicts() {
             Some(bad),
         );
         assert!(matches!(
-            Dual::default().solve(&p),
-            Err(SolveError::Unsupported { .. })
+            Dual::default().solve_case(&p),
+            Err(SolveError::InvalidProblem { .. })
         ));
     }
     let mut p = pencil([[1.0, 0.2], [0.2, 1.0]], [[1.0, 0.1], [0.1, 1.0]], None);
     p.max_voltage = Some(vec![1.0, 2.0]);
     assert!(matches!(
-        Dual::default().solve(&p),
-        Err(SolveError::Unsupported { .. })
+        Dual::default().solve_case(&p),
+        Err(SolveError::InvalidProblem { .. })
     ));
 }
 
-/// The kept per-thread clarabel solver gives every problem the answer a fresh
+/// The kept clarabel solver (in the caller's workspace) gives every problem the answer a fresh
 /// solver gives, whatever was solved before it.
 #[test]
 fn clarabel_answers_do_not_depend_on_the_problems_before() {
-    let problems: Vec<ControlProblem> = (0..6)
+    let problems: Vec<Problem> = (0..6)
         .map(|seed| {
             let free = random_problem(1, 700 + seed);
-            let v0 = Dual::default().solve(&free).unwrap().voltages[0].norm();
+            let v0 = Dual::default().solve_case(&free).unwrap().voltages[0].norm();
             match seed % 3 {
                 0 => limited(&free, 0.3 * v0),
                 1 => limited(&free, 5.0 * v0),
@@ -455,14 +461,14 @@ fn clarabel_answers_do_not_depend_on_the_problems_before() {
         .map(|p| {
             // A new thread has no kept solver.
             let p = p.clone();
-            std::thread::spawn(move || Clarabel::default().solve(&p).unwrap())
+            std::thread::spawn(move || Clarabel::default().solve_case(&p).unwrap())
                 .join()
                 .unwrap()
         })
         .collect();
     for order in [[0, 1, 2, 3, 4, 5], [5, 3, 1, 4, 2, 0]] {
         for &i in &order {
-            let s = Clarabel::default().solve(&problems[i]).unwrap();
+            let s = Clarabel::default().solve_case(&problems[i]).unwrap();
             assert_eq!(s, fresh[i], "problem {i}");
         }
     }
@@ -471,6 +477,6 @@ fn clarabel_answers_do_not_depend_on_the_problems_before() {
         tolerance: 1e-8,
         ..Clarabel::default()
     };
-    loose.solve(&problems[0]).unwrap();
-    assert_eq!(Clarabel::default().solve(&problems[3]).unwrap(), fresh[3]);
+    loose.solve_case(&problems[0]).unwrap();
+    assert_eq!(Clarabel::default().solve_case(&problems[3]).unwrap(), fresh[3]);
 }

@@ -6,34 +6,27 @@ use faer::{Mat, Side};
 use num_complex::Complex64 as c64;
 use std::f64::consts::PI;
 
-/// SplitMix64: deterministic and dependency-free.
-pub struct Rng(u64);
+/// The shared seeded generator, scrambled seeds.
+pub struct Rng(acld_testkit::Rng);
 
 impl Rng {
     pub fn new(seed: u64) -> Self {
-        Self(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0xD1B5_4A32_D192_ED03)
-    }
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        Self(acld_testkit::Rng::scrambled(seed))
     }
     /// Uniform in [0, 1).
     pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+        self.0.uniform()
     }
-    /// Standard normal (Box-Muller).
+    /// Standard normal.
     pub fn normal(&mut self) -> f64 {
-        let u1 = self.uniform().max(1e-300);
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
+        self.0.normal()
     }
     pub fn cnormal(&mut self) -> c64 {
-        c64::new(self.normal(), self.normal())
+        self.0.cnormal()
     }
 }
+
+pub use acld_testkit::{Problem, SolveCase};
 
 fn mul_h(x: &Mat<c64>, m: &Mat<c64>, y: &Mat<c64>) -> Mat<c64> {
     // X^H M Y
@@ -50,7 +43,7 @@ fn mul_h(x: &Mat<c64>, m: &Mat<c64>, y: &Mat<c64>) -> Mat<c64> {
 /// columns scaled so that the optimal voltages are O(10-1000) V; `P` PSD of
 /// rank 8 (scaled so eta is O(0.01-1)), `Q` full-rank PSD; then scaled so that
 /// `tr B ~ 1e-12`.
-pub fn random_problem(n: usize, seed: u64) -> ControlProblem {
+pub fn random_problem(n: usize, seed: u64) -> Problem {
     let mut rng = Rng::new(seed);
     let rows = 12;
     let colscale: Vec<f64> = (0..=n)
@@ -90,10 +83,12 @@ pub fn random_problem(n: usize, seed: u64) -> ControlProblem {
             }
         })
     };
-    ControlProblem {
-        omega: 1.0,
-        dissipation: scale(&a),
-        reference: scale(&b),
+    Problem {
+        pencil: ControlProblem {
+            omega: 1.0,
+            dissipation: scale(&a),
+            reference: scale(&b),
+        },
         max_voltage: None,
         start: None,
     }
@@ -101,7 +96,7 @@ pub fn random_problem(n: usize, seed: u64) -> ControlProblem {
 
 /// The unconstrained maximizer by an independent route: Cholesky `B = L L^H`,
 /// Hermitian eigen of `L^-1 A L^-H`, no scaling. Returns `(V, eta)`.
-pub fn unconstrained_reference(p: &ControlProblem) -> (Vec<c64>, f64) {
+pub fn unconstrained_reference(p: &Problem) -> (Vec<c64>, f64) {
     let n1 = p.dissipation.nrows();
     let llt = p.reference.llt(Side::Lower).expect("B positive definite");
     let l = llt.L().to_owned();
@@ -151,7 +146,7 @@ pub fn unconstrained_reference(p: &ControlProblem) -> (Vec<c64>, f64) {
 }
 
 /// Largest `|V_k| / Vmax_k - 1` (positive where a limit is violated).
-pub fn limit_excess(p: &ControlProblem, s: &ControlSolution) -> f64 {
+pub fn limit_excess(p: &Problem, s: &ControlSolution) -> f64 {
     let vmax = p.max_voltage.as_ref().expect("limits");
     s.voltages
         .iter()
@@ -161,7 +156,7 @@ pub fn limit_excess(p: &ControlProblem, s: &ControlSolution) -> f64 {
 }
 
 /// Limits `Vmax_k = factor_k |V*_k|` relative to the unconstrained maximizer.
-pub fn with_limits(mut p: ControlProblem, factors: &[f64]) -> ControlProblem {
+pub fn with_limits(mut p: Problem, factors: &[f64]) -> Problem {
     let (v, _) = unconstrained_reference(&p);
     p.max_voltage = Some(v.iter().zip(factors).map(|(v, f)| v.norm() * f).collect());
     p
@@ -173,7 +168,7 @@ pub fn rel(a: f64, b: f64) -> f64 {
 }
 
 /// eta on `|V| = Vmax`: a dense phase grid, then golden-section refinement.
-pub fn brute_force_one_patch(p: &ControlProblem, vmax: f64) -> (f64, c64) {
+pub fn brute_force_one_patch(p: &Problem, vmax: f64) -> (f64, c64) {
     let f = |th: f64| p.loss_factor(&[c64::from_polar(vmax, th)]);
     let m = 20_000;
     let h = 2.0 * PI / m as f64;
