@@ -237,7 +237,11 @@ impl VoltageSolver for Dual {
                 None,
                 0,
                 0.0,
-                "all patches held at V = 0".into(),
+                if prep.fixed.is_empty() {
+                    "all patches held at V = 0".into()
+                } else {
+                    "every limit negligible: V at the limit with the first-order best phase".into()
+                },
                 &self.settings,
             );
         }
@@ -574,7 +578,9 @@ fn barrier(df: &DualFn, mu0: &[f64]) -> Result<BarrierOut, SolveError> {
             - mu.iter().map(|m| m.ln()).sum::<f64>();
         Ok(Some((v, ev)))
     };
-    let (mut f, mut ev) = phi(t, &mu, tau)?.expect("strictly feasible start");
+    let Some((mut f, mut ev)) = phi(t, &mu, tau)? else {
+        return Err(barrier_failed(&mu, t));
+    };
     let stop = 1e-11 * scale;
     'outer: loop {
         for _ in 0..80 {
@@ -639,7 +645,10 @@ fn barrier(df: &DualFn, mu0: &[f64]) -> Result<BarrierOut, SolveError> {
             break;
         }
         tau *= 10.0;
-        f = phi(t, &mu, tau)?.expect("feasible").0;
+        f = match phi(t, &mu, tau)? {
+            Some((f, _)) => f,
+            None => return Err(barrier_failed(&mu, t)),
+        };
         if iterations > 2000 {
             break;
         }
@@ -657,6 +666,18 @@ fn barrier(df: &DualFn, mu0: &[f64]) -> Result<BarrierOut, SolveError> {
         gp,
         iterations,
     })
+}
+
+/// The barrier's point left the interior: `C(mu)` is not resolved in double
+/// precision there (its eigenvalues are not finite, or `t` no longer bounds them).
+fn barrier_failed(mu: &[f64], t: f64) -> SolveError {
+    SolveError::Failed {
+        solver: "dual".into(),
+        status: format!(
+            "the barrier method's point is not strictly feasible (t = {t:e}, mu = {mu:?}): \
+             the dual function is not resolved in double precision at these multipliers"
+        ),
+    }
 }
 
 /// Hermitian trace `tr(Q D)` for `r x r` Hermitian `Q`, `D`.

@@ -84,7 +84,8 @@ impl Pencil2 {
             return Ok(None);
         }
         let vmax = options.limit(0);
-        if !(vmax > 0.0) {
+        if !(vmax > 0.0) || crate::prep::is_negligible(problem, 0, vmax) {
+            // Held at 0 or at a negligible limit: the general path's reduction.
             return Ok(None);
         }
         let s = [patch_scale(problem, options, 0), 1.0];
