@@ -2,9 +2,9 @@
 //! layouts of 2 to 4 patches. The exact eigen maximizer is the reference; it is
 //! itself checked against a dense grid and Eq. 23.
 
-use acld::core::{c64, scenarios, Layout, Model, Patch, VoltageSolver};
-use acld_testkit::{Problem, SolveCase};
+use acld::core::{c64, scenarios, Layout, Model, Patch};
 use acld::direct::{paper_roots, EigenMaximizer};
+use acld_testkit::{Problem, SolveCase};
 use std::f64::consts::PI;
 
 struct Lcg(u64);
@@ -215,4 +215,156 @@ fn voltage_limits_on_model_pencils() {
             );
         }
     }
+}
+
+/// The verdict of one backend: the loss factor, or the kind of error.
+#[derive(Debug)]
+enum Verdict {
+    Ok(f64),
+    Unbounded,
+    AtInfinity,
+    NotUnique,
+    Other(#[allow(dead_code)] String),
+}
+
+fn verdict(r: Result<acld::core::ControlSolution, acld::core::SolveError>) -> Verdict {
+    use acld::core::SolveError as E;
+    match r {
+        Ok(s) => Verdict::Ok(s.loss_factor),
+        Err(E::Unbounded { .. }) => Verdict::Unbounded,
+        Err(E::AtInfinity { .. }) => Verdict::AtInfinity,
+        Err(E::NotUnique { .. }) => Verdict::NotUnique,
+        Err(e) => Verdict::Other(e.to_string()),
+    }
+}
+
+/// A random one-to-four-patch pencil `A = T^H P T`, `B = T^H Q T` whose `B` has the
+/// condition `10^decades` (a rank-deficient `Q` plus `10^-decades` of a full one),
+/// in SI-like magnitudes.
+fn random_pencil(rng: &mut acld_testkit::Rng, n: usize, decades: f64) -> Problem {
+    use acld::core::ControlProblem;
+    let m = n + 1;
+    let rows = m + 3;
+    let mat = |rng: &mut acld_testkit::Rng, r: usize, c: usize| -> Vec<Vec<c64>> {
+        (0..r)
+            .map(|_| (0..c).map(|_| rng.cnormal()).collect())
+            .collect()
+    };
+    let t = mat(rng, rows, m);
+    let p = mat(rng, rows, rows);
+    let q_low = mat(rng, n, rows);
+    let q_full = mat(rng, rows, rows);
+    let eps = 10f64.powf(-decades);
+    // (X^H Y)_{ij} over the rows of X, Y.
+    let gram = |x: &[Vec<c64>], w: f64| -> Vec<Vec<c64>> {
+        let k = x[0].len();
+        (0..k)
+            .map(|i| {
+                (0..k)
+                    .map(|j| x.iter().map(|r| r[i].conj() * r[j]).sum::<c64>() * w)
+                    .collect()
+            })
+            .collect()
+    };
+    let (pp, ql, qf) = (gram(&p, 1.0), gram(&q_low, 1.0), gram(&q_full, eps));
+    let form = |mid: &dyn Fn(usize, usize) -> c64| {
+        faer::Mat::from_fn(m, m, |i, j| {
+            let mut s = c64::new(0.0, 0.0);
+            for a in 0..rows {
+                for b in 0..rows {
+                    s += t[a][i].conj() * mid(a, b) * t[b][j];
+                }
+            }
+            s * 1e-12
+        })
+    };
+    let mut problem: Problem = ControlProblem {
+        omega: 1.0,
+        dissipation: form(&|a, b| pp[a][b]),
+        reference: form(&|a, b| ql[a][b] + qf[a][b]),
+    }
+    .into();
+    problem.max_voltage = None;
+    problem
+}
+
+/// `eigen`, `newton` and an unlimited `dual` give the same verdict on every pencil
+/// (one pencil module, one set of tolerances): the same loss factor, or the same
+/// kind of error. Random pencils with `B` from well conditioned to singular
+/// (condition 1e0 to 1e18), and the model's own pencils (the paper's scenarios and
+/// 1-4 patch layouts, resonant and not; one flexural mode makes `B` rank one).
+#[cfg(all(feature = "iterative", feature = "multi"))]
+#[test]
+fn eigen_newton_and_unlimited_dual_agree_on_the_verdict() {
+    use acld::iterative::Newton;
+    use acld::multi::Dual;
+    let (eigen, newton, dual) = (EigenMaximizer::new(), Newton::default(), Dual::default());
+    // (label, pencil, relative tolerance on the loss factor: the accuracy the
+    // whitening allows, about eps times the condition of B).
+    let mut cases: Vec<(String, Problem, f64)> = Vec::new();
+    let mut rng = acld_testkit::Rng::new(2024);
+    for k in 0..120 {
+        let n = 1 + k % 4;
+        let decades = (k / 4) as f64 * 0.6;
+        let tol = 1e-8f64.max(100.0 * f64::EPSILON * 10f64.powf(decades));
+        cases.push((
+            format!("random n {n} cond 1e{decades:.1}"),
+            random_pencil(&mut rng, n, decades),
+            tol,
+        ));
+    }
+    for name in ["paper-ss", "paper-clamped", "paper-cantilever"] {
+        for f in [20.0, 63.0, 80.0, 410.0, 1000.0] {
+            cases.push((format!("{name} {f} Hz"), problem(name, None, f), 1e-8));
+        }
+        let mut s = scenarios::builtin(name).unwrap();
+        s.modes.flexural = 1;
+        let one = Model::new(&Layout::new(s).unwrap()).unwrap();
+        cases.push((
+            format!("{name} one mode"),
+            one.control_problem(2.0 * PI * 80.0).unwrap().into(),
+            1e-8,
+        ));
+    }
+    let mut lcg = Lcg(5);
+    for count in 2..=4 {
+        for f in [37.0, 150.0, 700.0] {
+            let patches = random_layout(&mut lcg, count);
+            cases.push((
+                format!("{count} patches {f} Hz"),
+                problem("paper-ss", Some(patches), f),
+                1e-8,
+            ));
+        }
+    }
+    let mut kinds = std::collections::BTreeMap::new();
+    for (label, p, tol) in &cases {
+        let v = [
+            verdict(eigen.solve_case(p)),
+            verdict(newton.solve_case(p)),
+            verdict(dual.solve_case(p)),
+        ];
+        *kinds
+            .entry(format!("{:?}", std::mem::discriminant(&v[0])))
+            .or_insert(0) += 1;
+        match &v {
+            [Verdict::Ok(e), Verdict::Ok(nw), Verdict::Ok(d)] => {
+                assert!(
+                    (nw / e - 1.0).abs() <= *tol,
+                    "{label}: newton {nw} vs eigen {e}"
+                );
+                assert!(
+                    (d / e - 1.0).abs() <= 1e-12,
+                    "{label}: dual {d} vs eigen {e}"
+                );
+            }
+            [Verdict::Unbounded, Verdict::Unbounded, Verdict::Unbounded]
+            | [Verdict::AtInfinity, Verdict::AtInfinity, Verdict::AtInfinity]
+            | [Verdict::NotUnique, Verdict::NotUnique, Verdict::NotUnique] => {}
+            other => panic!("{label}: verdicts differ: {other:?}"),
+        }
+    }
+    eprintln!("verdicts of eigen: {kinds:?}");
+    // Both verdicts occur: the singular cases are exercised.
+    assert!(kinds.len() >= 2, "{kinds:?}");
 }

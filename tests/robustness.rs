@@ -6,10 +6,10 @@
 //! scenarios).
 
 use acld::core::control::{SolveError, VoltageSolver};
-use acld_testkit::{Problem, SolveCase};
 use acld::core::{c64, scenarios, Layout, Model, Scenario};
 use acld::direct::EigenMaximizer;
 use acld::evaluate::{Evaluator, EvaluatorOptions, Outcome};
+use acld_testkit::{Problem, SolveCase};
 use proptest::prelude::*;
 use std::f64::consts::PI;
 use std::process::Command;
@@ -661,4 +661,201 @@ fn mutated_scenarios_never_panic_nor_give_nan() {
         failures.len(),
         failures.join("\n")
     );
+}
+
+// ---------------------------------------------------------------------------
+// Issue 14, items 5 and 6: extreme but valid scenarios through every backend
+// ---------------------------------------------------------------------------
+
+/// The scenario that made the dual panic ("strictly feasible start"): three patches
+/// on a clamped beam, a stiff (kappa = 1e13) layer under a 39.9 kV limit, a soft,
+/// barely coupled patch limited to 1 mV, a heavy layer, 1e9 Pa.
+fn issue14_scenario() -> Scenario {
+    use acld::core::viscoelastic::{ModulusModel, PaperEq24};
+    let mut s = scenarios::builtin("paper-ss").unwrap();
+    s.beam.boundary = acld::core::Boundary::Clamped;
+    let mut p1 = acld::core::Patch::paper(0.058248, 0.315605);
+    p1.max_voltage = Some(39915.1);
+    p1.viscoelastic.modulus = ModulusModel::PaperEq24(PaperEq24 {
+        kappa: 1e13,
+        alpha: 0.00536284,
+        zeta: 2348.33,
+        omega_hat: 8.10531,
+    });
+    let mut p2 = acld::core::Patch::paper(0.629191, 0.812271);
+    p2.max_voltage = Some(0.001);
+    p2.piezo.youngs_modulus = 2.23833e6;
+    p2.piezo.density = 1e6;
+    p2.piezo.d31 = 5.65224e-14;
+    let mut p3 = acld::core::Patch::paper(0.828555, 0.956639);
+    p3.viscoelastic.density = 1e6;
+    s.patches = vec![p1, p2, p3];
+    s.excitation.pressure = 1e9;
+    s.modes.flexural = 12;
+    s.modes.longitudinal = 1;
+    s
+}
+
+/// Issue 14 item 5: `eval --freq 1` on the scenario above exits 0 with finite JSON
+/// (it panicked in the dual's barrier method), and the maximum honours the limits.
+#[test]
+fn the_issue_14_scenario_does_not_panic() {
+    let dir = temp_dir("issue14");
+    let path = write_scenario(&dir, "issue14", &issue14_scenario());
+    // The default backend under limits (clarabel takes one patch without `sdp`).
+    for solver in ["dual"] {
+        let (code, out, err) = acld(&[
+            "eval",
+            &path,
+            "--freq",
+            "1",
+            "--json",
+            "--no-sound-power",
+            "--solver",
+            solver,
+        ]);
+        assert_eq!(code, 0, "{solver}: {err}");
+        assert!(!err.contains("panicked"), "{solver}: {err}");
+        let v = finite_json(&out);
+        let max = &v["strategies"]["max"];
+        if max["error"].is_null() {
+            let volts = max["voltages"].as_array().unwrap();
+            for (k, lim) in [(0, 39915.1), (1, 0.001)] {
+                let a = volts[k]["abs"].as_f64().unwrap();
+                assert!(a <= lim * (1.0 + 1e-9), "{solver}: patch {k}: {a} > {lim}");
+            }
+        }
+    }
+}
+
+/// Issue 14 item 6: a limit of 1e-300 V is a tiny voltage, not "loss factor
+/// unbounded": |V| at most the limit and the passive loss factor to rounding (the
+/// change a 1e-300 V voltage makes is below double precision), as 1e-30 and 0 give.
+#[test]
+fn a_tiny_voltage_limit_gives_a_tiny_voltage() {
+    for lim in ["1e-300", "1e-30", "0"] {
+        for solver in ["dual", "clarabel"] {
+            let (code, out, err) = acld(&[
+                "eval",
+                "paper-ss",
+                "--freq",
+                "100",
+                "--max-voltage",
+                lim,
+                "--solver",
+                solver,
+                "--json",
+                "--no-sound-power",
+            ]);
+            assert_eq!(code, 0, "{lim} {solver}: {err}");
+            let v = finite_json(&out);
+            let max = &v["strategies"]["max"];
+            assert!(max["error"].is_null(), "{lim} {solver}: {max}");
+            let a = max["voltages"][0]["abs"].as_f64().unwrap();
+            assert!(
+                a <= lim.parse::<f64>().unwrap(),
+                "{lim} {solver}: |V| = {a}"
+            );
+            let (em, ep) = (
+                max["loss_factor"].as_f64().unwrap(),
+                v["strategies"]["passive"]["loss_factor"].as_f64().unwrap(),
+            );
+            assert!(
+                (em - ep).abs() <= 1e-12 * ep,
+                "{lim} {solver}: {em} vs {ep}"
+            );
+        }
+    }
+}
+
+/// One of three values of a range: its lower end, its upper end, or `nominal`.
+fn pick(which: usize, range: (f64, f64), nominal: f64) -> f64 {
+    match which % 3 {
+        0 => range.0,
+        1 => range.1,
+        _ => nominal,
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    /// Extreme but valid scenarios (every range at its limits, 1 to 16 patches,
+    /// mixed limits: none, 0, tiny, moderate, the largest) through every backend:
+    /// typed errors or finite answers within the limits, never a panic.
+    #[test]
+    fn extreme_scenarios_give_typed_errors_or_finite_answers(
+        count in 1usize..=16,
+        boundary in 0usize..3,
+        choices in prop::collection::vec(0usize..9, 16),
+        limits in prop::collection::vec(0usize..5, 16),
+        pressure in prop_oneof![Just(1e-9), Just(1.0), Just(1e9)],
+        f_hz in prop_oneof![Just(1e-6), Just(1.0), Just(80.0), Just(3e3), Just(1e6)],
+    ) {
+        use acld::core::viscoelastic::limits::{DENSITY, MODULUS};
+        use acld::core::viscoelastic::{ModulusModel, PaperEq24};
+        let mut s = scenarios::builtin("paper-ss").unwrap();
+        s.beam.boundary = [
+            acld::core::Boundary::SimplySupported,
+            acld::core::Boundary::Clamped,
+            acld::core::Boundary::Cantilever,
+        ][boundary];
+        s.modes.flexural = 12;
+        s.modes.longitudinal = 1;
+        s.excitation.pressure = pressure;
+        let share = 1.0 / count as f64;
+        s.patches = (0..count)
+            .map(|k| {
+                let c = choices[k];
+                let mut p = acld::core::Patch::paper(k as f64 * share, (k as f64 + 0.9) * share);
+                p.viscoelastic.density = pick(c, DENSITY, 1250.0);
+                p.piezo.density = pick(c / 3, DENSITY, 7600.0);
+                p.piezo.youngs_modulus = pick(c + 1, MODULUS, 7.4e10);
+                p.piezo.d31 = pick(c / 3 + 1, (5.65224e-14, acld::core::layout::MAX_D31), -1.75e-10);
+                if let ModulusModel::PaperEq24(m) = &mut p.viscoelastic.modulus {
+                    *m = PaperEq24 { kappa: pick(c + 2, MODULUS, m.kappa), ..*m };
+                }
+                p.max_voltage = match limits[k] {
+                    0 => None,
+                    1 => Some(0.0),
+                    2 => Some(1e-300),
+                    3 => Some(1.0),
+                    _ => Some(acld::core::layout::MAX_VOLTAGE),
+                };
+                p
+            })
+            .collect();
+        let Ok(layout) = Layout::new(s) else { return Ok(()); };
+        let Ok(model) = Model::new(&layout) else { return Ok(()); };
+        let Ok(problem) = model.control_problem(2.0 * PI * f_hz) else { return Ok(()); };
+        let options = acld::core::SolveOptions::with_limits(layout.max_voltages());
+        let unlimited = acld::core::SolveOptions::unlimited();
+        let eigen = EigenMaximizer::new();
+        let mut solvers: Vec<(&dyn VoltageSolver, &acld::core::SolveOptions)> = vec![
+            (&acld::direct::PaperRule, &unlimited),
+            (&eigen, &unlimited),
+        ];
+        #[cfg(feature = "iterative")]
+        let newton = acld::iterative::Newton::default();
+        #[cfg(feature = "iterative")]
+        solvers.push((&newton, &unlimited));
+        #[cfg(feature = "multi")]
+        let (dual, clarabel) = (acld::multi::Dual::default(), acld::multi::Clarabel::default());
+        #[cfg(feature = "multi")]
+        solvers.extend([
+            (&dual as &dyn VoltageSolver, &options),
+            (&dual as &dyn VoltageSolver, &unlimited),
+            (&clarabel as &dyn VoltageSolver, &options),
+        ]);
+        for (solver, opts) in solvers {
+            if let Ok(sol) = solver.solve_once(&problem, opts) {
+                prop_assert!(sol.loss_factor.is_finite(), "{}: {}", solver.name(), sol.loss_factor);
+                for (k, v) in sol.voltages.iter().enumerate() {
+                    prop_assert!(v.re.is_finite() && v.im.is_finite(), "{}", solver.name());
+                    let lim = opts.limit(k);
+                    prop_assert!(v.norm() <= lim * (1.0 + 1e-9), "{}: patch {k}: {} > {lim}", solver.name(), v.norm());
+                }
+            }
+        }
+    }
 }
