@@ -1,7 +1,7 @@
 //! # acld-core
 //!
 //! The model of active constrained layer damping (ACLD) on a beam, as stated in
-//! `MODEL.md`: inputs ([`layout`]), assumed modes ([`modes`]), the
+//! the repository's model document, `docs/model.md`: inputs ([`layout`]), assumed modes ([`modes`]), the
 //! frequency-independent matrices ([`assembly`]), viscoelastic moduli
 //! ([`viscoelastic`]), the response at one frequency ([`response`]), energies and
 //! loss factors ([`energy`]), radiated sound power ([`acoustics`]), natural
@@ -16,6 +16,7 @@ pub mod control;
 pub mod damped;
 pub mod energy;
 pub mod error;
+pub mod fractional;
 pub mod layout;
 pub mod modes;
 pub mod natural;
@@ -23,6 +24,8 @@ pub mod pencil;
 pub mod quadrature;
 pub mod response;
 pub mod scenarios;
+pub mod tabulated;
+pub mod temperature;
 pub mod viscoelastic;
 
 pub use assembly::Model;
