@@ -9,7 +9,7 @@ pub enum AcldError {
     /// An input field outside its allowed range.
     #[error("invalid input: `{field}` = {value}; allowed: {allowed}")]
     InvalidInput {
-        /// Dotted path of the field, e.g. `patch[0].viscoelastic.thickness`.
+        /// Dotted path of the field, e.g. `patch[1].viscoelastic.thickness` (patches numbered from 1).
         field: String,
         /// The offending value, as written.
         value: String,
@@ -70,12 +70,45 @@ pub type Result<T, E = AcldError> = std::result::Result<T, E>;
 /// Builds an [`AcldError::InvalidInput`].
 pub fn invalid(
     field: impl Into<String>,
-    value: impl std::fmt::Display,
+    value: impl ShownValue,
     allowed: impl Into<String>,
 ) -> AcldError {
     AcldError::InvalidInput {
         field: field.into(),
-        value: value.to_string(),
+        value: value.shown(),
         allowed: allowed.into(),
     }
 }
+
+/// A number written for a reader: the shortest form that reads back exactly, in
+/// exponent form outside `1e-4 <= |x| < 1e6` (`1e308`, not 309 digits).
+pub fn readable(x: f64) -> String {
+    if !x.is_finite() || x == 0.0 || (1e-4..1e6).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// A value as an error message shows it ([`readable`] for floats).
+pub trait ShownValue {
+    /// The text.
+    fn shown(&self) -> String;
+}
+
+impl ShownValue for f64 {
+    fn shown(&self) -> String {
+        readable(*self)
+    }
+}
+
+macro_rules! shown_by_display {
+    ($($t:ty),*) => {$(
+        impl ShownValue for $t {
+            fn shown(&self) -> String {
+                self.to_string()
+            }
+        }
+    )*};
+}
+shown_by_display!(usize, u64, u32, i64, i32, String, &str, &String);

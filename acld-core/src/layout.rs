@@ -186,7 +186,18 @@ pub struct SweepRange {
     pub to_hz: f64,
     /// Step (Hz).
     pub step_hz: f64,
+    /// Number of frequencies from `from_hz` to `to_hz`, both included, instead of the
+    /// step (as `--points`); none by default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub points: Option<usize>,
+    /// Space the `points` logarithmically (as `--log`); false by default.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub log: bool,
 }
+
+/// The largest number of frequencies a sweep may hold (`sweep.points`, `--points`,
+/// or what `--step` gives).
+pub const MAX_POINTS: usize = 10_000_000;
 
 impl Default for SweepRange {
     fn default() -> Self {
@@ -194,6 +205,8 @@ impl Default for SweepRange {
             from_hz: 1.0,
             to_hz: 1000.0,
             step_hz: 0.5,
+            points: None,
+            log: false,
         }
     }
 }
@@ -291,7 +304,8 @@ impl Scenario {
             ));
         }
         for (k, p) in self.patches.iter().enumerate() {
-            let f = |name: &str| format!("patch[{k}].{name}");
+            // Patches are numbered from 1 for users, as in the CSV columns (V1, V2, ...).
+            let f = |name: &str| format!("patch[{}].{name}", k + 1);
             in_unit(&f("start"), p.start)?;
             in_unit(&f("end"), p.end)?;
             if p.end - p.start < MIN_PATCH_LENGTH {
@@ -299,7 +313,8 @@ impl Scenario {
                     f("end"),
                     p.end,
                     format!(
-                        "> patch[{k}].start = {} (by at least {MIN_PATCH_LENGTH:e} in xi)",
+                        "> patch[{}].start = {} (by at least {MIN_PATCH_LENGTH:e} in xi)",
+                        k + 1,
                         p.start
                     ),
                 ));
@@ -351,10 +366,11 @@ impl Scenario {
             let (i, j) = (w[0], w[1]);
             if self.patches[j].start < self.patches[i].end {
                 return Err(invalid(
-                    format!("patch[{j}].start"),
+                    format!("patch[{}].start", j + 1),
                     self.patches[j].start,
                     format!(
-                        "patches must not overlap: >= patch[{i}].end = {}",
+                        "patches must not overlap: >= patch[{}].end = {}",
+                        i + 1,
                         self.patches[i].end
                     ),
                 ));
@@ -414,6 +430,21 @@ impl Scenario {
                 "sweep.to_hz",
                 s.to_hz,
                 format!(">= sweep.from_hz = {}", s.from_hz),
+            ));
+        }
+        if let Some(n) = s.points {
+            if n == 0 || n > MAX_POINTS {
+                return Err(invalid(
+                    "sweep.points",
+                    n,
+                    format!("an integer from 1 to {MAX_POINTS}"),
+                ));
+            }
+        } else if s.log {
+            return Err(invalid(
+                "sweep.log",
+                "true",
+                "false without sweep.points (logarithmic spacing needs a point count)",
             ));
         }
         Ok(())

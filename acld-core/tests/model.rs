@@ -248,11 +248,11 @@ fn invalid_inputs_name_the_field() {
     };
     check(&|s| s.beam.thickness = -1.0, "beam.thickness");
     check(&|s| s.beam.length = f64::NAN, "beam.length");
-    check(&|s| s.patches[0].end = 1.2, "patch[0].end");
-    check(&|s| s.patches[0].start = 0.8, "patch[0].end");
+    check(&|s| s.patches[0].end = 1.2, "patch[1].end");
+    check(&|s| s.patches[0].start = 0.8, "patch[1].end");
     check(
         &|s| s.patches[0].viscoelastic.thickness = 0.0,
-        "patch[0].viscoelastic.thickness",
+        "patch[1].viscoelastic.thickness",
     );
     check(&|s| s.modes.flexural = 0, "modes.flexural");
     check(&|s| s.modes.longitudinal = 1000, "modes.longitudinal");
@@ -262,7 +262,7 @@ fn invalid_inputs_name_the_field() {
     );
     check(
         &|s| s.patches[0].max_voltage = Some(-1.0),
-        "patch[0].max_voltage",
+        "patch[1].max_voltage",
     );
     let e = Scenario::from_toml_str("[beam]\nboundary = \"pinned\"\n")
         .unwrap_err()

@@ -72,7 +72,7 @@ fn every_field_is_checked_with_field_value_and_range() {
         (
             Box::new(|s| s.beam.thickness = 1e-12),
             "beam.thickness",
-            "0.000000000001",
+            "1e-12",
             "1e-9",
         ),
         (
@@ -107,49 +107,49 @@ fn every_field_is_checked_with_field_value_and_range() {
         ),
         (
             Box::new(|s| s.patches[0].start = -0.1),
-            "patch[0].start",
+            "patch[1].start",
             "-0.1",
             "0 <= xi <= 1",
         ),
         (
             Box::new(|s| s.patches[0].end = 1.5),
-            "patch[0].end",
+            "patch[1].end",
             "1.5",
             "0 <= xi <= 1",
         ),
         (
             Box::new(|s| s.patches[0].end = f64::NAN),
-            "patch[0].end",
+            "patch[1].end",
             "NaN",
             "0 <= xi <= 1",
         ),
         (
             Box::new(|s| s.patches[0].end = 0.3),
-            "patch[0].end",
+            "patch[1].end",
             "0.3",
-            "> patch[0].start",
+            "> patch[1].start",
         ),
         (
             Box::new(|s| s.patches[0].end = 0.2),
-            "patch[0].end",
+            "patch[1].end",
             "0.2",
-            "> patch[0].start",
+            "> patch[1].start",
         ),
         (
             Box::new(|s| s.patches[0].end = 0.30001),
-            "patch[0].end",
+            "patch[1].end",
             "0.30001",
             "at least 1e-4",
         ),
         (
             Box::new(|s| s.patches[0].viscoelastic.thickness = 0.0),
-            "patch[0].viscoelastic.thickness",
+            "patch[1].viscoelastic.thickness",
             "= 0;",
             "> 0",
         ),
         (
             Box::new(|s| s.patches[0].viscoelastic.density = f64::NAN),
-            "patch[0].viscoelastic.density",
+            "patch[1].viscoelastic.density",
             "NaN",
             "> 0",
         ),
@@ -160,7 +160,7 @@ fn every_field_is_checked_with_field_value_and_range() {
                     ..PaperEq24::ISD112
                 })
             }),
-            "patch[0].viscoelastic.modulus.kappa",
+            "patch[1].viscoelastic.modulus.kappa",
             "-500000",
             "> 0",
         ),
@@ -171,7 +171,7 @@ fn every_field_is_checked_with_field_value_and_range() {
                     ..PaperEq24::ISD112
                 })
             }),
-            "patch[0].viscoelastic.modulus.alpha",
+            "patch[1].viscoelastic.modulus.alpha",
             "-1",
             ">= 0",
         ),
@@ -182,7 +182,7 @@ fn every_field_is_checked_with_field_value_and_range() {
                     ..PaperEq24::ISD112
                 })
             }),
-            "patch[0].viscoelastic.modulus.zeta",
+            "patch[1].viscoelastic.modulus.zeta",
             "0",
             "> 0",
         ),
@@ -193,7 +193,7 @@ fn every_field_is_checked_with_field_value_and_range() {
                     ..PaperEq24::ISD112
                 })
             }),
-            "patch[0].viscoelastic.modulus.omega_hat",
+            "patch[1].viscoelastic.modulus.omega_hat",
             "inf",
             "rad/s",
         ),
@@ -204,7 +204,7 @@ fn every_field_is_checked_with_field_value_and_range() {
                     loss_factor: 0.5,
                 })
             }),
-            "patch[0].viscoelastic.modulus.storage",
+            "patch[1].viscoelastic.modulus.storage",
             "0",
             "> 0",
         ),
@@ -215,68 +215,68 @@ fn every_field_is_checked_with_field_value_and_range() {
                     loss_factor: -0.5,
                 })
             }),
-            "patch[0].viscoelastic.modulus.loss_factor",
+            "patch[1].viscoelastic.modulus.loss_factor",
             "-0.5",
             ">= 0",
         ),
         (
             Box::new(|s| s.patches[0].piezo.thickness = -1.0),
-            "patch[0].piezo.thickness",
+            "patch[1].piezo.thickness",
             "-1",
             "> 0",
         ),
         (
             Box::new(|s| s.patches[0].piezo.youngs_modulus = f64::NAN),
-            "patch[0].piezo.youngs_modulus",
+            "patch[1].piezo.youngs_modulus",
             "NaN",
             "> 0",
         ),
         (
             Box::new(|s| s.patches[0].piezo.density = 0.0),
-            "patch[0].piezo.density",
+            "patch[1].piezo.density",
             "0",
             "> 0",
         ),
         (
             Box::new(|s| s.patches[0].piezo.d31 = 0.0),
-            "patch[0].piezo.d31",
+            "patch[1].piezo.d31",
             "0",
             "non-zero",
         ),
         (
             Box::new(|s| s.patches[0].piezo.d31 = 1.0),
-            "patch[0].piezo.d31",
+            "patch[1].piezo.d31",
             "1",
             "1e-6",
         ),
         (
             Box::new(|s| s.patches[0].max_voltage = Some(-1.0)),
-            "patch[0].max_voltage",
+            "patch[1].max_voltage",
             "-1",
             ">= 0 V",
         ),
         (
             Box::new(|s| s.patches[0].max_voltage = Some(f64::NAN)),
-            "patch[0].max_voltage",
+            "patch[1].max_voltage",
             "NaN",
             ">= 0 V",
         ),
         (
             Box::new(|s| s.patches[0].max_voltage = Some(1e12)),
-            "patch[0].max_voltage",
-            "1000000000000",
+            "patch[1].max_voltage",
+            "1e12",
             "at most 1e9 V",
         ),
         (
             Box::new(|s| s.patches = vec![Patch::paper(0.1, 0.5), Patch::paper(0.4, 0.9)]),
-            "patch[1].start",
+            "patch[2].start",
             "0.4",
             "must not overlap",
         ),
         (
             // Overlap is found whatever the order the patches are given in.
             Box::new(|s| s.patches = vec![Patch::paper(0.4, 0.9), Patch::paper(0.1, 0.5)]),
-            "patch[0].start",
+            "patch[1].start",
             "0.4",
             "must not overlap",
         ),
@@ -299,7 +299,7 @@ fn every_field_is_checked_with_field_value_and_range() {
         (
             Box::new(|s| s.excitation.pressure = 1e12),
             "excitation.pressure",
-            "1000000000000",
+            "1e12",
             "1e9",
         ),
         (
@@ -430,7 +430,7 @@ fn every_field_is_checked_with_field_value_and_range() {
         (
             Box::new(|s| s.sweep.to_hz = 1e9),
             "sweep.to_hz",
-            "1000000000",
+            "1e9",
             "1e7 Hz",
         ),
         (
