@@ -32,7 +32,9 @@ pub use acld_multi as multi;
 
 pub mod evaluate;
 pub mod optimize;
+pub mod output;
 pub mod plots;
+pub mod progress;
 pub mod report;
 pub mod solvers;
 pub mod strategies;

@@ -90,20 +90,10 @@ impl Out {
     }
 }
 
-/// A progress bar over `total` points, hidden unless asked for and stderr is a terminal.
-pub fn progress_bar(total: u64, enabled: bool) -> indicatif::ProgressBar {
-    use std::io::IsTerminal as _;
-    if enabled && std::io::stderr().is_terminal() {
-        let pb = indicatif::ProgressBar::new(total);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{msg:>18} [{bar:40}] {pos}/{len} points ({elapsed})",
-        ) {
-            pb.set_style(style.progress_chars("=> "));
-        }
-        pb
-    } else {
-        indicatif::ProgressBar::hidden()
-    }
+/// A progress bar over `total` points, drawn only when asked for, stderr is a
+/// terminal and the work outlasts a second.
+pub fn progress_bar(total: u64, enabled: bool) -> crate::progress::Progress {
+    crate::progress::Progress::new(total, "points", enabled)
 }
 
 /// Peaks of `|w/V|` (local maxima above both neighbours), ascending in frequency.
@@ -124,7 +114,7 @@ pub fn frf_peaks(rows: &[FrfRow]) -> Vec<f64> {
 fn sweep_scenario(
     name: &str,
     freqs: &[f64],
-    pb: &indicatif::ProgressBar,
+    pb: &crate::progress::Progress,
     extras: &[crate::strategies::Objective],
 ) -> Result<(Layout, Evaluator, Vec<Row>), String> {
     let layout = Layout::new(scenarios::builtin(name).map_err(|e| e.to_string())?)
@@ -158,7 +148,7 @@ fn scenario_summary(
     let s = layout.scenario();
     let nat = natural(model, opts.to_hz)?;
     let bare_layout =
-        Layout::new(s.bare(crate::evaluate::BARE_LOSS_FACTOR)).map_err(|e| e.to_string())?;
+        Layout::new(s.bare(crate::evaluate::bare_loss_factor(s).0)).map_err(|e| e.to_string())?;
     let bare_model = Model::new(&bare_layout).map_err(|e| e.to_string())?;
     let bare_nat = natural(&bare_model, opts.to_hz)?;
     let modes = summary::mode_bands(&nat, opts.from_hz, opts.to_hz)
