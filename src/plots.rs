@@ -264,8 +264,53 @@ fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("drawing failed: {e:?}")
 }
 
-/// Renders a figure to SVG text.
+/// Most points drawn per curve: beyond it a curve is decimated ([`decimate`]).
+pub const MAX_DRAWN: usize = 4 * SIZE.0 as usize;
+
+/// At most about [`MAX_DRAWN`] points of `points` (ascending in x) that draw the same
+/// curve at the figure's width: per x bucket the first, the lowest and the highest
+/// point in order, and a gap where the bucket has one (peaks and gaps survive).
+pub fn decimate(points: &[(f64, Option<f64>)]) -> Vec<(f64, Option<f64>)> {
+    if points.len() <= MAX_DRAWN {
+        return points.to_vec();
+    }
+    let buckets = MAX_DRAWN / 4;
+    let per = points.len().div_ceil(buckets);
+    let mut out = Vec::with_capacity(4 * buckets + 1);
+    for chunk in points.chunks(per) {
+        let mut keep = vec![0];
+        let finite = |i: &usize| chunk[*i].1.filter(|y| y.is_finite());
+        let idx: Vec<usize> = (0..chunk.len()).filter(|i| finite(i).is_some()).collect();
+        if let Some(&lo) = idx.iter().min_by(|a, b| finite(a).unwrap().total_cmp(&finite(b).unwrap())) {
+            keep.push(lo);
+        }
+        if let Some(&hi) = idx.iter().max_by(|a, b| finite(a).unwrap().total_cmp(&finite(b).unwrap())) {
+            keep.push(hi);
+        }
+        if let Some(gap) = (0..chunk.len()).find(|i| finite(i).is_none()) {
+            keep.push(gap);
+        }
+        keep.sort_unstable();
+        keep.dedup();
+        out.extend(keep.into_iter().map(|i| chunk[i]));
+    }
+    if let (Some(last), Some(end)) = (points.last(), out.last()) {
+        if last.0 != end.0 {
+            out.push(*last);
+        }
+    }
+    out
+}
+
+/// Renders a figure to SVG text (curves of more than [`MAX_DRAWN`] points decimated).
 pub fn render(fig: &Figure) -> Result<String, String> {
+    if fig.lines.iter().any(|l| l.points.len() > MAX_DRAWN) {
+        let mut small = fig.clone();
+        for l in &mut small.lines {
+            l.points = decimate(&l.points);
+        }
+        return render(&small);
+    }
     let ((x0, x1), (y0, y1)) = data_ranges(fig)?;
     let mut svg = String::new();
     {

@@ -27,7 +27,7 @@ use std::f64::consts::PI;
 use std::fmt::Write as _;
 
 /// Largest number of frequencies a grid may hold.
-pub const MAX_POINTS: usize = 10_000_000;
+pub const MAX_POINTS: usize = acld_core::layout::MAX_POINTS;
 
 /// A frequency grid (Hz).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -58,6 +58,12 @@ pub enum Grid {
 impl Grid {
     /// The frequencies, ascending; an error names the bad field.
     pub fn frequencies(&self) -> Result<Vec<f64>, String> {
+        let plan = self.plan()?;
+        Ok((0..plan.len()).map(|i| plan.at(i)).collect())
+    }
+
+    /// The grid checked, its frequencies computed one at a time (no list held).
+    pub fn plan(&self) -> Result<GridPlan, String> {
         let (from, to) = match *self {
             Grid::Step { from_hz, to_hz, .. } | Grid::Points { from_hz, to_hz, .. } => {
                 (from_hz, to_hz)
@@ -67,25 +73,38 @@ impl Grid {
         acld_core::layout::check_frequency("--to", to).map_err(|e| e.to_string())?;
         if to < from {
             return Err(format!(
-                "invalid input: `--to` = {to}; allowed: a finite frequency >= --from ({from} Hz)"
+                "invalid input: `--to` = {}; allowed: a finite frequency >= --from ({} Hz)",
+                fmt_num(to),
+                fmt_num(from)
             ));
         }
         match *self {
             Grid::Step { step_hz, .. } => {
                 if !(step_hz.is_finite() && step_hz > 0.0) {
                     return Err(format!(
-                        "invalid input: `--step` = {step_hz}; allowed: a finite step > 0 Hz"
+                        "invalid input: `--step` = {}; allowed: a finite step > 0 Hz",
+                        fmt_num(step_hz)
                     ));
                 }
-                let count = ((to - from) / step_hz + 1e-9).floor() + 1.0;
+                let on_grid = ((to - from) / step_hz + 1e-9).floor() + 1.0;
+                // `--to` is included: appended when the steps do not land on it.
+                let last = from + (on_grid - 1.0) * step_hz;
+                let count = on_grid + f64::from(u8::from(to - last > 1e-9 * step_hz));
                 if count > MAX_POINTS as f64 {
                     return Err(format!(
-                        "invalid input: `--step` = {step_hz}; allowed: a step giving at most {MAX_POINTS} frequencies (this gives {count})"
+                        "invalid input: `--step` = {}; allowed: a step giving at most {MAX_POINTS} frequencies from --from to --to (this gives {count:.3e}; the smallest step here is {} Hz)",
+                        fmt_num(step_hz),
+                        fmt_num((to - from) / (MAX_POINTS - 1) as f64)
                     ));
                 }
-                Ok((0..count as usize)
-                    .map(|i| from + i as f64 * step_hz)
-                    .collect())
+                Ok(GridPlan {
+                    from,
+                    to,
+                    step: step_hz,
+                    count: count as usize,
+                    log: false,
+                    decimals: decimals(&[from, step_hz]),
+                })
             }
             Grid::Points { points, log, .. } => {
                 if points == 0 || points > MAX_POINTS {
@@ -93,25 +112,91 @@ impl Grid {
                         "invalid input: `--points` = {points}; allowed: an integer from 1 to {MAX_POINTS}"
                     ));
                 }
-                if points == 1 {
-                    return Ok(vec![from]);
+                if points > 1 && to == from {
+                    return Err(format!(
+                        "invalid input: `--points` = {points} with --from = --to = {} Hz (the same frequency {points} times); allowed: 1, or --to > --from",
+                        fmt_num(from)
+                    ));
                 }
-                let last = (points - 1) as f64;
-                Ok((0..points)
-                    .map(|i| {
-                        let t = i as f64 / last;
-                        if i == points - 1 {
-                            to
-                        } else if log {
-                            from * (to / from).powf(t)
-                        } else {
-                            from + (to - from) * t
-                        }
-                    })
-                    .collect())
+                let step = if points > 1 {
+                    (to - from) / (points - 1) as f64
+                } else {
+                    0.0
+                };
+                Ok(GridPlan {
+                    from,
+                    to,
+                    step,
+                    count: points,
+                    log,
+                    decimals: if log {
+                        None
+                    } else {
+                        decimals(&[from, to, step])
+                    },
+                })
             }
         }
     }
+}
+
+/// A checked grid: `len()` frequencies, the `i`-th from [`GridPlan::at`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridPlan {
+    from: f64,
+    to: f64,
+    step: f64,
+    count: usize,
+    log: bool,
+    /// Decimal places of the inputs, to round away the float noise of `from + i step`.
+    decimals: Option<usize>,
+}
+
+impl GridPlan {
+    /// How many frequencies.
+    pub fn len(&self) -> usize {
+        self.count
+    }
+
+    /// Whether the grid is empty (never, once checked).
+    pub fn is_empty(&self) -> bool {
+        self.count == 0
+    }
+
+    /// The `i`-th frequency (Hz); the first is `from`, the last `to`.
+    pub fn at(&self, i: usize) -> f64 {
+        if i == 0 {
+            return self.from;
+        }
+        if i + 1 >= self.count {
+            return self.to;
+        }
+        let x = if self.log {
+            let t = i as f64 / (self.count - 1) as f64;
+            self.from * (self.to / self.from).powf(t)
+        } else {
+            self.from + i as f64 * self.step
+        };
+        match self.decimals {
+            // 1 + 7 * 0.1 = 1.7000000000000002: back to the 1.7 the user meant.
+            Some(d) => format!("{x:.d$}").parse().unwrap_or(x),
+            None => x,
+        }
+    }
+}
+
+/// The decimal places of the shortest representations of `xs`, when all have at most 12.
+fn decimals(xs: &[f64]) -> Option<usize> {
+    let mut most = 0;
+    for x in xs {
+        let s = format!("{x}");
+        let d = s.split_once('.').map_or(0, |(_, f)| f.len());
+        if d > 12 {
+            return None;
+        }
+        most = most.max(d);
+    }
+    Some(most)
 }
 
 /// One frequency of a sweep: everything the evaluator computed, or why it could not.
@@ -183,6 +268,54 @@ pub fn run_observed(evaluator: &Evaluator, freqs: &[f64], tick: &(dyn Fn() + Syn
             },
         )
         .collect()
+}
+
+/// Frequencies evaluated at a time by [`run_chunked`] and [`frf_chunked`]: memory
+/// bounded whatever the grid's size, and work enough per chunk for every thread.
+pub const CHUNK: usize = 4096;
+
+/// Every strategy at every frequency of `plan`, in parallel within chunks of
+/// [`CHUNK`] frequencies; each row goes to `sink` in order of frequency and is then
+/// dropped, so that a sweep of any length holds one chunk.
+pub fn run_chunked<E>(
+    evaluator: &Evaluator,
+    plan: &GridPlan,
+    tick: &(dyn Fn() + Sync),
+    mut sink: impl FnMut(&Row) -> Result<(), E>,
+) -> Result<(), E> {
+    let mut freqs = Vec::with_capacity(CHUNK.min(plan.len()));
+    let mut i = 0;
+    while i < plan.len() {
+        freqs.clear();
+        freqs.extend((i..(i + CHUNK).min(plan.len())).map(|j| plan.at(j)));
+        for r in &run_observed(evaluator, &freqs, tick) {
+            sink(r)?;
+        }
+        i += freqs.len();
+    }
+    Ok(())
+}
+
+/// The keys of the response-minimizing strategies `evaluator` computes, in CSV
+/// order (what [`extra_keys`] finds in its rows, known before any row).
+pub fn extra_keys_of(evaluator: &Evaluator) -> Vec<&'static str> {
+    EXTRA
+        .into_iter()
+        .filter(|k| evaluator.extras().iter().any(|o| o.key() == *k))
+        .collect()
+}
+
+/// One row as a JSON object: the `eval --json` document, or `freq_hz`, `error`
+/// and its short `kind` where the model had no answer.
+pub fn json_row(row: &Row) -> serde_json::Value {
+    match &row.result {
+        Ok(p) => serde_json::to_value(p).unwrap_or(serde_json::Value::Null),
+        Err(e) => serde_json::json!({
+            "freq_hz": row.freq_hz,
+            "error": e,
+            "kind": error_kind(e),
+        }),
+    }
 }
 
 /// A short kind for a strategy's error message, as written in the status columns.
@@ -417,7 +550,8 @@ fn field(s: &str) -> String {
     }
 }
 
-fn push_line(out: &mut String, cells: &[String]) {
+/// Appends one CSV line (fields quoted where needed) to `out`.
+pub fn push_line(out: &mut String, cells: &[String]) {
     let line: Vec<String> = cells.iter().map(|c| field(c)).collect();
     out.push_str(&line.join(","));
     out.push('\n');
@@ -507,93 +641,122 @@ pub fn frf(model: &Model, xi: f64, freqs: &[f64]) -> Result<Vec<FrfRow>, String>
     Ok(rows)
 }
 
+/// [`frf`] over `plan` in chunks of [`CHUNK`] frequencies, each row to `sink` in order.
+pub fn frf_chunked<E>(
+    model: &Model,
+    xi: f64,
+    plan: &GridPlan,
+    tick: &(dyn Fn() + Sync),
+    mut sink: impl FnMut(&FrfRow) -> Result<(), E>,
+) -> Result<Result<(), E>, String> {
+    let mut freqs = Vec::with_capacity(CHUNK.min(plan.len()));
+    let mut i = 0;
+    while i < plan.len() {
+        freqs.clear();
+        freqs.extend((i..(i + CHUNK).min(plan.len())).map(|j| plan.at(j)));
+        for r in &frf(model, xi, &freqs)? {
+            tick();
+            if let Err(e) = sink(r) {
+                return Ok(Err(e));
+            }
+        }
+        i += freqs.len();
+    }
+    Ok(Ok(()))
+}
+
+/// The header of [`frf_csv`].
+pub fn frf_csv_header(xi: f64) -> Vec<String> {
+    vec![
+        "freq [Hz]".into(),
+        "status [ok|error kind]".into(),
+        format!("w_per_V_abs at xi={xi} [m/V]"),
+        "w_per_V_phase [deg]".into(),
+        format!("w_per_Pa_abs at xi={xi} [m/Pa]"),
+        "w_per_Pa_phase [deg]".into(),
+    ]
+}
+
+/// One record of [`frf_csv`].
+pub fn frf_csv_record(r: &FrfRow) -> Vec<String> {
+    let mut cells = vec![fmt_num(r.freq_hz)];
+    match &r.result {
+        Err(e) => {
+            cells.push(error_kind(e).into());
+            cells.extend(std::iter::repeat_n(String::new(), 4));
+        }
+        Ok(p) => {
+            let pa = p.per_pascal;
+            let nums = [
+                p.per_volt.norm(),
+                phase_deg(p.per_volt.re, p.per_volt.im),
+                pa.map_or(f64::NAN, |z| z.norm()),
+                pa.map_or(f64::NAN, |z| phase_deg(z.re, z.im)),
+            ];
+            let finite = nums[..2].iter().all(|x| x.is_finite())
+                && (pa.is_none() || nums[2..].iter().all(|x| x.is_finite()));
+            cells.push(if finite { "ok" } else { "non-finite" }.into());
+            cells.extend(nums.into_iter().map(fmt_num));
+        }
+    }
+    cells
+}
+
+/// One frequency-response row as a JSON object (magnitudes and phases; `error`
+/// and `kind` where the model had no answer; no NaN: absent values are left out).
+pub fn frf_json_row(r: &FrfRow) -> serde_json::Value {
+    match &r.result {
+        Err(e) => serde_json::json!({ "freq_hz": r.freq_hz, "error": e, "kind": error_kind(e) }),
+        Ok(p) => {
+            let mut v = serde_json::json!({
+                "freq_hz": r.freq_hz,
+                "w_per_v_abs": p.per_volt.norm(),
+                "w_per_v_phase_deg": phase_deg(p.per_volt.re, p.per_volt.im),
+            });
+            if let Some(z) = p.per_pascal {
+                v["w_per_pa_abs"] = z.norm().into();
+                v["w_per_pa_phase_deg"] = phase_deg(z.re, z.im).into();
+            }
+            v
+        }
+    }
+}
+
 /// The frequency response as CSV text.
 pub fn frf_csv(rows: &[FrfRow], xi: f64) -> String {
     let mut out = String::new();
-    push_line(
-        &mut out,
-        &[
-            "freq [Hz]".into(),
-            "status [ok|error kind]".into(),
-            format!("w_per_V_abs at xi={xi} [m/V]"),
-            "w_per_V_phase [deg]".into(),
-            format!("w_per_Pa_abs at xi={xi} [m/Pa]"),
-            "w_per_Pa_phase [deg]".into(),
-        ],
-    );
+    push_line(&mut out, &frf_csv_header(xi));
     for r in rows {
-        let mut cells = vec![fmt_num(r.freq_hz)];
-        match &r.result {
-            Err(e) => {
-                cells.push(error_kind(e).into());
-                cells.extend(std::iter::repeat_n(String::new(), 4));
-            }
-            Ok(p) => {
-                let pa = p.per_pascal;
-                let nums = [
-                    p.per_volt.norm(),
-                    phase_deg(p.per_volt.re, p.per_volt.im),
-                    pa.map_or(f64::NAN, |z| z.norm()),
-                    pa.map_or(f64::NAN, |z| phase_deg(z.re, z.im)),
-                ];
-                let finite = nums[..2].iter().all(|x| x.is_finite())
-                    && (pa.is_none() || nums[2..].iter().all(|x| x.is_finite()));
-                cells.push(if finite { "ok" } else { "non-finite" }.into());
-                cells.extend(nums.into_iter().map(fmt_num));
-            }
-        }
-        push_line(&mut out, &cells);
+        push_line(&mut out, &frf_csv_record(r));
     }
     out
 }
 
-/// Writes `contents` to `path` whole: a temporary file in the same directory, then
-/// a rename over the target, so a reader never sees a partial file.
+/// Writes `contents` to `path` whole: a regular file or a missing path through a
+/// temporary file in the same directory and a rename, a device, FIFO or symbolic
+/// link's target in place, `-` to standard output (see [`crate::output`]).
 pub fn write_atomic(path: &std::path::Path, contents: &[u8]) -> std::io::Result<()> {
-    use std::io::Write as _;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(contents)?;
-        f.sync_all()?;
-        drop(f);
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    crate::output::write_atomic(path, contents)
 }
 
-/// A one-line description of a sweep's failures, e.g. for the CLI ("paper: 3 unsupported").
-pub fn failure_summary(rows: &[Row]) -> Option<String> {
-    let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
-    for r in rows {
-        match &r.result {
-            Err(e) => {
-                *counts
-                    .entry(format!("model: {}", error_kind(e)))
-                    .or_default() += 1
-            }
-            Ok(p) => {
-                for (name, o) in [("paper", &p.strategies.paper), ("max", &p.strategies.max)] {
-                    if let Outcome::Failed { error } = o {
-                        *counts
-                            .entry(format!("{name}: {}", error_kind(error)))
-                            .or_default() += 1;
-                    }
+/// Counts one row's failures into `counts`, by `"what: kind"` (see [`failure_summary`]).
+pub fn tally_failures(row: &Row, counts: &mut std::collections::BTreeMap<String, usize>) {
+    match &row.result {
+        Err(e) => *counts.entry(format!("model: {}", error_kind(e))).or_default() += 1,
+        Ok(p) => {
+            for (name, o) in [("paper", &p.strategies.paper), ("max", &p.strategies.max)] {
+                if let Outcome::Failed { error } = o {
+                    *counts
+                        .entry(format!("{name}: {}", error_kind(error)))
+                        .or_default() += 1;
                 }
             }
         }
     }
+}
+
+/// The one-line text of failure counts from [`tally_failures`], if any.
+pub fn failure_text(counts: &std::collections::BTreeMap<String, usize>) -> Option<String> {
     if counts.is_empty() {
         return None;
     }
@@ -602,6 +765,15 @@ pub fn failure_summary(rows: &[Row]) -> Option<String> {
         let _ = write!(s, "{}{k} at {n} frequencies", if i > 0 { "; " } else { "" });
     }
     Some(s)
+}
+
+/// A one-line description of a sweep's failures, e.g. for the CLI ("paper: 3 unsupported").
+pub fn failure_summary(rows: &[Row]) -> Option<String> {
+    let mut counts = Default::default();
+    for r in rows {
+        tally_failures(r, &mut counts);
+    }
+    failure_text(&counts)
 }
 
 #[cfg(test)]
