@@ -9,8 +9,94 @@ use acld_core::{c64, AcldError, Layout, Model, Workspace};
 use serde::Serialize;
 use std::f64::consts::PI;
 
-/// Loss factor of the bare beam behind the "no damping" curves (MODEL.md section 6).
+/// Loss factor of the bare beam behind the "no damping" curves (MODEL.md section 6)
+/// when the scenario's `beam.loss_factor` is 0.
 pub const BARE_LOSS_FACTOR: f64 = 1e-3;
+
+/// The bare beam's loss factor for `scenario` and where it comes from: its
+/// `beam.loss_factor` when above zero (`"beam.loss_factor"`), otherwise
+/// [`BARE_LOSS_FACTOR`] (`"default"`), as an undamped bare beam has no finite response
+/// at its natural frequencies.
+pub fn bare_loss_factor(scenario: &acld_core::Scenario) -> (f64, &'static str) {
+    if scenario.beam.loss_factor > 0.0 {
+        (scenario.beam.loss_factor, "beam.loss_factor")
+    } else {
+        (BARE_LOSS_FACTOR, "default")
+    }
+}
+
+/// The highest frequency the retained modes resolve, estimated, and from what.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BasisLimit {
+    /// The estimate (Hz).
+    pub freq_hz: f64,
+    /// What sets it, in words (e.g. "the 12th flexural mode of the host beam").
+    pub what: String,
+}
+
+/// Estimates the highest frequency the layout's basis resolves: the natural
+/// frequency of the highest retained flexural mode of the host beam (Euler-Bernoulli,
+/// `f = beta^2 / (2 pi a^2) sqrt(E h^2 / 12 rho)`; the patches shift it by their mass
+/// and stiffness) or of the highest retained axial mode of a constraining layer
+/// (`f = N3 c / 2 L`, `c = sqrt(E_c / rho_c)`, free-free on the patch), whichever is
+/// lower. Beyond it the response and the loss factors are those of a truncated basis.
+pub fn basis_limit(layout: &Layout) -> BasisLimit {
+    let s = layout.scenario();
+    let b = &s.beam;
+    let n5 = s.modes.flexural;
+    let shapes = acld_core::modes::ModeShapes::new(b.boundary, n5);
+    let beta = shapes.beta(n5 - 1);
+    let flexural = beta * beta / (2.0 * PI * b.length * b.length)
+        * (b.youngs_modulus * b.thickness * b.thickness / (12.0 * b.density)).sqrt();
+    let mut limit = BasisLimit {
+        freq_hz: flexural,
+        what: format!(
+            "the natural frequency of the {} flexural mode (modes.flexural = {n5}) of the host beam",
+            ordinal(n5)
+        ),
+    };
+    let n3 = s.modes.longitudinal;
+    for (k, p) in s.patches.iter().enumerate() {
+        let c = (p.piezo.youngs_modulus / p.piezo.density).sqrt();
+        let f = n3 as f64 * c / (2.0 * (p.end - p.start) * b.length);
+        if f < limit.freq_hz {
+            limit = BasisLimit {
+                freq_hz: f,
+                what: format!(
+                    "the {} axial mode (modes.longitudinal = {n3}) of patch {}'s constraining layer",
+                    ordinal(n3),
+                    k + 1
+                ),
+            };
+        }
+    }
+    limit
+}
+
+fn ordinal(n: usize) -> String {
+    let suffix = match (n % 10, n % 100) {
+        (_, 11..=13) => "th",
+        (1, _) => "st",
+        (2, _) => "nd",
+        (3, _) => "rd",
+        _ => "th",
+    };
+    format!("{n}{suffix}")
+}
+
+/// The warning for frequencies up to `top_hz` when they lie beyond the basis, if they do.
+pub fn basis_warning(layout: &Layout, top_hz: f64) -> Option<String> {
+    let lim = basis_limit(layout);
+    (top_hz > lim.freq_hz).then(|| {
+        format!(
+            "warning: {} Hz lies beyond what the retained basis resolves (about {} Hz, estimated from {}): the numbers above it are those of a truncated basis; raise --modes-flexural / --modes-longitudinal (at most {}) or stay below",
+            crate::sweep::fmt_num(top_hz),
+            crate::sweep::fmt_num((lim.freq_hz * 10.0).round() / 10.0),
+            lim.what,
+            acld_core::layout::MAX_MODES
+        )
+    })
+}
 
 /// How to evaluate.
 #[derive(Clone, Debug)]
@@ -101,6 +187,11 @@ impl Outcome {
 /// The bare host beam's response.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct BareResult {
+    /// The bare beam's structural loss factor `eta_b` (-).
+    pub loss_factor: f64,
+    /// Where `loss_factor` comes from: `"beam.loss_factor"` (the scenario's, above
+    /// zero) or `"default"` (1e-3, as the scenario's is 0).
+    pub loss_factor_source: &'static str,
     /// dB re 1e-12 J.
     pub kinetic_energy_db: f64,
     /// dB re 1e-12 W (absent when not computed).
@@ -165,7 +256,7 @@ pub struct PointResult {
     pub freq_hz: f64,
     /// The strategies.
     pub strategies: Strategies,
-    /// The bare beam (`eta_b = 1e-3`, no patch).
+    /// The bare beam (no patch; `eta_b` the scenario's, or 1e-3 when that is 0).
     pub bare: BareResult,
 }
 
@@ -196,6 +287,7 @@ pub struct Evaluator {
     max: Box<dyn VoltageSolver>,
     sound_power: bool,
     extras: Vec<Objective>,
+    bare_loss_factor: (f64, &'static str),
 }
 
 impl Evaluator {
@@ -208,8 +300,12 @@ impl Evaluator {
             );
         }
         let model = Model::new(layout).map_err(|e| e.to_string())?;
-        let bare_layout =
-            Layout::new(layout.scenario().bare(BARE_LOSS_FACTOR)).map_err(|e| e.to_string())?;
+        if let Some(why) = excites_nothing(&model) {
+            return Err(why);
+        }
+        let bare_loss_factor = bare_loss_factor(layout.scenario());
+        let bare_layout = Layout::new(layout.scenario().bare(bare_loss_factor.0))
+            .map_err(|e| e.to_string())?;
         let bare = Model::new(&bare_layout).map_err(|e| e.to_string())?;
         let limits = layout.max_voltages().is_some();
         let name = match options.solver.as_deref() {
@@ -239,6 +335,7 @@ impl Evaluator {
             max,
             sound_power: options.sound_power,
             extras: Vec::new(),
+            bare_loss_factor,
         })
     }
 
@@ -406,6 +503,8 @@ impl Evaluator {
         ws.bare.response().amplitudes_into(&[], &mut ws.bare_q);
         let qb = &ws.bare_q;
         let bare = BareResult {
+            loss_factor: self.bare_loss_factor.0,
+            loss_factor_source: self.bare_loss_factor.1,
             kinetic_energy_db: energy_db(self.bare.kinetic_energy(omega, qb)),
             sound_power_db: self.sound_power.then(|| {
                 power_db(
@@ -501,6 +600,32 @@ impl Evaluator {
             note: None,
         }
     }
+}
+
+/// Why the load excites no flexural mode, if it does not: every point force at a
+/// node of every retained mode (a support) and no pressure. The passive response
+/// would be zero and every loss factor 0/0.
+fn excites_nothing(model: &Model) -> Option<String> {
+    let s = model.layout().scenario();
+    let e = &s.excitation;
+    let scale = e.pressure.abs() * s.beam.length * s.beam.width
+        + e.point_forces.iter().map(|f| f.force.abs()).sum::<f64>();
+    let largest = model.load().iter().map(|z| z.norm()).fold(0.0, f64::max);
+    if largest > 1e-10 * scale {
+        return None;
+    }
+    let at: Vec<String> = e
+        .point_forces
+        .iter()
+        .filter(|f| f.force != 0.0)
+        .map(|f| format!("xi = {}", f.at))
+        .collect();
+    Some(format!(
+        "the load excites nothing: the point force(s) at {} sit where every retained mode of the {} beam is zero (a support) and excitation.pressure = {}; move the force off the support or give a pressure",
+        at.join(", "),
+        s.beam.boundary.name(),
+        e.pressure
+    ))
 }
 
 /// Largest eigenvalue of the Hermitian second variation at `v`.

@@ -460,6 +460,11 @@ pub fn quadratic(
 /// Parses `--strategies`: a comma list of `passive`, `paper`, `max` (always
 /// computed) and `min-ke`, `min-power`, `min-disp` (`at` required for the latter).
 pub fn parse_list(list: &str, at: Option<f64>) -> Result<Vec<Objective>, String> {
+    if list.split(',').all(|s| s.trim().is_empty()) {
+        return Err(
+            "invalid input: `--strategies` is empty; allowed: a comma list of passive, paper, max, min-ke, min-power, min-disp (passive, paper and max are always computed)".into(),
+        );
+    }
     let mut out = Vec::new();
     for name in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
         let o = match name {
