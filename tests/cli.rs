@@ -116,15 +116,15 @@ fn bad_input_is_refused_clearly() {
     );
     assert_clean_error(
         &["eval", "paper-ss", "--freq", "60", "--modes-flexural", "0"],
-        &["modes.flexural", "1 to 48"],
+        &["`--modes-flexural` = 0", "1 to 48"],
     );
     assert_clean_error(
         &["eval", "paper-ss", "--freq", "60", "--patches", "0.5-0.2"],
-        &["patch[0].end", "allowed"],
+        &["`--patches` item 1", "allowed"],
     );
     assert_clean_error(
         &["eval", "paper-ss", "--freq", "60", "--patches", "0.1-1.3"],
-        &["patch[0].end", "0 <= xi <= 1"],
+        &["`--patches` item 1", "0 <= xi <= 1"],
     );
     assert_clean_error(
         &[
@@ -212,4 +212,510 @@ fn modes_damped_json_has_the_documented_keys() {
         );
         assert!(eta > 0.0 && mse > 0.0 && (mse / eta - 1.0).abs() < 0.3);
     }
+}
+
+// ---------------------------------------------------------------------------
+// Issue 14: nothing clobbered, nothing lost, nothing silent
+// ---------------------------------------------------------------------------
+
+fn acld_in(dir: &std::path::Path, args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run acld");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn temp_dir(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("acld-cli14-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn hidden_temporaries(dir: &std::path::Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp-"))
+        .collect()
+}
+
+/// The paper-ss TOML with `edit` applied, written to `dir/name`.
+fn scenario_file(dir: &std::path::Path, name: &str, edit: impl Fn(String) -> String) -> String {
+    let (_, text, _) = acld(&["scenario", "show", "paper-ss"]);
+    let p = dir.join(name);
+    std::fs::write(&p, edit(text)).unwrap();
+    p.to_str().unwrap().to_string()
+}
+
+const SHORT: [&str; 5] = ["--from", "1", "--to", "3", "--no-sound-power"];
+
+/// Item 1: `--out -` is standard output; a symbolic link stays a link (its target is
+/// written); a FIFO stays a FIFO (its reader gets the CSV); a character device
+/// stays a device.
+#[test]
+fn special_outputs_are_written_in_place_and_dash_is_stdout() {
+    use std::os::unix::fs::FileTypeExt as _;
+    let dir = temp_dir("special");
+    let mut args = vec!["sweep", "paper-ss", "--out", "-"];
+    args.extend(SHORT);
+    let (code, out, err) = acld_in(&dir, &args);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.starts_with("freq [Hz],"), "{out}");
+    assert_eq!(out.lines().count(), 6, "{out}");
+    assert!(!dir.join("-").exists(), "a file named `-` was created");
+    let (code, out, err) = acld_in(&dir, &["frf", "paper-ss", "--at", "0.5", "--to", "3", "--out", "-"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.starts_with("freq [Hz],status"), "{out}");
+
+    // A symbolic link: kept, its target replaced.
+    std::fs::write(dir.join("target.csv"), "old").unwrap();
+    std::os::unix::fs::symlink("target.csv", dir.join("link.csv")).unwrap();
+    let mut args = vec!["sweep", "paper-ss", "--out", "link.csv"];
+    args.extend(SHORT);
+    let (code, _, err) = acld_in(&dir, &args);
+    assert_eq!(code, 0, "{err}");
+    let m = std::fs::symlink_metadata(dir.join("link.csv")).unwrap();
+    assert!(m.file_type().is_symlink(), "the link was replaced by a file");
+    let text = std::fs::read_to_string(dir.join("target.csv")).unwrap();
+    assert!(text.starts_with("freq [Hz],") && text.lines().count() == 6, "{text}");
+
+    // A FIFO with a reader: kept, the reader gets every row.
+    let fifo = dir.join("pipe.csv");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
+    };
+    let mut args = vec!["sweep", "paper-ss", "--out", "pipe.csv"];
+    args.extend(SHORT);
+    let (code, _, err) = acld_in(&dir, &args);
+    assert_eq!(code, 0, "{err}");
+    let got = reader.join().unwrap();
+    assert!(got.starts_with("freq [Hz],") && got.lines().count() == 6, "{got}");
+    assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+    assert!(hidden_temporaries(&dir).is_empty());
+
+    // /dev/null stays a character device (only root could replace it).
+    let mut args = vec!["sweep", "paper-ss", "--out", "/dev/null"];
+    args.extend(SHORT);
+    let (code, _, err) = acld(&args);
+    assert_eq!(code, 0, "{err}");
+    let m = std::fs::symlink_metadata("/dev/null").unwrap();
+    assert!(m.file_type().is_char_device(), "/dev/null is no longer a device");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Items 4 and 10: rows are written as they are computed (the hidden temporary
+/// grows during a long sweep), and SIGTERM or SIGINT removes it; the target is
+/// never created.
+#[test]
+fn a_signal_removes_the_hidden_temporary_of_a_streamed_sweep() {
+    for signal in ["-TERM", "-INT"] {
+        let dir = temp_dir(&format!("signal{signal}"));
+        let mut child = Command::new(env!("CARGO_BIN_EXE_acld"))
+            .args([
+                "sweep",
+                "paper-ss",
+                "--points",
+                "10000000",
+                "--no-sound-power",
+                "--out",
+                "long.csv",
+            ])
+            .current_dir(&dir)
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        // Wait until rows have reached the temporary (a 10-million-point sweep would
+        // take many minutes to hold in memory first).
+        let mut seen = false;
+        for _ in 0..1200 {
+            let grown = hidden_temporaries(&dir)
+                .iter()
+                .any(|n| std::fs::metadata(dir.join(n)).is_ok_and(|m| m.len() > 100_000));
+            if grown {
+                seen = true;
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        if !seen {
+            let _ = child.kill();
+        }
+        assert!(seen, "no growing temporary within 60 s: rows are not streamed");
+        let ok = Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(ok.success());
+        let status = child.wait().unwrap();
+        assert!(!status.success());
+        assert_eq!(hidden_temporaries(&dir), Vec::<String>::new(), "{signal}");
+        assert!(!dir.join("long.csv").exists());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+/// Item 7: a point force at a support and no pressure: the error says the load
+/// excites nothing, and no file is written.
+#[test]
+fn a_load_at_a_support_is_said_to_excite_nothing() {
+    let dir = temp_dir("load");
+    let path = scenario_file(&dir, "support.toml", |t| {
+        t.replace(
+            "[excitation]\npressure = 1.0",
+            "[excitation]\npressure = 0.0\n\n[[excitation.point_force]]\nat = 1.0\nforce = 1.0",
+        )
+    });
+    assert_clean_error(&["eval", &path, "--freq", "60"], &["excites nothing", "xi = 1"]);
+    let out = dir.join("s.csv");
+    assert_clean_error(
+        &["sweep", &path, "--to", "3", "--out", out.to_str().unwrap()],
+        &["excites nothing"],
+    );
+    assert!(!out.exists());
+    // Off the support the same force is a load.
+    let off = scenario_file(&dir, "off.toml", |t| {
+        t.replace(
+            "[excitation]\npressure = 1.0",
+            "[excitation]\npressure = 0.0\n\n[[excitation.point_force]]\nat = 0.9\nforce = 1.0",
+        )
+    });
+    let (code, _, err) = acld(&["eval", &off, "--freq", "60"]);
+    assert_eq!(code, 0, "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The simply supported paper beam's `n`-th natural frequency, Euler-Bernoulli.
+fn host_frequency_ss(n: f64) -> f64 {
+    let (a, h, e, rho) = (0.261f64, 0.002286f64, 7.1e10f64, 2700.0f64);
+    (n * std::f64::consts::PI).powi(2) / (2.0 * std::f64::consts::PI * a * a)
+        * (e * h * h / (12.0 * rho)).sqrt()
+}
+
+/// Item 8: beyond the highest retained flexural mode (closed form for the host
+/// beam) a warning gives the estimate; below it, or with more modes, none.
+#[test]
+fn frequencies_beyond_the_basis_are_warned() {
+    let f12 = host_frequency_ss(12.0);
+    let (code, _, err) = acld(&["eval", "paper-ss", "--freq", "1e6", "--no-sound-power"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("warning") && err.contains("beyond"), "{err}");
+    let shown = format!("{:.1}", f12);
+    assert!(err.contains(&shown), "estimate {shown} Hz not in: {err}");
+    let at = format!("{}", 1.5 * f12);
+    let (_, _, err) = acld(&["eval", "paper-ss", "--freq", &at, "--no-sound-power"]);
+    assert!(err.contains("beyond"), "{err}");
+    let (_, _, err) = acld(&[
+        "eval", "paper-ss", "--freq", &at, "--no-sound-power", "--modes-flexural", "24",
+    ]);
+    assert!(!err.contains("beyond"), "24 modes reach 4 f12: {err}");
+    let (_, _, err) = acld(&["eval", "paper-ss", "--freq", "100"]);
+    assert!(!err.contains("warning"), "{err}");
+}
+
+/// Item 9: the bare beam takes the scenario's beam.loss_factor when above zero and
+/// says so; at the bare beam's first natural frequency (closed form) its kinetic
+/// energy falls by 20 log10(0.05 / 1e-3) = 34 dB against the default 1e-3.
+#[test]
+fn the_bare_beam_uses_the_scenarios_loss_factor() {
+    let dir = temp_dir("bare");
+    let damped = scenario_file(&dir, "damped.toml", |t| {
+        t.replace("loss_factor = 0.0       # eta_b", "loss_factor = 0.05       # eta_b")
+    });
+    let f1 = format!("{}", host_frequency_ss(1.0));
+    let bare = |path: &str| {
+        let (code, out, err) = acld(&["eval", path, "--freq", &f1, "--json", "--no-sound-power"]);
+        assert_eq!(code, 0, "{err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        v["bare"].clone()
+    };
+    let (d, u) = (bare(&damped), bare("paper-ss"));
+    assert_eq!(d["loss_factor"].as_f64(), Some(0.05), "{d}");
+    assert_eq!(d["loss_factor_source"].as_str(), Some("beam.loss_factor"));
+    assert_eq!(u["loss_factor"].as_f64(), Some(1e-3), "{u}");
+    assert_eq!(u["loss_factor_source"].as_str(), Some("default"));
+    let drop = u["kinetic_energy_db"].as_f64().unwrap() - d["kinetic_energy_db"].as_f64().unwrap();
+    let expected = 20.0 * (0.05f64 / 1e-3).log10();
+    assert!((drop - expected).abs() < 0.5, "drop {drop} dB, expected {expected}");
+    let (_, out, _) = acld(&["eval", &damped, "--freq", "60"]);
+    assert!(out.contains("eta_b = 0.05 scenario"), "{out}");
+    let (_, out, _) = acld(&["eval", "paper-ss", "--freq", "60"]);
+    assert!(out.contains("eta_b = 0.001 default"), "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Item 10: absurd sizes are refused naming the flag and the limit; figures of long
+/// curves are decimated keeping the extremes.
+#[test]
+fn absurd_sizes_are_refused_and_long_curves_decimated() {
+    assert_clean_error(
+        &["sweep", "paper-ss", "--points", "20000000", "--out", "/dev/null"],
+        &["--points", "10000000"],
+    );
+    assert_clean_error(
+        &["sweep", "paper-ss", "--step", "1e-6", "--out", "/dev/null"],
+        &["--step", "10000000"],
+    );
+    let dir = temp_dir("repro");
+    assert_clean_error(
+        &["reproduce", "--step", "0.001", "--out", dir.to_str().unwrap()],
+        &["--step", "100000", "allowed"],
+    );
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "reproduce wrote files");
+    let n = 1_000_000;
+    let pts: Vec<(f64, Option<f64>)> = (0..n)
+        .map(|i| {
+            let x = i as f64;
+            let y = if i == 123_457 { 1e3 } else if i == 765_431 { -1e3 } else { (x * 1e-3).sin() };
+            (x, if i == 500_000 { None } else { Some(y) })
+        })
+        .collect();
+    let d = acld::plots::decimate(&pts);
+    assert!(d.len() <= acld::plots::MAX_DRAWN + 1, "{}", d.len());
+    assert!(d.iter().any(|p| p.1 == Some(1e3)) && d.iter().any(|p| p.1 == Some(-1e3)));
+    assert!(d.iter().any(|p| p.1.is_none()), "the gap is kept");
+    assert_eq!((d[0].0, d[d.len() - 1].0), (0.0, (n - 1) as f64));
+    assert!(d.windows(2).all(|w| w[0].0 < w[1].0));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Item 11: `--quiet` leaves stderr empty; piped stderr never carries a bar; on a
+/// terminal (a pty from `script`) a run longer than a second shows one.
+#[test]
+fn progress_only_on_a_terminal_and_never_with_quiet() {
+    let mut args = vec!["sweep", "paper-ss", "--out", "/dev/null", "--quiet"];
+    args.extend(SHORT);
+    let (code, _, err) = acld(&args);
+    assert_eq!(code, 0);
+    assert_eq!(err, "", "--quiet");
+    let (code, _, err) = acld(&[
+        "sweep", "paper-ss", "--points", "60000", "--no-sound-power", "--out", "/dev/null",
+    ]);
+    assert_eq!(code, 0);
+    assert!(!err.contains('\r') && !err.contains("=>") && !err.contains("[="), "{err}");
+    if Command::new("script").arg("--version").output().is_err() {
+        return;
+    }
+    let bin = env!("CARGO_BIN_EXE_acld");
+    let pty = |extra: &str| {
+        let cmd = format!(
+            "{bin} sweep paper-ss --points 150000 --no-sound-power --out /dev/null {extra}"
+        );
+        let out = Command::new("script")
+            .args(["-qec", &cmd, "/dev/null"])
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let shown = pty("");
+    assert!(shown.contains("/150000 frequencies"), "no bar on a terminal: {shown}");
+    let hidden = pty("--quiet");
+    assert!(!hidden.contains("frequencies"), "a bar with --quiet: {hidden}");
+}
+
+/// Item 12: overrides are named by their flag, numbers are readable, odd scenario
+/// paths say what they are, `modes` hints when the fixed point does not settle,
+/// and patches are numbered from 1.
+#[test]
+fn messages_name_the_flag_the_file_kind_and_patches_from_one() {
+    let e = |extra: &[&str], needles: &[&str]| {
+        let mut args = vec!["eval", "paper-ss", "--freq", "60"];
+        args.extend(extra);
+        assert_clean_error(&args, needles);
+        let (_, _, err) = acld(&args);
+        assert!(!err.contains("patch[0]") && !err.contains("modes.flexural ="), "{err}");
+    };
+    e(&["--max-voltage", "1e300"], &["`--max-voltage` = 1e300", "1e9"]);
+    e(&["--modes-flexural", "0"], &["`--modes-flexural` = 0", "1 to 48"]);
+    e(&["--modes-longitudinal", "99"], &["`--modes-longitudinal` = 99"]);
+    e(&["--patches", "0.1-0.3,0.5-0.2"], &["`--patches` item 2", "allowed"]);
+    let dir = temp_dir("messages");
+    let huge = scenario_file(&dir, "huge.toml", |t| {
+        t.replace("thickness = 0.002286", "thickness = 1e308")
+    });
+    let (_, _, err) = acld(&["eval", &huge, "--freq", "60"]);
+    assert!(err.contains("= 1e308;") && !err.contains("00000000000"), "{err}");
+    let second = scenario_file(&dir, "second.toml", |t| {
+        let patch = &t[t.find("[[patch]]").unwrap()..t.find("# Primary").unwrap()];
+        let two = patch.replace("start = 0.3", "start = 0.8").replace("end = 0.7", "end = 0.9");
+        let two = two.replace("thickness = 0.00025", "thickness = -1.0");
+        t.replace("# Primary", &format!("{two}# Primary"))
+    });
+    assert_clean_error(
+        &["eval", &second, "--freq", "60"],
+        &["`patch[2].viscoelastic.thickness`"],
+    );
+    assert_clean_error(
+        &["eval", "paper-ss", "--freq", "60", "--patches", "0.5-0.2"],
+        &["`--patches` item 1"],
+    );
+    assert_clean_error(&["eval", dir.to_str().unwrap(), "--freq", "60"], &["is a directory"]);
+    assert_clean_error(&["eval", "/dev/zero", "--freq", "60"], &["is a character device"]);
+    let fifo = dir.join("pipe.toml");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    assert_clean_error(&["eval", fifo.to_str().unwrap(), "--freq", "60"], &["is a FIFO"]);
+    let lp = dir.join("loop.toml");
+    std::os::unix::fs::symlink("loop.toml", &lp).unwrap();
+    assert_clean_error(
+        &["eval", lp.to_str().unwrap(), "--freq", "60"],
+        &["loop of symbolic links"],
+    );
+    let list: Vec<String> = (0..16)
+        .map(|i| format!("{:.3}-{:.3}", 0.01 + 0.06 * i as f64, 0.06 + 0.06 * i as f64))
+        .collect();
+    let (code, _, err) = acld(&["modes", "paper-ss", "--patches", &list.join(",")]);
+    if code != 0 {
+        assert!(err.contains("hint:") && err.contains("16 patch"), "{err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Item 13: an embedded name wins over a file of that name (`./NAME` reads the
+/// file), and stderr says which was loaded.
+#[test]
+fn embedded_names_win_and_the_loaded_scenario_is_named() {
+    let dir = temp_dir("shadow");
+    scenario_file(&dir, "paper-ss", |t| t.replace("length = 0.261", "length = 0.5"));
+    let (code, emb, err) = acld_in(&dir, &["modes", "paper-ss", "--count", "1", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("embedded `paper-ss`") && err.contains("./paper-ss"), "{err}");
+    let (code, file, err) = acld_in(&dir, &["modes", "./paper-ss", "--count", "1", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("scenario: file ./paper-ss"), "{err}");
+    let f = |s: &str| {
+        let v: serde_json::Value = serde_json::from_str(s).unwrap();
+        v["natural_frequencies_hz"][0].as_f64().unwrap()
+    };
+    // Twice the length: about a quarter of the first natural frequency.
+    let ratio = f(&file) / f(&emb);
+    assert!((0.2..0.35).contains(&ratio), "{ratio}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Item 15: frf has --points/--log; sweep and frf write JSON with the same numbers
+/// as their CSV; --solver help lists the values and the range flags their defaults;
+/// an empty --strategies and --at without min-disp are refused; frf at a support
+/// warns; the [sweep] table takes points and log.
+#[test]
+fn one_vocabulary_across_commands() {
+    let (code, csv, err) = acld(&[
+        "frf", "paper-ss", "--at", "0.5", "--from", "10", "--to", "1000", "--points", "3", "--log",
+        "--out", "-",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let f: Vec<f64> = csv.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+    assert_eq!(f.len(), 3);
+    assert!((f[1] - 100.0).abs() < 1e-9, "{f:?}");
+    let (code, json, err) = acld(&[
+        "frf", "paper-ss", "--at", "0.5", "--from", "10", "--to", "1000", "--points", "3", "--log",
+        "--out", "-", "--format", "json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let a = v.as_array().unwrap();
+    assert_eq!(a.len(), 3);
+    let abs: f64 = csv.lines().nth(2).unwrap().split(',').nth(2).unwrap().parse().unwrap();
+    assert_eq!(a[1]["w_per_v_abs"].as_f64(), Some(abs));
+
+    let (code, json, err) = acld(&[
+        "sweep", "paper-ss", "--from", "60", "--to", "61", "--out", "-", "--format", "json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let (_, one, _) = acld(&["eval", "paper-ss", "--freq", "60", "--json"]);
+    let one: serde_json::Value = serde_json::from_str(&one).unwrap();
+    assert_eq!(v.as_array().unwrap().len(), 3);
+    assert_eq!(v[0], one, "a sweep's JSON row is the eval document");
+
+    let (_, help, _) = acld(&["sweep", "--help"]);
+    for needle in ["newton", "dual", "clarabel", "paper", "default: the scenario's sweep.from_hz", "sweep.to_hz", "sweep.step_hz", "--format"] {
+        assert!(help.contains(needle), "`{needle}` not in sweep --help");
+    }
+    let (_, help, _) = acld(&["frf", "--help"]);
+    for needle in ["--points", "--log", "sweep.from_hz", "--format"] {
+        assert!(help.contains(needle), "`{needle}` not in frf --help");
+    }
+    assert_clean_error(
+        &["eval", "paper-ss", "--freq", "60", "--strategies", ""],
+        &["`--strategies` is empty"],
+    );
+    assert_clean_error(
+        &["eval", "paper-ss", "--freq", "60", "--at", "0.5"],
+        &["`--at`", "min-disp"],
+    );
+    let (code, _, err) = acld(&["frf", "paper-ss", "--at", "1", "--to", "3", "--out", "/dev/null"]);
+    assert_eq!(code, 0);
+    assert!(err.contains("support"), "{err}");
+    let (_, _, err) = acld(&["frf", "paper-cantilever", "--at", "1", "--to", "3", "--out", "/dev/null"]);
+    assert!(!err.contains("support"), "the cantilever's tip is free: {err}");
+
+    let dir = temp_dir("vocab");
+    let path = scenario_file(&dir, "pts.toml", |t| {
+        t.replace("[sweep]", "[sweep]\npoints = 3\nlog = true")
+    });
+    let (code, out, err) = acld(&["sweep", &path, "--from", "10", "--to", "1000", "--no-sound-power", "--out", "-"]);
+    assert_eq!(code, 0, "{err}");
+    let f: Vec<&str> = out.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+    assert_eq!(f.len(), 3, "{out}");
+    assert!((f[1].parse::<f64>().unwrap() - 100.0).abs() < 1e-9, "{f:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Item 16: --to is included, frequencies carry no float noise, a one-frequency
+/// range with several points is refused, and the eval table lines up for two
+/// patches and prints small loss factors with their digits.
+#[test]
+fn grids_end_on_to_without_noise_and_tables_line_up() {
+    let freqs = |extra: &[&str]| {
+        let mut args = vec!["sweep", "paper-ss", "--no-sound-power", "--out", "-"];
+        args.extend(extra);
+        let (code, out, err) = acld(&args);
+        assert_eq!(code, 0, "{err}");
+        out.lines()
+            .skip(1)
+            .map(|l| l.split(',').next().unwrap().to_string())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(freqs(&["--from", "1", "--to", "2", "--step", "0.3"]), ["1", "1.3", "1.6", "1.9", "2"]);
+    let tenth = freqs(&["--from", "1", "--to", "2", "--step", "0.1"]);
+    let want: Vec<String> = (10..=20).map(|i| format!("{}", i as f64 / 10.0)).collect();
+    assert_eq!(tenth, want);
+    let pts = freqs(&["--from", "1", "--to", "2", "--points", "11"]);
+    assert_eq!(pts, want);
+    assert_clean_error(
+        &["sweep", "paper-ss", "--from", "100", "--to", "100", "--points", "5", "--out", "/dev/null"],
+        &["--points", "--to > --from"],
+    );
+    // At 1 MHz the passive loss factor is about 1e-10 (beyond the basis, but a number).
+    let args = [
+        "eval", "paper-ss", "--freq", "1e6", "--no-sound-power", "--patches", "0.05-0.25,0.55-0.75",
+    ];
+    let (code, out, err) = acld(&args);
+    assert_eq!(code, 0, "{err}");
+    let lines: Vec<&str> = out
+        .lines()
+        .filter(|l| !l.starts_with("max by"))
+        .filter(|l| ["strategy", "passive", "max ", "bare"].iter().any(|k| l.starts_with(k)))
+        .collect();
+    assert_eq!(lines.len(), 4, "{out}");
+    let widths: Vec<usize> = lines.iter().map(|l| l.chars().count()).collect();
+    assert!(widths.windows(2).all(|w| w[0] == w[1]), "misaligned: {out}");
+    let end = lines[0].find("loss factor").unwrap() + "loss factor".len();
+    let shown: f64 = lines[1][..end].split_whitespace().last().unwrap().parse().unwrap();
+    let mut json_args = args.to_vec();
+    json_args.push("--json");
+    let (_, json, _) = acld(&json_args);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let eta = v["strategies"]["passive"]["loss_factor"].as_f64().unwrap();
+    assert!(eta < 1e-3, "{eta}");
+    assert!((shown / eta - 1.0).abs() < 1e-4, "passive eta {eta} shown as {shown}: {out}");
+    assert!(!out.contains(" 0.00000 "), "{out}");
 }

@@ -11,6 +11,9 @@ use std::path::PathBuf;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// No progress bars and no notes on stderr (errors and warnings still).
+    #[arg(long, short, global = true)]
+    quiet: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -44,8 +47,10 @@ enum Command {
         /// Frequency (Hz).
         #[arg(long = "freq", value_name = "HZ", allow_negative_numbers = true)]
         freq_hz: f64,
-        /// Backend of the `max` strategy (default: eigen; dual with voltage limits).
-        #[arg(long)]
+        /// Backend of the `max` strategy: eigen (the default), newton, dual (the default
+        /// with voltage limits), clarabel or paper; a build has those its cargo features
+        /// give (`iterative`: newton, `multi`: dual and clarabel).
+        #[arg(long, value_name = "NAME")]
         solver: Option<String>,
         /// Skip the radiated sound power.
         #[arg(long)]
@@ -61,44 +66,40 @@ enum Command {
     /// The range defaults to the scenario's [sweep] (1 to 1000 Hz at 0.5 Hz for the
     /// embedded ones). A strategy that fails at a frequency leaves its cells empty and
     /// names the reason in its status column; NaN and infinity are never written.
+    /// Rows are written as they are computed (memory bounded whatever the count).
     Sweep {
         #[command(flatten)]
         model: ModelArgs,
         #[command(flatten)]
         range: RangeArgs,
-        /// Number of frequencies from --from to --to (instead of --step).
-        #[arg(long, value_name = "N", conflicts_with = "step")]
-        points: Option<usize>,
-        /// Space the --points logarithmically.
-        #[arg(long, requires = "points")]
-        log: bool,
-        /// Backend of the `max` strategy (default: eigen; dual with voltage limits).
-        #[arg(long)]
+        /// Backend of the `max` strategy: eigen (the default), newton, dual (the default
+        /// with voltage limits), clarabel or paper; a build has those its cargo features
+        /// give (`iterative`: newton, `multi`: dual and clarabel).
+        #[arg(long, value_name = "NAME")]
         solver: Option<String>,
         /// Skip the radiated sound power (its columns are left out).
         #[arg(long)]
         no_sound_power: bool,
         #[command(flatten)]
         strategies: StrategyArgs,
-        /// Output CSV file (written whole: temporary file, then rename).
-        #[arg(long, value_name = "FILE.csv")]
-        out: PathBuf,
+        #[command(flatten)]
+        output: OutputArgs,
     },
     /// Frequency response at xi: displacement per volt on patch 1 and per pascal.
     ///
     /// Per volt: 1 V on patch 1, no external load. Per pascal: the scenario's uniform
-    /// pressure alone, divided by its amplitude. Magnitude and phase, as CSV.
+    /// pressure alone, divided by its amplitude. Magnitude and phase, as CSV or JSON.
     Frf {
         #[command(flatten)]
         model: ModelArgs,
-        /// Position xi = x/a of the displacement (Fig. 5: the tip, xi = 1).
-        #[arg(long = "at", value_name = "XI")]
+        /// Position xi = x/a of the displacement (Fig. 5: the tip, xi = 1); a warning
+        /// says when it is a support (where w = 0).
+        #[arg(long = "at", value_name = "XI", allow_negative_numbers = true)]
         at: f64,
         #[command(flatten)]
         range: RangeArgs,
-        /// Output CSV file (written whole: temporary file, then rename).
-        #[arg(long, value_name = "FILE.csv")]
-        out: PathBuf,
+        #[command(flatten)]
+        output: OutputArgs,
     },
     /// Design the patch layout: positions and lengths (1 to 4 patches, total coverage
     /// fixed, no overlap) minimizing a band-averaged response under the voltage limit
@@ -128,7 +129,9 @@ enum Command {
         /// Nelder-Mead iterations at most.
         #[arg(long, value_name = "K", default_value_t = 150)]
         iters: u64,
-        /// Output scenario TOML.
+        /// Output scenario TOML, or `-` for standard output (the figure is then not
+        /// written). A regular file is replaced whole; a device, FIFO or a symbolic
+        /// link's target is written in place.
         #[arg(long, value_name = "FILE.toml")]
         out: PathBuf,
     },
@@ -156,15 +159,47 @@ enum Command {
 /// A frequency range; each bound defaults to the scenario's [sweep].
 #[derive(Args, Debug, Clone)]
 pub struct RangeArgs {
-    /// First frequency (Hz).
-    #[arg(long, value_name = "HZ")]
+    /// First frequency (Hz) [default: the scenario's sweep.from_hz; 1 for the
+    /// embedded scenarios].
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub from: Option<f64>,
-    /// Last frequency (Hz), included.
-    #[arg(long, value_name = "HZ")]
+    /// Last frequency (Hz), always included (the last step is shorter when the steps
+    /// do not land on it) [default: the scenario's sweep.to_hz; 1000 for the embedded].
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub to: Option<f64>,
-    /// Step (Hz).
-    #[arg(long, value_name = "HZ")]
+    /// Step (Hz) [default: the scenario's sweep.step_hz; 0.5 for the embedded].
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub step: Option<f64>,
+    /// Number of frequencies from --from to --to, both included, instead of --step
+    /// [default: the scenario's sweep.points, if any].
+    #[arg(long, value_name = "N", conflicts_with = "step")]
+    pub points: Option<usize>,
+    /// Space the --points logarithmically [default: the scenario's sweep.log].
+    #[arg(long)]
+    pub log: bool,
+}
+
+/// Where and how a table is written.
+#[derive(Args, Debug, Clone)]
+pub struct OutputArgs {
+        /// Output file, or `-` for standard output. A regular file is replaced whole
+        /// (a temporary file beside it, then a rename; a failed run leaves it as it
+        /// was); a device, FIFO or a symbolic link's target is written in place.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// csv (columns named with units) or json (an array of objects, one per
+    /// frequency, with the keys of `eval --json`).
+    #[arg(long, value_enum, default_value_t = Format::Csv)]
+    pub format: Format,
+}
+
+/// A table's file format.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// Comma-separated values, one row per frequency.
+    Csv,
+    /// A JSON array, one object per frequency.
+    Json,
 }
 
 /// Which strategies to compute besides passive, the paper's rule and the maximum.
@@ -175,7 +210,7 @@ pub struct StrategyArgs {
     /// (minimum |w| at --at), each under the same voltage limits as max.
     #[arg(long, value_name = "LIST", default_value = "passive,paper,max")]
     pub strategies: String,
-    /// Position xi = x/a of the displacement minimized by min-disp.
+    /// Position xi = x/a of the displacement minimized by min-disp (only with min-disp).
     #[arg(long = "at", value_name = "XI", allow_negative_numbers = true)]
     pub at: Option<f64>,
 }
@@ -192,7 +227,9 @@ enum ScenarioAction {
 /// The scenario and what may override it.
 #[derive(Args, Debug, Clone)]
 pub struct ModelArgs {
-    /// An embedded scenario name (see `acld scenarios`) or a path to a TOML file.
+    /// An embedded scenario name (see `acld scenarios`), or else a path to a TOML
+    /// file. An embedded name wins over a file of the same name: write `./NAME` for
+    /// the file. Which one was loaded is said on stderr.
     pub scenario: String,
     /// Flexural mode count N5 (overrides the scenario).
     #[arg(long, value_name = "N")]
@@ -211,6 +248,8 @@ pub struct ModelArgs {
 /// Parses the command line and runs the command.
 pub fn run() -> Result<(), String> {
     let cli = Cli::parse();
+    let quiet = cli.quiet;
+    commands::set_quiet(quiet);
     match cli.command {
         Command::Scenarios => commands::scenarios(),
         Command::Scenario {
@@ -233,28 +272,24 @@ pub fn run() -> Result<(), String> {
         Command::Sweep {
             model,
             range,
-            points,
-            log,
             solver,
             no_sound_power,
             strategies,
-            out,
+            output,
         } => commands::sweep(
             &model,
             &range,
-            points,
-            log,
             solver,
             !no_sound_power,
             &strategies,
-            &out,
+            &output,
         ),
         Command::Frf {
             model,
             at,
             range,
-            out,
-        } => commands::frf(&model, at, &range, &out),
+            output,
+        } => commands::frf(&model, at, &range, &output),
         Command::Optimize {
             scenario,
             patches,
@@ -280,6 +315,6 @@ pub fn run() -> Result<(), String> {
             out,
             step,
             no_strategies,
-        } => commands::reproduce(&out, step, !no_strategies),
+        } => commands::reproduce(&out, step, !no_strategies, !quiet),
     }
 }

@@ -1,33 +1,136 @@
 //! What each command does; every number comes from the library.
 
-use super::args::{ModelArgs, RangeArgs, StrategyArgs};
+use super::args::{Format, ModelArgs, OutputArgs, RangeArgs, StrategyArgs};
 use acld::core::{scenarios, Layout, Model, Scenario};
 use acld::evaluate::{Evaluator, EvaluatorOptions, Outcome, PointResult, StrategyResult};
-use acld::sweep::{self, Grid};
+use acld::sweep::{self, fmt_num, Grid, GridPlan};
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 
-/// Reads SCENARIO: an embedded name, or a path to a TOML file.
-pub fn load_scenario(name: &str) -> Result<Scenario, String> {
-    let path = std::path::Path::new(name);
-    if path.is_file() {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {name}: {e}"))?;
-        Scenario::from_toml_str(&text).map_err(|e| format!("{name}: {e}"))
-    } else if name.ends_with(".toml") || name.contains('/') {
-        Err(format!("no such scenario file: {name}"))
-    } else {
-        scenarios::builtin(name).map_err(|e| e.to_string())
+static QUIET: AtomicBool = AtomicBool::new(false);
+
+/// `--quiet`: no progress bars and no notes on stderr.
+pub fn set_quiet(quiet: bool) {
+    QUIET.store(quiet, Ordering::Relaxed);
+}
+
+fn quiet() -> bool {
+    QUIET.load(Ordering::Relaxed)
+}
+
+/// A note on stderr (left out with `--quiet`).
+fn note(msg: &str) {
+    if !quiet() {
+        eprintln!("{msg}");
     }
 }
 
-/// Applies the overrides and validates.
-pub fn layout(args: &ModelArgs) -> Result<Layout, String> {
-    let mut s = load_scenario(&args.scenario)?;
-    if let Some(n) = args.modes_flexural {
-        s.modes.flexural = n;
+/// Largest scenario file read (bytes): a TOML scenario is a few kB.
+const MAX_SCENARIO_BYTES: u64 = 1 << 20;
+
+/// Reads SCENARIO. The rule: an embedded name (see `acld scenarios`) is the embedded
+/// scenario, even when a file of that name exists (`./NAME` reads the file); anything
+/// else is a path to a TOML file. Says on stderr which one was loaded.
+pub fn load_scenario(name: &str) -> Result<Scenario, String> {
+    let embedded = scenarios::names().any(|n| n == name);
+    if embedded {
+        let s = scenarios::builtin(name).map_err(|e| e.to_string())?;
+        let shadow = if Path::new(name).exists() {
+            format!("; the file ./{name} is not read: give ./{name} for it")
+        } else {
+            String::new()
+        };
+        note(&format!("scenario: embedded `{name}`{shadow}"));
+        return Ok(s);
     }
-    if let Some(n) = args.modes_longitudinal {
-        s.modes.longitudinal = n;
+    let path = Path::new(name);
+    let what = |kind: &str| format!("scenario `{name}` is {kind}, not a TOML file");
+    let meta = match std::fs::metadata(path) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(if name.ends_with(".toml") || name.contains('/') {
+                if std::fs::symlink_metadata(path).is_ok() {
+                    format!("no such scenario file: {name} (a symbolic link to a missing file)")
+                } else {
+                    format!("no such scenario file: {name}")
+                }
+            } else {
+                scenarios::builtin(name)
+                    .err()
+                    .map(|e| e.to_string())
+                    .unwrap_or_else(|| format!("no such scenario file: {name}"))
+            })
+        }
+        #[cfg(unix)]
+        Err(e) if e.raw_os_error() == Some(libc::ELOOP) => {
+            return Err(what("a loop of symbolic links"));
+        }
+        Err(e) => return Err(format!("cannot read scenario file {name}: {e}")),
+    };
+    if meta.is_dir() {
+        return Err(what("a directory"));
+    }
+    if !meta.is_file() {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::FileTypeExt as _;
+            let t = meta.file_type();
+            let kind = if t.is_fifo() {
+                "a FIFO (named pipe)"
+            } else if t.is_char_device() {
+                "a character device"
+            } else if t.is_block_device() {
+                "a block device"
+            } else if t.is_socket() {
+                "a socket"
+            } else {
+                "not a regular file"
+            };
+            return Err(what(kind));
+        }
+        #[cfg(not(unix))]
+        return Err(what("not a regular file"));
+    }
+    if meta.len() > MAX_SCENARIO_BYTES {
+        return Err(format!(
+            "scenario file {name} is {} bytes; a scenario is at most {MAX_SCENARIO_BYTES} bytes of TOML",
+            meta.len()
+        ));
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::InvalidData {
+            format!("scenario file {name} is not UTF-8 text (a TOML file is)")
+        } else {
+            format!("cannot read {name}: {e}")
+        }
+    })?;
+    let s = Scenario::from_toml_str(&text).map_err(|e| format!("{name}: {e}"))?;
+    note(&format!("scenario: file {name}"));
+    Ok(s)
+}
+
+/// Applies the overrides and validates; an override out of range is named by its flag.
+pub fn layout(args: &ModelArgs) -> Result<Layout, String> {
+    use acld::core::layout::{MAX_MODES, MAX_VOLTAGE};
+    let mut s = load_scenario(&args.scenario)?;
+    for (flag, n, field) in [
+        ("--modes-flexural", args.modes_flexural, &mut s.modes.flexural),
+        (
+            "--modes-longitudinal",
+            args.modes_longitudinal,
+            &mut s.modes.longitudinal,
+        ),
+    ] {
+        if let Some(n) = n {
+            if n == 0 || n > MAX_MODES {
+                return Err(format!(
+                    "invalid input: `{flag}` = {n}; allowed: an integer from 1 to {MAX_MODES}"
+                ));
+            }
+            *field = n;
+        }
     }
     if let Some(list) = &args.patches {
         s = s
@@ -35,10 +138,10 @@ pub fn layout(args: &ModelArgs) -> Result<Layout, String> {
             .map_err(|e| e.to_string())?;
     }
     if let Some(v) = args.max_voltage {
-        // Range checked by `Layout::new`, which names the field; say which flag set it.
-        if !(v.is_finite() && v >= 0.0) {
+        if !(v.is_finite() && (0.0..=MAX_VOLTAGE).contains(&v)) {
             return Err(format!(
-                "invalid input: `--max-voltage` = {v}; allowed: a finite voltage >= 0 V (0 holds the patches at V = 0)"
+                "invalid input: `--max-voltage` = {}; allowed: a finite voltage from 0 to {MAX_VOLTAGE:e} V (0 holds the patches at V = 0)",
+                fmt_num(v)
             ));
         }
         s = s.with_max_voltage(Some(v));
@@ -46,12 +149,16 @@ pub fn layout(args: &ModelArgs) -> Result<Layout, String> {
     Layout::new(s).map_err(|e| e.to_string())
 }
 
-/// "0.05-0.25,0.55-0.75" -> [(0.05, 0.25), (0.55, 0.75)].
+/// "0.05-0.25,0.55-0.75" -> [(0.05, 0.25), (0.55, 0.75)], each extent checked and
+/// named by its place in the list (1 for the first), as `Layout::new` would name
+/// the TOML field.
 pub fn parse_extents(list: &str) -> Result<Vec<(f64, f64)>, String> {
+    use acld::core::layout::{MAX_PATCHES, MIN_PATCH_LENGTH};
     let bad = |item: &str| {
         format!("invalid input: `--patches` item `{item}`; allowed: START-END in xi (0 <= START < END <= 1), comma separated, e.g. 0.05-0.25,0.55-0.75")
     };
-    list.split(',')
+    let extents = list
+        .split(',')
         .map(|item| {
             let item = item.trim();
             let (a, b) = item.split_once('-').ok_or_else(|| bad(item))?;
@@ -59,7 +166,43 @@ pub fn parse_extents(list: &str) -> Result<Vec<(f64, f64)>, String> {
             let b: f64 = b.trim().parse().map_err(|_| bad(item))?;
             Ok((a, b))
         })
-        .collect()
+        .collect::<Result<Vec<_>, String>>()?;
+    if extents.len() > MAX_PATCHES {
+        return Err(format!(
+            "invalid input: `--patches` has {} extents; allowed: at most {MAX_PATCHES} patches",
+            extents.len()
+        ));
+    }
+    for (k, &(a, b)) in extents.iter().enumerate() {
+        let ok = a.is_finite()
+            && b.is_finite()
+            && (0.0..=1.0).contains(&a)
+            && (0.0..=1.0).contains(&b)
+            && b - a >= MIN_PATCH_LENGTH;
+        if !ok {
+            return Err(format!(
+                "invalid input: `--patches` item {} = {}-{}; allowed: START-END in xi with 0 <= xi <= 1 and END > START by at least {MIN_PATCH_LENGTH:e}",
+                k + 1,
+                fmt_num(a),
+                fmt_num(b)
+            ));
+        }
+    }
+    let mut order: Vec<usize> = (0..extents.len()).collect();
+    order.sort_by(|&i, &j| extents[i].0.total_cmp(&extents[j].0));
+    for w in order.windows(2) {
+        let (i, j) = (w[0], w[1]);
+        if extents[j].0 < extents[i].1 {
+            return Err(format!(
+                "invalid input: `--patches` item {} starts at {}; allowed: patches must not overlap: >= the end of item {} ({})",
+                j + 1,
+                fmt_num(extents[j].0),
+                i + 1,
+                fmt_num(extents[i].1)
+            ));
+        }
+    }
+    Ok(extents)
 }
 
 pub fn scenarios() -> Result<(), String> {
@@ -96,9 +239,16 @@ pub fn modes(args: &ModelArgs, count: usize, damped: bool, json: bool) -> Result
         ));
     }
     let model = Model::new(&layout).map_err(|e| e.to_string())?;
-    let modes = model
-        .natural_frequencies(count)
-        .map_err(|e| e.to_string())?;
+    let modes = model.natural_frequencies(count).map_err(|e| {
+        let hint = match &e {
+            acld::core::AcldError::NoConvergence { .. } => format!(
+                "\nhint: a treated beam's natural frequency is the fixed point f = f_n(G(f)) of the frequency-dependent modulus; with {} patch(es) it did not settle. The response does not need it: `acld sweep` shows the resonances as peaks; or try fewer, longer patches or a smaller --count",
+                layout.patches().len()
+            ),
+            _ => String::new(),
+        };
+        format!("{e}{hint}")
+    })?;
     let f: Vec<f64> = modes.iter().map(|m| m.freq_hz).collect();
     let damped = if damped {
         Some(model.damped_modes(count).map_err(|e| e.to_string())?)
@@ -155,6 +305,9 @@ pub fn eval(
     acld::core::layout::check_frequency("--freq", freq_hz).map_err(|e| e.to_string())?;
     let layout = layout(args)?;
     let ev = evaluator(&layout, solver, sound_power, strategies)?;
+    if let Some(w) = acld::evaluate::basis_warning(&layout, freq_hz) {
+        eprintln!("{w}");
+    }
     let point = ev.evaluate(freq_hz).map_err(|e| e.to_string())?;
     if json {
         println!(
@@ -167,54 +320,61 @@ pub fn eval(
     Ok(())
 }
 
+/// A loss factor for the table: 5 significant digits, exponent form when small.
+fn loss(x: f64) -> String {
+    if x != 0.0 && x.abs() < 1e-3 {
+        format!("{x:.4e}")
+    } else {
+        format!("{x:.5}")
+    }
+}
+
 fn table(p: &PointResult) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "f = {} Hz", p.freq_hz);
-    let _ = writeln!(
-        s,
-        "{:<9} {:>28} {:>12} {:>10} {:>10} {:>12}",
-        "strategy", "V (V): |V| @ phase deg", "loss factor", "KE (dB)", "SWL (dB)", "d2eta/dVdV*"
-    );
-    let mut row = |name: &str, r: &StrategyResult| {
-        let v: Vec<String> = r
-            .voltages
-            .iter()
-            .map(|v| format!("{:.4} @ {:.1}", v.abs, v.im.atan2(v.re).to_degrees()))
-            .collect();
-        let _ = writeln!(
-            s,
-            "{:<9} {:>28} {:>12.5} {:>10.2} {:>10} {:>12}",
-            name,
-            v.join(", "),
-            r.loss_factor,
-            r.kinetic_energy_db,
-            r.sound_power_db
-                .map(|x| format!("{x:.2}"))
-                .unwrap_or_else(|| "-".into()),
-            r.second_variation_re
-                .map(|x| format!("{x:.3e}"))
-                .unwrap_or_else(|| "-".into()),
-        );
-    };
+    let _ = writeln!(s, "f = {} Hz", fmt_num(p.freq_hz));
+    let opt = |x: Option<f64>, f: &dyn Fn(f64) -> String| x.map(f).unwrap_or_else(|| "-".into());
+    let mut rows: Vec<[String; 6]> = vec![[
+        "strategy".into(),
+        "V (V): |V| @ phase deg".into(),
+        "loss factor".into(),
+        "KE (dB)".into(),
+        "SWL (dB)".into(),
+        "d2eta/dVdV*".into(),
+    ]];
     let mut failed = Vec::new();
     for (name, o) in p.strategies.all() {
         match o {
-            Outcome::Ok(r) => row(name, &r),
+            Outcome::Ok(r) => rows.push(strategy_row(name, &r, &opt)),
             Outcome::Failed { error } => failed.push(format!("{name}: {error}")),
         }
     }
-    let _ = writeln!(
-        s,
-        "{:<9} {:>28} {:>12} {:>10.2} {:>10}",
-        "bare",
-        "(no patch, eta_b = 1e-3)",
-        "-",
-        p.bare.kinetic_energy_db,
-        p.bare
-            .sound_power_db
-            .map(|x| format!("{x:.2}"))
-            .unwrap_or_else(|| "-".into())
-    );
+    let b = &p.bare;
+    let eta = match b.loss_factor_source {
+        "default" => format!("(no patch, eta_b = {} default)", fmt_num(b.loss_factor)),
+        _ => format!("(no patch, eta_b = {} scenario)", fmt_num(b.loss_factor)),
+    };
+    rows.push([
+        "bare".into(),
+        eta,
+        "-".into(),
+        format!("{:.2}", b.kinetic_energy_db),
+        opt(b.sound_power_db, &|x| format!("{x:.2}")),
+        "-".into(),
+    ]);
+    // Each column as wide as its widest cell, so that any patch count lines up.
+    let mut width = [0usize; 6];
+    for r in &rows {
+        for (w, c) in width.iter_mut().zip(r) {
+            *w = (*w).max(c.chars().count());
+        }
+    }
+    for r in &rows {
+        let mut line = format!("{:<w$}", r[0], w = width[0]);
+        for (c, w) in r.iter().zip(width).skip(1) {
+            let _ = write!(line, "  {c:>w$}");
+        }
+        let _ = writeln!(s, "{}", line.trim_end());
+    }
     if let Some(r) = p.max() {
         let _ = writeln!(
             s,
@@ -233,88 +393,254 @@ fn table(p: &PointResult) -> String {
     s
 }
 
-/// The grid from the flags, each bound defaulting to the scenario's [sweep].
-fn grid(layout: &Layout, range: &RangeArgs, points: Option<usize>, log: bool) -> Grid {
+fn strategy_row(
+    name: &str,
+    r: &StrategyResult,
+    opt: &dyn Fn(Option<f64>, &dyn Fn(f64) -> String) -> String,
+) -> [String; 6] {
+    let v: Vec<String> = r
+        .voltages
+        .iter()
+        .map(|v| format!("{:.4} @ {:.1}", v.abs, v.im.atan2(v.re).to_degrees()))
+        .collect();
+    [
+        name.into(),
+        v.join(", "),
+        loss(r.loss_factor),
+        format!("{:.2}", r.kinetic_energy_db),
+        opt(r.sound_power_db, &|x| format!("{x:.2}")),
+        opt(r.second_variation_re, &|x| format!("{x:.3e}")),
+    ]
+}
+
+/// The grid from the flags, each defaulting to the scenario's [sweep] (a flag's
+/// --step or --points wins over the other from the TOML).
+fn grid(layout: &Layout, range: &RangeArgs) -> Result<GridPlan, String> {
     let d = layout.scenario().sweep;
     let from_hz = range.from.unwrap_or(d.from_hz);
     let to_hz = range.to.unwrap_or(d.to_hz);
-    match points {
+    let points = match (range.points, range.step) {
+        (Some(n), _) => Some(n),
+        (None, Some(_)) => None,
+        (None, None) => d.points,
+    };
+    let grid = match points {
         Some(points) => Grid::Points {
             from_hz,
             to_hz,
             points,
-            log,
+            log: range.log || (range.points.is_none() && d.log),
         },
+        None if range.log => {
+            return Err(
+                "invalid input: `--log` spaces --points; allowed: with --points N (or sweep.points in the scenario)".into(),
+            )
+        }
         None => Grid::Step {
             from_hz,
             to_hz,
             step_hz: range.step.unwrap_or(d.step_hz),
         },
-    }
+    };
+    grid.plan()
 }
 
 fn write_file(path: &Path, text: &str) -> Result<(), String> {
-    sweep::write_atomic(path, text.as_bytes())
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+    sweep::write_atomic(path, text.as_bytes()).map_err(|e| cannot_write(path, &e))
 }
 
-#[allow(clippy::too_many_arguments)]
+fn cannot_write(path: &Path, e: &dyn std::fmt::Display) -> String {
+    format!("cannot write {}: {e}", shown_path(path))
+}
+
+fn shown_path(path: &Path) -> String {
+    if path.as_os_str() == "-" {
+        "standard output".into()
+    } else {
+        path.display().to_string()
+    }
+}
+
+/// A table streamed to its output: header, rows as they come, then the commit.
+struct Table {
+    out: acld::output::Output,
+    format: Format,
+    rows: usize,
+    line: String,
+}
+
+impl Table {
+    fn create(path: &Path, format: Format, header: &[String]) -> Result<Table, String> {
+        let out = acld::output::Output::create(path).map_err(|e| cannot_write(path, &e))?;
+        let mut t = Table {
+            out,
+            format,
+            rows: 0,
+            line: String::new(),
+        };
+        match format {
+            Format::Csv => sweep::push_line(&mut t.line, header),
+            Format::Json => t.line.push('['),
+        }
+        t.flush_line().map_err(|e| cannot_write(path, &e))?;
+        Ok(t)
+    }
+
+    fn csv(&mut self, cells: &[String]) -> std::io::Result<()> {
+        sweep::push_line(&mut self.line, cells);
+        self.rows += 1;
+        self.flush_line()
+    }
+
+    fn json(&mut self, v: &serde_json::Value) -> std::io::Result<()> {
+        self.line.push_str(if self.rows == 0 { "\n" } else { ",\n" });
+        self.line.push_str(&v.to_string());
+        self.rows += 1;
+        self.flush_line()
+    }
+
+    fn flush_line(&mut self) -> std::io::Result<()> {
+        self.out.write_all(self.line.as_bytes())?;
+        self.line.clear();
+        Ok(())
+    }
+
+    fn commit(mut self, path: &Path) -> Result<(), String> {
+        if self.format == Format::Json {
+            self.line.push_str("\n]\n");
+            self.flush_line().map_err(|e| cannot_write(path, &e))?;
+        }
+        self.out.commit().map_err(|e| cannot_write(path, &e))
+    }
+}
+
 pub fn sweep(
     args: &ModelArgs,
     range: &RangeArgs,
-    points: Option<usize>,
-    log: bool,
     solver: Option<String>,
     sound_power: bool,
     strategies: &StrategyArgs,
-    out: &Path,
+    output: &OutputArgs,
 ) -> Result<(), String> {
     let layout = layout(args)?;
-    let freqs = grid(&layout, range, points, log).frequencies()?;
+    let plan = grid(&layout, range)?;
     let ev = evaluator(&layout, solver, sound_power, strategies)?;
+    let (first, last) = (plan.at(0), plan.at(plan.len() - 1));
+    if let Some(w) = acld::evaluate::basis_warning(&layout, last) {
+        eprintln!("{w}");
+    }
     let start = std::time::Instant::now();
-    let pb = acld::report::progress_bar(freqs.len() as u64, true);
-    let rows = sweep::run_observed(&ev, &freqs, &|| pb.inc(1));
+    let n_patches = ev.model().n_patches();
+    let extras = sweep::extra_keys_of(&ev);
+    let out = &output.out;
+    let header = sweep::csv_header_with(n_patches, sound_power, &extras);
+    let mut table = Table::create(out, output.format, &header)?;
+    let pb = acld::progress::Progress::new(plan.len() as u64, "frequencies", !quiet());
+    pb.set_message("sweep");
+    let mut failures = std::collections::BTreeMap::<String, usize>::new();
+    sweep::run_chunked(&ev, &plan, &|| pb.inc(1), |row| {
+        sweep::tally_failures(row, &mut failures);
+        match output.format {
+            Format::Csv => table.csv(&sweep::csv_record_with(row, n_patches, sound_power, &extras)),
+            Format::Json => table.json(&sweep::json_row(row)),
+        }
+    })
+    .map_err(|e| cannot_write(out, &e))?;
     pb.finish_and_clear();
-    write_file(out, &sweep::csv(&rows, ev.model().n_patches(), sound_power))?;
-    eprintln!(
-        "wrote {} ({} frequencies, {} to {} Hz, max by `{}`, {:.2} s)",
-        out.display(),
-        rows.len(),
-        freqs[0],
-        freqs[freqs.len() - 1],
+    let rows = table.rows;
+    table.commit(out)?;
+    let (eta_b, source) = acld::evaluate::bare_loss_factor(layout.scenario());
+    note(&format!(
+        "wrote {} ({rows} frequencies, {} to {} Hz, max by `{}`, bare beam eta_b = {} ({}), {:.2} s)",
+        shown_path(out),
+        fmt_num(first),
+        fmt_num(last),
         ev.solver_name(),
+        fmt_num(eta_b),
+        if source == "default" { "default: beam.loss_factor is 0" } else { "the scenario's beam.loss_factor" },
         start.elapsed().as_secs_f64()
-    );
-    if let Some(f) = sweep::failure_summary(&rows) {
+    ));
+    if let Some(f) = sweep::failure_text(&failures) {
         eprintln!("note: {f} (empty cells; see the status columns)");
     }
     Ok(())
 }
 
-pub fn frf(args: &ModelArgs, at: f64, range: &RangeArgs, out: &Path) -> Result<(), String> {
+/// Whether every retained mode shape vanishes at `xi` (a support of this beam).
+fn at_support(model: &Model, xi: f64) -> bool {
+    let modes = model.modes();
+    (0..modes.count()).all(|m| modes.eval(m, xi)[0].abs() < 1e-9)
+}
+
+pub fn frf(args: &ModelArgs, at: f64, range: &RangeArgs, output: &OutputArgs) -> Result<(), String> {
     let layout = layout(args)?;
-    let freqs = grid(&layout, range, None, false).frequencies()?;
+    let plan = grid(&layout, range)?;
     let model = Model::new(&layout).map_err(|e| e.to_string())?;
-    let rows = sweep::frf(&model, at, &freqs)?;
-    write_file(out, &sweep::frf_csv(&rows, at))?;
-    eprintln!(
-        "wrote {} ({} frequencies, displacement at xi = {at} per volt and per pascal)",
-        out.display(),
-        rows.len()
-    );
+    if !(at.is_finite() && (0.0..=1.0).contains(&at)) {
+        return Err(format!(
+            "invalid input: `--at` = {}; allowed: a position xi = x/a from 0 to 1",
+            fmt_num(at)
+        ));
+    }
+    if at_support(&model, at) {
+        eprintln!(
+            "warning: --at {} is a support of the {} beam: w = 0 there, and what the table holds is rounding noise; pick a point between the supports",
+            fmt_num(at),
+            layout.scenario().beam.boundary
+        );
+    }
+    if let Some(w) = acld::evaluate::basis_warning(&layout, plan.at(plan.len() - 1)) {
+        eprintln!("{w}");
+    }
+    let out = &output.out;
+    let mut table = Table::create(out, output.format, &sweep::frf_csv_header(at))?;
+    let pb = acld::progress::Progress::new(plan.len() as u64, "frequencies", !quiet());
+    pb.set_message("frf");
+    sweep::frf_chunked(&model, at, &plan, &|| pb.inc(1), |row| match output.format {
+        Format::Csv => table.csv(&sweep::frf_csv_record(row)),
+        Format::Json => table.json(&sweep::frf_json_row(row)),
+    })?
+    .map_err(|e| cannot_write(out, &e))?;
+    pb.finish_and_clear();
+    let rows = table.rows;
+    table.commit(out)?;
+    note(&format!(
+        "wrote {} ({rows} frequencies, displacement at xi = {} per volt and per pascal)",
+        shown_path(out),
+        fmt_num(at)
+    ));
     Ok(())
 }
 
-pub fn reproduce(out: &Path, step: f64, strategies: bool) -> Result<(), String> {
+/// Most frequencies per scenario `reproduce` computes: it holds every row for its
+/// figures and summaries (about 2 kB each, four scenarios).
+pub const REPRODUCE_MAX_POINTS: usize = 100_000;
+
+pub fn reproduce(out: &Path, step: f64, strategies: bool, progress: bool) -> Result<(), String> {
     let start = std::time::Instant::now();
     let opts = acld::report::ReproduceOptions {
         out_dir: out.to_path_buf(),
         step_hz: step,
-        progress: true,
+        progress,
         strategies,
         ..Default::default()
     };
+    let plan = Grid::Step {
+        from_hz: opts.from_hz,
+        to_hz: opts.to_hz,
+        step_hz: step,
+    }
+    .plan()?;
+    if plan.len() > REPRODUCE_MAX_POINTS {
+        return Err(format!(
+            "invalid input: `--step` = {} gives {} frequencies per scenario; allowed: a step >= {} Hz (at most {REPRODUCE_MAX_POINTS} frequencies from {} to {} Hz; reproduce keeps every row for its figures; `acld sweep` streams any number to a file)",
+            fmt_num(step),
+            plan.len(),
+            fmt_num((opts.to_hz - opts.from_hz) / (REPRODUCE_MAX_POINTS - 1) as f64),
+            fmt_num(opts.from_hz),
+            fmt_num(opts.to_hz)
+        ));
+    }
     let done = acld::report::reproduce(&opts)?;
     println!(
         "wrote {} files into {} in {:.2} s:",
@@ -359,7 +685,7 @@ pub fn optimize(
     };
     design.validate()?;
     let start = std::time::Instant::now();
-    let pb = acld::report::progress_bar(0, true);
+    let pb = acld::report::progress_bar(0, !quiet());
     pb.set_message("cost evaluations");
     let res = optimize::optimize(&design, None, iters, &|| pb.inc(1))?;
     pb.finish_and_clear();
@@ -417,9 +743,13 @@ pub fn optimize(
             width: 2,
         });
     }
+    if out.as_os_str() == "-" {
+        // The scenario went to standard output; a figure has no place there.
+        return Ok(());
+    }
     let svg_path = out.with_extension("svg");
     write_file(&svg_path, &acld::plots::render(&fig)?)?;
-    eprintln!(
+    note(&format!(
         "wrote {} and {} ({} iterations, {} cost evaluations of {} points, {:.2} s): cost {:.6} -> {:.6}; patches {:?}",
         out.display(),
         svg_path.display(),
@@ -430,7 +760,7 @@ pub fn optimize(
         res.start.2,
         res.best.2,
         res.best.1
-    );
+    ));
     Ok(())
 }
 
@@ -442,6 +772,17 @@ fn evaluator(
     strategies: &StrategyArgs,
 ) -> Result<Evaluator, String> {
     let extras = acld::strategies::parse_list(&strategies.strategies, strategies.at)?;
+    if let Some(at) = strategies.at {
+        if !extras
+            .iter()
+            .any(|o| matches!(o, acld::strategies::Objective::Displacement(_)))
+        {
+            return Err(format!(
+                "invalid input: `--at` = {}; allowed: only with min-disp in --strategies (it is the point whose displacement min-disp minimizes)",
+                fmt_num(at)
+            ));
+        }
+    }
     Evaluator::new(
         layout,
         EvaluatorOptions {
