@@ -304,8 +304,8 @@ impl Evaluator {
             return Err(why);
         }
         let bare_loss_factor = bare_loss_factor(layout.scenario());
-        let bare_layout = Layout::new(layout.scenario().bare(bare_loss_factor.0))
-            .map_err(|e| e.to_string())?;
+        let bare_layout =
+            Layout::new(layout.scenario().bare(bare_loss_factor.0)).map_err(|e| e.to_string())?;
         let bare = Model::new(&bare_layout).map_err(|e| e.to_string())?;
         let limits = layout.max_voltages().is_some();
         let name = match options.solver.as_deref() {

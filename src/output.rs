@@ -106,7 +106,10 @@ impl Output {
         self.writer.flush()?;
         if let Some((tmp, target)) = &self.rename {
             // The file itself: reopen, as the writer is boxed behind `dyn Write`.
-            std::fs::OpenOptions::new().write(true).open(tmp)?.sync_all()?;
+            std::fs::OpenOptions::new()
+                .write(true)
+                .open(tmp)?
+                .sync_all()?;
             std::fs::rename(tmp, target)?;
         }
         self.committed = true;
@@ -181,7 +184,8 @@ mod registry {
 
     /// Temporaries being written at once, at most (later ones are not registered).
     const SLOTS: usize = 64;
-    static TEMPS: [AtomicPtr<c_char>; SLOTS] = [const { AtomicPtr::new(std::ptr::null_mut()) }; SLOTS];
+    static TEMPS: [AtomicPtr<c_char>; SLOTS] =
+        [const { AtomicPtr::new(std::ptr::null_mut()) }; SLOTS];
 
     pub fn register(path: &Path) -> usize {
         use std::os::unix::ffi::OsStrExt as _;

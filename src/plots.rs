@@ -281,10 +281,16 @@ pub fn decimate(points: &[(f64, Option<f64>)]) -> Vec<(f64, Option<f64>)> {
         let mut keep = vec![0];
         let finite = |i: &usize| chunk[*i].1.filter(|y| y.is_finite());
         let idx: Vec<usize> = (0..chunk.len()).filter(|i| finite(i).is_some()).collect();
-        if let Some(&lo) = idx.iter().min_by(|a, b| finite(a).unwrap().total_cmp(&finite(b).unwrap())) {
+        if let Some(&lo) = idx
+            .iter()
+            .min_by(|a, b| finite(a).unwrap().total_cmp(&finite(b).unwrap()))
+        {
             keep.push(lo);
         }
-        if let Some(&hi) = idx.iter().max_by(|a, b| finite(a).unwrap().total_cmp(&finite(b).unwrap())) {
+        if let Some(&hi) = idx
+            .iter()
+            .max_by(|a, b| finite(a).unwrap().total_cmp(&finite(b).unwrap()))
+        {
             keep.push(hi);
         }
         if let Some(gap) = (0..chunk.len()).find(|i| finite(i).is_none()) {

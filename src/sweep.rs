@@ -86,10 +86,8 @@ impl Grid {
                         fmt_num(step_hz)
                     ));
                 }
-                let on_grid = ((to - from) / step_hz + 1e-9).floor() + 1.0;
-                // `--to` is included: appended when the steps do not land on it.
-                let last = from + (on_grid - 1.0) * step_hz;
-                let count = on_grid + f64::from(u8::from(to - last > 1e-9 * step_hz));
+                // Up to --to: the last step at or below it (within 1e-9 of a step).
+                let count = ((to - from) / step_hz + 1e-9).floor() + 1.0;
                 if count > MAX_POINTS as f64 {
                     return Err(format!(
                         "invalid input: `--step` = {}; allowed: a step giving at most {MAX_POINTS} frequencies from --from to --to (this gives {count:.3e}; the smallest step here is {} Hz)",
@@ -103,6 +101,7 @@ impl Grid {
                     step: step_hz,
                     count: count as usize,
                     log: false,
+                    points: false,
                     decimals: decimals(&[from, step_hz]),
                 })
             }
@@ -129,6 +128,7 @@ impl Grid {
                     step,
                     count: points,
                     log,
+                    points: true,
                     decimals: if log {
                         None
                     } else {
@@ -148,6 +148,8 @@ pub struct GridPlan {
     step: f64,
     count: usize,
     log: bool,
+    /// A `--points` grid (its last frequency is `to` exactly).
+    points: bool,
     /// Decimal places of the inputs, to round away the float noise of `from + i step`.
     decimals: Option<usize>,
 }
@@ -163,12 +165,13 @@ impl GridPlan {
         self.count == 0
     }
 
-    /// The `i`-th frequency (Hz); the first is `from`, the last `to`.
+    /// The `i`-th frequency (Hz); the first is `from`, the last `to` for `--points`
+    /// and the last step at or below `to` for `--step`.
     pub fn at(&self, i: usize) -> f64 {
         if i == 0 {
             return self.from;
         }
-        if i + 1 >= self.count {
+        if i + 1 >= self.count && self.points {
             return self.to;
         }
         let x = if self.log {
@@ -742,7 +745,11 @@ pub fn write_atomic(path: &std::path::Path, contents: &[u8]) -> std::io::Result<
 /// Counts one row's failures into `counts`, by `"what: kind"` (see [`failure_summary`]).
 pub fn tally_failures(row: &Row, counts: &mut std::collections::BTreeMap<String, usize>) {
     match &row.result {
-        Err(e) => *counts.entry(format!("model: {}", error_kind(e))).or_default() += 1,
+        Err(e) => {
+            *counts
+                .entry(format!("model: {}", error_kind(e)))
+                .or_default() += 1
+        }
         Ok(p) => {
             for (name, o) in [("paper", &p.strategies.paper), ("max", &p.strategies.max)] {
                 if let Outcome::Failed { error } = o {

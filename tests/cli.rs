@@ -270,7 +270,10 @@ fn special_outputs_are_written_in_place_and_dash_is_stdout() {
     assert!(out.starts_with("freq [Hz],"), "{out}");
     assert_eq!(out.lines().count(), 6, "{out}");
     assert!(!dir.join("-").exists(), "a file named `-` was created");
-    let (code, out, err) = acld_in(&dir, &["frf", "paper-ss", "--at", "0.5", "--to", "3", "--out", "-"]);
+    let (code, out, err) = acld_in(
+        &dir,
+        &["frf", "paper-ss", "--at", "0.5", "--to", "3", "--out", "-"],
+    );
     assert_eq!(code, 0, "{err}");
     assert!(out.starts_with("freq [Hz],status"), "{out}");
 
@@ -282,13 +285,23 @@ fn special_outputs_are_written_in_place_and_dash_is_stdout() {
     let (code, _, err) = acld_in(&dir, &args);
     assert_eq!(code, 0, "{err}");
     let m = std::fs::symlink_metadata(dir.join("link.csv")).unwrap();
-    assert!(m.file_type().is_symlink(), "the link was replaced by a file");
+    assert!(
+        m.file_type().is_symlink(),
+        "the link was replaced by a file"
+    );
     let text = std::fs::read_to_string(dir.join("target.csv")).unwrap();
-    assert!(text.starts_with("freq [Hz],") && text.lines().count() == 6, "{text}");
+    assert!(
+        text.starts_with("freq [Hz],") && text.lines().count() == 6,
+        "{text}"
+    );
 
     // A FIFO with a reader: kept, the reader gets every row.
     let fifo = dir.join("pipe.csv");
-    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
     let reader = {
         let fifo = fifo.clone();
         std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
@@ -298,8 +311,14 @@ fn special_outputs_are_written_in_place_and_dash_is_stdout() {
     let (code, _, err) = acld_in(&dir, &args);
     assert_eq!(code, 0, "{err}");
     let got = reader.join().unwrap();
-    assert!(got.starts_with("freq [Hz],") && got.lines().count() == 6, "{got}");
-    assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+    assert!(
+        got.starts_with("freq [Hz],") && got.lines().count() == 6,
+        "{got}"
+    );
+    assert!(std::fs::symlink_metadata(&fifo)
+        .unwrap()
+        .file_type()
+        .is_fifo());
     assert!(hidden_temporaries(&dir).is_empty());
 
     // /dev/null stays a character device (only root could replace it).
@@ -308,7 +327,10 @@ fn special_outputs_are_written_in_place_and_dash_is_stdout() {
     let (code, _, err) = acld(&args);
     assert_eq!(code, 0, "{err}");
     let m = std::fs::symlink_metadata("/dev/null").unwrap();
-    assert!(m.file_type().is_char_device(), "/dev/null is no longer a device");
+    assert!(
+        m.file_type().is_char_device(),
+        "/dev/null is no longer a device"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -349,7 +371,10 @@ fn a_signal_removes_the_hidden_temporary_of_a_streamed_sweep() {
         if !seen {
             let _ = child.kill();
         }
-        assert!(seen, "no growing temporary within 60 s: rows are not streamed");
+        assert!(
+            seen,
+            "no growing temporary within 60 s: rows are not streamed"
+        );
         let ok = Command::new("kill")
             .args([signal, &child.id().to_string()])
             .status()
@@ -374,7 +399,10 @@ fn a_load_at_a_support_is_said_to_excite_nothing() {
             "[excitation]\npressure = 0.0\n\n[[excitation.point_force]]\nat = 1.0\nforce = 1.0",
         )
     });
-    assert_clean_error(&["eval", &path, "--freq", "60"], &["excites nothing", "xi = 1"]);
+    assert_clean_error(
+        &["eval", &path, "--freq", "60"],
+        &["excites nothing", "xi = 1"],
+    );
     let out = dir.join("s.csv");
     assert_clean_error(
         &["sweep", &path, "--to", "3", "--out", out.to_str().unwrap()],
@@ -414,7 +442,13 @@ fn frequencies_beyond_the_basis_are_warned() {
     let (_, _, err) = acld(&["eval", "paper-ss", "--freq", &at, "--no-sound-power"]);
     assert!(err.contains("beyond"), "{err}");
     let (_, _, err) = acld(&[
-        "eval", "paper-ss", "--freq", &at, "--no-sound-power", "--modes-flexural", "24",
+        "eval",
+        "paper-ss",
+        "--freq",
+        &at,
+        "--no-sound-power",
+        "--modes-flexural",
+        "24",
     ]);
     assert!(!err.contains("beyond"), "24 modes reach 4 f12: {err}");
     let (_, _, err) = acld(&["eval", "paper-ss", "--freq", "100"]);
@@ -428,7 +462,10 @@ fn frequencies_beyond_the_basis_are_warned() {
 fn the_bare_beam_uses_the_scenarios_loss_factor() {
     let dir = temp_dir("bare");
     let damped = scenario_file(&dir, "damped.toml", |t| {
-        t.replace("loss_factor = 0.0       # eta_b", "loss_factor = 0.05       # eta_b")
+        t.replace(
+            "loss_factor = 0.0       # eta_b",
+            "loss_factor = 0.05       # eta_b",
+        )
     });
     let f1 = format!("{}", host_frequency_ss(1.0));
     let bare = |path: &str| {
@@ -444,7 +481,10 @@ fn the_bare_beam_uses_the_scenarios_loss_factor() {
     assert_eq!(u["loss_factor_source"].as_str(), Some("default"));
     let drop = u["kinetic_energy_db"].as_f64().unwrap() - d["kinetic_energy_db"].as_f64().unwrap();
     let expected = 20.0 * (0.05f64 / 1e-3).log10();
-    assert!((drop - expected).abs() < 0.5, "drop {drop} dB, expected {expected}");
+    assert!(
+        (drop - expected).abs() < 0.5,
+        "drop {drop} dB, expected {expected}"
+    );
     let (_, out, _) = acld(&["eval", &damped, "--freq", "60"]);
     assert!(out.contains("eta_b = 0.05 scenario"), "{out}");
     let (_, out, _) = acld(&["eval", "paper-ss", "--freq", "60"]);
@@ -457,7 +497,14 @@ fn the_bare_beam_uses_the_scenarios_loss_factor() {
 #[test]
 fn absurd_sizes_are_refused_and_long_curves_decimated() {
     assert_clean_error(
-        &["sweep", "paper-ss", "--points", "20000000", "--out", "/dev/null"],
+        &[
+            "sweep",
+            "paper-ss",
+            "--points",
+            "20000000",
+            "--out",
+            "/dev/null",
+        ],
         &["--points", "10000000"],
     );
     assert_clean_error(
@@ -466,15 +513,31 @@ fn absurd_sizes_are_refused_and_long_curves_decimated() {
     );
     let dir = temp_dir("repro");
     assert_clean_error(
-        &["reproduce", "--step", "0.001", "--out", dir.to_str().unwrap()],
+        &[
+            "reproduce",
+            "--step",
+            "0.001",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
         &["--step", "100000", "allowed"],
     );
-    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "reproduce wrote files");
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        0,
+        "reproduce wrote files"
+    );
     let n = 1_000_000;
     let pts: Vec<(f64, Option<f64>)> = (0..n)
         .map(|i| {
             let x = i as f64;
-            let y = if i == 123_457 { 1e3 } else if i == 765_431 { -1e3 } else { (x * 1e-3).sin() };
+            let y = if i == 123_457 {
+                1e3
+            } else if i == 765_431 {
+                -1e3
+            } else {
+                (x * 1e-3).sin()
+            };
             (x, if i == 500_000 { None } else { Some(y) })
         })
         .collect();
@@ -497,10 +560,19 @@ fn progress_only_on_a_terminal_and_never_with_quiet() {
     assert_eq!(code, 0);
     assert_eq!(err, "", "--quiet");
     let (code, _, err) = acld(&[
-        "sweep", "paper-ss", "--points", "60000", "--no-sound-power", "--out", "/dev/null",
+        "sweep",
+        "paper-ss",
+        "--points",
+        "60000",
+        "--no-sound-power",
+        "--out",
+        "/dev/null",
     ]);
     assert_eq!(code, 0);
-    assert!(!err.contains('\r') && !err.contains("=>") && !err.contains("[="), "{err}");
+    assert!(
+        !err.contains('\r') && !err.contains("=>") && !err.contains("[="),
+        "{err}"
+    );
     if Command::new("script").arg("--version").output().is_err() {
         return;
     }
@@ -516,9 +588,15 @@ fn progress_only_on_a_terminal_and_never_with_quiet() {
         String::from_utf8_lossy(&out.stdout).into_owned()
     };
     let shown = pty("");
-    assert!(shown.contains("/150000 frequencies"), "no bar on a terminal: {shown}");
+    assert!(
+        shown.contains("/150000 frequencies"),
+        "no bar on a terminal: {shown}"
+    );
     let hidden = pty("--quiet");
-    assert!(!hidden.contains("frequencies"), "a bar with --quiet: {hidden}");
+    assert!(
+        !hidden.contains("frequencies"),
+        "a bar with --quiet: {hidden}"
+    );
 }
 
 /// Item 12: overrides are named by their flag, numbers are readable, odd scenario
@@ -531,21 +609,41 @@ fn messages_name_the_flag_the_file_kind_and_patches_from_one() {
         args.extend(extra);
         assert_clean_error(&args, needles);
         let (_, _, err) = acld(&args);
-        assert!(!err.contains("patch[0]") && !err.contains("modes.flexural ="), "{err}");
+        assert!(
+            !err.contains("patch[0]") && !err.contains("modes.flexural ="),
+            "{err}"
+        );
     };
-    e(&["--max-voltage", "1e300"], &["`--max-voltage` = 1e300", "1e9"]);
-    e(&["--modes-flexural", "0"], &["`--modes-flexural` = 0", "1 to 48"]);
-    e(&["--modes-longitudinal", "99"], &["`--modes-longitudinal` = 99"]);
-    e(&["--patches", "0.1-0.3,0.5-0.2"], &["`--patches` item 2", "allowed"]);
+    e(
+        &["--max-voltage", "1e300"],
+        &["`--max-voltage` = 1e300", "1e9"],
+    );
+    e(
+        &["--modes-flexural", "0"],
+        &["`--modes-flexural` = 0", "1 to 48"],
+    );
+    e(
+        &["--modes-longitudinal", "99"],
+        &["`--modes-longitudinal` = 99"],
+    );
+    e(
+        &["--patches", "0.1-0.3,0.5-0.2"],
+        &["`--patches` item 2", "allowed"],
+    );
     let dir = temp_dir("messages");
     let huge = scenario_file(&dir, "huge.toml", |t| {
         t.replace("thickness = 0.002286", "thickness = 1e308")
     });
     let (_, _, err) = acld(&["eval", &huge, "--freq", "60"]);
-    assert!(err.contains("= 1e308;") && !err.contains("00000000000"), "{err}");
+    assert!(
+        err.contains("= 1e308;") && !err.contains("00000000000"),
+        "{err}"
+    );
     let second = scenario_file(&dir, "second.toml", |t| {
         let patch = &t[t.find("[[patch]]").unwrap()..t.find("# Primary").unwrap()];
-        let two = patch.replace("start = 0.3", "start = 0.8").replace("end = 0.7", "end = 0.9");
+        let two = patch
+            .replace("start = 0.3", "start = 0.8")
+            .replace("end = 0.7", "end = 0.9");
         let two = two.replace("thickness = 0.00025", "thickness = -1.0");
         t.replace("# Primary", &format!("{two}# Primary"))
     });
@@ -557,11 +655,24 @@ fn messages_name_the_flag_the_file_kind_and_patches_from_one() {
         &["eval", "paper-ss", "--freq", "60", "--patches", "0.5-0.2"],
         &["`--patches` item 1"],
     );
-    assert_clean_error(&["eval", dir.to_str().unwrap(), "--freq", "60"], &["is a directory"]);
-    assert_clean_error(&["eval", "/dev/zero", "--freq", "60"], &["is a character device"]);
+    assert_clean_error(
+        &["eval", dir.to_str().unwrap(), "--freq", "60"],
+        &["is a directory"],
+    );
+    assert_clean_error(
+        &["eval", "/dev/zero", "--freq", "60"],
+        &["is a character device"],
+    );
     let fifo = dir.join("pipe.toml");
-    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
-    assert_clean_error(&["eval", fifo.to_str().unwrap(), "--freq", "60"], &["is a FIFO"]);
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    assert_clean_error(
+        &["eval", fifo.to_str().unwrap(), "--freq", "60"],
+        &["is a FIFO"],
+    );
     let lp = dir.join("loop.toml");
     std::os::unix::fs::symlink("loop.toml", &lp).unwrap();
     assert_clean_error(
@@ -569,7 +680,13 @@ fn messages_name_the_flag_the_file_kind_and_patches_from_one() {
         &["loop of symbolic links"],
     );
     let list: Vec<String> = (0..16)
-        .map(|i| format!("{:.3}-{:.3}", 0.01 + 0.06 * i as f64, 0.06 + 0.06 * i as f64))
+        .map(|i| {
+            format!(
+                "{:.3}-{:.3}",
+                0.01 + 0.06 * i as f64,
+                0.06 + 0.06 * i as f64
+            )
+        })
         .collect();
     let (code, _, err) = acld(&["modes", "paper-ss", "--patches", &list.join(",")]);
     if code != 0 {
@@ -583,10 +700,15 @@ fn messages_name_the_flag_the_file_kind_and_patches_from_one() {
 #[test]
 fn embedded_names_win_and_the_loaded_scenario_is_named() {
     let dir = temp_dir("shadow");
-    scenario_file(&dir, "paper-ss", |t| t.replace("length = 0.261", "length = 0.5"));
+    scenario_file(&dir, "paper-ss", |t| {
+        t.replace("length = 0.261", "length = 0.5")
+    });
     let (code, emb, err) = acld_in(&dir, &["modes", "paper-ss", "--count", "1", "--json"]);
     assert_eq!(code, 0, "{err}");
-    assert!(err.contains("embedded `paper-ss`") && err.contains("./paper-ss"), "{err}");
+    assert!(
+        err.contains("embedded `paper-ss`") && err.contains("./paper-ss"),
+        "{err}"
+    );
     let (code, file, err) = acld_in(&dir, &["modes", "./paper-ss", "--count", "1", "--json"]);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("scenario: file ./paper-ss"), "{err}");
@@ -611,7 +733,11 @@ fn one_vocabulary_across_commands() {
         "--out", "-",
     ]);
     assert_eq!(code, 0, "{err}");
-    let f: Vec<f64> = csv.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+    let f: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
     assert_eq!(f.len(), 3);
     assert!((f[1] - 100.0).abs() < 1e-9, "{f:?}");
     let (code, json, err) = acld(&[
@@ -622,7 +748,15 @@ fn one_vocabulary_across_commands() {
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     let a = v.as_array().unwrap();
     assert_eq!(a.len(), 3);
-    let abs: f64 = csv.lines().nth(2).unwrap().split(',').nth(2).unwrap().parse().unwrap();
+    let abs: f64 = csv
+        .lines()
+        .nth(2)
+        .unwrap()
+        .split(',')
+        .nth(2)
+        .unwrap()
+        .parse()
+        .unwrap();
     assert_eq!(a[1]["w_per_v_abs"].as_f64(), Some(abs));
 
     let (code, json, err) = acld(&[
@@ -636,7 +770,16 @@ fn one_vocabulary_across_commands() {
     assert_eq!(v[0], one, "a sweep's JSON row is the eval document");
 
     let (_, help, _) = acld(&["sweep", "--help"]);
-    for needle in ["newton", "dual", "clarabel", "paper", "default: the scenario's sweep.from_hz", "sweep.to_hz", "sweep.step_hz", "--format"] {
+    for needle in [
+        "newton",
+        "dual",
+        "clarabel",
+        "paper",
+        "default: the scenario's sweep.from_hz",
+        "sweep.to_hz",
+        "sweep.step_hz",
+        "--format",
+    ] {
         assert!(help.contains(needle), "`{needle}` not in sweep --help");
     }
     let (_, help, _) = acld(&["frf", "--help"]);
@@ -651,25 +794,60 @@ fn one_vocabulary_across_commands() {
         &["eval", "paper-ss", "--freq", "60", "--at", "0.5"],
         &["`--at`", "min-disp"],
     );
-    let (code, _, err) = acld(&["frf", "paper-ss", "--at", "1", "--to", "3", "--out", "/dev/null"]);
+    let (code, _, err) = acld(&[
+        "frf",
+        "paper-ss",
+        "--at",
+        "1",
+        "--to",
+        "3",
+        "--out",
+        "/dev/null",
+    ]);
     assert_eq!(code, 0);
     assert!(err.contains("support"), "{err}");
-    let (_, _, err) = acld(&["frf", "paper-cantilever", "--at", "1", "--to", "3", "--out", "/dev/null"]);
-    assert!(!err.contains("support"), "the cantilever's tip is free: {err}");
+    let (_, _, err) = acld(&[
+        "frf",
+        "paper-cantilever",
+        "--at",
+        "1",
+        "--to",
+        "3",
+        "--out",
+        "/dev/null",
+    ]);
+    assert!(
+        !err.contains("support"),
+        "the cantilever's tip is free: {err}"
+    );
 
     let dir = temp_dir("vocab");
     let path = scenario_file(&dir, "pts.toml", |t| {
         t.replace("[sweep]", "[sweep]\npoints = 3\nlog = true")
     });
-    let (code, out, err) = acld(&["sweep", &path, "--from", "10", "--to", "1000", "--no-sound-power", "--out", "-"]);
+    let (code, out, err) = acld(&[
+        "sweep",
+        &path,
+        "--from",
+        "10",
+        "--to",
+        "1000",
+        "--no-sound-power",
+        "--out",
+        "-",
+    ]);
     assert_eq!(code, 0, "{err}");
-    let f: Vec<&str> = out.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+    let f: Vec<&str> = out
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
     assert_eq!(f.len(), 3, "{out}");
     assert!((f[1].parse::<f64>().unwrap() - 100.0).abs() < 1e-9, "{f:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Item 16: --to is included, frequencies carry no float noise, a one-frequency
+/// Item 16: --to is included or a note says where the steps end, frequencies carry no float noise, a one-frequency
 /// range with several points is refused, and the eval table lines up for two
 /// patches and prints small loss factors with their digits.
 #[test]
@@ -684,38 +862,89 @@ fn grids_end_on_to_without_noise_and_tables_line_up() {
             .map(|l| l.split(',').next().unwrap().to_string())
             .collect::<Vec<_>>()
     };
-    assert_eq!(freqs(&["--from", "1", "--to", "2", "--step", "0.3"]), ["1", "1.3", "1.6", "1.9", "2"]);
+    // --to is included when the steps land on it; otherwise a note says where they end.
+    assert_eq!(
+        freqs(&["--from", "1", "--to", "2", "--step", "0.3"]),
+        ["1", "1.3", "1.6", "1.9"]
+    );
+    let (_, _, err) = acld(&[
+        "sweep",
+        "paper-ss",
+        "--from",
+        "1",
+        "--to",
+        "2",
+        "--step",
+        "0.3",
+        "--out",
+        "/dev/null",
+    ]);
+    assert!(
+        err.contains("do not land on --to = 2 Hz") && err.contains("is 1.9 Hz"),
+        "{err}"
+    );
+    let (_, help, _) = acld(&["sweep", "--help"]);
+    assert!(help.contains("when the steps land on it"), "{help}");
     let tenth = freqs(&["--from", "1", "--to", "2", "--step", "0.1"]);
     let want: Vec<String> = (10..=20).map(|i| format!("{}", i as f64 / 10.0)).collect();
     assert_eq!(tenth, want);
     let pts = freqs(&["--from", "1", "--to", "2", "--points", "11"]);
     assert_eq!(pts, want);
     assert_clean_error(
-        &["sweep", "paper-ss", "--from", "100", "--to", "100", "--points", "5", "--out", "/dev/null"],
+        &[
+            "sweep",
+            "paper-ss",
+            "--from",
+            "100",
+            "--to",
+            "100",
+            "--points",
+            "5",
+            "--out",
+            "/dev/null",
+        ],
         &["--points", "--to > --from"],
     );
     // At 1 MHz the passive loss factor is about 1e-10 (beyond the basis, but a number).
     let args = [
-        "eval", "paper-ss", "--freq", "1e6", "--no-sound-power", "--patches", "0.05-0.25,0.55-0.75",
+        "eval",
+        "paper-ss",
+        "--freq",
+        "1e6",
+        "--no-sound-power",
+        "--patches",
+        "0.05-0.25,0.55-0.75",
     ];
     let (code, out, err) = acld(&args);
     assert_eq!(code, 0, "{err}");
     let lines: Vec<&str> = out
         .lines()
         .filter(|l| !l.starts_with("max by"))
-        .filter(|l| ["strategy", "passive", "max ", "bare"].iter().any(|k| l.starts_with(k)))
+        .filter(|l| {
+            ["strategy", "passive", "max ", "bare"]
+                .iter()
+                .any(|k| l.starts_with(k))
+        })
         .collect();
     assert_eq!(lines.len(), 4, "{out}");
     let widths: Vec<usize> = lines.iter().map(|l| l.chars().count()).collect();
     assert!(widths.windows(2).all(|w| w[0] == w[1]), "misaligned: {out}");
     let end = lines[0].find("loss factor").unwrap() + "loss factor".len();
-    let shown: f64 = lines[1][..end].split_whitespace().last().unwrap().parse().unwrap();
+    let shown: f64 = lines[1][..end]
+        .split_whitespace()
+        .last()
+        .unwrap()
+        .parse()
+        .unwrap();
     let mut json_args = args.to_vec();
     json_args.push("--json");
     let (_, json, _) = acld(&json_args);
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     let eta = v["strategies"]["passive"]["loss_factor"].as_f64().unwrap();
     assert!(eta < 1e-3, "{eta}");
-    assert!((shown / eta - 1.0).abs() < 1e-4, "passive eta {eta} shown as {shown}: {out}");
+    assert!(
+        (shown / eta - 1.0).abs() < 1e-4,
+        "passive eta {eta} shown as {shown}: {out}"
+    );
     assert!(!out.contains(" 0.00000 "), "{out}");
 }

@@ -84,7 +84,7 @@ fn every_field_is_checked_with_field_value_and_range() {
         (
             Box::new(|s| s.beam.youngs_modulus = 1e20),
             "beam.youngs_modulus",
-            "1000000",
+            "1e20",
             "1e13",
         ),
         (
@@ -305,7 +305,7 @@ fn every_field_is_checked_with_field_value_and_range() {
         (
             Box::new(|s| s.excitation.pressure = 1e-308),
             "excitation.pressure",
-            "0.000",
+            "1e-308",
             "0 or a finite number with 1e-9 <= |value|",
         ),
         (

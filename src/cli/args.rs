@@ -163,8 +163,9 @@ pub struct RangeArgs {
     /// embedded scenarios].
     #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub from: Option<f64>,
-    /// Last frequency (Hz), always included (the last step is shorter when the steps
-    /// do not land on it) [default: the scenario's sweep.to_hz; 1000 for the embedded].
+    /// Last frequency (Hz): included with --points, and with --step when the steps
+    /// land on it (otherwise the last step below it, and a note says so) [default:
+    /// the scenario's sweep.to_hz; 1000 for the embedded].
     #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub to: Option<f64>,
     /// Step (Hz) [default: the scenario's sweep.step_hz; 0.5 for the embedded].
@@ -182,9 +183,9 @@ pub struct RangeArgs {
 /// Where and how a table is written.
 #[derive(Args, Debug, Clone)]
 pub struct OutputArgs {
-        /// Output file, or `-` for standard output. A regular file is replaced whole
-        /// (a temporary file beside it, then a rename; a failed run leaves it as it
-        /// was); a device, FIFO or a symbolic link's target is written in place.
+    /// Output file, or `-` for standard output. A regular file is replaced whole
+    /// (a temporary file beside it, then a rename; a failed run leaves it as it
+    /// was); a device, FIFO or a symbolic link's target is written in place.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
     /// csv (columns named with units) or json (an array of objects, one per

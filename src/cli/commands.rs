@@ -116,7 +116,11 @@ pub fn layout(args: &ModelArgs) -> Result<Layout, String> {
     use acld::core::layout::{MAX_MODES, MAX_VOLTAGE};
     let mut s = load_scenario(&args.scenario)?;
     for (flag, n, field) in [
-        ("--modes-flexural", args.modes_flexural, &mut s.modes.flexural),
+        (
+            "--modes-flexural",
+            args.modes_flexural,
+            &mut s.modes.flexural,
+        ),
         (
             "--modes-longitudinal",
             args.modes_longitudinal,
@@ -442,7 +446,17 @@ fn grid(layout: &Layout, range: &RangeArgs) -> Result<GridPlan, String> {
             step_hz: range.step.unwrap_or(d.step_hz),
         },
     };
-    grid.plan()
+    let plan = grid.plan()?;
+    let last = plan.at(plan.len() - 1);
+    if last < to_hz {
+        note(&format!(
+            "note: the steps from {} Hz do not land on --to = {} Hz: the last frequency is {} Hz (--points N ends on --to)",
+            fmt_num(from_hz),
+            fmt_num(to_hz),
+            fmt_num(last)
+        ));
+    }
+    Ok(plan)
 }
 
 fn write_file(path: &Path, text: &str) -> Result<(), String> {
@@ -493,7 +507,8 @@ impl Table {
     }
 
     fn json(&mut self, v: &serde_json::Value) -> std::io::Result<()> {
-        self.line.push_str(if self.rows == 0 { "\n" } else { ",\n" });
+        self.line
+            .push_str(if self.rows == 0 { "\n" } else { ",\n" });
         self.line.push_str(&v.to_string());
         self.rows += 1;
         self.flush_line()
@@ -541,7 +556,12 @@ pub fn sweep(
     sweep::run_chunked(&ev, &plan, &|| pb.inc(1), |row| {
         sweep::tally_failures(row, &mut failures);
         match output.format {
-            Format::Csv => table.csv(&sweep::csv_record_with(row, n_patches, sound_power, &extras)),
+            Format::Csv => table.csv(&sweep::csv_record_with(
+                row,
+                n_patches,
+                sound_power,
+                &extras,
+            )),
             Format::Json => table.json(&sweep::json_row(row)),
         }
     })
@@ -572,7 +592,12 @@ fn at_support(model: &Model, xi: f64) -> bool {
     (0..modes.count()).all(|m| modes.eval(m, xi)[0].abs() < 1e-9)
 }
 
-pub fn frf(args: &ModelArgs, at: f64, range: &RangeArgs, output: &OutputArgs) -> Result<(), String> {
+pub fn frf(
+    args: &ModelArgs,
+    at: f64,
+    range: &RangeArgs,
+    output: &OutputArgs,
+) -> Result<(), String> {
     let layout = layout(args)?;
     let plan = grid(&layout, range)?;
     let model = Model::new(&layout).map_err(|e| e.to_string())?;
@@ -596,9 +621,11 @@ pub fn frf(args: &ModelArgs, at: f64, range: &RangeArgs, output: &OutputArgs) ->
     let mut table = Table::create(out, output.format, &sweep::frf_csv_header(at))?;
     let pb = acld::progress::Progress::new(plan.len() as u64, "frequencies", !quiet());
     pb.set_message("frf");
-    sweep::frf_chunked(&model, at, &plan, &|| pb.inc(1), |row| match output.format {
-        Format::Csv => table.csv(&sweep::frf_csv_record(row)),
-        Format::Json => table.json(&sweep::frf_json_row(row)),
+    sweep::frf_chunked(&model, at, &plan, &|| pb.inc(1), |row| {
+        match output.format {
+            Format::Csv => table.csv(&sweep::frf_csv_record(row)),
+            Format::Json => table.json(&sweep::frf_json_row(row)),
+        }
     })?
     .map_err(|e| cannot_write(out, &e))?;
     pb.finish_and_clear();
