@@ -44,11 +44,13 @@ impl Progress {
     /// Advances by `n` steps (from any thread).
     pub fn inc(&self, n: u64) {
         self.bar.inc(n);
-        if self.live && !self.shown.load(Ordering::Relaxed) && self.start.elapsed() > DELAY {
-            if !self.shown.swap(true, Ordering::Relaxed) {
-                self.bar
-                    .set_draw_target(indicatif::ProgressDrawTarget::stderr());
-            }
+        if self.live
+            && !self.shown.load(Ordering::Relaxed)
+            && self.start.elapsed() > DELAY
+            && !self.shown.swap(true, Ordering::Relaxed)
+        {
+            self.bar
+                .set_draw_target(indicatif::ProgressDrawTarget::stderr());
         }
     }
 

@@ -336,7 +336,6 @@ fn loss(x: f64) -> String {
 fn table(p: &PointResult) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "f = {} Hz", fmt_num(p.freq_hz));
-    let opt = |x: Option<f64>, f: &dyn Fn(f64) -> String| x.map(f).unwrap_or_else(|| "-".into());
     let mut rows: Vec<[String; 6]> = vec![[
         "strategy".into(),
         "V (V): |V| @ phase deg".into(),
@@ -348,7 +347,7 @@ fn table(p: &PointResult) -> String {
     let mut failed = Vec::new();
     for (name, o) in p.strategies.all() {
         match o {
-            Outcome::Ok(r) => rows.push(strategy_row(name, &r, &opt)),
+            Outcome::Ok(r) => rows.push(strategy_row(name, &r)),
             Outcome::Failed { error } => failed.push(format!("{name}: {error}")),
         }
     }
@@ -397,11 +396,12 @@ fn table(p: &PointResult) -> String {
     s
 }
 
-fn strategy_row(
-    name: &str,
-    r: &StrategyResult,
-    opt: &dyn Fn(Option<f64>, &dyn Fn(f64) -> String) -> String,
-) -> [String; 6] {
+/// A cell of an optional number, `-` when absent.
+fn opt(x: Option<f64>, f: &dyn Fn(f64) -> String) -> String {
+    x.map(f).unwrap_or_else(|| "-".into())
+}
+
+fn strategy_row(name: &str, r: &StrategyResult) -> [String; 6] {
     let v: Vec<String> = r
         .voltages
         .iter()
