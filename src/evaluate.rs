@@ -1,11 +1,12 @@
 //! The strategies at one frequency: passive (`V = 0`), the paper's root rule
 //! (Eq. 23), the maximum loss factor (any backend), and the bare host beam.
 
+use crate::error::Error;
 use crate::solvers;
-use crate::strategies::{self, Objective};
 use acld_core::acoustics::{energy_db, power_db, RadiationWorkspace};
-use acld_core::control::{ControlProblem, VoltageSolver};
-use acld_core::{c64, AcldError, Layout, Model, Workspace};
+use acld_core::control::{ControlProblem, SolveError, VoltageSolver};
+use acld_core::{c64, AcldError, ErrorKind, Layout, Model, Objective, Workspace};
+use serde::ser::{SerializeMap, Serializer};
 use serde::Serialize;
 use std::f64::consts::PI;
 
@@ -75,17 +76,46 @@ pub struct StrategyResult {
     pub note: Option<String>,
 }
 
-/// A strategy's result or the reason it has none (e.g. the paper's rule on two patches).
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(untagged)]
+/// Why a strategy has no result at one frequency.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum StrategyError {
+    /// The backend failed (e.g. the paper's rule on two patches, an unbounded loss factor).
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+    /// The response minimizer failed.
+    #[cfg(feature = "multi")]
+    #[error(transparent)]
+    Minimize(#[from] acld_multi::strategies::MinimizeError),
+    /// The backend's voltages gave a NaN or infinite measure.
+    #[error("`{method}` gave a non-finite {what}")]
+    NonFinite {
+        /// The backend or method.
+        method: &'static str,
+        /// The measure.
+        what: &'static str,
+    },
+}
+
+impl StrategyError {
+    /// The kind of this error (the CSV status columns and the `"kind"` key).
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            StrategyError::Solve(e) => e.kind(),
+            #[cfg(feature = "multi")]
+            StrategyError::Minimize(e) => e.kind(),
+            StrategyError::NonFinite { .. } => ErrorKind::NonFinite,
+        }
+    }
+}
+
+/// A strategy's result or the reason it has none. Serialized as the result itself,
+/// or as `{"error": message, "kind": kind}`.
+#[derive(Clone, Debug, PartialEq)]
 pub enum Outcome {
     /// It worked.
     Ok(StrategyResult),
-    /// It did not; the message says why.
-    Failed {
-        /// The reason, in words.
-        error: String,
-    },
+    /// It did not; the error says why.
+    Failed(StrategyError),
 }
 
 impl Outcome {
@@ -93,8 +123,60 @@ impl Outcome {
     pub fn as_ref(&self) -> Option<&StrategyResult> {
         match self {
             Outcome::Ok(r) => Some(r),
-            Outcome::Failed { .. } => None,
+            Outcome::Failed(_) => None,
         }
+    }
+
+    /// The error, if any.
+    pub fn error(&self) -> Option<&StrategyError> {
+        match self {
+            Outcome::Ok(_) => None,
+            Outcome::Failed(e) => Some(e),
+        }
+    }
+}
+
+impl Serialize for Outcome {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Outcome::Ok(r) => r.serialize(serializer),
+            Outcome::Failed(e) => {
+                let mut m = serializer.serialize_map(Some(2))?;
+                m.serialize_entry("error", &e.to_string())?;
+                m.serialize_entry("kind", &e.kind())?;
+                m.end()
+            }
+        }
+    }
+}
+
+/// A strategy: the passive one, the paper's rule, the maximum, or a response minimizer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Strategy {
+    /// `V = 0`.
+    Passive,
+    /// The paper's rule: the smaller root of Eq. 23.
+    Paper,
+    /// The maximum loss factor, from the chosen backend.
+    Max,
+    /// The minimizer of a response measure under the same limits as `max`.
+    Min(Objective),
+}
+
+impl Strategy {
+    /// Key under `"strategies"` in JSON and CSV column prefix.
+    pub fn key(&self) -> &'static str {
+        match self {
+            Strategy::Passive => "passive",
+            Strategy::Paper => "paper",
+            Strategy::Max => "max",
+            Strategy::Min(o) => o.key(),
+        }
+    }
+
+    /// Whether the sweep's CSV has a second-variation column for it (paper and max).
+    pub fn has_second_variation(&self) -> bool {
+        matches!(self, Strategy::Paper | Strategy::Max)
     }
 }
 
@@ -108,53 +190,75 @@ pub struct BareResult {
     pub sound_power_db: Option<f64>,
 }
 
-/// The strategies, as written under `"strategies"`.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+/// The strategies at one frequency, in order: passive, paper, max, then the
+/// response minimizers asked for (`min_ke`, `min_power`, `min_disp`). Written
+/// under `"strategies"` as an object with those keys, in that order.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Strategies {
-    /// `V = 0`.
-    pub passive: StrategyResult,
-    /// The paper's rule: the smaller root of Eq. 23.
-    pub paper: Outcome,
-    /// The maximum loss factor, from the chosen backend.
-    pub max: Outcome,
-    /// Minimum host kinetic energy under the same limits (when requested).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub min_ke: Option<Outcome>,
-    /// Minimum radiated sound power under the same limits (when requested).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub min_power: Option<Outcome>,
-    /// Minimum `|w(xi)|` under the same limits (when requested).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub min_disp: Option<Outcome>,
+    passive: StrategyResult,
+    entries: Vec<(Strategy, Outcome)>,
 }
 
 impl Strategies {
-    /// The response-minimizing strategy for `objective`, if computed.
-    pub fn extra(&self, objective: Objective) -> Option<&Outcome> {
-        match objective {
-            Objective::KineticEnergy => self.min_ke.as_ref(),
-            Objective::SoundPower => self.min_power.as_ref(),
-            Objective::Displacement(_) => self.min_disp.as_ref(),
-        }
+    /// The passive strategy, then each of `rest` (paper, max, then the minimizers).
+    pub fn new(passive: StrategyResult, rest: Vec<(Strategy, Outcome)>) -> Strategies {
+        let mut entries = Vec::with_capacity(rest.len() + 1);
+        entries.push((Strategy::Passive, Outcome::Ok(passive.clone())));
+        entries.extend(rest.into_iter().filter(|(s, _)| *s != Strategy::Passive));
+        Strategies { passive, entries }
     }
 
-    /// Every computed strategy as `(key, outcome)`, passive first, in CSV order.
-    pub fn all(&self) -> Vec<(&'static str, Outcome)> {
-        let mut v = vec![
-            ("passive", Outcome::Ok(self.passive.clone())),
-            ("paper", self.paper.clone()),
-            ("max", self.max.clone()),
-        ];
-        for (k, o) in [
-            ("min_ke", &self.min_ke),
-            ("min_power", &self.min_power),
-            ("min_disp", &self.min_disp),
-        ] {
-            if let Some(o) = o {
-                v.push((k, o.clone()));
-            }
+    /// `V = 0`.
+    pub fn passive(&self) -> &StrategyResult {
+        &self.passive
+    }
+
+    /// The paper's rule (always computed).
+    pub fn paper(&self) -> Option<&Outcome> {
+        self.get(Strategy::Paper)
+    }
+
+    /// The maximum (always computed).
+    pub fn max(&self) -> Option<&Outcome> {
+        self.get(Strategy::Max)
+    }
+
+    /// A strategy's outcome, if computed (minimizers compare by key: `min_disp` at any point).
+    pub fn get(&self, strategy: Strategy) -> Option<&Outcome> {
+        self.by_key(strategy.key())
+    }
+
+    /// A strategy's outcome by key (`passive`, `paper`, `max`, `min_ke`, `min_power`, `min_disp`).
+    pub fn by_key(&self, key: &str) -> Option<&Outcome> {
+        self.entries
+            .iter()
+            .find(|(s, _)| s.key() == key)
+            .map(|(_, o)| o)
+    }
+
+    /// A strategy's result by key, if computed and successful.
+    pub fn result(&self, key: &str) -> Option<&StrategyResult> {
+        self.by_key(key).and_then(Outcome::as_ref)
+    }
+
+    /// The response-minimizing strategy for `objective`, if computed.
+    pub fn extra(&self, objective: Objective) -> Option<&Outcome> {
+        self.get(Strategy::Min(objective))
+    }
+
+    /// Every computed strategy with its outcome, passive first, in CSV order.
+    pub fn all(&self) -> &[(Strategy, Outcome)] {
+        &self.entries
+    }
+}
+
+impl Serialize for Strategies {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut m = serializer.serialize_map(Some(self.entries.len()))?;
+        for (s, o) in &self.entries {
+            m.serialize_entry(s.key(), o)?;
         }
-        v
+        m.end()
     }
 }
 
@@ -172,7 +276,7 @@ pub struct PointResult {
 impl PointResult {
     /// The `max` strategy's result, if it has one.
     pub fn max(&self) -> Option<&StrategyResult> {
-        self.strategies.max.as_ref()
+        self.strategies.result("max")
     }
 }
 
@@ -201,16 +305,15 @@ pub struct Evaluator {
 impl Evaluator {
     /// Assembles both models and picks the backends; a backend that cannot honour
     /// the layout (limits on `eigen`, several patches on `paper`) is an error here.
-    pub fn new(layout: &Layout, options: EvaluatorOptions) -> Result<Evaluator, String> {
+    pub fn new(layout: &Layout, options: EvaluatorOptions) -> Result<Evaluator, Error> {
         if layout.patches().is_empty() {
-            return Err(
-                "the scenario has no [[patch]]: the control strategies need at least one".into(),
-            );
+            return Err(Error::NoPatch {
+                needs: "the control strategies need at least one",
+            });
         }
-        let model = Model::new(layout).map_err(|e| e.to_string())?;
-        let bare_layout =
-            Layout::new(layout.scenario().bare(BARE_LOSS_FACTOR)).map_err(|e| e.to_string())?;
-        let bare = Model::new(&bare_layout).map_err(|e| e.to_string())?;
+        let model = Model::new(layout)?;
+        let bare_layout = Layout::new(layout.scenario().bare(BARE_LOSS_FACTOR))?;
+        let bare = Model::new(&bare_layout)?;
         let limits = layout.max_voltages().is_some();
         let name = match options.solver.as_deref() {
             Some(n) => n,
@@ -219,17 +322,18 @@ impl Evaluator {
         let max = solvers::by_name(name)?;
         let caps = max.capabilities();
         if limits && !caps.voltage_limits {
-            return Err(format!(
-                "solver `{name}` does not honour voltage limits; with --max-voltage or max_voltage use one of: {}",
-                solvers::with_limits().join(", ")
-            ));
+            return Err(Error::NoVoltageLimits {
+                name: name.into(),
+                with_limits: solvers::with_limits().join(", "),
+            });
         }
         if let Some(n) = caps.max_patches {
             if layout.patches().len() > n {
-                return Err(format!(
-                    "solver `{name}` handles at most {n} patch(es), the layout has {}",
-                    layout.patches().len()
-                ));
+                return Err(Error::TooManyPatches {
+                    name: name.into(),
+                    max: n,
+                    patches: layout.patches().len(),
+                });
             }
         }
         Ok(Evaluator {
@@ -243,19 +347,24 @@ impl Evaluator {
     }
 
     /// Also computes the response-minimizing strategies `extras` (under the
-    /// layout's voltage limits, the same as `max`'s). `min-power` needs the sound power.
-    pub fn with_strategies(mut self, extras: &[Objective]) -> Result<Evaluator, String> {
+    /// layout's voltage limits, the same as `max`'s). `min-power` needs the sound
+    /// power; all of them need the cargo feature `multi`.
+    pub fn with_strategies(mut self, extras: &[Objective]) -> Result<Evaluator, Error> {
         for o in extras {
+            if !cfg!(feature = "multi") {
+                return Err(Error::StrategyNeedsMulti { name: o.cli_name() });
+            }
             if matches!(o, Objective::SoundPower) && !self.sound_power {
-                return Err(
-                    "strategy `min-power` needs the sound power: drop --no-sound-power".into(),
-                );
+                return Err(Error::MinPowerNeedsSoundPower);
             }
             if let Objective::Displacement(xi) = o {
                 if !(xi.is_finite() && (0.0..=1.0).contains(xi)) {
-                    return Err(format!(
-                        "invalid input: `--at` = {xi}; allowed: a position xi = x/a from 0 to 1"
-                    ));
+                    return Err(acld_core::error::invalid(
+                        "--at",
+                        xi,
+                        "a position xi = x/a from 0 to 1",
+                    )
+                    .into());
                 }
             }
         }
@@ -275,15 +384,26 @@ impl Evaluator {
 
     /// The minimizer of `objective` at the last response in `ws` (prepared by
     /// [`Evaluator::respond`]), under the layout's limits, with its method.
+    #[cfg(feature = "multi")]
     pub fn minimizer(
         &self,
         ws: &PointWorkspace,
         objective: Objective,
-    ) -> Result<(Vec<c64>, strategies::Method), strategies::StrategyError> {
+    ) -> Result<(Vec<c64>, acld_multi::strategies::Method), acld_multi::strategies::MinimizeError>
+    {
+        self.minimum(ws, objective).map(|m| (m.voltages, m.method))
+    }
+
+    /// [`Evaluator::minimizer`] with the status of the solve.
+    #[cfg(feature = "multi")]
+    pub fn minimum(
+        &self,
+        ws: &PointWorkspace,
+        objective: Objective,
+    ) -> Result<acld_multi::strategies::Minimum, acld_multi::strategies::MinimizeError> {
         let rad = self.sound_power.then_some(&ws.radiation);
-        let q = strategies::quadratic(&self.model, &ws.treated, rad, objective)?;
-        let lim = ws.treated.problem().max_voltage.clone();
-        q.minimize(lim.as_deref())
+        let q = acld_multi::strategies::quadratic(&self.model, &ws.treated, rad, objective)?;
+        q.minimum(ws.treated.problem().max_voltage.as_deref())
     }
 
     /// Solves the treated model at `freq_hz` into `ws` (and prepares the radiator).
@@ -311,23 +431,29 @@ impl Evaluator {
         &ws.radiation
     }
 
+    #[cfg(feature = "multi")]
     fn extra_strategy(&self, ws: &mut PointWorkspace, objective: Objective) -> Outcome {
-        match self.minimizer(ws, objective) {
-            Ok((v, method)) => {
-                let mut r = self.measure(ws, &v, None);
+        match self.minimum(ws, objective) {
+            Ok(m) => {
+                let mut r = self.measure(ws, &m.voltages, None);
                 if let Some(what) = non_finite(&r) {
-                    return Outcome::Failed {
-                        error: format!("`{}` gave a non-finite {what}", method.name()),
-                    };
+                    return Outcome::Failed(StrategyError::NonFinite {
+                        method: m.method.name(),
+                        what,
+                    });
                 }
-                r.solver = Some(method.name());
-                r.status = Some(acld_core::SolveStatus::Solved);
+                r.solver = Some(m.method.name());
+                r.status = Some(m.status);
                 Outcome::Ok(r)
             }
-            Err(e) => Outcome::Failed {
-                error: e.to_string(),
-            },
+            Err(e) => Outcome::Failed(e.into()),
         }
+    }
+
+    /// Without `multi` no minimizer exists; [`Evaluator::with_strategies`] refuses them.
+    #[cfg(not(feature = "multi"))]
+    fn extra_strategy(&self, _ws: &mut PointWorkspace, _objective: Objective) -> Outcome {
+        unreachable!("with_strategies refuses the minimizers without the `multi` feature")
     }
 
     /// The treated model.
@@ -392,13 +518,17 @@ impl Evaluator {
             }
         }
         let max = self.strategy(ws, &*self.max);
-        let (mut min_ke, mut min_power, mut min_disp) = (None, None, None);
-        for &o in &self.extras {
-            let r = Some(self.extra_strategy(ws, o));
-            match o {
-                Objective::KineticEnergy => min_ke = r,
-                Objective::SoundPower => min_power = r,
-                Objective::Displacement(_) => min_disp = r,
+        let mut rest = Vec::with_capacity(2 + self.extras.len());
+        rest.push((Strategy::Paper, paper));
+        rest.push((Strategy::Max, max));
+        // CSV and JSON order: min_ke, min_power, min_disp, whatever the order asked.
+        for o in [
+            Objective::KineticEnergy,
+            Objective::SoundPower,
+            Objective::Displacement(0.0),
+        ] {
+            if let Some(&o) = self.extras.iter().find(|x| x.key() == o.key()) {
+                rest.push((Strategy::Min(o), self.extra_strategy(ws, o)));
             }
         }
 
@@ -424,14 +554,7 @@ impl Evaluator {
         }
         Ok(PointResult {
             freq_hz,
-            strategies: Strategies {
-                passive,
-                paper,
-                max,
-                min_ke,
-                min_power,
-                min_disp,
-            },
+            strategies: Strategies::new(passive, rest),
             bare,
         })
     }
@@ -442,9 +565,10 @@ impl Evaluator {
                 let h = second_variation_top(ws.treated.problem(), &sol.voltages);
                 let mut r = self.measure(ws, &sol.voltages, Some(h));
                 if let Some(what) = non_finite(&r) {
-                    return Outcome::Failed {
-                        error: format!("`{}` gave a non-finite {what}", solver.name()),
-                    };
+                    return Outcome::Failed(StrategyError::NonFinite {
+                        method: solver.name(),
+                        what,
+                    });
                 }
                 r.solver = Some(solver.name());
                 r.status = Some(sol.status);
@@ -453,9 +577,7 @@ impl Evaluator {
                 r.note = sol.diagnostics.note;
                 Outcome::Ok(r)
             }
-            Err(e) => Outcome::Failed {
-                error: e.to_string(),
-            },
+            Err(e) => Outcome::Failed(e.into()),
         }
     }
 

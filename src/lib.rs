@@ -18,10 +18,12 @@
 //! let evaluator = Evaluator::new(&layout, EvaluatorOptions::default()).unwrap();
 //! let point = evaluator.evaluate(80.0).unwrap();
 //! let max = point.max().expect("the eigen maximizer has an answer at 80 Hz");
-//! assert!(max.loss_factor >= point.strategies.passive.loss_factor);
+//! assert!(max.loss_factor >= point.strategies.passive().loss_factor);
 //! assert_eq!(max.voltages.len(), 2);
 //! ```
 #![warn(missing_docs)]
+
+pub use error::Error;
 
 pub use acld_core as core;
 pub use acld_direct as direct;
@@ -30,6 +32,7 @@ pub use acld_iterative as iterative;
 #[cfg(feature = "multi")]
 pub use acld_multi as multi;
 
+pub mod error;
 pub mod evaluate;
 pub mod optimize;
 pub mod plots;

@@ -2,6 +2,7 @@
 //! depends on the cargo features (`iterative`, `multi`, `sdp`); asking for one
 //! that this build lacks is an error that lists what it has.
 
+use crate::error::Error;
 use acld_core::control::VoltageSolver;
 
 /// Every backend this build has, by `--solver` name.
@@ -16,7 +17,7 @@ pub fn available() -> Vec<&'static str> {
 }
 
 /// The backend called `name`, or an error listing what this build has.
-pub fn by_name(name: &str) -> Result<Box<dyn VoltageSolver>, String> {
+pub fn by_name(name: &str) -> Result<Box<dyn VoltageSolver>, Error> {
     match name {
         "paper" => Ok(Box::new(acld_direct::PaperRule)),
         "eigen" => Ok(Box::new(acld_direct::EigenMaximizer::new())),
@@ -26,21 +27,21 @@ pub fn by_name(name: &str) -> Result<Box<dyn VoltageSolver>, String> {
         "dual" => Ok(Box::new(acld_multi::Dual::new(Default::default()))),
         #[cfg(feature = "multi")]
         "clarabel" => Ok(Box::new(acld_multi::Clarabel::default())),
-        other => Err(format!(
-            "unknown solver `{other}`; this build has: {} (cargo features `iterative`, `multi` and `sdp` add newton, dual and clarabel)",
-            available().join(", ")
-        )),
+        other => Err(Error::UnknownSolver {
+            name: other.into(),
+            available: available().join(", "),
+        }),
     }
 }
 
 /// The default backend of the `max` strategy: `eigen` without limits, `dual` with them.
-pub fn default_for(has_limits: bool) -> Result<&'static str, String> {
+pub fn default_for(has_limits: bool) -> Result<&'static str, Error> {
     if !has_limits {
         Ok("eigen")
     } else if cfg!(feature = "multi") {
         Ok("dual")
     } else {
-        Err("voltage limits need the `dual` or `clarabel` backend: this build lacks the `multi` feature".into())
+        Err(Error::LimitsNeedMulti)
     }
 }
 

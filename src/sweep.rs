@@ -20,8 +20,10 @@
 //! assert!(csv.starts_with("freq [Hz],"));
 //! ```
 
-use crate::evaluate::{Evaluator, Outcome, PointResult, StrategyResult};
-use acld_core::{c64, Model};
+use crate::error::Error;
+use crate::evaluate::{Evaluator, Outcome, PointResult, Strategy, StrategyResult};
+use acld_core::error::invalid;
+use acld_core::{c64, AcldError, ErrorKind, Model};
 use rayon::prelude::*;
 use std::f64::consts::PI;
 use std::fmt::Write as _;
@@ -57,31 +59,37 @@ pub enum Grid {
 
 impl Grid {
     /// The frequencies, ascending; an error names the bad field.
-    pub fn frequencies(&self) -> Result<Vec<f64>, String> {
+    pub fn frequencies(&self) -> Result<Vec<f64>, Error> {
         let (from, to) = match *self {
             Grid::Step { from_hz, to_hz, .. } | Grid::Points { from_hz, to_hz, .. } => {
                 (from_hz, to_hz)
             }
         };
-        acld_core::layout::check_frequency("--from", from).map_err(|e| e.to_string())?;
-        acld_core::layout::check_frequency("--to", to).map_err(|e| e.to_string())?;
+        acld_core::layout::check_frequency("--from", from)?;
+        acld_core::layout::check_frequency("--to", to)?;
         if to < from {
-            return Err(format!(
-                "invalid input: `--to` = {to}; allowed: a finite frequency >= --from ({from} Hz)"
-            ));
+            return Err(invalid(
+                "--to",
+                to,
+                format!("a finite frequency >= --from ({from} Hz)"),
+            )
+            .into());
         }
         match *self {
             Grid::Step { step_hz, .. } => {
                 if !(step_hz.is_finite() && step_hz > 0.0) {
-                    return Err(format!(
-                        "invalid input: `--step` = {step_hz}; allowed: a finite step > 0 Hz"
-                    ));
+                    return Err(invalid("--step", step_hz, "a finite step > 0 Hz").into());
                 }
                 let count = ((to - from) / step_hz + 1e-9).floor() + 1.0;
                 if count > MAX_POINTS as f64 {
-                    return Err(format!(
-                        "invalid input: `--step` = {step_hz}; allowed: a step giving at most {MAX_POINTS} frequencies (this gives {count})"
-                    ));
+                    return Err(invalid(
+                        "--step",
+                        step_hz,
+                        format!(
+                            "a step giving at most {MAX_POINTS} frequencies (this gives {count})"
+                        ),
+                    )
+                    .into());
                 }
                 Ok((0..count as usize)
                     .map(|i| from + i as f64 * step_hz)
@@ -89,9 +97,12 @@ impl Grid {
             }
             Grid::Points { points, log, .. } => {
                 if points == 0 || points > MAX_POINTS {
-                    return Err(format!(
-                        "invalid input: `--points` = {points}; allowed: an integer from 1 to {MAX_POINTS}"
-                    ));
+                    return Err(invalid(
+                        "--points",
+                        points,
+                        format!("an integer from 1 to {MAX_POINTS}"),
+                    )
+                    .into());
                 }
                 if points == 1 {
                     return Ok(vec![from]);
@@ -120,7 +131,7 @@ pub struct Row {
     /// Frequency (Hz).
     pub freq_hz: f64,
     /// The point, or the model's error at this frequency (e.g. a singular dynamic stiffness).
-    pub result: Result<PointResult, String>,
+    pub result: Result<PointResult, AcldError>,
 }
 
 impl Row {
@@ -131,32 +142,31 @@ impl Row {
 
     /// The passive strategy, if any.
     pub fn passive(&self) -> Option<&StrategyResult> {
-        self.point().map(|p| &p.strategies.passive)
+        self.point().map(|p| p.strategies.passive())
     }
 
     /// The paper's rule, if it succeeded here.
     pub fn paper(&self) -> Option<&StrategyResult> {
-        self.point().and_then(|p| p.strategies.paper.as_ref())
+        self.strategy("paper")
     }
 
     /// The maximum, if it succeeded here.
     pub fn max(&self) -> Option<&StrategyResult> {
-        self.point().and_then(|p| p.strategies.max.as_ref())
+        self.strategy("max")
     }
 
     /// A strategy by key (`passive`, `paper`, `max`, `min_ke`, `min_power`,
     /// `min_disp`), if it succeeded here.
     pub fn strategy(&self, key: &str) -> Option<&StrategyResult> {
-        let p = self.point()?;
-        let s = &p.strategies;
-        match key {
-            "passive" => Some(&s.passive),
-            "paper" => s.paper.as_ref(),
-            "max" => s.max.as_ref(),
-            "min_ke" => s.min_ke.as_ref().and_then(Outcome::as_ref),
-            "min_power" => s.min_power.as_ref().and_then(Outcome::as_ref),
-            "min_disp" => s.min_disp.as_ref().and_then(Outcome::as_ref),
-            _ => None,
+        self.point()?.strategies.result(key)
+    }
+
+    /// The kind of trouble of strategy `key` here: the model's error, the
+    /// strategy's, or `None` (it succeeded, or it was not computed).
+    pub fn error_kind(&self, key: &str) -> Option<ErrorKind> {
+        match &self.result {
+            Err(e) => Some(e.kind()),
+            Ok(p) => p.strategies.by_key(key)?.error().map(|e| e.kind()),
         }
     }
 }
@@ -175,9 +185,7 @@ pub fn run_observed(evaluator: &Evaluator, freqs: &[f64], tick: &(dyn Fn() + Syn
         .map_init(
             || evaluator.workspace(),
             |ws, &freq_hz| {
-                let result = evaluator
-                    .evaluate_with(freq_hz, ws)
-                    .map_err(|e| e.to_string());
+                let result = evaluator.evaluate_with(freq_hz, ws);
                 tick();
                 Row { freq_hz, result }
             },
@@ -185,25 +193,23 @@ pub fn run_observed(evaluator: &Evaluator, freqs: &[f64], tick: &(dyn Fn() + Syn
         .collect()
 }
 
-/// A short kind for a strategy's error message, as written in the status columns.
-pub fn error_kind(message: &str) -> &'static str {
-    let m = message;
-    if m.contains("cannot solve this problem") || m.contains("handles at most") {
-        "unsupported"
-    } else if m.starts_with("loss factor unbounded") {
-        "unbounded"
-    } else if m.starts_with("critical direction at infinity") {
-        "at-infinity"
-    } else if m.starts_with("maximizer not unique") {
-        "not-unique"
-    } else if m.contains("did not converge") || m.starts_with("no convergence") {
-        "no-convergence"
-    } else if m.starts_with("singular dynamic stiffness") {
-        "singular"
-    } else if m.starts_with("invalid input") {
-        "invalid-input"
-    } else {
-        "failed"
+/// The word written in a status column for an error of `kind`. These are the
+/// words the columns have always had (`failed` covers the kinds that had no word
+/// of their own); a program reading the CSV can rely on them.
+pub fn status_word(kind: ErrorKind) -> &'static str {
+    match kind {
+        ErrorKind::Unsupported => "unsupported",
+        ErrorKind::Unbounded => "unbounded",
+        ErrorKind::AtInfinity => "at-infinity",
+        ErrorKind::NotUnique => "not-unique",
+        ErrorKind::NoConvergence => "no-convergence",
+        ErrorKind::SingularDynamicStiffness => "singular",
+        ErrorKind::InvalidInput => "invalid-input",
+        ErrorKind::Parse
+        | ErrorKind::UnknownScenario
+        | ErrorKind::NonFinite
+        | ErrorKind::NotUniqueMinimizer
+        | ErrorKind::Failed => "failed",
     }
 }
 
@@ -224,77 +230,70 @@ pub fn phase_deg(re: f64, im: f64) -> f64 {
     im.atan2(re).to_degrees()
 }
 
-const STRATEGIES: [&str; 3] = ["passive", "paper", "max"];
+/// The strategies every sweep has, in CSV order.
+pub const BASE: [Strategy; 3] = [Strategy::Passive, Strategy::Paper, Strategy::Max];
 
 /// The sweep's CSV header: every column named with its unit in brackets.
 pub fn csv_header(n_patches: usize, sound_power: bool) -> Vec<String> {
-    csv_header_with(n_patches, sound_power, &[])
+    csv_header_with(n_patches, sound_power, &BASE)
 }
 
-/// The keys of the response-minimizing strategies present in any row
-/// (`min_ke`, `min_power`, `min_disp`, in that order).
-pub fn extra_keys(rows: &[Row]) -> Vec<&'static str> {
-    let mut keys = Vec::new();
-    for k in EXTRA {
-        if rows.iter().any(|r| {
-            r.point().is_some_and(|p| match k {
-                "min_ke" => p.strategies.min_ke.is_some(),
-                "min_power" => p.strategies.min_power.is_some(),
-                _ => p.strategies.min_disp.is_some(),
-            })
-        }) {
-            keys.push(k);
+/// The strategies of the rows' columns, in CSV order: passive, paper, max, then
+/// the response minimizers present in any row (`min_ke`, `min_power`, `min_disp`).
+pub fn strategies_of(rows: &[Row]) -> Vec<Strategy> {
+    let mut out = BASE.to_vec();
+    for p in rows.iter().filter_map(Row::point) {
+        for (s, _) in p.strategies.all() {
+            if !out.iter().any(|x| x.key() == s.key()) {
+                out.push(*s);
+            }
         }
     }
-    keys
+    out
 }
 
-const EXTRA: [&str; 3] = ["min_ke", "min_power", "min_disp"];
+fn strategy_columns(h: &mut Vec<String>, s: Strategy, n_patches: usize, sound_power: bool) {
+    let s = s.key();
+    h.push(format!("{s}_status [ok|error kind]"));
+    for k in 1..=n_patches {
+        h.push(format!("{s}_V{k}_abs [V]"));
+        h.push(format!("{s}_V{k}_phase [deg]"));
+        h.push(format!("{s}_E{k} [V/m]"));
+    }
+    h.push(format!("{s}_loss_factor [-]"));
+    h.push(format!("{s}_KE [dB re 1e-12 J]"));
+    if sound_power {
+        h.push(format!("{s}_SWL [dB re 1e-12 W]"));
+    }
+}
 
-/// [`csv_header`] with the columns of the extra strategies `extras` (keys as in
-/// [`extra_keys`]) after the bare beam's, each like `max`'s without the second variation.
-pub fn csv_header_with(n_patches: usize, sound_power: bool, extras: &[&str]) -> Vec<String> {
+/// The CSV header of `strategies` (as from [`strategies_of`]): the base three with
+/// their second variation (paper, max), the bare beam, then the response
+/// minimizers, each like `max`'s without the second variation.
+pub fn csv_header_with(
+    n_patches: usize,
+    sound_power: bool,
+    strategies: &[Strategy],
+) -> Vec<String> {
     let mut h = vec!["freq [Hz]".to_string()];
-    let mut tail = Vec::new();
-    for s in extras {
-        tail.push(format!("{s}_status [ok|error kind]"));
-        for k in 1..=n_patches {
-            tail.push(format!("{s}_V{k}_abs [V]"));
-            tail.push(format!("{s}_V{k}_phase [deg]"));
-            tail.push(format!("{s}_E{k} [V/m]"));
-        }
-        tail.push(format!("{s}_loss_factor [-]"));
-        tail.push(format!("{s}_KE [dB re 1e-12 J]"));
-        if sound_power {
-            tail.push(format!("{s}_SWL [dB re 1e-12 W]"));
-        }
-    }
-    csv_header_base(&mut h, n_patches, sound_power);
-    h.extend(tail);
-    h
-}
-
-fn csv_header_base(h: &mut Vec<String>, n_patches: usize, sound_power: bool) {
-    for s in STRATEGIES {
-        h.push(format!("{s}_status [ok|error kind]"));
-        for k in 1..=n_patches {
-            h.push(format!("{s}_V{k}_abs [V]"));
-            h.push(format!("{s}_V{k}_phase [deg]"));
-            h.push(format!("{s}_E{k} [V/m]"));
-        }
-        h.push(format!("{s}_loss_factor [-]"));
-        h.push(format!("{s}_KE [dB re 1e-12 J]"));
-        if sound_power {
-            h.push(format!("{s}_SWL [dB re 1e-12 W]"));
-        }
-        if s != "passive" {
-            h.push(format!("{s}_d2eta_dVdV* [1/V^2]"));
+    for &s in strategies.iter().filter(|s| !is_minimizer(s)) {
+        strategy_columns(&mut h, s, n_patches, sound_power);
+        if s.has_second_variation() {
+            h.push(format!("{}_d2eta_dVdV* [1/V^2]", s.key()));
         }
     }
     h.push("bare_KE [dB re 1e-12 J]".into());
     if sound_power {
         h.push("bare_SWL [dB re 1e-12 W]".into());
     }
+    for &s in strategies.iter().filter(|s| is_minimizer(s)) {
+        strategy_columns(&mut h, s, n_patches, sound_power);
+    }
+    h
+}
+
+fn is_minimizer(s: &Strategy) -> bool {
+    matches!(s, Strategy::Min(_))
 }
 
 fn strategy_cells(
@@ -339,7 +338,7 @@ fn strategy_cells(
 
 /// One CSV record of a row, in the order of [`csv_header`].
 pub fn csv_record(row: &Row, n_patches: usize, sound_power: bool) -> Vec<String> {
-    csv_record_with(row, n_patches, sound_power, &[])
+    csv_record_with(row, n_patches, sound_power, &BASE)
 }
 
 /// One CSV record of a row, in the order of [`csv_header_with`].
@@ -347,63 +346,39 @@ pub fn csv_record_with(
     row: &Row,
     n_patches: usize,
     sound_power: bool,
-    extras: &[&str],
+    strategies: &[Strategy],
 ) -> Vec<String> {
-    let mut out = csv_record_base(row, n_patches, sound_power);
-    for k in extras {
+    let cells = |out: &mut Vec<String>, s: Strategy| {
         let cell = match &row.result {
-            Err(e) => Err(error_kind(e)),
-            Ok(p) => {
-                let o = match *k {
-                    "min_ke" => p.strategies.min_ke.as_ref(),
-                    "min_power" => p.strategies.min_power.as_ref(),
-                    _ => p.strategies.min_disp.as_ref(),
-                };
-                match o {
-                    Some(Outcome::Ok(r)) => Ok(r),
-                    Some(Outcome::Failed { error }) => Err(error_kind(error)),
-                    None => Err("absent"),
-                }
-            }
+            Err(e) => Err(status_word(e.kind())),
+            Ok(p) => match p.strategies.get(s) {
+                Some(Outcome::Ok(r)) => Ok(r),
+                Some(Outcome::Failed(e)) => Err(status_word(e.kind())),
+                None => Err("absent"),
+            },
         };
-        strategy_cells(&mut out, cell, n_patches, sound_power, false);
-    }
-    out
-}
-
-fn csv_record_base(row: &Row, n_patches: usize, sound_power: bool) -> Vec<String> {
+        strategy_cells(out, cell, n_patches, sound_power, s.has_second_variation());
+    };
     let mut out = vec![fmt_num(row.freq_hz)];
-    match &row.result {
-        Err(e) => {
-            let kind = error_kind(e);
-            for s in STRATEGIES {
-                strategy_cells(&mut out, Err(kind), n_patches, sound_power, s != "passive");
-            }
+    for &s in strategies.iter().filter(|s| !is_minimizer(s)) {
+        cells(&mut out, s);
+    }
+    match row.point() {
+        None => {
             out.push(String::new());
             if sound_power {
                 out.push(String::new());
             }
         }
-        Ok(p) => {
-            strategy_cells(
-                &mut out,
-                Ok(&p.strategies.passive),
-                n_patches,
-                sound_power,
-                false,
-            );
-            for o in [&p.strategies.paper, &p.strategies.max] {
-                let cell = match o {
-                    Outcome::Ok(r) => Ok(r),
-                    Outcome::Failed { error } => Err(error_kind(error)),
-                };
-                strategy_cells(&mut out, cell, n_patches, sound_power, true);
-            }
+        Some(p) => {
             out.push(fmt_num(p.bare.kinetic_energy_db));
             if sound_power {
                 out.push(fmt_num(p.bare.sound_power_db.unwrap_or(f64::NAN)));
             }
         }
+    }
+    for &s in strategies.iter().filter(|s| is_minimizer(s)) {
+        cells(&mut out, s);
     }
     out
 }
@@ -425,13 +400,16 @@ fn push_line(out: &mut String, cells: &[String]) {
 
 /// The whole sweep as CSV text (header, then one line per row).
 pub fn csv(rows: &[Row], n_patches: usize, sound_power: bool) -> String {
-    let extras = extra_keys(rows);
+    let strategies = strategies_of(rows);
     let mut out = String::new();
-    push_line(&mut out, &csv_header_with(n_patches, sound_power, &extras));
+    push_line(
+        &mut out,
+        &csv_header_with(n_patches, sound_power, &strategies),
+    );
     for r in rows {
         push_line(
             &mut out,
-            &csv_record_with(r, n_patches, sound_power, &extras),
+            &csv_record_with(r, n_patches, sound_power, &strategies),
         );
     }
     out
@@ -457,20 +435,20 @@ pub struct FrfRow {
     /// Frequency (Hz).
     pub freq_hz: f64,
     /// The point, or the model's error at this frequency.
-    pub result: Result<FrfPoint, String>,
+    pub result: Result<FrfPoint, AcldError>,
 }
 
 /// Displacement at `xi` per volt on patch 1 (column 0 of the response's transfer
 /// matrix) and per pascal (the last column, the scenario's load alone, divided by
 /// its pressure), at every frequency, in parallel.
-pub fn frf(model: &Model, xi: f64, freqs: &[f64]) -> Result<Vec<FrfRow>, String> {
+pub fn frf(model: &Model, xi: f64, freqs: &[f64]) -> Result<Vec<FrfRow>, Error> {
     if !(xi.is_finite() && (0.0..=1.0).contains(&xi)) {
-        return Err(format!(
-            "invalid input: `--at` = {xi}; allowed: a position xi = x/a from 0 to 1"
-        ));
+        return Err(invalid("--at", xi, "a position xi = x/a from 0 to 1").into());
     }
     if model.n_patches() == 0 {
-        return Err("the scenario has no [[patch]]: the response per volt needs one".into());
+        return Err(Error::NoPatch {
+            needs: "the response per volt needs one",
+        });
     }
     let exc = &model.layout().scenario().excitation;
     let pressure = (exc.point_forces.is_empty() && exc.pressure != 0.0).then_some(exc.pressure);
@@ -480,26 +458,23 @@ pub fn frf(model: &Model, xi: f64, freqs: &[f64]) -> Result<Vec<FrfRow>, String>
         .map_init(
             || (model.workspace(), vec![c64::new(0.0, 0.0); model.n_dof()]),
             |(ws, q), &freq_hz| {
-                let result = model
-                    .respond(2.0 * PI * freq_hz, ws)
-                    .map_err(|e| e.to_string())
-                    .map(|()| {
-                        let t = &ws.response().transfer;
+                let result = model.respond(2.0 * PI * freq_hz, ws).map(|()| {
+                    let t = &ws.response().transfer;
+                    for (i, qi) in q.iter_mut().enumerate() {
+                        *qi = t[(i, 0)];
+                    }
+                    let per_volt = model.displacement(q, xi);
+                    let per_pascal = pressure.map(|p| {
                         for (i, qi) in q.iter_mut().enumerate() {
-                            *qi = t[(i, 0)];
+                            *qi = t[(i, n)];
                         }
-                        let per_volt = model.displacement(q, xi);
-                        let per_pascal = pressure.map(|p| {
-                            for (i, qi) in q.iter_mut().enumerate() {
-                                *qi = t[(i, n)];
-                            }
-                            model.displacement(q, xi) / p
-                        });
-                        FrfPoint {
-                            per_volt,
-                            per_pascal,
-                        }
+                        model.displacement(q, xi) / p
                     });
+                    FrfPoint {
+                        per_volt,
+                        per_pascal,
+                    }
+                });
                 FrfRow { freq_hz, result }
             },
         )
@@ -525,7 +500,7 @@ pub fn frf_csv(rows: &[FrfRow], xi: f64) -> String {
         let mut cells = vec![fmt_num(r.freq_hz)];
         match &r.result {
             Err(e) => {
-                cells.push(error_kind(e).into());
+                cells.push(status_word(e.kind()).into());
                 cells.extend(std::iter::repeat_n(String::new(), 4));
             }
             Ok(p) => {
@@ -580,14 +555,14 @@ pub fn failure_summary(rows: &[Row]) -> Option<String> {
         match &r.result {
             Err(e) => {
                 *counts
-                    .entry(format!("model: {}", error_kind(e)))
+                    .entry(format!("model: {}", status_word(e.kind())))
                     .or_default() += 1
             }
-            Ok(p) => {
-                for (name, o) in [("paper", &p.strategies.paper), ("max", &p.strategies.max)] {
-                    if let Outcome::Failed { error } = o {
+            Ok(_) => {
+                for name in ["paper", "max"] {
+                    if let Some(kind) = r.error_kind(name) {
                         *counts
-                            .entry(format!("{name}: {}", error_kind(error)))
+                            .entry(format!("{name}: {}", status_word(kind)))
                             .or_default() += 1;
                     }
                 }
@@ -644,7 +619,8 @@ mod tests {
             step_hz: 0.1,
         }
         .frequencies()
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("--from"));
         let e = Grid::Points {
             from_hz: 1.0,
@@ -653,7 +629,8 @@ mod tests {
             log: false,
         }
         .frequencies()
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("--points"));
     }
 
@@ -665,16 +642,153 @@ mod tests {
         assert_eq!(fmt_num(1e-12).parse::<f64>().unwrap(), 1e-12);
     }
 
-    #[test]
-    fn error_kinds() {
-        assert_eq!(
-            error_kind("solver `paper` cannot solve this problem: Eq. 23 is ..."),
+    /// The classifier the status columns used before errors carried kinds, kept
+    /// verbatim as the reference the kinds must reproduce.
+    fn legacy_error_kind(message: &str) -> &'static str {
+        let m = message;
+        if m.contains("cannot solve this problem") || m.contains("handles at most") {
             "unsupported"
-        );
-        assert_eq!(
-            error_kind("loss factor unbounded: the reference-energy form B ..."),
+        } else if m.starts_with("loss factor unbounded") {
             "unbounded"
-        );
-        assert_eq!(error_kind("something else"), "failed");
+        } else if m.starts_with("critical direction at infinity") {
+            "at-infinity"
+        } else if m.starts_with("maximizer not unique") {
+            "not-unique"
+        } else if m.contains("did not converge") || m.starts_with("no convergence") {
+            "no-convergence"
+        } else if m.starts_with("singular dynamic stiffness") {
+            "singular"
+        } else if m.starts_with("invalid input") {
+            "invalid-input"
+        } else {
+            "failed"
+        }
+    }
+
+    /// One error of every variant that can reach a status column, with its message
+    /// and kind, as the code builds them.
+    fn every_error() -> Vec<(String, ErrorKind)> {
+        use crate::evaluate::StrategyError;
+        use acld_core::control::SolveError;
+        let solve = vec![
+            SolveError::Unsupported {
+                solver: "paper".into(),
+                reason: "it handles at most 1 patch(es), the layout has 2".into(),
+            },
+            SolveError::Unsupported {
+                solver: "eigen".into(),
+                reason: "it does not honour voltage limits (use `dual` or `clarabel`)".into(),
+            },
+            SolveError::Unbounded { min_eig: 1e-17 },
+            SolveError::AtInfinity {
+                sup_loss_factor: 3.0,
+                z_n: 1e-18,
+            },
+            SolveError::NotUnique { loss_factor: 0.2 },
+            SolveError::NoConvergence {
+                solver: "newton".into(),
+                iterations: 200,
+                residual: 1e-3,
+                tried: "trust-region Newton from the passive start".into(),
+            },
+            SolveError::Failed {
+                solver: "clarabel".into(),
+                status: "iteration limit reached".into(),
+            },
+            SolveError::Failed {
+                solver: "dual".into(),
+                status: "non-finite loss factor at the recovered voltages".into(),
+            },
+        ];
+        let mut out: Vec<(String, ErrorKind)> = Vec::new();
+        for e in &solve {
+            out.push((e.to_string(), e.kind()));
+            let a = AcldError::from(e.clone());
+            out.push((a.to_string(), a.kind()));
+            let s = StrategyError::from(e.clone());
+            out.push((s.to_string(), s.kind()));
+        }
+        let model = [
+            invalid("freq_hz", -1.0, "a finite frequency > 0 Hz"),
+            AcldError::Parse("expected `=`".into()),
+            AcldError::UnknownScenario {
+                name: "x".into(),
+                known: "paper-ss".into(),
+            },
+            AcldError::SingularDynamicStiffness {
+                freq_hz: 10.0,
+                pivot: 1e-17,
+            },
+            AcldError::NoConvergence {
+                what: "natural-frequency fixed point of mode 1".into(),
+                iterations: 200,
+                residual: 1e-3,
+            },
+            AcldError::NonFinite {
+                what: "passive loss factor".into(),
+                freq_hz: 10.0,
+            },
+        ];
+        for e in model {
+            out.push((e.to_string(), e.kind()));
+        }
+        let nf = StrategyError::NonFinite {
+            method: "eigen",
+            what: "kinetic energy",
+        };
+        out.push((nf.to_string(), nf.kind()));
+        #[cfg(feature = "multi")]
+        {
+            use acld_multi::strategies::MinimizeError;
+            for e in [
+                MinimizeError::Singular {
+                    relative_pivot: 1e-14,
+                },
+                MinimizeError::Solver(SolveError::Failed {
+                    solver: "clarabel-qp".into(),
+                    status: "numerical error".into(),
+                }),
+                MinimizeError::Unavailable(
+                    "min-power needs the sound power (drop --no-sound-power)".into(),
+                ),
+            ] {
+                let s = StrategyError::from(e);
+                out.push((s.to_string(), s.kind()));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn status_words_are_the_words_of_the_messages() {
+        let all = every_error();
+        assert!(all.len() > 20);
+        for (message, kind) in &all {
+            assert_eq!(
+                status_word(*kind),
+                legacy_error_kind(message),
+                "{kind:?}: {message}"
+            );
+        }
+        // Every kind that reaches a column is covered.
+        for k in ErrorKind::ALL {
+            if k == ErrorKind::NotUniqueMinimizer && !cfg!(feature = "multi") {
+                continue;
+            }
+            assert!(all.iter().any(|(_, x)| *x == k), "{k:?} not exercised");
+        }
+    }
+
+    #[test]
+    fn the_one_deliberate_difference() {
+        // A backend's own `Failed` whose status text mentions non-convergence was
+        // `no-convergence` by substring; by kind it is `failed` (the backend chose
+        // `Failed`, not `NoConvergence`).
+        let e = acld_core::control::SolveError::Failed {
+            solver: "eigen".into(),
+            status: "the Hermitian eigen-decomposition of B did not converge".into(),
+        };
+        assert_eq!(legacy_error_kind(&e.to_string()), "no-convergence");
+        assert_eq!(status_word(e.kind()), "failed");
     }
 }

@@ -608,9 +608,9 @@ fn harness(freq: f64, toml: &str) -> Result<(), String> {
         if let Some(p) = null_path(&v, "") {
             return Err(format!("non-finite at {p}: {v}"));
         }
-        for o in [&point.strategies.paper, &point.strategies.max] {
-            if let Outcome::Failed { error } = o {
-                if error.is_empty() {
+        for (_, o) in point.strategies.all() {
+            if let Outcome::Failed(error) = o {
+                if error.to_string().is_empty() {
                     return Err("empty error".into());
                 }
             }

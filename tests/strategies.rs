@@ -1,5 +1,6 @@
 //! The response-minimizing strategies: minimum KE / sound power / displacement,
 //! with and without voltage limits.
+#![cfg(feature = "multi")]
 
 use acld::core::{c64, scenarios, Layout};
 use acld::evaluate::{Evaluator, EvaluatorOptions};
@@ -49,14 +50,15 @@ fn min_ke_never_loses_on_ke() {
             let mut ws = ev.workspace();
             for f in FREQS {
                 let p = ev.evaluate_with(f, &mut ws).unwrap();
-                let Some(best) = p.strategies.min_ke.as_ref().and_then(|o| o.as_ref()) else {
+                let Some(best) = p.strategies.result("min_ke") else {
                     panic!(
                         "min_ke failed at {f} Hz, vmax {vmax:?}: {:?}",
-                        p.strategies.min_ke
+                        p.strategies.by_key("min_ke")
                     )
                 };
                 let ke = best.kinetic_energy_db;
-                for (name, o) in p.strategies.all() {
+                for (strategy, o) in p.strategies.all() {
+                    let name = strategy.key();
                     if name == "paper" && vmax.is_some() {
                         continue; // the paper's rule ignores the limits
                     }
@@ -105,9 +107,10 @@ fn min_power_never_loses_on_sound_power() {
             let mut ws = ev.workspace();
             for f in FREQS {
                 let p = ev.evaluate_with(f, &mut ws).unwrap();
-                let best = p.strategies.min_power.as_ref().unwrap().as_ref().unwrap();
+                let best = p.strategies.result("min_power").unwrap();
                 let w = best.sound_power_db.unwrap();
-                for (name, o) in p.strategies.all() {
+                for (strategy, o) in p.strategies.all() {
+                    let name = strategy.key();
                     if name == "paper" && vmax.is_some() {
                         continue;
                     }
@@ -172,8 +175,7 @@ fn closed_form_is_the_unconstrained_minimum() {
         }
         // And it matches the measured KE of the evaluator's min_ke.
         let p = ev.evaluate_with(f, &mut ws).unwrap();
-        let r = p.strategies.min_ke.unwrap();
-        let r = r.as_ref().unwrap();
+        let r = p.strategies.result("min_ke").unwrap();
         for (a, b) in r.voltages.iter().zip(&v) {
             assert!((c64::new(a.re, a.im) - b).norm() <= 1e-9 * b.norm().max(1e-9));
         }
@@ -236,13 +238,13 @@ fn singular_minimum_is_a_typed_error() {
     // |w(xi)|^2 is rank one: with two patches and no limit, Q_VV is singular.
     let ev = evaluator(&[(0.1, 0.3), (0.55, 0.8)], None);
     let p = ev.evaluate(200.0).unwrap();
-    let o = p.strategies.min_disp.unwrap();
+    let o = p.strategies.by_key("min_disp").unwrap();
     assert!(o.as_ref().is_none());
     let mut ws = ev.workspace();
     ev.respond(200.0, &mut ws).unwrap();
     let e = ev.minimizer(&ws, Objective::Displacement(0.3)).unwrap_err();
     assert!(
-        matches!(e, strategies::StrategyError::Singular { .. }),
+        matches!(e, strategies::MinimizeError::Singular { .. }),
         "{e}"
     );
 }

@@ -79,3 +79,122 @@ pub fn invalid(
         allowed: allowed.into(),
     }
 }
+
+/// What kind of trouble an error is, for programs: the status columns of a
+/// sweep's CSV, the `"kind"` key beside a failed strategy's `"error"` and the
+/// report's failure counts come from it, never from the message text (which may
+/// be reworded freely). Shared by [`AcldError`], [`crate::control::SolveError`]
+/// and the strategy errors of the backend crates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ErrorKind {
+    /// An input outside its allowed range ([`AcldError::InvalidInput`]).
+    InvalidInput,
+    /// A scenario file that does not parse ([`AcldError::Parse`]).
+    Parse,
+    /// An unknown embedded scenario ([`AcldError::UnknownScenario`]).
+    UnknownScenario,
+    /// A singular dynamic stiffness ([`AcldError::SingularDynamicStiffness`]).
+    SingularDynamicStiffness,
+    /// An eigen-solver, fixed point or iterative backend that did not converge.
+    NoConvergence,
+    /// A measure that came out NaN or infinite.
+    NonFinite,
+    /// A backend that cannot honour the request.
+    Unsupported,
+    /// An unbounded loss factor (singular reference-energy form `B`).
+    Unbounded,
+    /// A supremum approached only at infinite voltage.
+    AtInfinity,
+    /// A maximizer that is not unique (repeated top eigenvalue).
+    NotUnique,
+    /// A response-minimizing objective whose minimizer is not unique (singular `Q_VV`).
+    NotUniqueMinimizer,
+    /// A backend's own failure (infeasible, stalled, numerical error).
+    Failed,
+}
+
+impl ErrorKind {
+    /// The kebab-case name, as serialized.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ErrorKind::InvalidInput => "invalid-input",
+            ErrorKind::Parse => "parse",
+            ErrorKind::UnknownScenario => "unknown-scenario",
+            ErrorKind::SingularDynamicStiffness => "singular-dynamic-stiffness",
+            ErrorKind::NoConvergence => "no-convergence",
+            ErrorKind::NonFinite => "non-finite",
+            ErrorKind::Unsupported => "unsupported",
+            ErrorKind::Unbounded => "unbounded",
+            ErrorKind::AtInfinity => "at-infinity",
+            ErrorKind::NotUnique => "not-unique",
+            ErrorKind::NotUniqueMinimizer => "not-unique-minimizer",
+            ErrorKind::Failed => "failed",
+        }
+    }
+
+    /// Every kind, in declaration order.
+    pub const ALL: [ErrorKind; 12] = [
+        ErrorKind::InvalidInput,
+        ErrorKind::Parse,
+        ErrorKind::UnknownScenario,
+        ErrorKind::SingularDynamicStiffness,
+        ErrorKind::NoConvergence,
+        ErrorKind::NonFinite,
+        ErrorKind::Unsupported,
+        ErrorKind::Unbounded,
+        ErrorKind::AtInfinity,
+        ErrorKind::NotUnique,
+        ErrorKind::NotUniqueMinimizer,
+        ErrorKind::Failed,
+    ];
+}
+
+impl std::fmt::Display for ErrorKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl AcldError {
+    /// The kind of this error (a solve error passes its own through).
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            AcldError::InvalidInput { .. } => ErrorKind::InvalidInput,
+            AcldError::Parse(_) => ErrorKind::Parse,
+            AcldError::UnknownScenario { .. } => ErrorKind::UnknownScenario,
+            AcldError::SingularDynamicStiffness { .. } => ErrorKind::SingularDynamicStiffness,
+            AcldError::NoConvergence { .. } => ErrorKind::NoConvergence,
+            AcldError::NonFinite { .. } => ErrorKind::NonFinite,
+            AcldError::Solve(e) => e.kind(),
+        }
+    }
+}
+
+impl crate::control::SolveError {
+    /// The kind of this error.
+    pub fn kind(&self) -> ErrorKind {
+        use crate::control::SolveError as E;
+        match self {
+            E::Unsupported { .. } => ErrorKind::Unsupported,
+            E::Unbounded { .. } => ErrorKind::Unbounded,
+            E::AtInfinity { .. } => ErrorKind::AtInfinity,
+            E::NotUnique { .. } => ErrorKind::NotUnique,
+            E::NoConvergence { .. } => ErrorKind::NoConvergence,
+            E::Failed { .. } => ErrorKind::Failed,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kinds_serialize_as_their_names() {
+        for k in ErrorKind::ALL {
+            let json = serde_json::to_string(&k).unwrap();
+            assert_eq!(json, format!("\"{}\"", k.as_str()));
+        }
+    }
+}

@@ -18,6 +18,7 @@ pub mod error;
 pub mod layout;
 pub mod modes;
 pub mod natural;
+pub mod objective;
 pub mod quadrature;
 pub mod response;
 pub mod scenarios;
@@ -29,8 +30,9 @@ pub use control::{
     VoltageSolver,
 };
 pub use damped::DampedMode;
-pub use error::{AcldError, Result};
+pub use error::{AcldError, ErrorKind, Result};
 pub use layout::{Beam, Layout, Patch, Scenario};
 pub use modes::Boundary;
 pub use num_complex::Complex64 as c64;
+pub use objective::Objective;
 pub use response::{Response, Workspace};

@@ -89,24 +89,9 @@ impl Clarabel {
     }
 }
 
-/// Maps clarabel's status to ours: `Solved`/`AlmostSolved` pass, everything
-/// else (infeasibility certificates, iteration/time limits, numerical errors,
-/// insufficient progress, callbacks, unsolved) is [`SolveError::Failed`].
+/// Maps clarabel's status to ours (the mapping shared with the minimizing QP).
 fn map_status(status: SolverStatus) -> Result<SolveStatus, SolveError> {
-    match status {
-        SolverStatus::Solved => Ok(SolveStatus::Solved),
-        SolverStatus::AlmostSolved => Ok(SolveStatus::AlmostSolved),
-        SolverStatus::PrimalInfeasible => Err(failed("primal infeasible")),
-        SolverStatus::DualInfeasible => Err(failed("dual infeasible")),
-        SolverStatus::AlmostPrimalInfeasible => Err(failed("almost primal infeasible")),
-        SolverStatus::AlmostDualInfeasible => Err(failed("almost dual infeasible")),
-        SolverStatus::MaxIterations => Err(failed("iteration limit reached")),
-        SolverStatus::MaxTime => Err(failed("time limit reached")),
-        SolverStatus::NumericalError => Err(failed("numerical error")),
-        SolverStatus::InsufficientProgress => Err(failed("insufficient progress")),
-        SolverStatus::CallbackTerminated => Err(failed("terminated by callback")),
-        SolverStatus::Unsolved => Err(failed("not solved")),
-    }
+    crate::status::from_clarabel(status, NAME)
 }
 
 /// A CSC matrix from dense rows.

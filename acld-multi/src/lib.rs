@@ -46,6 +46,8 @@ mod dual;
 mod linalg;
 mod one;
 mod prep;
+mod status;
+pub mod strategies;
 
 pub use conic::Clarabel;
 pub use dual::{Dual, DualSettings, DualSettingsBuilder, SettingsError};

@@ -197,10 +197,11 @@ fn table(p: &PointResult) -> String {
         );
     };
     let mut failed = Vec::new();
-    for (name, o) in p.strategies.all() {
+    for (strategy, o) in p.strategies.all() {
+        let name = strategy.key();
         match o {
-            Outcome::Ok(r) => row(name, &r),
-            Outcome::Failed { error } => failed.push(format!("{name}: {error}")),
+            Outcome::Ok(r) => row(name, r),
+            Outcome::Failed(error) => failed.push(format!("{name}: {error}")),
         }
     }
     let _ = writeln!(
@@ -442,12 +443,12 @@ fn evaluator(
     strategies: &StrategyArgs,
 ) -> Result<Evaluator, String> {
     let extras = acld::strategies::parse_list(&strategies.strategies, strategies.at)?;
-    Evaluator::new(
+    Ok(Evaluator::new(
         layout,
         EvaluatorOptions {
             solver,
             sound_power,
         },
     )?
-    .with_strategies(&extras)
+    .with_strategies(&extras)?)
 }
