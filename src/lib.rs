@@ -34,8 +34,9 @@ pub use acld_multi as multi;
 
 pub mod error;
 pub mod evaluate;
+#[cfg(feature = "optimize")]
 pub mod optimize;
-pub mod plots;
+pub use acld_report::plots;
 pub mod report;
 pub mod solvers;
 pub mod strategies;

@@ -1,5 +1,6 @@
 //! Layout design: feasibility of the parametrization, mirror symmetry on the
 //! symmetric simply supported beam, and the optimizer never losing to its start.
+#![cfg(feature = "optimize")]
 
 use acld::core::scenarios;
 use acld::optimize::{self, Design, LayoutObjective};

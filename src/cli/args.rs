@@ -132,6 +132,28 @@ enum Command {
         #[arg(long, value_name = "FILE.toml")]
         out: PathBuf,
     },
+    /// Study one scenario: the sweep, the figures and the report of `reproduce`, for
+    /// any beam and any patch layout.
+    ///
+    /// Writes into DIR: sweep.csv; the control voltage and field of each patch;
+    /// loss factor, kinetic energy and sound power per strategy; the paper's rule
+    /// against the maximum (one patch without limits only: the rule has no answer
+    /// otherwise, and the figures show the other strategies); the minimum-KE and
+    /// minimum-power strategies with their 1/3-octave bands; summary.json and
+    /// report.md with the damped modes and the mode-band table. The range defaults
+    /// to the scenario's [sweep]. Files are written whole; others in DIR are left alone.
+    Study {
+        #[command(flatten)]
+        model: ModelArgs,
+        #[command(flatten)]
+        range: RangeArgs,
+        /// Output directory.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Leave out the minimum-KE and minimum-power strategies and their figures.
+        #[arg(long)]
+        no_strategies: bool,
+    },
     /// Reproduce the paper's Figs. 5-18: sweeps, SVG figures, summary.json, report.md.
     ///
     /// Runs the four embedded scenarios (validation, paper-ss, paper-clamped,
@@ -276,6 +298,12 @@ pub fn run() -> Result<(), String> {
             iters,
             &out,
         ),
+        Command::Study {
+            model,
+            range,
+            out,
+            no_strategies,
+        } => commands::study(&model, &range, &out, !no_strategies),
         Command::Reproduce {
             out,
             step,

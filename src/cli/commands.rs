@@ -307,6 +307,45 @@ pub fn frf(args: &ModelArgs, at: f64, range: &RangeArgs, out: &Path) -> Result<(
     Ok(())
 }
 
+pub fn study(
+    args: &ModelArgs,
+    range: &RangeArgs,
+    out: &Path,
+    strategies: bool,
+) -> Result<(), String> {
+    let layout = layout(args)?;
+    let d = layout.scenario().sweep;
+    let start = std::time::Instant::now();
+    let opts = acld::report::StudyOptions {
+        out_dir: out.to_path_buf(),
+        from_hz: range.from.unwrap_or(d.from_hz),
+        to_hz: range.to.unwrap_or(d.to_hz),
+        step_hz: range.step.unwrap_or(d.step_hz),
+        progress: true,
+        strategies,
+    };
+    let done = acld::report::study(&layout, &opts)?;
+    println!(
+        "wrote {} files into {} in {:.2} s:",
+        done.files.len(),
+        out.display(),
+        start.elapsed().as_secs_f64()
+    );
+    for f in &done.files {
+        println!("  {}", f.display());
+    }
+    if let Some(f) = done
+        .summary
+        .scenarios
+        .first()
+        .and_then(|s| s.failures.as_ref())
+    {
+        eprintln!("note: {f} (empty cells; see the status columns)");
+    }
+    println!("read {} first", out.join("report.md").display());
+    Ok(())
+}
+
 pub fn reproduce(out: &Path, step: f64, strategies: bool) -> Result<(), String> {
     let start = std::time::Instant::now();
     let opts = acld::report::ReproduceOptions {
@@ -330,6 +369,27 @@ pub fn reproduce(out: &Path, step: f64, strategies: bool) -> Result<(), String> 
     Ok(())
 }
 
+/// Without the `optimize` feature: say so.
+#[cfg(not(feature = "optimize"))]
+#[allow(clippy::too_many_arguments)]
+pub fn optimize(
+    _scenario: &str,
+    _patches: usize,
+    _coverage: f64,
+    _band: &str,
+    _objective: &str,
+    _max_voltage: Option<f64>,
+    _points: usize,
+    _iters: u64,
+    _out: &Path,
+) -> Result<(), String> {
+    Err(
+        "`acld optimize` needs the cargo feature `optimize` (this build was made without it)"
+            .into(),
+    )
+}
+
+#[cfg(feature = "optimize")]
 #[allow(clippy::too_many_arguments)]
 pub fn optimize(
     scenario: &str,

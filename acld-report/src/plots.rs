@@ -5,7 +5,7 @@
 //! turns it into SVG text. The builders ([`voltage`], [`loss_factor`], ...) make the
 //! figures of one scenario's sweep.
 
-use crate::sweep::{FrfRow, Row};
+use crate::data::{FrfSample, Measures, Sample};
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
@@ -524,11 +524,11 @@ fn line(label: &str, points: Vec<(f64, Option<f64>)>, color: RGBColor, dash: Das
     }
 }
 
-fn pts(rows: &[Row], f: impl Fn(&Row) -> Option<f64>) -> Vec<(f64, Option<f64>)> {
+fn pts(rows: &[Sample], f: impl Fn(&Sample) -> Option<f64>) -> Vec<(f64, Option<f64>)> {
     rows.iter().map(|r| (r.freq_hz, f(r))).collect()
 }
 
-fn x_range(rows: &[Row]) -> Option<(f64, f64)> {
+fn x_range(rows: &[Sample]) -> Option<(f64, f64)> {
     let lo = rows.first()?.freq_hz;
     let hi = rows.last()?.freq_hz;
     (hi > lo).then_some((lo.min(0.0_f64.max(lo)), hi))
@@ -536,7 +536,7 @@ fn x_range(rows: &[Row]) -> Option<(f64, f64)> {
 
 /// Figs. 6-8: control-voltage amplitude (left axis) and electric field `|V|/h_c`
 /// (right axis) of patch 1, the paper's rule and the true maximum.
-pub fn voltage(title: &str, rows: &[Row], piezo_thickness: f64) -> Figure {
+pub fn voltage(title: &str, rows: &[Sample], piezo_thickness: f64) -> Figure {
     let mut f = Figure::new(
         title,
         FREQ,
@@ -566,7 +566,7 @@ pub fn voltage(title: &str, rows: &[Row], piezo_thickness: f64) -> Figure {
 }
 
 /// Figs. 9-11: loss factor, active (paper's rule, true maximum) against passive.
-pub fn loss_factor(title: &str, rows: &[Row]) -> Figure {
+pub fn loss_factor(title: &str, rows: &[Sample]) -> Figure {
     let mut f = Figure::new(title, FREQ, "Loss factor eta (-)", YScale::Log);
     f.x_range = x_range(rows);
     f.lines.push(line(
@@ -593,7 +593,7 @@ pub fn loss_factor(title: &str, rows: &[Row]) -> Figure {
 
 /// Whether the paper's root is the maximum (`Some(true)`), the minimum
 /// (`Some(false)`) of the critical loss factors, or unknown, at one row.
-pub fn paper_is_max(r: &Row) -> Option<bool> {
+pub fn paper_is_max(r: &Sample) -> Option<bool> {
     let p = r.paper()?.loss_factor;
     let m = r.max()?.loss_factor;
     (p.is_finite() && m.is_finite()).then_some(p >= m * (1.0 - 1e-6))
@@ -601,7 +601,7 @@ pub fn paper_is_max(r: &Row) -> Option<bool> {
 
 /// Contiguous frequency intervals where `pred` holds (each row covers half a step on
 /// either side).
-pub fn intervals(rows: &[Row], pred: impl Fn(&Row) -> bool) -> Vec<(f64, f64)> {
+pub fn intervals(rows: &[Sample], pred: impl Fn(&Sample) -> bool) -> Vec<(f64, f64)> {
     let mut out: Vec<(f64, f64)> = Vec::new();
     let n = rows.len();
     let mut i = 0;
@@ -632,7 +632,7 @@ pub fn intervals(rows: &[Row], pred: impl Fn(&Row) -> bool) -> Vec<(f64, f64)> {
 
 /// The figure the paper lacks: its root rule against the true maximum loss factor,
 /// with the bands where the paper's root is the maximum and where it is the minimum.
-pub fn paper_vs_max(title: &str, rows: &[Row]) -> Figure {
+pub fn paper_vs_max(title: &str, rows: &[Sample]) -> Figure {
     let mut f = Figure::new(title, FREQ, "Loss factor eta (-)", YScale::Log);
     f.x_range = x_range(rows);
     f.bands.push(Bands {
@@ -671,33 +671,33 @@ pub fn paper_vs_max(title: &str, rows: &[Row]) -> Figure {
 }
 
 /// Figs. 13-15: host kinetic energy, bare / passive / active (paper's rule and maximum).
-pub fn kinetic_energy(title: &str, rows: &[Row]) -> Figure {
+pub fn kinetic_energy(title: &str, rows: &[Sample]) -> Figure {
     response(
         title,
         rows,
         "Kinetic energy (dB re 1e-12 J)",
-        |r| r.point().map(|p| p.bare.kinetic_energy_db),
+        |r| r.bare.map(|b| b.kinetic_energy_db),
         |s| Some(s.kinetic_energy_db),
     )
 }
 
 /// Figs. 16-18: radiated sound power, bare / passive / active (paper's rule and maximum).
-pub fn sound_power(title: &str, rows: &[Row]) -> Figure {
+pub fn sound_power(title: &str, rows: &[Sample]) -> Figure {
     response(
         title,
         rows,
         "Sound power (dB re 1e-12 W)",
-        |r| r.point().and_then(|p| p.bare.sound_power_db),
+        |r| r.bare.and_then(|b| b.sound_power_db),
         |s| s.sound_power_db,
     )
 }
 
 fn response(
     title: &str,
-    rows: &[Row],
+    rows: &[Sample],
     y_label: &str,
-    bare: impl Fn(&Row) -> Option<f64>,
-    of: impl Fn(&crate::evaluate::StrategyResult) -> Option<f64>,
+    bare: impl Fn(&Sample) -> Option<f64>,
+    of: impl Fn(&Measures) -> Option<f64>,
 ) -> Figure {
     let mut f = Figure::new(title, FREQ, y_label, YScale::Linear);
     f.x_range = x_range(rows);
@@ -733,7 +733,7 @@ fn response(
 }
 
 /// Fig. 12: real part of `d^2 eta / dV* dV` at the paper's voltage, one curve per beam.
-pub fn second_variation(title: &str, beams: &[(&str, &[Row])]) -> Figure {
+pub fn second_variation(title: &str, beams: &[(&str, &[Sample])]) -> Figure {
     let all: Vec<f64> = beams
         .iter()
         .flat_map(|(_, rows)| rows.iter())
@@ -779,7 +779,7 @@ fn threshold_for(abs_values: &[f64]) -> f64 {
 
 /// Fig. 5: displacement per volt at `xi` (magnitude), with the paper's model and
 /// experimental natural frequencies as markers.
-pub fn frf(title: &str, rows: &[FrfRow], xi: f64, markers: Vec<Marker>) -> Figure {
+pub fn frf(title: &str, rows: &[FrfSample], xi: f64, markers: Vec<Marker>) -> Figure {
     let mut f = Figure::new(
         title,
         FREQ,
@@ -791,9 +791,7 @@ pub fn frf(title: &str, rows: &[FrfRow], xi: f64, markers: Vec<Marker>) -> Figur
     f.x_range = Some((lo.min(0.0_f64.max(lo)), hi));
     f.lines.push(line(
         "acld, 1 V on the patch, no pressure",
-        rows.iter()
-            .map(|r| (r.freq_hz, r.result.as_ref().ok().map(|p| p.per_volt.norm())))
-            .collect(),
+        rows.iter().map(|r| (r.freq_hz, r.per_volt_abs)).collect(),
         colors::PAPER,
         Dash::Solid,
     ));

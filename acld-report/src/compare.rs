@@ -11,8 +11,8 @@
 
 #![allow(clippy::type_complexity)]
 
+use crate::data::Sample;
 use crate::plots::{colors, Dash, Figure, Line, YScale, FREQ};
-use crate::sweep::Row;
 use serde::Serialize;
 
 /// The strategies compared, with their legend names and colours.
@@ -32,7 +32,7 @@ pub enum Measure {
     SoundPower,
 }
 
-fn value_db(r: &Row, key: &str, m: Measure) -> Option<f64> {
+fn value_db(r: &Sample, key: &str, m: Measure) -> Option<f64> {
     let s = r.strategy(key)?;
     match m {
         Measure::KineticEnergy => Some(s.kinetic_energy_db),
@@ -42,7 +42,7 @@ fn value_db(r: &Row, key: &str, m: Measure) -> Option<f64> {
 
 /// Band level (dB) of strategy `key` over `[lo, hi]`, or `None` when a row inside
 /// has no value (the strategy failed there) or no row is inside.
-pub fn band_level(rows: &[Row], key: &str, m: Measure, lo: f64, hi: f64) -> Option<f64> {
+pub fn band_level(rows: &[Sample], key: &str, m: Measure, lo: f64, hi: f64) -> Option<f64> {
     let inside: Vec<(f64, f64)> = rows
         .iter()
         .filter(|r| r.freq_hz >= lo && r.freq_hz <= hi)
@@ -63,7 +63,7 @@ pub fn band_level(rows: &[Row], key: &str, m: Measure, lo: f64, hi: f64) -> Opti
 }
 
 /// Largest `|V_k|` of strategy `key` over rows in `[lo, hi]`.
-pub fn peak_voltage(rows: &[Row], key: &str, lo: f64, hi: f64) -> Option<f64> {
+pub fn peak_voltage(rows: &[Sample], key: &str, lo: f64, hi: f64) -> Option<f64> {
     rows.iter()
         .filter(|r| r.freq_hz >= lo && r.freq_hz <= hi)
         .filter_map(|r| r.strategy(key))
@@ -114,7 +114,7 @@ pub struct BandComparison {
     pub swl_winner: Option<String>,
 }
 
-fn compare(rows: &[Row], label: String, lo: f64, hi: f64) -> BandComparison {
+fn compare(rows: &[Sample], label: String, lo: f64, hi: f64) -> BandComparison {
     let levels: Vec<_> = COMPARED
         .iter()
         .map(|(k, _)| {
@@ -160,7 +160,7 @@ pub struct BeamComparison {
 /// The comparison of one beam's sweep.
 pub fn beam(
     scenario: &str,
-    rows: &[Row],
+    rows: &[Sample],
     mode_bands: &[(usize, f64, (f64, f64))],
     max_voltage: Option<f64>,
 ) -> BeamComparison {
@@ -192,7 +192,7 @@ const STYLE: [(plotters::style::RGBColor, Dash); 4] = [
 ];
 
 /// KE or sound power against frequency, one curve per compared strategy.
-pub fn spectrum_figure(title: &str, rows: &[Row], m: Measure) -> Figure {
+pub fn spectrum_figure(title: &str, rows: &[Sample], m: Measure) -> Figure {
     let y = match m {
         Measure::KineticEnergy => "Kinetic energy (dB re 1e-12 J)",
         Measure::SoundPower => "Sound power (dB re 1e-12 W)",
@@ -291,13 +291,26 @@ pub fn markdown(beams: &[(BeamComparison, Vec<String>)]) -> String {
         s,
         "## Control strategies compared: loss factor against plain actuator\n"
     );
+    let limits: Vec<String> = beams
+        .iter()
+        .filter_map(|(b, _)| b.max_voltage.map(|v| format!("{v} V")))
+        .collect();
+    let limit = if limits.is_empty() {
+        "Voltage limit here: none (the same as the paper's maximum, so that the embedded scenarios are unchanged); \
+         the peak voltages are listed so a limit can be judged, and `acld eval/sweep --max-voltage V --strategies max,min-ke,min-power` applies one. "
+            .to_string()
+    } else {
+        format!(
+            "Voltage limit here: {} on patch 1 (each strategy, the maximum loss factor included, under the scenario's limits). ",
+            limits.join(", ")
+        )
+    };
     let _ = writeln!(
         s,
         "Besides the paper's maximum loss factor, `acld` computes at each frequency the voltage that minimizes the host's kinetic energy (`min-ke`) \
          and the radiated sound power (`min-power`): each is a convex quadratic `z^H Q z` of `z = [V, 1]`, minimized in closed form \
          (`V = -Q_VV^-1 Q_Vn`) or, with limits, as a convex QP with one second-order cone per patch (clarabel). \
-         Voltage limit here: none (the same as the paper's maximum, so that the embedded scenarios are unchanged); \
-         the peak voltages are listed so a limit can be judged, and `acld eval/sweep --max-voltage V --strategies max,min-ke,min-power` applies one. \
+         {limit}\
          Band levels are band averages of the linear quantity (trapezoid rule over the sweep), in dB.\n"
     );
     for (c, figs) in beams {

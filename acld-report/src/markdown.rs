@@ -1,9 +1,9 @@
 //! `report.md`: the claims table, what differs and why, and per scenario the
 //! natural frequencies, the mode-band numbers and the figures (relative links).
 
-use super::summary::{Levels, ModeBand, ScenarioSummary, Summary, SwitchBand};
-use super::BEAMS;
+use crate::paper::BEAMS;
 use crate::plots::tick;
+use crate::summary::{GridSummary, Levels, ModeBand, ScenarioSummary, Summary, SwitchBand};
 use std::fmt::Write as _;
 
 fn o(x: Option<f64>) -> String {
@@ -147,51 +147,7 @@ pub fn report(sum: &Summary) -> String {
         let Some(sc) = find(sum, name) else { continue };
         let _ = writeln!(s, "## {} beam (`{}`)\n", capital(label), name);
         let _ = writeln!(s, "{}\n", sc.description);
-        let nat: Vec<String> = sc
-            .natural_frequencies_hz
-            .iter()
-            .map(|f| format!("{f:.2}"))
-            .collect();
-        let bare: Vec<String> = sc
-            .bare_natural_frequencies_hz
-            .iter()
-            .map(|f| format!("{f:.2}"))
-            .collect();
-        let _ = writeln!(
-            s,
-            "Natural frequencies, treated beam: {} Hz. Bare beam: {} Hz.\n",
-            nat.join(", "),
-            bare.join(", ")
-        );
-        if !sc.damped_modes.is_empty() {
-            let _ = writeln!(
-                s,
-                "Damped modes of the passive treatment (complex eigenvalue at the mode's own frequency; modal-strain-energy estimate beside it):\n"
-            );
-            let _ = writeln!(s, "| mode | f (Hz) | loss factor | MSE estimate |");
-            let _ = writeln!(s, "| --- | --- | --- | --- |");
-            for (i, m) in sc.damped_modes.iter().enumerate() {
-                let _ = writeln!(
-                    s,
-                    "| {} | {:.2} | {:.4} | {:.4} |",
-                    i + 1,
-                    m.freq_hz,
-                    m.loss_factor,
-                    m.mse_loss_factor
-                );
-            }
-            let _ = writeln!(s);
-        }
-        if let Some(share) = sc.paper_root_is_max_share {
-            let _ = writeln!(
-                s,
-                "The paper's root is the maximum of the loss factor at {:.0}% of the frequencies and the minimum at the rest.\n",
-                100.0 * share
-            );
-        }
-        if let Some(f) = &sc.failures {
-            let _ = writeln!(s, "Failures in the sweep: {f}.\n");
-        }
+        scenario_body(&mut s, sc);
         mode_table(&mut s, &sc.modes);
         s.push('\n');
         figure(
@@ -245,6 +201,103 @@ pub fn report(sum: &Summary) -> String {
     s
 }
 
+/// Natural frequencies, the damped-modes table, the paper's-root share and the
+/// failures of one scenario.
+fn scenario_body(s: &mut String, sc: &ScenarioSummary) {
+    let nat: Vec<String> = sc
+        .natural_frequencies_hz
+        .iter()
+        .map(|f| format!("{f:.2}"))
+        .collect();
+    let bare: Vec<String> = sc
+        .bare_natural_frequencies_hz
+        .iter()
+        .map(|f| format!("{f:.2}"))
+        .collect();
+    let _ = writeln!(
+        s,
+        "Natural frequencies, treated beam: {} Hz. Bare beam: {} Hz.\n",
+        nat.join(", "),
+        bare.join(", ")
+    );
+    if !sc.damped_modes.is_empty() {
+        let _ = writeln!(
+            s,
+            "Damped modes of the passive treatment (complex eigenvalue at the mode's own frequency; modal-strain-energy estimate beside it):\n"
+        );
+        let _ = writeln!(s, "| mode | f (Hz) | loss factor | MSE estimate |");
+        let _ = writeln!(s, "| --- | --- | --- | --- |");
+        for (i, m) in sc.damped_modes.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "| {} | {:.2} | {:.4} | {:.4} |",
+                i + 1,
+                m.freq_hz,
+                m.loss_factor,
+                m.mse_loss_factor
+            );
+        }
+        let _ = writeln!(s);
+    }
+    if let Some(share) = sc.paper_root_is_max_share {
+        let _ = writeln!(
+            s,
+            "The paper's root is the maximum of the loss factor at {:.0}% of the frequencies and the minimum at the rest.\n",
+            100.0 * share
+        );
+    }
+    if let Some(f) = &sc.failures {
+        let _ = writeln!(s, "Failures in the sweep: {f}.\n");
+    }
+}
+
+/// `report.md` of `acld study`: one scenario, any layout. `figures` are
+/// `(caption, file)` pairs relative to the report; `extra` is appended (e.g. the
+/// strategy comparison).
+pub fn study(
+    sc: &ScenarioSummary,
+    grid: GridSummary,
+    figures: &[(String, String)],
+    extra: &str,
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# acld study: `{}`\n", sc.name);
+    let _ = writeln!(s, "{}\n", sc.description);
+    let patches: Vec<String> = sc
+        .patches
+        .iter()
+        .enumerate()
+        .map(|(i, (a, b))| format!("patch {}: xi {a}-{b}", i + 1))
+        .collect();
+    let _ = writeln!(
+        s,
+        "Written by `acld study` (acld {}). Boundary: {}; {}. Sweep: {} to {} Hz in steps of {} Hz; \
+         kinetic energy in dB re 1e-12 J, sound power in dB re 1e-12 W. The strategies: passive (V = 0), \
+         the paper's rule (the smaller root of Eq. 23; one patch only, without limits), the maximum loss factor, \
+         and the voltages that minimize the kinetic energy and the sound power (under the same limits). \
+         Every curve is in `sweep.csv`, the numbers in `summary.json`.\n",
+        env!("CARGO_PKG_VERSION"),
+        sc.boundary,
+        patches.join(", "),
+        grid.from_hz,
+        grid.to_hz,
+        grid.step_hz
+    );
+    scenario_body(&mut s, sc);
+    mode_table(&mut s, &sc.modes);
+    s.push('\n');
+    for (caption, file) in figures {
+        figure(&mut s, caption, file);
+    }
+    s.push_str(extra);
+    let _ = writeln!(s, "## Files\n");
+    for f in &sc.files {
+        let _ = writeln!(s, "- [`{f}`]({f})");
+    }
+    let _ = writeln!(s, "- [`summary.json`](summary.json)");
+    s
+}
+
 fn capital(s: &str) -> String {
     let mut c = s.chars();
     c.next()
@@ -287,7 +340,7 @@ fn differences(s: &mut String, sum: &Summary) {
     let shares: Vec<String> = sum
         .scenarios
         .iter()
-        .filter(|sc| sc.name != super::VALIDATION)
+        .filter(|sc| sc.name != crate::paper::VALIDATION)
         .filter_map(|sc| {
             sc.paper_root_is_max_share
                 .map(|x| format!("{} {:.0}%", sc.name, 100.0 * x))

@@ -2,8 +2,9 @@
 //! band, peak levels, reductions, the switched-on band and the control voltages;
 //! the validation frequencies; and the claims table that sets them beside the paper.
 
+use crate::data::{Measures, Sample};
+use crate::paper::{EXPERIMENT_HZ, PAPER, PAPER_MODEL_HZ};
 use crate::plots::paper_is_max;
-use crate::sweep::Row;
 use serde::Serialize;
 
 /// The criterion of a "switched-on" band, in words (also written to summary.json).
@@ -169,11 +170,6 @@ pub struct Validation {
     pub frf_peaks_hz: Vec<f64>,
 }
 
-/// The paper's model frequencies of the validation (Hz).
-pub const PAPER_MODEL_HZ: [f64; 2] = [25.25, 151.0];
-/// The experiment's frequencies of the validation (Hz).
-pub const EXPERIMENT_HZ: [f64; 2] = [26.5, 148.75];
-
 impl Validation {
     /// From acld's natural frequencies and the FRF peaks.
     pub fn new(acld_hz: &[f64], frf_peaks_hz: &[f64]) -> Validation {
@@ -236,7 +232,7 @@ pub struct Summary {
     pub claims: Vec<Claim>,
 }
 
-fn peak(rows: &[&Row], f: impl Fn(&Row) -> Option<f64>) -> Option<f64> {
+fn peak(rows: &[&Sample], f: impl Fn(&Sample) -> Option<f64>) -> Option<f64> {
     rows.iter()
         .filter_map(|r| f(r))
         .filter(|x| x.is_finite())
@@ -264,10 +260,10 @@ pub fn mode_bands(natural_hz: &[f64], from_hz: f64, to_hz: f64) -> Vec<(usize, f
     out
 }
 
-type Pick = fn(&Row) -> Option<&crate::evaluate::StrategyResult>;
+type Pick = fn(&Sample) -> Option<&Measures>;
 
-fn switch_band(rows: &[&Row], pick: Pick) -> Option<SwitchBand> {
-    let ratio = |r: &Row| -> Option<f64> {
+fn switch_band(rows: &[&Sample], pick: Pick) -> Option<SwitchBand> {
+    let ratio = |r: &Sample| -> Option<f64> {
         let p = r.passive()?.loss_factor;
         let a = pick(r)?.loss_factor;
         let q = a / p;
@@ -291,7 +287,7 @@ fn switch_band(rows: &[&Row], pick: Pick) -> Option<SwitchBand> {
         hi += 1;
     }
     let band = &rows[lo..=hi];
-    let v = |r: &Row| pick(r).and_then(|s| s.voltages.first()).map(|v| v.abs);
+    let v = |r: &Sample| pick(r).and_then(|s| s.voltages.first()).map(|v| v.abs);
     let vs: Vec<f64> = band.iter().filter_map(|r| v(r)).collect();
     let vmin = vs
         .iter()
@@ -317,29 +313,26 @@ fn switch_band(rows: &[&Row], pick: Pick) -> Option<SwitchBand> {
 }
 
 /// The numbers of one mode band.
-pub fn mode_band(rows: &[Row], mode: usize, natural_hz: f64, band: (f64, f64)) -> ModeBand {
-    let inside: Vec<&Row> = rows
+pub fn mode_band(rows: &[Sample], mode: usize, natural_hz: f64, band: (f64, f64)) -> ModeBand {
+    let inside: Vec<&Sample> = rows
         .iter()
         .filter(|r| r.freq_hz >= band.0 && r.freq_hz <= band.1)
         .collect();
-    let levels = |bare: fn(&Row) -> Option<f64>,
-                  of: fn(&crate::evaluate::StrategyResult) -> Option<f64>| {
-        Levels {
-            bare: peak(&inside, bare),
-            passive: peak(&inside, |r| r.passive().and_then(of)),
-            paper: peak(&inside, |r| r.paper().and_then(of)),
-            max: peak(&inside, |r| r.max().and_then(of)),
-        }
+    let levels = |bare: fn(&Sample) -> Option<f64>, of: fn(&Measures) -> Option<f64>| Levels {
+        bare: peak(&inside, bare),
+        passive: peak(&inside, |r| r.passive().and_then(of)),
+        paper: peak(&inside, |r| r.paper().and_then(of)),
+        max: peak(&inside, |r| r.max().and_then(of)),
     };
     let ke = levels(
-        |r| r.point().map(|p| p.bare.kinetic_energy_db),
+        |r| r.bare.map(|b| b.kinetic_energy_db),
         |s| Some(s.kinetic_energy_db),
     );
     let swl = levels(
-        |r| r.point().and_then(|p| p.bare.sound_power_db),
+        |r| r.bare.and_then(|b| b.sound_power_db),
         |s| s.sound_power_db,
     );
-    let nearest: Vec<&Row> = inside
+    let nearest: Vec<&Sample> = inside
         .iter()
         .min_by(|a, b| {
             (a.freq_hz - natural_hz)
@@ -349,19 +342,18 @@ pub fn mode_band(rows: &[Row], mode: usize, natural_hz: f64, band: (f64, f64)) -
         .into_iter()
         .copied()
         .collect();
-    let at = |bare: fn(&Row) -> Option<f64>,
-              of: fn(&crate::evaluate::StrategyResult) -> Option<f64>| Levels {
+    let at = |bare: fn(&Sample) -> Option<f64>, of: fn(&Measures) -> Option<f64>| Levels {
         bare: peak(&nearest, bare),
         passive: peak(&nearest, |r| r.passive().and_then(of)),
         paper: peak(&nearest, |r| r.paper().and_then(of)),
         max: peak(&nearest, |r| r.max().and_then(of)),
     };
     let ke_at = at(
-        |r| r.point().map(|p| p.bare.kinetic_energy_db),
+        |r| r.bare.map(|b| b.kinetic_energy_db),
         |s| Some(s.kinetic_energy_db),
     );
     let swl_at = at(
-        |r| r.point().and_then(|p| p.bare.sound_power_db),
+        |r| r.bare.and_then(|b| b.sound_power_db),
         |s| s.sound_power_db,
     );
     let lf = |pick: Pick| {
@@ -385,12 +377,12 @@ pub fn mode_band(rows: &[Row], mode: usize, natural_hz: f64, band: (f64, f64)) -
         swl_at_natural_db: swl_at,
         peak_loss_factor: Levels {
             bare: None,
-            passive: lf(Row::passive),
-            paper: lf(Row::paper),
-            max: lf(Row::max),
+            passive: lf(Sample::passive),
+            paper: lf(Sample::paper),
+            max: lf(Sample::max),
         },
-        switched_on_max: switch_band(&inside, Row::max),
-        switched_on_paper: switch_band(&inside, Row::paper),
+        switched_on_max: switch_band(&inside, Sample::max),
+        switched_on_paper: switch_band(&inside, Sample::paper),
         paper_root_is_max_share: (!known.is_empty()).then(|| {
             r(
                 known.iter().filter(|&&b| b).count() as f64 / known.len() as f64,
@@ -401,7 +393,7 @@ pub fn mode_band(rows: &[Row], mode: usize, natural_hz: f64, band: (f64, f64)) -
 }
 
 /// Share of the rows where the paper's root is the maximum.
-pub fn paper_max_share(rows: &[Row]) -> Option<f64> {
+pub fn paper_max_share(rows: &[Sample]) -> Option<f64> {
     let known: Vec<bool> = rows.iter().filter_map(paper_is_max).collect();
     (!known.is_empty()).then(|| {
         r(
@@ -453,14 +445,10 @@ pub fn claims(s: &Summary) -> Vec<Claim> {
     let ca = scenario(s, "paper-cantilever");
     let nat = |sc: Option<&ScenarioSummary>, m: usize| mode(sc, m).map(|b| b.natural_hz);
 
-    for (m, paper, pw) in [
-        (1, "7.19 V at 74 Hz to 6.45 V at 84 Hz (mean 6.82 V)", 10.0),
-        (
-            3,
-            "0.16 V at 650 Hz to 0.159 V at 754 Hz (mean 0.1595 V)",
-            104.0,
-        ),
-    ] {
+    for (m, paper, pw) in PAPER
+        .ss_voltage_bands
+        .map(|b| (b.mode, b.statement, b.width_hz))
+    {
         let b = mode(ss, m);
         let paper_band = b.and_then(|b| b.switched_on_paper.as_ref());
         let max_band = b.and_then(|b| b.switched_on_max.as_ref());
@@ -484,7 +472,7 @@ pub fn claims(s: &Summary) -> Vec<Claim> {
     };
     out.push(Claim {
         topic: "simply supported: switched-on bandwidths, modes 1 and 3".into(),
-        paper: "10 Hz and 104 Hz".into(),
+        paper: PAPER.ss_bandwidths.into(),
         acld: format!(
             "paper's rule: {} and {}; true maximum: {} and {}",
             num(w(1, |b| b.switched_on_paper.as_ref()), "Hz"),
@@ -501,7 +489,7 @@ pub fn claims(s: &Summary) -> Vec<Claim> {
             _ => "-".into(),
         },
     });
-    for (m, paper) in [(1, 61.0), (3, 35.0)] {
+    for (m, paper) in PAPER.ss_ke_reduction_db {
         let b = mode(ss, m);
         let red = b.map(|b| &b.ke_reduction_db);
         out.push(Claim {
@@ -554,7 +542,7 @@ pub fn claims(s: &Summary) -> Vec<Claim> {
             .count();
         out.push(Claim {
             topic: "mode 1: peak radiated sound power with the active ACLD".into(),
-            paper: "below 0 dB re 1e-12 W for all three beams".into(),
+            paper: PAPER.mode1_sound_power.into(),
             acld: peaks.join("; "),
             comment: format!("paper's rule below 0 dB over the whole band for {below} of 3 beams, at f_n for {below_at} of 3; the band peaks sit at the edges of the switched-on band, where the rule switches"),
         });
@@ -563,7 +551,7 @@ pub fn claims(s: &Summary) -> Vec<Claim> {
         let b = mode(sc, 2);
         out.push(Claim {
             topic: format!("{n}, mode 2: left alone by the control"),
-            paper: "no change in the control voltage at the second mode".into(),
+            paper: PAPER.mode2_left_alone.into(),
             acld: match b {
                 None => "-".into(),
                 Some(b) => format!(
@@ -613,7 +601,7 @@ pub fn claims(s: &Summary) -> Vec<Claim> {
             .count();
         out.push(Claim {
             topic: "cantilever: switched-on bands, modes 1-3 (paper's rule)".into(),
-            paper: "significantly narrower than the other beams".into(),
+            paper: PAPER.cantilever_bands.into(),
             acld: format!(
                 "cantilever {}; simply supported {}; clamped {}",
                 widths(ca).join(", "),
@@ -643,7 +631,7 @@ pub fn claims(s: &Summary) -> Vec<Claim> {
         if let Some(f1) = sc.natural_frequencies_hz.first() {
             out.push(Claim {
                 topic: "simply supported, treated first mode".into(),
-                paper: "first-mode voltage plateau at 74-84 Hz (mode near 79 Hz)".into(),
+                paper: PAPER.ss_first_mode.into(),
                 acld: format!(
                     "{} Hz (bare beam {})",
                     r(*f1, 2),
