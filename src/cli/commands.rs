@@ -307,12 +307,23 @@ pub fn frf(args: &ModelArgs, at: f64, range: &RangeArgs, out: &Path) -> Result<(
     Ok(())
 }
 
+/// The strategy comparison needs the minimizers of acld-multi: without the `multi`
+/// feature it is left out, and said so.
+fn strategies_in_this_build(asked: bool) -> bool {
+    if asked && !cfg!(feature = "multi") {
+        eprintln!("note: the strategy comparison (min-ke, min-power) needs the cargo feature `multi`; left out");
+        return false;
+    }
+    asked
+}
+
 pub fn study(
     args: &ModelArgs,
     range: &RangeArgs,
     out: &Path,
     strategies: bool,
 ) -> Result<(), String> {
+    let strategies = strategies_in_this_build(strategies);
     let layout = layout(args)?;
     let d = layout.scenario().sweep;
     let start = std::time::Instant::now();
@@ -347,6 +358,7 @@ pub fn study(
 }
 
 pub fn reproduce(out: &Path, step: f64, strategies: bool) -> Result<(), String> {
+    let strategies = strategies_in_this_build(strategies);
     let start = std::time::Instant::now();
     let opts = acld::report::ReproduceOptions {
         out_dir: out.to_path_buf(),
