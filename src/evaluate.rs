@@ -4,7 +4,7 @@
 use crate::error::Error;
 use crate::solvers;
 use acld_core::acoustics::{energy_db, power_db, RadiationWorkspace};
-use acld_core::control::{ControlProblem, SolveError, VoltageSolver};
+use acld_core::control::{ControlProblem, SolveError, SolveOptions, VoltageSolver};
 use acld_core::{c64, AcldError, ErrorKind, Layout, Model, Objective, Workspace};
 use serde::ser::{SerializeMap, Serializer};
 use serde::Serialize;
@@ -403,7 +403,7 @@ impl Evaluator {
     ) -> Result<acld_multi::strategies::Minimum, acld_multi::strategies::MinimizeError> {
         let rad = self.sound_power.then_some(&ws.radiation);
         let q = acld_multi::strategies::quadratic(&self.model, &ws.treated, rad, objective)?;
-        q.minimum(ws.treated.problem().max_voltage.as_deref())
+        q.minimum(ws.treated.options().max_voltage.as_deref())
     }
 
     /// Solves the treated model at `freq_hz` into `ws` (and prepares the radiator).
@@ -506,10 +506,8 @@ impl Evaluator {
         }
         // The paper's rule knows no voltage limits: apply it unconstrained and say
         // in its note when it breaks them, rather than refuse.
-        let limits = ws.treated.problem_mut().max_voltage.take();
-        let mut paper = self.strategy(ws, &*self.paper);
-        ws.treated.problem_mut().max_voltage = limits;
-        if let (Outcome::Ok(r), Some(lim)) = (&mut paper, &ws.treated.problem().max_voltage) {
+        let mut paper = self.strategy(ws, &*self.paper, Some(&SolveOptions::unlimited()));
+        if let (Outcome::Ok(r), Some(lim)) = (&mut paper, &ws.treated.options().max_voltage) {
             if r.voltages.iter().zip(lim).any(|(v, l)| v.abs > *l) {
                 let note = r.note.take().unwrap_or_default();
                 r.note = Some(format!(
@@ -517,7 +515,7 @@ impl Evaluator {
                 ));
             }
         }
-        let max = self.strategy(ws, &*self.max);
+        let max = self.strategy(ws, &*self.max, None);
         let mut rest = Vec::with_capacity(2 + self.extras.len());
         rest.push((Strategy::Paper, paper));
         rest.push((Strategy::Max, max));
@@ -559,8 +557,18 @@ impl Evaluator {
         })
     }
 
-    fn strategy(&self, ws: &mut PointWorkspace, solver: &dyn VoltageSolver) -> Outcome {
-        match solver.solve(ws.treated.problem()) {
+    /// `solver`'s answer under `options` (the layout's limits when `None`).
+    fn strategy(
+        &self,
+        ws: &mut PointWorkspace,
+        solver: &dyn VoltageSolver,
+        options: Option<&SolveOptions>,
+    ) -> Outcome {
+        let solved = match options {
+            Some(o) => ws.treated.solve_with(solver, o),
+            None => ws.treated.solve(solver),
+        };
+        match solved {
             Ok(sol) => {
                 let h = second_variation_top(ws.treated.problem(), &sol.voltages);
                 let mut r = self.measure(ws, &sol.voltages, Some(h));

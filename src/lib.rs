@@ -31,11 +31,14 @@ pub use acld_core as core;
 pub use acld_direct as direct;
 #[cfg(feature = "iterative")]
 pub use acld_iterative as iterative;
+#[cfg(feature = "material")]
+pub use acld_material as material;
 #[cfg(feature = "multi")]
 pub use acld_multi as multi;
 
 pub mod error;
 pub mod evaluate;
+pub mod material_plot;
 #[cfg(feature = "optimize")]
 pub mod optimize;
 pub use acld_report::plots;
@@ -43,3 +46,4 @@ pub mod report;
 pub mod solvers;
 pub mod strategies;
 pub mod sweep;
+pub mod temperature_map;

@@ -208,6 +208,7 @@ pub fn status_word(kind: ErrorKind) -> &'static str {
         ErrorKind::Parse
         | ErrorKind::UnknownScenario
         | ErrorKind::NonFinite
+        | ErrorKind::OutsideTable
         | ErrorKind::NotUniqueMinimizer
         | ErrorKind::Failed => "failed",
     }
@@ -727,6 +728,12 @@ mod tests {
             AcldError::NonFinite {
                 what: "passive loss factor".into(),
                 freq_hz: 10.0,
+            },
+            AcldError::OutsideTable {
+                table: "isd112.csv".into(),
+                reduced_hz: 1e9,
+                lo_hz: 1.0,
+                hi_hz: 1e5,
             },
         ];
         for e in model {

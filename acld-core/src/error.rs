@@ -59,6 +59,18 @@ pub enum AcldError {
         /// Frequency (Hz).
         freq_hz: f64,
     },
+    /// A tabulated modulus evaluated outside its (reduced) frequency range.
+    #[error("reduced frequency {reduced_hz:e} Hz is outside the modulus table {table} ({lo_hz:e} to {hi_hz:e} Hz, reduced to the reference temperature); stay in range or set `extrapolation = \"constant\"` or `\"log-linear\"` in the modulus")]
+    OutsideTable {
+        /// The table's file, or `(inline)`.
+        table: String,
+        /// The reduced frequency `f a_T` asked for (Hz).
+        reduced_hz: f64,
+        /// The table's lowest reduced frequency (Hz).
+        lo_hz: f64,
+        /// The table's highest reduced frequency (Hz).
+        hi_hz: f64,
+    },
     /// A control-voltage solver failed; see [`crate::control::SolveError`].
     #[error(transparent)]
     Solve(#[from] crate::control::SolveError),
@@ -100,6 +112,8 @@ pub enum ErrorKind {
     NoConvergence,
     /// A measure that came out NaN or infinite.
     NonFinite,
+    /// A reduced frequency outside a tabulated modulus ([`AcldError::OutsideTable`]).
+    OutsideTable,
     /// A backend that cannot honour the request.
     Unsupported,
     /// An unbounded loss factor (singular reference-energy form `B`).
@@ -124,6 +138,7 @@ impl ErrorKind {
             ErrorKind::SingularDynamicStiffness => "singular-dynamic-stiffness",
             ErrorKind::NoConvergence => "no-convergence",
             ErrorKind::NonFinite => "non-finite",
+            ErrorKind::OutsideTable => "outside-table",
             ErrorKind::Unsupported => "unsupported",
             ErrorKind::Unbounded => "unbounded",
             ErrorKind::AtInfinity => "at-infinity",
@@ -134,13 +149,14 @@ impl ErrorKind {
     }
 
     /// Every kind, in declaration order.
-    pub const ALL: [ErrorKind; 12] = [
+    pub const ALL: [ErrorKind; 13] = [
         ErrorKind::InvalidInput,
         ErrorKind::Parse,
         ErrorKind::UnknownScenario,
         ErrorKind::SingularDynamicStiffness,
         ErrorKind::NoConvergence,
         ErrorKind::NonFinite,
+        ErrorKind::OutsideTable,
         ErrorKind::Unsupported,
         ErrorKind::Unbounded,
         ErrorKind::AtInfinity,
@@ -166,6 +182,7 @@ impl AcldError {
             AcldError::SingularDynamicStiffness { .. } => ErrorKind::SingularDynamicStiffness,
             AcldError::NoConvergence { .. } => ErrorKind::NoConvergence,
             AcldError::NonFinite { .. } => ErrorKind::NonFinite,
+            AcldError::OutsideTable { .. } => ErrorKind::OutsideTable,
             AcldError::Solve(e) => e.kind(),
         }
     }
@@ -181,7 +198,7 @@ impl crate::control::SolveError {
             E::AtInfinity { .. } => ErrorKind::AtInfinity,
             E::NotUnique { .. } => ErrorKind::NotUnique,
             E::NoConvergence { .. } => ErrorKind::NoConvergence,
-            E::Failed { .. } => ErrorKind::Failed,
+            E::Failed { .. } | E::InvalidProblem { .. } => ErrorKind::Failed,
         }
     }
 }

@@ -16,3 +16,4 @@ pub mod plots;
 pub mod summary;
 
 pub use data::{Bare, FrfSample, Measures, Sample, Voltage};
+pub use plotters;
