@@ -2,7 +2,7 @@
 //! frequency on log-log axes, the model as a curve and the data (if any) as points.
 //! Kept apart from [`crate::plots`] (figures of sweeps) so it can move on its own.
 
-use plotters::prelude::*;
+use acld_report::plotters::prelude::*;
 
 /// What to draw: the model's `(f_reduced_hz, G', eta)` curve and the data points.
 pub struct MaterialFigure {

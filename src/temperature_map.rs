@@ -75,7 +75,7 @@ pub fn run(
 /// (temperature, frequency).
 pub fn csv(map: &[TemperatureSweep], n_patches: usize, sound_power: bool) -> String {
     let all: Vec<Row> = map.iter().flat_map(|m| m.rows.iter().cloned()).collect();
-    let extras = sweep::extra_keys(&all);
+    let extras = sweep::strategies_of(&all);
     let mut head = vec!["temperature [C]".to_string()];
     head.extend(sweep::csv_header_with(n_patches, sound_power, &extras));
     let mut s = head.join(",");
@@ -162,7 +162,7 @@ pub fn carpet(title: &str, map: &[TemperatureSweep]) -> Figure {
     let n = picked.len().max(2) - 1;
     for (i, m) in picked.into_iter().enumerate() {
         let u = i as f64 / n as f64;
-        let color = plotters::style::RGBColor(
+        let color = acld_report::plotters::style::RGBColor(
             (40.0 + 200.0 * u) as u8,
             (60.0 + 40.0 * (1.0 - (2.0 * u - 1.0).abs())) as u8,
             (230.0 - 200.0 * u) as u8,

@@ -20,6 +20,7 @@ pub mod fractional;
 pub mod layout;
 pub mod modes;
 pub mod natural;
+pub mod objective;
 pub mod pencil;
 pub mod quadrature;
 pub mod response;
@@ -34,8 +35,9 @@ pub use control::{
     SolveStatus, SolverWorkspace, VoltageSolver,
 };
 pub use damped::DampedMode;
-pub use error::{AcldError, Result};
+pub use error::{AcldError, ErrorKind, Result};
 pub use layout::{Beam, Layout, Patch, Scenario};
 pub use modes::Boundary;
 pub use num_complex::Complex64 as c64;
+pub use objective::Objective;
 pub use response::{Response, Workspace};

@@ -375,10 +375,11 @@ fn table(p: &PointResult) -> String {
         "d2eta/dVdV*".into(),
     ]];
     let mut failed = Vec::new();
-    for (name, o) in p.strategies.all() {
+    for (strategy, o) in p.strategies.all() {
+        let name = strategy.key();
         match o {
             Outcome::Ok(r) => rows.push(strategy_row(name, &r)),
-            Outcome::Failed { error } => failed.push(format!("{name}: {error}")),
+            Outcome::Failed(error) => failed.push(format!("{name}: {error}")),
         }
     }
     let b = &p.bare;
@@ -579,7 +580,7 @@ pub fn sweep(
     }
     let start = std::time::Instant::now();
     let n_patches = ev.model().n_patches();
-    let extras = sweep::extra_keys_of(&ev);
+    let extras = sweep::strategies_of_evaluator(&ev);
     let out = &output.out;
     let header = sweep::csv_header_with(n_patches, sound_power, &extras);
     let mut table = Table::create(out, output.format, &header)?;
@@ -753,7 +754,58 @@ pub fn frf(
 /// figures and summaries (about 2 kB each, four scenarios).
 pub const REPRODUCE_MAX_POINTS: usize = 100_000;
 
+/// The strategy comparison needs the minimizers of acld-multi: without the `multi`
+/// feature it is left out, and said so.
+fn strategies_in_this_build(asked: bool) -> bool {
+    if asked && !cfg!(feature = "multi") {
+        eprintln!("note: the strategy comparison (min-ke, min-power) needs the cargo feature `multi`; left out");
+        return false;
+    }
+    asked
+}
+
+pub fn study(
+    args: &ModelArgs,
+    range: &RangeArgs,
+    out: &Path,
+    strategies: bool,
+) -> Result<(), String> {
+    let strategies = strategies_in_this_build(strategies);
+    let layout = layout(args)?;
+    let d = layout.scenario().sweep;
+    let start = std::time::Instant::now();
+    let opts = acld::report::StudyOptions {
+        out_dir: out.to_path_buf(),
+        from_hz: range.from.unwrap_or(d.from_hz),
+        to_hz: range.to.unwrap_or(d.to_hz),
+        step_hz: range.step.unwrap_or(d.step_hz),
+        progress: !quiet(),
+        strategies,
+    };
+    let done = acld::report::study(&layout, &opts)?;
+    println!(
+        "wrote {} files into {} in {:.2} s:",
+        done.files.len(),
+        out.display(),
+        start.elapsed().as_secs_f64()
+    );
+    for f in &done.files {
+        println!("  {}", f.display());
+    }
+    if let Some(f) = done
+        .summary
+        .scenarios
+        .first()
+        .and_then(|s| s.failures.as_ref())
+    {
+        eprintln!("note: {f} (empty cells; see the status columns)");
+    }
+    println!("read {} first", out.join("report.md").display());
+    Ok(())
+}
+
 pub fn reproduce(out: &Path, step: f64, strategies: bool, progress: bool) -> Result<(), String> {
+    let strategies = strategies_in_this_build(strategies);
     let start = std::time::Instant::now();
     let opts = acld::report::ReproduceOptions {
         out_dir: out.to_path_buf(),
@@ -792,6 +844,27 @@ pub fn reproduce(out: &Path, step: f64, strategies: bool, progress: bool) -> Res
     Ok(())
 }
 
+/// Without the `optimize` feature: say so.
+#[cfg(not(feature = "optimize"))]
+#[allow(clippy::too_many_arguments)]
+pub fn optimize(
+    _scenario: &str,
+    _patches: usize,
+    _coverage: f64,
+    _band: &str,
+    _objective: &str,
+    _max_voltage: Option<f64>,
+    _points: usize,
+    _iters: u64,
+    _out: &Path,
+) -> Result<(), String> {
+    Err(
+        "`acld optimize` needs the cargo feature `optimize` (this build was made without it)"
+            .into(),
+    )
+}
+
+#[cfg(feature = "optimize")]
 #[allow(clippy::too_many_arguments)]
 pub fn optimize(
     scenario: &str,
@@ -920,12 +993,12 @@ fn evaluator(
             ));
         }
     }
-    Evaluator::new(
+    Ok(Evaluator::new(
         layout,
         EvaluatorOptions {
             solver,
             sound_power,
         },
     )?
-    .with_strategies(&extras)
+    .with_strategies(&extras)?)
 }
