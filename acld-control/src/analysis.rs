@@ -1,0 +1,476 @@
+//! Closed-loop analysis: poles, closed-loop modes, the loop transfer function, its
+//! Nyquist verdict and margins, root locus, and the closed-loop frequency response.
+
+use crate::error::{ControlError, Result};
+use crate::feedback::{closed_loop_matrix, Feedback};
+use crate::realization::{HostDamping, Realization};
+use acld_core::viscoelastic::ModulusModel;
+use acld_core::{Layout, Model, Workspace};
+use faer::Mat;
+use num_complex::Complex64 as c64;
+use serde::Serialize;
+use std::f64::consts::PI;
+
+/// What a pole belongs to, by the kinetic energy of its eigenvector.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PoleKind {
+    /// Oscillatory (`Im lambda > 0`) with at least half its kinetic energy in the
+    /// flexural amplitudes.
+    Flexural,
+    /// Mostly in the constraining layers' axial amplitudes.
+    Axial,
+    /// Mostly in the GHM dissipation coordinates (the core's own relaxation).
+    Dissipation,
+    /// A low-pass filter state of the loop.
+    Filter,
+    /// The conjugate (`Im lambda < 0`) of a listed pole, or a real flexural pole.
+    Other,
+}
+
+/// One closed-loop pole.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Pole {
+    /// `lambda` (rad/s).
+    pub re: f64,
+    /// Imaginary part (rad/s).
+    pub im: f64,
+    /// Its kind.
+    pub kind: PoleKind,
+    /// Kinetic-energy share of the flexural amplitudes.
+    pub flexural_share: f64,
+}
+
+impl Pole {
+    /// `|lambda| / 2 pi` (Hz).
+    pub fn freq_hz(&self) -> f64 {
+        self.re.hypot(self.im) / (2.0 * PI)
+    }
+    /// `-2 Re lambda / |lambda|`.
+    pub fn loss_factor(&self) -> f64 {
+        -2.0 * self.re / self.re.hypot(self.im)
+    }
+}
+
+/// A closed-loop mode (a flexural pole).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ClosedLoopMode {
+    /// `|lambda| / 2 pi` (Hz).
+    pub freq_hz: f64,
+    /// `-2 Re lambda / |lambda|`.
+    pub loss_factor: f64,
+}
+
+/// Gain and phase margins of a single loop, and its Nyquist verdict.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Margins {
+    /// The factor on every gain at which the stability verdict changes first (nearest
+    /// to 1 in dB), in dB: positive, the gains may grow by it; negative, they must shrink
+    /// by it. `None` if the loop never crosses the negative real axis.
+    pub gain_margin_db: Option<f64>,
+    /// `180 + arg L` at the `|L| = 1` crossing nearest to 0 (deg). `None` if `|L|` never
+    /// crosses 1.
+    pub phase_margin_deg: Option<f64>,
+    /// Closed-loop poles in the right half plane by the Nyquist criterion.
+    pub nyquist_unstable: i64,
+    /// Open-loop poles in the right half plane.
+    pub open_loop_unstable: usize,
+    /// The frequencies (rad/s) at which the loop was evaluated.
+    pub grid_points: usize,
+}
+
+/// A model, its GHM realization and a feedback law.
+pub struct ClosedLoop {
+    /// The scenario's own model (its modulus as given: the frequency-domain response).
+    pub model: Model,
+    /// The same model with each modulus replaced by the GHM that is realized.
+    pub ghm_model: Model,
+    /// The state space of `ghm_model`.
+    pub realization: Realization,
+    /// The law.
+    pub feedback: Feedback,
+    /// `c_k` of each loop's sensor.
+    rows: Vec<Vec<f64>>,
+    open_loop: Vec<c64>,
+}
+
+/// The layout with each patch's modulus replaced by its realized GHM.
+pub fn ghm_layout(layout: &Layout) -> Result<Layout> {
+    let mut s = layout.scenario().clone();
+    for (k, p) in s.patches.iter_mut().enumerate() {
+        let g = crate::realization::realizable_modulus(k, &p.viscoelastic.modulus)?;
+        p.viscoelastic.modulus = ModulusModel::Ghm(g);
+    }
+    Ok(Layout::new(s)?)
+}
+
+impl ClosedLoop {
+    /// Builds the realization of `layout` and checks the law against it.
+    pub fn new(layout: &Layout, feedback: Feedback, host: HostDamping) -> Result<ClosedLoop> {
+        let model = Model::new(layout)?;
+        let ghm_model = Model::new(&ghm_layout(layout)?)?;
+        feedback.validate(&model)?;
+        let realization = Realization::new(&ghm_model, host)?;
+        let rows = feedback
+            .loops
+            .iter()
+            .map(|l| l.sensor.row(&model))
+            .collect::<Result<Vec<_>>>()?;
+        let open_loop = eigenvalues(&closed_loop_matrix(
+            &realization,
+            &rows,
+            &feedback.scaled(0.0),
+        ))?;
+        Ok(ClosedLoop {
+            model,
+            ghm_model,
+            realization,
+            feedback,
+            rows,
+            open_loop,
+        })
+    }
+
+    /// The sensor rows `c_k`.
+    pub fn sensor_rows(&self) -> &[Vec<f64>] {
+        &self.rows
+    }
+
+    /// The closed-loop matrix of the law times `g`.
+    pub fn matrix(&self, g: f64) -> Mat<f64> {
+        closed_loop_matrix(&self.realization, &self.rows, &self.feedback.scaled(g))
+    }
+
+    /// The poles of the open loop (zero gain, the filter's pole included).
+    pub fn open_loop_poles(&self) -> &[c64] {
+        &self.open_loop
+    }
+
+    /// Every closed-loop eigenvalue of the law times `g` (no eigenvectors).
+    pub fn eigenvalues(&self, g: f64) -> Result<Vec<c64>> {
+        eigenvalues(&self.matrix(g))
+    }
+
+    /// The largest real part of the closed loop of the law times `g` (rad/s).
+    pub fn max_real_part(&self, g: f64) -> Result<f64> {
+        Ok(self
+            .eigenvalues(g)?
+            .iter()
+            .fold(f64::NEG_INFINITY, |a, l| a.max(l.re)))
+    }
+
+    /// The classified closed-loop poles of the law times `g`, sorted by `|lambda|`.
+    pub fn poles(&self, g: f64) -> Result<Vec<Pole>> {
+        let a = self.matrix(g);
+        let evd = a.eigen().map_err(|_| ControlError::Numerical {
+            what: "eigenvalues of the closed-loop state matrix (faer, real nonsymmetric)".into(),
+        })?;
+        let ns = self.realization.n_states();
+        let n = a.nrows();
+        let (s, u) = (evd.S().column_vector(), evd.U());
+        let mut out: Vec<Pole> = (0..n)
+            .map(|j| {
+                let lambda = s[j];
+                let x: Vec<c64> = (0..n).map(|i| u[(i, j)]).collect();
+                let state: f64 = x[..ns].iter().map(|v| v.norm_sqr()).sum();
+                let filter: f64 = x[ns..].iter().map(|v| v.norm_sqr()).sum();
+                let (fl, ax, di) = self.realization.energy_shares(&x[..ns]);
+                let vel: f64 = x[ns / 2..ns].iter().map(|v| v.norm_sqr()).sum();
+                let kind = if filter > 1e6 * state || vel == 0.0 {
+                    PoleKind::Filter
+                } else if lambda.im < 0.0 {
+                    PoleKind::Other
+                } else if fl >= 0.5 {
+                    if lambda.im > 0.0 {
+                        PoleKind::Flexural
+                    } else {
+                        PoleKind::Other
+                    }
+                } else if di >= ax {
+                    PoleKind::Dissipation
+                } else {
+                    PoleKind::Axial
+                };
+                Pole {
+                    re: lambda.re,
+                    im: lambda.im,
+                    kind,
+                    flexural_share: fl,
+                }
+            })
+            .collect();
+        out.sort_by(|a, b| a.freq_hz().total_cmp(&b.freq_hz()));
+        Ok(out)
+    }
+
+    /// The flexural closed-loop modes of the law times `g`, lowest first.
+    pub fn modes(&self, g: f64) -> Result<Vec<ClosedLoopMode>> {
+        Ok(self
+            .poles(g)?
+            .iter()
+            .filter(|p| p.kind == PoleKind::Flexural)
+            .map(|p| ClosedLoopMode {
+                freq_hz: p.freq_hz(),
+                loss_factor: p.loss_factor(),
+            })
+            .collect())
+    }
+
+    /// The highest flexural mode the model retains (Hz, open loop): beyond it the
+    /// model does not resolve the beam, and a stability verdict that rests on higher
+    /// poles is not to be trusted.
+    pub fn resolves_to_hz(&self) -> Result<f64> {
+        Ok(self
+            .poles(0.0)?
+            .iter()
+            .filter(|p| p.kind == PoleKind::Flexural)
+            .map(|p| p.freq_hz())
+            .fold(0.0, f64::max))
+    }
+
+    /// The loop transfer function `L(j omega) = sum_k C_k(j omega) c^T T_k(j omega)`
+    /// (the loop broken at the one sensor, all patches' amplifiers driven from it),
+    /// from the frequency-domain solve of the realized (GHM) model, which equals the
+    /// state space's transfer function. Only for a single sensor.
+    pub fn loop_at(&self, omega: f64, ws: &mut Workspace) -> Result<c64> {
+        if !self.feedback.single_sensor() {
+            return Err(ControlError::Invalid {
+                field: "feedback sensors".into(),
+                value: "one sensor per patch".into(),
+                allowed: "one sensor shared by every patch for the loop transfer function".into(),
+            });
+        }
+        self.ghm_model.respond(omega, ws)?;
+        let t = &ws.response().transfer;
+        let c = &self.rows[0];
+        let s = c64::new(0.0, omega);
+        let mut l = c64::new(0.0, 0.0);
+        for k in 0..self.feedback.loops.len() {
+            let p: c64 = (0..c.len()).map(|i| t[(i, k)] * c[i]).sum();
+            l += self.feedback.controller(k, s) * p;
+        }
+        Ok(l)
+    }
+
+    /// `L(j omega)` on a grid that resolves its curve: log-spaced over the open-loop
+    /// poles' range (from 1/100 of the lowest to 100 times the highest), dense at each
+    /// oscillatory pole, then bisected wherever the angle or the log-magnitude of `L`
+    /// changes by more than 0.2 between neighbours.
+    pub fn loop_curve(&self) -> Result<Vec<(f64, c64)>> {
+        let mut ws = self.ghm_model.workspace();
+        let mags: Vec<f64> = self
+            .open_loop
+            .iter()
+            .map(|l| l.norm())
+            .filter(|&m| m > 0.0)
+            .collect();
+        let lo = mags.iter().cloned().fold(f64::INFINITY, f64::min) / 100.0;
+        let hi = mags.iter().cloned().fold(0.0, f64::max) * 100.0;
+        let lo = lo.max(2.0 * PI * 1e-5);
+        let hi = hi.min(2.0 * PI * 0.999e7);
+        let decades = (hi / lo).log10();
+        let nlog = (decades * 40.0).ceil() as usize + 1;
+        let mut w: Vec<f64> = (0..nlog)
+            .map(|i| lo * 10f64.powf(decades * i as f64 / (nlog - 1) as f64))
+            .collect();
+        for p in &self.open_loop {
+            if p.im > 0.0 {
+                let sigma = (-p.re).max(1e-6 * p.im);
+                for t in -20..=20 {
+                    let x = p.im + sigma * t as f64 * 0.5;
+                    if x > lo && x < hi {
+                        w.push(x);
+                    }
+                }
+            }
+        }
+        w.sort_by(f64::total_cmp);
+        w.dedup();
+        let mut pts: Vec<(f64, c64)> = w
+            .iter()
+            .map(|&x| Ok((x, self.loop_at(x, &mut ws)?)))
+            .collect::<Result<_>>()?;
+        // Bisection where the curve moves too fast.
+        for _ in 0..30 {
+            let mut next = Vec::with_capacity(pts.len() * 2);
+            let mut added = 0;
+            for i in 0..pts.len() {
+                next.push(pts[i]);
+                if i + 1 < pts.len() {
+                    let (w0, l0) = pts[i];
+                    let (w1, l1) = pts[i + 1];
+                    let small = l0.norm() < 1e-4 && l1.norm() < 1e-4;
+                    let ratio = l1 / l0;
+                    let coarse = !small
+                        && (ratio.arg().abs() > 0.2
+                            || ratio.norm().ln().abs() > 0.2
+                            || !ratio.re.is_finite());
+                    if coarse && (w1 - w0) > 1e-12 * w1 {
+                        let wm = 0.5 * (w0 + w1);
+                        next.push((wm, self.loop_at(wm, &mut ws)?));
+                        added += 1;
+                    }
+                }
+            }
+            pts = next;
+            if added == 0 {
+                break;
+            }
+        }
+        Ok(pts)
+    }
+
+    /// Open-loop right-half-plane poles.
+    pub fn open_loop_unstable(&self) -> usize {
+        self.open_loop.iter().filter(|l| l.re > 0.0).count()
+    }
+
+    /// Margins and the Nyquist verdict (single sensor only).
+    pub fn margins(&self) -> Result<Margins> {
+        let curve = self.loop_curve()?;
+        let p = self.open_loop_unstable();
+        let z_at = |g: f64| nyquist_count(&curve, g, p);
+        let mut ws = self.ghm_model.workspace();
+        // Crossings of the negative real axis and of the unit circle, refined.
+        let mut gains = Vec::new();
+        let mut phases = Vec::new();
+        for pair in curve.windows(2) {
+            let ((w0, l0), (w1, l1)) = (pair[0], pair[1]);
+            if l0.im.signum() != l1.im.signum() && (l0.re < 0.0 || l1.re < 0.0) {
+                let (_, l) = self.bisect(w0, w1, |l| l.im, &mut ws)?;
+                if l.re < 0.0 {
+                    gains.push(-1.0 / l.re);
+                }
+            }
+            if (l0.norm() - 1.0).signum() != (l1.norm() - 1.0).signum() {
+                let (_, l) = self.bisect(w0, w1, |l| l.norm() - 1.0, &mut ws)?;
+                let mut pm = 180.0 + l.arg().to_degrees();
+                if pm > 180.0 {
+                    pm -= 360.0;
+                }
+                phases.push(pm);
+            }
+        }
+        let z1 = z_at(1.0);
+        gains.sort_by(|a, b| a.ln().abs().total_cmp(&b.ln().abs()));
+        let gain_margin_db = gains
+            .iter()
+            .find(|&&g| {
+                let beyond = if g > 1.0 { g * 1.0001 } else { g / 1.0001 };
+                z_at(beyond) != z1
+            })
+            .map(|g| 20.0 * g.log10());
+        let phase_margin_deg = phases
+            .iter()
+            .cloned()
+            .min_by(|a, b| a.abs().total_cmp(&b.abs()));
+        Ok(Margins {
+            gain_margin_db,
+            phase_margin_deg,
+            nyquist_unstable: z1,
+            open_loop_unstable: p,
+            grid_points: curve.len(),
+        })
+    }
+
+    fn bisect(
+        &self,
+        mut w0: f64,
+        mut w1: f64,
+        f: impl Fn(c64) -> f64,
+        ws: &mut Workspace,
+    ) -> Result<(f64, c64)> {
+        let mut f0 = f(self.loop_at(w0, ws)?);
+        let mut mid = (w0, c64::new(0.0, 0.0));
+        for _ in 0..60 {
+            let wm = 0.5 * (w0 + w1);
+            let lm = self.loop_at(wm, ws)?;
+            mid = (wm, lm);
+            let fm = f(lm);
+            if fm.signum() == f0.signum() {
+                w0 = wm;
+                f0 = fm;
+            } else {
+                w1 = wm;
+            }
+            if (w1 - w0) < 1e-13 * w1 {
+                break;
+            }
+        }
+        Ok(mid)
+    }
+
+    /// The closed-loop response at `omega` with the scenario's own modulus: `q` and
+    /// the voltages, from `q = Ex + Fc V`, `V_k = -C_k(j omega) c_k^T q`.
+    pub fn frequency_response(
+        &self,
+        omega: f64,
+        ws: &mut Workspace,
+    ) -> Result<(Vec<c64>, Vec<c64>)> {
+        closed_loop_response(&self.model, &self.rows, &self.feedback, omega, ws)
+    }
+}
+
+/// `q` and `V` of the closed loop at `omega` for any modulus:
+/// `(I + diag(C) S Fc) y = S Ex` for the sensor outputs `y = S q`, `V = -diag(C) y`.
+pub fn closed_loop_response(
+    model: &Model,
+    rows: &[Vec<f64>],
+    fb: &Feedback,
+    omega: f64,
+    ws: &mut Workspace,
+) -> Result<(Vec<c64>, Vec<c64>)> {
+    model.respond(omega, ws)?;
+    let t = &ws.response().transfer;
+    let np = fb.loops.len();
+    let n = model.n_dof();
+    let s = c64::new(0.0, omega);
+    let kappa: Vec<c64> = (0..np).map(|k| fb.controller(k, s)).collect();
+    let st = |k: usize, j: usize| -> c64 { (0..n).map(|i| t[(i, j)] * rows[k][i]).sum() };
+    let m = Mat::from_fn(np, np, |k, j| {
+        let d = if k == j {
+            c64::new(1.0, 0.0)
+        } else {
+            c64::new(0.0, 0.0)
+        };
+        d + kappa[k] * st(k, j)
+    });
+    let rhs = Mat::from_fn(np, 1, |k, _| st(k, np));
+    use faer::linalg::solvers::Solve;
+    let y = m.partial_piv_lu().solve(&rhs);
+    let v: Vec<c64> = (0..np).map(|k| -kappa[k] * y[(k, 0)]).collect();
+    if v.iter().any(|x| !x.re.is_finite() || !x.im.is_finite()) {
+        return Err(ControlError::Numerical {
+            what: format!(
+                "closed-loop response at {} Hz: the loop's return difference is singular",
+                omega / (2.0 * PI)
+            ),
+        });
+    }
+    let q = ws.response().amplitudes(&v);
+    Ok((q, v))
+}
+
+/// Right-half-plane zeros of `1 + g L` by the winding of `1 + g L(j omega)` over
+/// `omega > 0` (conjugate symmetry doubles it; `L -> 0` at infinity closes the contour):
+/// `Z = P - Delta arg / pi`.
+pub fn nyquist_count(curve: &[(f64, c64)], g: f64, open_loop_unstable: usize) -> i64 {
+    let mut total = 0.0;
+    for pair in curve.windows(2) {
+        let a = c64::new(1.0, 0.0) + pair[0].1 * g;
+        let b = c64::new(1.0, 0.0) + pair[1].1 * g;
+        total += (b / a).arg();
+    }
+    open_loop_unstable as i64 - (total / PI).round() as i64
+}
+
+fn eigenvalues(a: &Mat<f64>) -> Result<Vec<c64>> {
+    a.eigenvalues().map_err(|_| ControlError::Numerical {
+        what: "eigenvalues of the closed-loop state matrix (faer, real nonsymmetric)".into(),
+    })
+}
+
+/// The root locus: the classified poles at each gain factor.
+pub fn root_locus(cl: &ClosedLoop, gains: &[f64]) -> Result<Vec<(f64, Vec<Pole>)>> {
+    gains.iter().map(|&g| Ok((g, cl.poles(g)?))).collect()
+}

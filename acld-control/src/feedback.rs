@@ -1,0 +1,247 @@
+//! Sensors and the per-patch feedback law `V_k = -(KP_k y_k + KD_k dy_k/dt)`, with an
+//! optional first-order low-pass (sensor and amplifier bandwidth) in the loop:
+//! `V_k(s) = -(KP_k + KD_k s) w_c / (s + w_c) y_k(s)`.
+
+use crate::error::{ControlError, Result};
+use crate::realization::Realization;
+use acld_core::Model;
+use faer::Mat;
+use num_complex::Complex64 as c64;
+use std::f64::consts::PI;
+
+/// What a loop measures: a linear function `c^T q` of the amplitudes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Sensor {
+    /// The host's transverse displacement `w(xi)` (m); its rate is the velocity.
+    Point {
+        /// `xi = x / a`, 0..1.
+        xi: f64,
+    },
+    /// `w'(x2) - w'(x1)` over a patch (rad), what a piezoelectric sensor layer measures.
+    SlopeDifference {
+        /// Patch (0-based).
+        patch: usize,
+    },
+    /// The patch's own axial extension `u_c(x2) - u_c(x1)` (m), collocated with its
+    /// actuation: `g_k = (b A_c d31 / h_c) c`, so rate feedback with
+    /// `KD d31 < 0` is dissipative.
+    Extension {
+        /// Patch (0-based).
+        patch: usize,
+    },
+}
+
+impl Sensor {
+    /// `c` with `y = c^T q`, checked against the model.
+    pub fn row(&self, model: &Model) -> Result<Vec<f64>> {
+        let n = model.n_dof();
+        let n5 = model.n_flexural();
+        let np = model.n_patches();
+        let mut c = vec![0.0; n];
+        let patch_ok = |k: usize| {
+            if k < np {
+                Ok(())
+            } else {
+                Err(ControlError::Invalid {
+                    field: "sensor patch".into(),
+                    value: (k + 1).to_string(),
+                    allowed: format!("a patch number from 1 to {np}"),
+                })
+            }
+        };
+        match *self {
+            Sensor::Point { xi } => {
+                if !(xi.is_finite() && (0.0..=1.0).contains(&xi)) {
+                    return Err(ControlError::Invalid {
+                        field: "--sensor".into(),
+                        value: xi.to_string(),
+                        allowed: "a position xi = x/a from 0 to 1".into(),
+                    });
+                }
+                for (m, cm) in c.iter_mut().enumerate().take(n5) {
+                    *cm = model.modes().eval(m, xi)[0];
+                }
+            }
+            Sensor::SlopeDifference { patch } => {
+                patch_ok(patch)?;
+                let p = &model.layout().patches()[patch];
+                let a = model.layout().beam().length;
+                for (m, cm) in c.iter_mut().enumerate().take(n5) {
+                    *cm = (model.modes().eval(m, p.end)[1] - model.modes().eval(m, p.start)[1]) / a;
+                }
+            }
+            Sensor::Extension { patch } => {
+                patch_ok(patch)?;
+                for i in 0..model.n_longitudinal() {
+                    c[model.axial_index(patch, i)] = ((i + 1) as f64 * PI).cos() - 1.0;
+                }
+            }
+        }
+        Ok(c)
+    }
+
+    /// A short name for output.
+    pub fn describe(&self) -> String {
+        match self {
+            Sensor::Point { xi } => format!("w(xi = {xi})"),
+            Sensor::SlopeDifference { patch } => {
+                format!("slope difference over patch {}", patch + 1)
+            }
+            Sensor::Extension { patch } => format!("axial extension of patch {}", patch + 1),
+        }
+    }
+}
+
+/// One patch's loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PatchLoop {
+    /// What it measures.
+    pub sensor: Sensor,
+    /// Proportional gain (V per sensor unit).
+    pub kp: f64,
+    /// Derivative gain (V s per sensor unit).
+    pub kd: f64,
+}
+
+/// The feedback law of every patch.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Feedback {
+    /// One loop per patch, in patch order.
+    pub loops: Vec<PatchLoop>,
+    /// The loop's bandwidth (Hz): a first-order low-pass on each sensor; `None` = ideal.
+    pub cutoff_hz: Option<f64>,
+}
+
+impl Feedback {
+    /// Every patch fed back from the same sensor with the same gains.
+    pub fn common(n_patches: usize, sensor: Sensor, kp: f64, kd: f64) -> Feedback {
+        Feedback {
+            loops: vec![PatchLoop { sensor, kp, kd }; n_patches],
+            cutoff_hz: None,
+        }
+    }
+
+    /// The same law with every gain times `g`.
+    pub fn scaled(&self, g: f64) -> Feedback {
+        Feedback {
+            loops: self
+                .loops
+                .iter()
+                .map(|l| PatchLoop {
+                    kp: g * l.kp,
+                    kd: g * l.kd,
+                    ..*l
+                })
+                .collect(),
+            cutoff_hz: self.cutoff_hz,
+        }
+    }
+
+    /// Whether every loop reads the same sensor (then the loop is a single one, SISO).
+    pub fn single_sensor(&self) -> bool {
+        self.loops.windows(2).all(|w| w[0].sensor == w[1].sensor)
+    }
+
+    /// `(KP_k + KD_k s) w_c / (s + w_c)`.
+    pub fn controller(&self, k: usize, s: c64) -> c64 {
+        let l = &self.loops[k];
+        let pd = l.kp + s * l.kd;
+        match self.cutoff_hz {
+            Some(f) => {
+                let wc = 2.0 * PI * f;
+                pd * wc / (s + wc)
+            }
+            None => pd,
+        }
+    }
+
+    /// Checks the law against a model: one loop per patch, finite gains, a positive cutoff.
+    pub fn validate(&self, model: &Model) -> Result<()> {
+        if self.loops.len() != model.n_patches() {
+            return Err(ControlError::Invalid {
+                field: "feedback loops".into(),
+                value: self.loops.len().to_string(),
+                allowed: format!("one loop per patch ({})", model.n_patches()),
+            });
+        }
+        for (k, l) in self.loops.iter().enumerate() {
+            for (name, v) in [("kp", l.kp), ("kd", l.kd)] {
+                if !(v.is_finite() && v.abs() <= 1e15) {
+                    return Err(ControlError::Invalid {
+                        field: format!("--{name} (patch {})", k + 1),
+                        value: v.to_string(),
+                        allowed: "a finite gain of magnitude at most 1e15".into(),
+                    });
+                }
+            }
+            l.sensor.row(model)?;
+        }
+        if let Some(f) = self.cutoff_hz {
+            if !(f.is_finite() && f > 0.0 && f <= acld_core::layout::FREQUENCY.1) {
+                return Err(ControlError::Invalid {
+                    field: "--cutoff".into(),
+                    value: f.to_string(),
+                    allowed: format!(
+                        "a frequency > 0, at most {:e} Hz",
+                        acld_core::layout::FREQUENCY.1
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The closed-loop state matrix: `x' = (A - B_u K) x` without a low-pass; with one,
+/// the state `[x; y_f]` with one filtered sensor signal per patch,
+/// `y_f' = w_c (c^T q - y_f)`, `V = -(KP y_f + KD y_f')`.
+pub fn closed_loop_matrix(real: &Realization, rows: &[Vec<f64>], fb: &Feedback) -> Mat<f64> {
+    let ns = real.n_states();
+    let np = fb.loops.len();
+    let yd: Vec<Vec<f64>> = rows.iter().map(|c| real.displacement_row(c)).collect();
+    match fb.cutoff_hz {
+        None => {
+            let yv: Vec<Vec<f64>> = rows.iter().map(|c| real.velocity_row(c)).collect();
+            let mut a = real.a.clone();
+            for (k, l) in fb.loops.iter().enumerate() {
+                for j in 0..ns {
+                    let kj = l.kp * yd[k][j] + l.kd * yv[k][j];
+                    if kj != 0.0 {
+                        for i in 0..ns {
+                            a[(i, j)] -= real.b_u[(i, k)] * kj;
+                        }
+                    }
+                }
+            }
+            a
+        }
+        Some(f) => {
+            let wc = 2.0 * PI * f;
+            let mut a = Mat::<f64>::zeros(ns + np, ns + np);
+            for j in 0..ns {
+                for i in 0..ns {
+                    a[(i, j)] = real.a[(i, j)];
+                }
+            }
+            // The filter states are scaled by sigma_k (y_f = sigma_k s_k) so that their
+            // rows are of the size of the rest.
+            for (k, l) in fb.loops.iter().enumerate() {
+                let norm = yd[k].iter().map(|v| v * v).sum::<f64>().sqrt();
+                let sigma = if norm > 0.0 { 1.0 / norm } else { 1.0 };
+                let fk = ns + k;
+                for j in 0..ns {
+                    let kj = -l.kd * wc * yd[k][j];
+                    for i in 0..ns {
+                        a[(i, j)] += real.b_u[(i, k)] * kj;
+                    }
+                    a[(fk, j)] = wc * yd[k][j] / sigma;
+                }
+                for i in 0..ns {
+                    a[(i, fk)] = real.b_u[(i, k)] * (l.kd * wc - l.kp) * sigma;
+                }
+                a[(fk, fk)] = -wc;
+            }
+            a
+        }
+    }
+}

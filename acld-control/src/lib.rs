@@ -1,0 +1,19 @@
+//! # acld-control
+//!
+//! From the ideal voltage to a controller that can be built: the time-domain
+//! realization of the ACLD beam with a GHM core ([`realization`]), sensors and the
+//! per-patch feedback law `V_k = -(KP_k y + KD_k dy/dt)` with an optional low-pass
+//! ([`feedback`]), and the closed-loop analysis ([`analysis`]): poles, closed-loop
+//! modes, loop margins by the Nyquist criterion, root locus and the closed-loop
+//! frequency response with the scenario's own modulus.
+#![warn(missing_docs)]
+
+pub mod analysis;
+pub mod error;
+pub mod feedback;
+pub mod realization;
+
+pub use analysis::{ClosedLoop, ClosedLoopMode, Margins, Pole, PoleKind};
+pub use error::{ControlError, Result};
+pub use feedback::{Feedback, PatchLoop, Sensor};
+pub use realization::{HostDamping, Realization};

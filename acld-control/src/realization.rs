@@ -1,0 +1,363 @@
+//! The time-domain realization of the model with the GHM core.
+//!
+//! The frequency-domain dynamics (eta_b = 0)
+//! `[K_e + sum_k G_k(s) K_G^k + s^2 M] q = f + sum_k V_k g_k`, with the GHM modulus
+//! `G(s) = g0 [1 + sum_i alpha_i (s^2 + 2 zeta_i W_i s) / (s^2 + 2 zeta_i W_i s + W_i^2)]`,
+//! become a second-order system by one set of dissipation coordinates `z_{k,i}` per
+//! patch and GHM term. `K_G^k = R_k Lambda_k R_k^T` is split by its eigenvectors and only
+//! its range is kept (`Khat_k = R_k Lambda_k^{1/2}`, rank `r_k`), so each `z_{k,i}` has `r_k`
+//! entries and the mass matrix stays definite:
+//!
+//! ```text
+//! M q'' + [K_e + sum_k g0_k (1 + sum_i alpha_ki) K_G^k] q - sum_{k,i} g0_k alpha_ki Khat_k z_ki = f + sum_k V_k g_k
+//! (g0 alpha / W^2) z'' + (2 zeta g0 alpha / W) z' + g0 alpha z - g0 alpha Khat^T q = 0
+//! ```
+//!
+//! Eliminating `z` gives back `K_e + sum_k G_k(s) K_G^k` exactly. The second-order
+//! system `M2 p'' + C2 p' + K2 p = F` is then put in first order in energy
+//! coordinates (`M2 = L L^T`, `K2 = R^T R`, both Cholesky): `x = [R p; L^T p']`,
+//! `A = [[0, N], [-N^T, -L^-1 C2 L^-T]]` with `N = R L^-T`, whose singular values are
+//! the undamped natural frequencies. Its entries are frequencies, not their squares,
+//! so the lowest poles keep their relative accuracy next to the stiff axial and GHM
+//! ones, and no eigen-decomposition (absolute error `eps lambda_max`) enters the
+//! transfer function. `|x|^2 / 2` is the stored plus kinetic energy.
+
+use crate::error::{ControlError, Result};
+use acld_core::viscoelastic::{Ghm, ModulusModel};
+use acld_core::Model;
+use faer::linalg::solvers::Solve;
+use faer::linalg::triangular_solve::{
+    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
+};
+use faer::{Mat, Par, Side};
+use num_complex::Complex64 as c64;
+
+/// Eigenvalues of `K_G^k` below this share of its largest are dropped (its null space).
+pub const RANK_TOL: f64 = 1e-13;
+
+/// What to do with the host's structural (hysteretic) loss factor `eta_b`, which has no
+/// causal time-domain realization.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum HostDamping {
+    /// Refuse a model with `eta_b > 0` (the default).
+    Reject,
+    /// Replace `j eta_b K_b` by the viscous `s (eta_b / omega_ref) K_b`, equal at `omega_ref`
+    /// (rad/s): an approximation, exact only at that frequency.
+    ViscousAt(f64),
+}
+
+/// What a second-order coordinate is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Coordinate {
+    /// A flexural amplitude `W_m`.
+    Flexural,
+    /// An axial amplitude `U_{k,i}` or `C_k` of patch `k` (0-based).
+    Axial(usize),
+    /// A GHM dissipation coordinate of patch `k` (0-based).
+    Dissipation(usize),
+}
+
+/// The state space `x' = A x + B_u V + B_f f(t)`, with `q = Q_d x` and `q' = Q_v x`.
+#[derive(Clone, Debug)]
+pub struct Realization {
+    /// `A`, `2 n2 x 2 n2`.
+    pub a: Mat<f64>,
+    /// `B_u`: one column per patch (per volt).
+    pub b_u: Mat<f64>,
+    /// `B_f`: the model's load (complex where point forces have phases).
+    pub b_f: Vec<c64>,
+    /// The GHM modulus realized for each patch.
+    pub moduli: Vec<Ghm>,
+    /// `r_k`: the kept rank of each `K_G^k`.
+    pub ranks: Vec<usize>,
+    /// Per second-order coordinate (after `q`, the dissipation coordinates).
+    pub coordinates: Vec<Coordinate>,
+    /// `L` of `M2 = L L^T` (`x2 = L^T p'`).
+    l: Mat<f64>,
+    /// `R^T` of `K2 = R^T R` (`x1 = R p`).
+    rt: Mat<f64>,
+    n_q: usize,
+    /// The host damping used.
+    pub host_damping: HostDamping,
+}
+
+/// The GHM modulus of a patch's model: `ghm` as given, `paper-eq24` by
+/// [`Ghm::from_eq24`] (same storage modulus); other models have no realization.
+pub fn realizable_modulus(patch: usize, m: &ModulusModel) -> Result<Ghm> {
+    match m {
+        ModulusModel::Ghm(g) => Ok(g.clone()),
+        ModulusModel::PaperEq24(p) => Ok(Ghm::from_eq24(p)),
+        ModulusModel::Constant(_) => Err(ControlError::NotRealizable {
+            field: format!("patch[{}].viscoelastic.modulus", patch + 1),
+            model: "constant".into(),
+        }),
+        ModulusModel::Custom(_) => Err(ControlError::NotRealizable {
+            field: format!("patch[{}].viscoelastic.modulus", patch + 1),
+            model: "a custom Rust model".into(),
+        }),
+    }
+}
+
+impl Realization {
+    /// Realizes `model` (its patches' moduli by [`realizable_modulus`]).
+    pub fn new(model: &Model, host: HostDamping) -> Result<Realization> {
+        let n = model.n_dof();
+        let n5 = model.n_flexural();
+        let np = model.n_patches();
+        let eta_b = model.host_loss_factor();
+        let viscous_b = match host {
+            _ if eta_b == 0.0 => 0.0,
+            HostDamping::Reject => {
+                return Err(ControlError::HostDamping { eta_b });
+            }
+            HostDamping::ViscousAt(w) => {
+                if !(w.is_finite() && w > 0.0) {
+                    return Err(ControlError::Invalid {
+                        field: "host damping reference frequency".into(),
+                        value: w.to_string(),
+                        allowed: "a finite angular frequency > 0".into(),
+                    });
+                }
+                eta_b / w
+            }
+        };
+        let moduli: Vec<Ghm> = model
+            .layout()
+            .patches()
+            .iter()
+            .enumerate()
+            .map(|(k, p)| realizable_modulus(k, &p.viscoelastic.modulus))
+            .collect::<Result<_>>()?;
+
+        // The range of each K_G^k, on its nonzero rows.
+        let mut khat: Vec<Mat<f64>> = Vec::with_capacity(np);
+        for (k, kg) in model.shear().iter().enumerate() {
+            let rows: Vec<usize> = (0..n)
+                .filter(|&i| (0..n).any(|j| kg[(i, j)] != 0.0))
+                .collect();
+            let sub = Mat::from_fn(rows.len(), rows.len(), |i, j| kg[(rows[i], rows[j])]);
+            let evd = sub
+                .self_adjoint_eigen(Side::Lower)
+                .map_err(|_| ControlError::Numerical {
+                    what: format!("eigen-decomposition of K_G of patch {}", k + 1),
+                })?;
+            let s = evd.S().column_vector();
+            let u = evd.U();
+            let max = (0..rows.len()).fold(0.0f64, |a, i| a.max(s[i].abs()));
+            let keep: Vec<usize> = (0..rows.len()).filter(|&i| s[i] > RANK_TOL * max).collect();
+            let mut kh = Mat::<f64>::zeros(n, keep.len());
+            for (c, &e) in keep.iter().enumerate() {
+                let sq = s[e].sqrt();
+                for (i, &r) in rows.iter().enumerate() {
+                    kh[(r, c)] = u[(i, e)] * sq;
+                }
+            }
+            khat.push(kh);
+        }
+        let ranks: Vec<usize> = khat.iter().map(|k| k.ncols()).collect();
+
+        // Second-order matrices.
+        let mut coordinates: Vec<Coordinate> = (0..n)
+            .map(|i| {
+                if i < n5 {
+                    Coordinate::Flexural
+                } else {
+                    Coordinate::Axial((i - n5) / (model.n_longitudinal() + 1))
+                }
+            })
+            .collect();
+        for (k, g) in moduli.iter().enumerate() {
+            for t in &g.terms {
+                if t.alpha > 0.0 {
+                    coordinates.extend(std::iter::repeat_n(Coordinate::Dissipation(k), ranks[k]));
+                }
+            }
+        }
+        let n2 = coordinates.len();
+        let mut m2 = Mat::<f64>::zeros(n2, n2);
+        let mut k2 = Mat::<f64>::zeros(n2, n2);
+        let mut c2 = Mat::<f64>::zeros(n2, n2);
+        for j in 0..n {
+            for i in 0..n {
+                m2[(i, j)] = model.mass()[(i, j)];
+                k2[(i, j)] = model.stiffness()[(i, j)];
+                c2[(i, j)] = viscous_b * model.bending()[(i, j)];
+            }
+        }
+        let mut off = n;
+        for (k, g) in moduli.iter().enumerate() {
+            let kh = &khat[k];
+            let r = ranks[k];
+            let total: f64 = 1.0 + g.terms.iter().map(|t| t.alpha).sum::<f64>();
+            // K_G truncated to its range: Khat Khat^T.
+            for j in 0..n {
+                for i in 0..n {
+                    let mut s = 0.0;
+                    for c in 0..r {
+                        s += kh[(i, c)] * kh[(j, c)];
+                    }
+                    k2[(i, j)] += g.g0 * total * s;
+                }
+            }
+            for t in g.terms.iter().filter(|t| t.alpha > 0.0) {
+                let ga = g.g0 * t.alpha;
+                for c in 0..r {
+                    let z = off + c;
+                    m2[(z, z)] = ga / (t.omega_hat * t.omega_hat);
+                    c2[(z, z)] = 2.0 * t.zeta * ga / t.omega_hat;
+                    k2[(z, z)] = ga;
+                    for i in 0..n {
+                        k2[(i, z)] = -ga * kh[(i, c)];
+                        k2[(z, i)] = -ga * kh[(i, c)];
+                    }
+                }
+                off += r;
+            }
+        }
+
+        // Energy coordinates: M2 = L L^T, K2 = R^T R, x = [R p; L^T p'].
+        let chol = |m: &Mat<f64>, what: &str| -> Result<Mat<f64>> {
+            Ok(m.llt(Side::Lower)
+                .map_err(|_| ControlError::Numerical {
+                    what: format!("Cholesky factorization of the realization's {what} matrix (not positive definite)"),
+                })?
+                .L()
+                .to_owned())
+        };
+        let l = chol(&m2, "mass")?;
+        let rt = chol(&k2, "stiffness")?;
+        // N = R L^-T: solve N L^T = R, i.e. L N^T = R^T = rt.
+        let mut nt = rt.clone();
+        solve_lower_triangular_in_place(l.as_ref(), nt.as_mut(), Par::Seq);
+        // L^-1 C2 L^-T.
+        let mut x = c2.clone();
+        solve_lower_triangular_in_place(l.as_ref(), x.as_mut(), Par::Seq);
+        let mut d = x.transpose().to_owned();
+        solve_lower_triangular_in_place(l.as_ref(), d.as_mut(), Par::Seq);
+        let mut a = Mat::<f64>::zeros(2 * n2, 2 * n2);
+        for i in 0..n2 {
+            for j in 0..n2 {
+                a[(i, n2 + j)] = nt[(j, i)];
+                a[(n2 + i, j)] = -nt[(i, j)];
+                a[(n2 + i, n2 + j)] = -0.5 * (d[(i, j)] + d[(j, i)]);
+            }
+        }
+        // Forcing: L^-1 F on the velocity rows.
+        let to_state = |f: &[f64]| -> Vec<f64> {
+            let mut x = Mat::from_fn(n2, 1, |i, _| if i < n { f[i] } else { 0.0 });
+            solve_lower_triangular_in_place(l.as_ref(), x.as_mut(), Par::Seq);
+            (0..n2).map(|i| x[(i, 0)]).collect()
+        };
+        let mut b_u = Mat::<f64>::zeros(2 * n2, np);
+        for (k, g) in model.control_forces().iter().enumerate() {
+            for (i, v) in to_state(g).into_iter().enumerate() {
+                b_u[(n2 + i, k)] = v;
+            }
+        }
+        let fr: Vec<f64> = model.load().iter().map(|f| f.re).collect();
+        let fi: Vec<f64> = model.load().iter().map(|f| f.im).collect();
+        let (br, bi) = (to_state(&fr), to_state(&fi));
+        let mut b_f = vec![c64::new(0.0, 0.0); 2 * n2];
+        for i in 0..n2 {
+            b_f[n2 + i] = c64::new(br[i], bi[i]);
+        }
+        Ok(Realization {
+            a,
+            b_u,
+            b_f,
+            moduli,
+            ranks,
+            coordinates,
+            l,
+            rt,
+            n_q: n,
+            host_damping: host,
+        })
+    }
+
+    /// `2 n2`, the state dimension.
+    pub fn n_states(&self) -> usize {
+        self.a.nrows()
+    }
+
+    /// `n2`, the second-order coordinates (`q` and the dissipation coordinates).
+    pub fn n_second_order(&self) -> usize {
+        self.coordinates.len()
+    }
+
+    /// The state-space row that gives `c^T q` (a displacement-type output):
+    /// `c^T R^-1 x1`, i.e. `R^-T c`.
+    pub fn displacement_row(&self, c: &[f64]) -> Vec<f64> {
+        let n2 = self.n_second_order();
+        let mut w = Mat::from_fn(n2, 1, |i, _| if i < self.n_q { c[i] } else { 0.0 });
+        solve_lower_triangular_in_place(self.rt.as_ref(), w.as_mut(), Par::Seq);
+        (0..2 * n2)
+            .map(|i| if i < n2 { w[(i, 0)] } else { 0.0 })
+            .collect()
+    }
+
+    /// The state-space row that gives `c^T q'`: `c^T L^-T x2`, i.e. `L^-1 c`.
+    pub fn velocity_row(&self, c: &[f64]) -> Vec<f64> {
+        let n2 = self.n_second_order();
+        let mut w = Mat::from_fn(n2, 1, |i, _| if i < self.n_q { c[i] } else { 0.0 });
+        solve_lower_triangular_in_place(self.l.as_ref(), w.as_mut(), Par::Seq);
+        (0..2 * n2)
+            .map(|i| if i < n2 { 0.0 } else { w[(i - n2, 0)] })
+            .collect()
+    }
+
+    /// `q` of a (complex) state `x`: the rows of `q` in `R^-1 x1`.
+    pub fn amplitudes(&self, x: &[c64]) -> Vec<c64> {
+        let n2 = self.n_second_order();
+        let solve = |part: fn(c64) -> f64| {
+            let mut w = Mat::from_fn(n2, 1, |i, _| part(x[i]));
+            solve_upper_triangular_in_place(self.rt.transpose(), w.as_mut(), Par::Seq);
+            w
+        };
+        let (re, im) = (solve(|v| v.re), solve(|v| v.im));
+        (0..self.n_q)
+            .map(|i| c64::new(re[(i, 0)], im[(i, 0)]))
+            .collect()
+    }
+
+    /// Kinetic-energy shares `(flexural, axial, dissipation)` of a state: its velocity
+    /// part `x2 = L^T p'` is mass-normalized and, the mass matrix being block diagonal
+    /// over these groups, splits the kinetic energy by coordinate.
+    pub fn energy_shares(&self, x: &[c64]) -> (f64, f64, f64) {
+        let n2 = self.n_second_order();
+        let mut s = [0.0; 3];
+        for (i, c) in self.coordinates.iter().enumerate() {
+            let slot = match c {
+                Coordinate::Flexural => 0,
+                Coordinate::Axial(_) => 1,
+                Coordinate::Dissipation(_) => 2,
+            };
+            s[slot] += x[n2 + i].norm_sqr();
+        }
+        let t = s.iter().sum::<f64>().max(f64::MIN_POSITIVE);
+        (s[0] / t, s[1] / t, s[2] / t)
+    }
+
+    /// The transfer `[q per volt on each patch | q per load]` at a complex `s`, by a
+    /// dense solve of `(s I - A) x = B` (a check of the realization; allocates).
+    pub fn transfer(&self, s: c64) -> Mat<c64> {
+        let ns = self.n_states();
+        let np = self.b_u.ncols();
+        let m = Mat::from_fn(ns, ns, |i, j| {
+            let d = if i == j { s } else { c64::new(0.0, 0.0) };
+            d - self.a[(i, j)]
+        });
+        let rhs = Mat::from_fn(ns, np + 1, |i, j| {
+            if j < np {
+                c64::new(self.b_u[(i, j)], 0.0)
+            } else {
+                self.b_f[i]
+            }
+        });
+        let x = m.partial_piv_lu().solve(&rhs);
+        let cols: Vec<Vec<c64>> = (0..=np)
+            .map(|j| self.amplitudes(&(0..ns).map(|r| x[(r, j)]).collect::<Vec<_>>()))
+            .collect();
+        Mat::from_fn(self.n_q, np + 1, |i, j| cols[j][i])
+    }
+}
