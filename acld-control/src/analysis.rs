@@ -275,7 +275,7 @@ impl ClosedLoop {
             .collect();
         for p in &self.open_loop {
             if p.im > 0.0 {
-                let sigma = (-p.re).max(1e-6 * p.im);
+                let sigma = (-p.re).max(1e-12 * p.im);
                 for t in -20..=20 {
                     let x = p.im + sigma * t as f64 * 0.5;
                     if x > lo && x < hi {
@@ -327,19 +327,20 @@ impl ClosedLoop {
 
     /// Margins and the Nyquist verdict (single sensor only).
     pub fn margins(&self) -> Result<Margins> {
-        let curve = self.loop_curve()?;
+        let mut curve = self.loop_curve()?;
         let p = self.open_loop_unstable();
-        let z_at = |g: f64| nyquist_count(&curve, g, p);
         let mut ws = self.ghm_model.workspace();
         // Crossings of the negative real axis and of the unit circle, refined.
         let mut gains = Vec::new();
         let mut phases = Vec::new();
+        let mut crossings = Vec::new();
         for pair in curve.windows(2) {
             let ((w0, l0), (w1, l1)) = (pair[0], pair[1]);
             if l0.im.signum() != l1.im.signum() && (l0.re < 0.0 || l1.re < 0.0) {
-                let (_, l) = self.bisect(w0, w1, |l| l.im, &mut ws)?;
+                let (w, l) = self.bisect(w0, w1, |l| l.im, &mut ws)?;
                 if l.re < 0.0 {
                     gains.push(-1.0 / l.re);
+                    crossings.push((w, l));
                 }
             }
             if (l0.norm() - 1.0).signum() != (l1.norm() - 1.0).signum() {
@@ -351,12 +352,17 @@ impl ClosedLoop {
                 phases.push(pm);
             }
         }
+        // The crossings themselves on the curve, so that its chords cut the real axis
+        // where the loop does and the verdict just beyond each is decided right.
+        curve.extend(crossings);
+        curve.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let z_at = |g: f64| nyquist_count(&curve, g, p);
         let z1 = z_at(1.0);
         gains.sort_by(|a, b| a.ln().abs().total_cmp(&b.ln().abs()));
         let gain_margin_db = gains
             .iter()
             .find(|&&g| {
-                let beyond = if g > 1.0 { g * 1.0001 } else { g / 1.0001 };
+                let beyond = if g > 1.0 { g * 1.001 } else { g / 1.001 };
                 z_at(beyond) != z1
             })
             .map(|g| 20.0 * g.log10());
