@@ -151,6 +151,12 @@ enum Command {
         #[arg(long)]
         no_strategies: bool,
     },
+    /// Feedback control: every patch gets V = -(KP y + KD dy/dt) from one sensor.
+    ///
+    /// Poles, margins and closed-loop modes come from the time-domain (GHM)
+    /// realization; `at` (--freq) and the sweep from the scenario's own modulus.
+    #[cfg(feature = "control")]
+    Control(super::control::ControlArgs),
 }
 
 /// A frequency range; each bound defaults to the scenario's [sweep].
@@ -281,5 +287,7 @@ pub fn run() -> Result<(), String> {
             step,
             no_strategies,
         } => commands::reproduce(&out, step, !no_strategies),
+        #[cfg(feature = "control")]
+        Command::Control(args) => super::control::run(&args),
     }
 }

@@ -2,5 +2,7 @@
 
 mod args;
 mod commands;
+#[cfg(feature = "control")]
+mod control;
 
 pub use args::run;

@@ -1,0 +1,514 @@
+//! `acld control`: feedback from one sensor, closed-loop poles, margins, and the
+//! closed-loop response; with --out, a sweep CSV and SVG figures (a small local
+//! plotters function: the facade's figure code is moving to its own crate).
+
+use super::args::ModelArgs;
+use super::commands::layout;
+use acld::core::Layout;
+use acld::evaluate::{Evaluator, EvaluatorOptions};
+use acld_control::{ClosedLoop, Feedback, HostDamping, PoleKind, Sensor};
+use clap::Args;
+use num_complex::Complex64 as c64;
+use plotters::prelude::*;
+use std::f64::consts::PI;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `acld control`.
+#[derive(Args, Debug)]
+pub struct ControlArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// The sensor: a position XI (0..1) of the host's transverse displacement w,
+    /// `extension` (each patch's own axial extension, collocated) or `slope` (the
+    /// slope difference over each patch).
+    #[arg(long, value_name = "XI|extension|slope", allow_negative_numbers = true)]
+    sensor: String,
+    /// Proportional gain KP (V per sensor unit: V/m for w).
+    #[arg(
+        long,
+        value_name = "KP",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    kp: f64,
+    /// Derivative gain KD (V s per sensor unit: V s/m for w).
+    #[arg(
+        long,
+        value_name = "KD",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    kd: f64,
+    /// Loop bandwidth (Hz): a first-order low-pass on the sensor signal.
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
+    cutoff: Option<f64>,
+    /// The closed-loop response at this frequency (Hz), with the scenario's own modulus.
+    #[arg(long = "freq", value_name = "HZ", allow_negative_numbers = true)]
+    freq_hz: Option<f64>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+    /// Sweep: first frequency (Hz).
+    #[arg(long, value_name = "HZ", requires = "out")]
+    from: Option<f64>,
+    /// Sweep: last frequency (Hz).
+    #[arg(long, value_name = "HZ", requires = "out")]
+    to: Option<f64>,
+    /// Sweep: number of log-spaced frequencies.
+    #[arg(long, value_name = "N", requires = "out", default_value_t = 400)]
+    points: usize,
+    /// Output directory for control.csv, loop.csv, root_locus.csv and the SVG figures.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+}
+
+fn sensor(text: &str) -> Result<Option<Sensor>, String> {
+    match text {
+        "extension" | "slope" => Ok(None),
+        _ => match text.parse::<f64>() {
+            Ok(xi) if xi.is_finite() && (0.0..=1.0).contains(&xi) => Ok(Some(Sensor::Point { xi })),
+            _ => Err(format!(
+                "invalid input: `--sensor` = {text}; allowed: a position xi from 0 to 1, `extension` or `slope`"
+            )),
+        },
+    }
+}
+
+fn build(args: &ControlArgs, layout: &Layout) -> Result<ClosedLoop, String> {
+    let np = layout.patches().len();
+    if np == 0 {
+        return Err("the scenario has no [[patch]]: feedback needs at least one".into());
+    }
+    let mut fb = match sensor(&args.sensor)? {
+        Some(s) => Feedback::common(np, s, args.kp, args.kd),
+        None => {
+            let mut fb = Feedback::common(np, Sensor::Extension { patch: 0 }, args.kp, args.kd);
+            for (k, l) in fb.loops.iter_mut().enumerate() {
+                l.sensor = if args.sensor == "slope" {
+                    Sensor::SlopeDifference { patch: k }
+                } else {
+                    Sensor::Extension { patch: k }
+                };
+            }
+            fb
+        }
+    };
+    fb.cutoff_hz = args.cutoff;
+    ClosedLoop::new(layout, fb, HostDamping::Reject).map_err(|e| e.to_string())
+}
+
+fn energy_db(e: f64) -> f64 {
+    10.0 * (e / 1e-12).log10()
+}
+
+/// Runs `acld control`.
+pub fn run(args: &ControlArgs) -> Result<(), String> {
+    let layout = layout(&args.model)?;
+    if let Some(f) = args.freq_hz {
+        acld::core::layout::check_frequency("--freq", f).map_err(|e| e.to_string())?;
+    }
+    let cl = build(args, &layout)?;
+    let err = |e: acld_control::ControlError| e.to_string();
+    let poles = cl.poles(1.0).map_err(err)?;
+    let max_re = poles.iter().fold(f64::NEG_INFINITY, |a, p| a.max(p.re));
+    let stable = max_re < 0.0;
+    let modes = cl.modes(1.0).map_err(err)?;
+    let resolves = cl.resolves_to_hz().map_err(err)?;
+    let margins = if cl.feedback.single_sensor() {
+        Some(cl.margins().map_err(err)?)
+    } else {
+        None
+    };
+    let at = match args.freq_hz {
+        Some(f) => {
+            let mut ws = cl.model.workspace();
+            let w = 2.0 * PI * f;
+            let (q, v) = cl.frequency_response(w, &mut ws).map_err(err)?;
+            Some((f, energy_db(cl.model.kinetic_energy(w, &q)), v))
+        }
+        None => None,
+    };
+    let gm = margins.as_ref().and_then(|m| m.gain_margin_db);
+    let pm = margins.as_ref().and_then(|m| m.phase_margin_deg);
+    if args.json {
+        let mut doc = serde_json::json!({
+            "stable": stable,
+            "max_real_part": max_re,
+            "gain_margin_db": gm,
+            "phase_margin_deg": pm,
+            "closed_loop_modes": modes.iter().map(|m| serde_json::json!({
+                "freq_hz": m.freq_hz, "loss_factor": m.loss_factor
+            })).collect::<Vec<_>>(),
+        });
+        if let Some((f, ke, v)) = &at {
+            doc["at"] = serde_json::json!({
+                "freq_hz": f,
+                "kinetic_energy_db": ke,
+                "voltages": v.iter().map(|x| serde_json::json!({"re": x.re, "im": x.im, "abs": x.norm()})).collect::<Vec<_>>(),
+            });
+        }
+        doc["resolves_to_hz"] = serde_json::json!(resolves);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?
+        );
+    } else {
+        let sensors = cl.feedback.loops[0].sensor.describe();
+        println!(
+            "feedback V = -({} y + {} dy/dt), y = {sensors}{}",
+            args.kp,
+            args.kd,
+            args.cutoff
+                .map_or(String::new(), |c| format!(", low-pass at {c} Hz"))
+        );
+        println!(
+            "realization: {} states (GHM, ranks of K_G {:?}); eta_b = 0",
+            cl.realization.n_states(),
+            cl.realization.ranks
+        );
+        println!(
+            "stable: {stable} (largest real part {max_re:.6e} rad/s); the model resolves up to {resolves:.1} Hz (its highest flexural mode): a verdict that rests on higher poles is not to be trusted"
+        );
+        match &margins {
+            Some(_) => println!(
+                "gain margin: {}; phase margin: {}",
+                gm.map_or("none (never crosses)".into(), |g| format!("{g:.2} dB")),
+                pm.map_or("none (never crosses)".into(), |p| format!("{p:.1} deg"))
+            ),
+            None => println!("margins: not computed for one sensor per patch (several loops)"),
+        }
+        if let Some(p) = poles
+            .iter()
+            .filter(|p| p.im >= 0.0)
+            .max_by(|a, b| a.re.total_cmp(&b.re))
+        {
+            println!(
+                "least damped pole: {:.6e} {:+.6e} j rad/s ({:.1} Hz, {:?})",
+                p.re,
+                p.im,
+                p.freq_hz(),
+                p.kind
+            );
+        }
+        println!("closed-loop flexural modes:");
+        for m in &modes {
+            println!("  {:>12.4} Hz  loss factor {:.5}", m.freq_hz, m.loss_factor);
+        }
+        if let Some((f, ke, v)) = &at {
+            println!("at {f} Hz: kinetic energy {ke:.2} dB re 1e-12 J");
+            for (k, x) in v.iter().enumerate() {
+                println!(
+                    "  V{} = {:.4} V at {:.1} deg",
+                    k + 1,
+                    x.norm(),
+                    x.arg().to_degrees()
+                );
+            }
+        }
+    }
+    if let Some(dir) = &args.out {
+        sweep(args, &cl, &layout, dir)?;
+    }
+    Ok(())
+}
+
+fn sweep(args: &ControlArgs, cl: &ClosedLoop, layout: &Layout, dir: &Path) -> Result<(), String> {
+    let from = args.from.unwrap_or(layout.scenario().sweep.from_hz);
+    let to = args.to.unwrap_or(layout.scenario().sweep.to_hz);
+    for (flag, f) in [("--from", from), ("--to", to)] {
+        acld::core::layout::check_frequency(flag, f).map_err(|e| e.to_string())?;
+    }
+    if from >= to || !(2..=100_000).contains(&args.points) {
+        return Err(format!(
+            "invalid input: `--from`/`--to`/`--points` = {from}/{to}/{}; allowed: from < to, 2 to 100000 points",
+            args.points
+        ));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let err = |e: acld_control::ControlError| e.to_string();
+    let evaluator = Evaluator::new(
+        layout,
+        EvaluatorOptions {
+            sound_power: false,
+            ..Default::default()
+        },
+    )?;
+    let np = layout.patches().len();
+    let mut csv = String::from("freq_hz,closed_loop_ke_db,passive_ke_db,max_ke_db");
+    for k in 1..=np {
+        let _ = write!(csv, ",v{k}_abs_v");
+    }
+    csv.push('\n');
+    let mut ws = cl.model.workspace();
+    let mut ke = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..args.points {
+        let f = from * (to / from).powf(i as f64 / (args.points - 1) as f64);
+        let w = 2.0 * PI * f;
+        let (q, v) = cl.frequency_response(w, &mut ws).map_err(err)?;
+        let closed = energy_db(cl.model.kinetic_energy(w, &q));
+        let point = evaluator.evaluate(f).map_err(|e| e.to_string())?;
+        let passive = point.strategies.passive.kinetic_energy_db;
+        let max = point.max().map(|m| m.kinetic_energy_db);
+        let _ = write!(
+            csv,
+            "{f},{closed},{passive},{}",
+            max.map_or(String::new(), |m| m.to_string())
+        );
+        for x in &v {
+            let _ = write!(csv, ",{}", x.norm());
+        }
+        csv.push('\n');
+        ke.0.push((f, closed));
+        ke.1.push((f, passive));
+        if let Some(m) = max {
+            ke.2.push((f, m));
+        }
+    }
+    write(dir, "control.csv", csv.as_bytes())?;
+    let mut figures = vec![];
+    figures.push((
+        "control_ke.svg",
+        line_figure(
+            "Host kinetic energy: closed loop against open-loop strategies",
+            "frequency (Hz)",
+            "kinetic energy (dB re 1e-12 J)",
+            true,
+            &[
+                ("closed loop", ke.0.clone()),
+                ("passive", ke.1.clone()),
+                ("max loss factor (ideal)", ke.2.clone()),
+            ],
+        )?,
+    ));
+    if cl.feedback.single_sensor() {
+        let curve = cl.loop_curve().map_err(err)?;
+        let mut lc = String::from("freq_hz,loop_re,loop_im,loop_abs_db,loop_phase_deg\n");
+        for (w, l) in &curve {
+            let _ = writeln!(
+                lc,
+                "{},{},{},{},{}",
+                w / (2.0 * PI),
+                l.re,
+                l.im,
+                20.0 * l.norm().log10(),
+                l.arg().to_degrees()
+            );
+        }
+        write(dir, "loop.csv", lc.as_bytes())?;
+        let band: Vec<&(f64, c64)> = curve
+            .iter()
+            .filter(|(w, l)| *w >= 2.0 * PI * from && *w <= 2.0 * PI * to && l.norm() > 0.0)
+            .collect();
+        figures.push((
+            "loop_bode.svg",
+            line_figure(
+                "Loop transfer function |L(j w)|",
+                "frequency (Hz)",
+                "|L| (dB)",
+                true,
+                &[(
+                    "|L|",
+                    band.iter()
+                        .map(|(w, l)| (w / (2.0 * PI), 20.0 * l.norm().log10()))
+                        .collect(),
+                )],
+            )?,
+        ));
+        figures.push((
+            "loop_phase.svg",
+            line_figure(
+                "Loop transfer function arg L(j w)",
+                "frequency (Hz)",
+                "phase (deg)",
+                true,
+                &[(
+                    "arg L",
+                    band.iter()
+                        .map(|(w, l)| (w / (2.0 * PI), l.arg().to_degrees()))
+                        .collect(),
+                )],
+            )?,
+        ));
+        // Nyquist in a compressed radius r -> r / (1 + r): the whole curve fits, -1 sits at -1/2.
+        let squash = |l: c64| l / (1.0 + l.norm());
+        let nyq: Vec<(f64, f64)> = curve
+            .iter()
+            .map(|(_, l)| {
+                let z = squash(*l);
+                (z.re, z.im)
+            })
+            .collect();
+        let mirror: Vec<(f64, f64)> = nyq.iter().map(|&(x, y)| (x, -y)).collect();
+        figures.push((
+            "nyquist.svg",
+            line_figure(
+                "Nyquist plot of L, radius compressed r/(1+r) (-1 at -0.5)",
+                "Re",
+                "Im",
+                false,
+                &[
+                    ("L(j w), w > 0", nyq),
+                    ("w < 0", mirror),
+                    ("-1", vec![(-0.5, -0.02), (-0.5, 0.02)]),
+                ],
+            )?,
+        ));
+    }
+    // Root locus: the gains times 0 to 2, flexural poles within the resolved band.
+    let gains: Vec<f64> = (0..=40).map(|i| i as f64 / 20.0).collect();
+    let mut rl = String::from("gain_factor,re,im,freq_hz,loss_factor,kind\n");
+    let mut pts = Vec::new();
+    let top = cl.resolves_to_hz().map_err(err)?;
+    for &g in &gains {
+        for p in cl.poles(g).map_err(err)? {
+            if p.im > 0.0 && p.freq_hz() <= 1.05 * top {
+                let _ = writeln!(
+                    rl,
+                    "{g},{},{},{},{},{:?}",
+                    p.re,
+                    p.im,
+                    p.freq_hz(),
+                    p.loss_factor(),
+                    p.kind
+                );
+                if p.kind == PoleKind::Flexural {
+                    pts.push((p.re, p.im / (2.0 * PI)));
+                }
+            }
+        }
+    }
+    write(dir, "root_locus.csv", rl.as_bytes())?;
+    figures.push((
+        "root_locus.svg",
+        scatter_figure(
+            "Root locus: flexural poles, gains x 0 to 2",
+            "Re lambda (rad/s)",
+            "Im lambda / 2 pi (Hz)",
+            &pts,
+        )?,
+    ));
+    for (name, svg) in figures {
+        write(dir, name, svg.as_bytes())?;
+    }
+    eprintln!(
+        "wrote control.csv, root_locus.csv and figures to {}",
+        dir.display()
+    );
+    Ok(())
+}
+
+fn write(dir: &Path, name: &str, bytes: &[u8]) -> Result<(), String> {
+    let p = dir.join(name);
+    acld::sweep::write_atomic(&p, bytes).map_err(|e| format!("cannot write {}: {e}", p.display()))
+}
+
+fn bounds(series: &[(&str, Vec<(f64, f64)>)]) -> (f64, f64, f64, f64) {
+    let mut b = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for (_, s) in series {
+        for &(x, y) in s {
+            if x.is_finite() && y.is_finite() {
+                b = (b.0.min(x), b.1.max(x), b.2.min(y), b.3.max(y));
+            }
+        }
+    }
+    if !(b.0 < b.1) {
+        b.1 = b.0 + 1.0;
+    }
+    let pad = 0.05 * (b.3 - b.2).max(1e-12);
+    (b.0, b.1, b.2 - pad, b.3 + pad)
+}
+
+fn line_figure(
+    title: &str,
+    xl: &str,
+    yl: &str,
+    logx: bool,
+    series: &[(&str, Vec<(f64, f64)>)],
+) -> Result<String, String> {
+    let mut svg = String::new();
+    let (x0, x1, y0, y1) = bounds(series);
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
+        let e = |e: &dyn std::fmt::Display| format!("figure {title}: {e}");
+        root.fill(&WHITE).map_err(|x| e(&x))?;
+        let colors = [RED, BLUE, BLACK, GREEN];
+        let mut b = ChartBuilder::on(&root);
+        b.caption(title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(70);
+        macro_rules! draw {
+            ($chart:expr) => {{
+                let mut chart = $chart;
+                chart
+                    .configure_mesh()
+                    .x_desc(xl)
+                    .y_desc(yl)
+                    .draw()
+                    .map_err(|x| e(&x))?;
+                for (i, (name, s)) in series.iter().enumerate() {
+                    let c = colors[i % colors.len()];
+                    chart
+                        .draw_series(LineSeries::new(s.iter().cloned(), c.stroke_width(2)))
+                        .map_err(|x| e(&x))?
+                        .label(*name)
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                        });
+                }
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .draw()
+                    .map_err(|x| e(&x))?;
+            }};
+        }
+        if logx {
+            draw!(b
+                .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
+                .map_err(|x| e(&x))?);
+        } else {
+            draw!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(|x| e(&x))?);
+        }
+        root.present().map_err(|x| e(&x))?;
+    }
+    Ok(svg)
+}
+
+fn scatter_figure(title: &str, xl: &str, yl: &str, pts: &[(f64, f64)]) -> Result<String, String> {
+    let mut svg = String::new();
+    let (x0, x1, y0, y1) = bounds(&[("", pts.to_vec())]);
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
+        let e = |e: &dyn std::fmt::Display| format!("figure {title}: {e}");
+        root.fill(&WHITE).map_err(|x| e(&x))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d(
+                x0.min(0.0)..x1.max(0.0) + 1e-9,
+                (y0.max(1e-3)..y1).log_scale(),
+            )
+            .map_err(|x| e(&x))?;
+        chart
+            .configure_mesh()
+            .x_desc(xl)
+            .y_desc(yl)
+            .draw()
+            .map_err(|x| e(&x))?;
+        chart
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 2, BLUE.filled())))
+            .map_err(|x| e(&x))?;
+        root.present().map_err(|x| e(&x))?;
+    }
+    Ok(svg)
+}
