@@ -350,7 +350,16 @@ fn sweep(args: &ControlArgs, cl: &ClosedLoop, layout: &Layout, dir: &Path) -> Re
                 &[
                     ("L(j w), w > 0", nyq),
                     ("w < 0", mirror),
-                    ("-1", vec![(-0.5, -0.02), (-0.5, 0.02)]),
+                    (
+                        "-1 (compressed to -0.5)",
+                        vec![
+                            (-0.56, 0.0),
+                            (-0.44, 0.0),
+                            (-0.5, 0.0),
+                            (-0.5, 0.06),
+                            (-0.5, -0.06),
+                        ],
+                    ),
                 ],
             )?,
         ));
@@ -484,7 +493,13 @@ fn line_figure(
 
 fn scatter_figure(title: &str, xl: &str, yl: &str, pts: &[(f64, f64)]) -> Result<String, String> {
     let mut svg = String::new();
-    let (x0, x1, y0, y1) = bounds(&[("", pts.to_vec())]);
+    let (x0, x1, _, y1) = bounds(&[("", pts.to_vec())]);
+    let y0 = pts
+        .iter()
+        .map(|p| p.1)
+        .fold(f64::INFINITY, f64::min)
+        .max(1e-6)
+        / 1.5;
     {
         let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
         let e = |e: &dyn std::fmt::Display| format!("figure {title}: {e}");

@@ -1,0 +1,145 @@
+//! `acld control`: the JSON contract, `at` only with --freq, bad flags, the figures.
+#![cfg(feature = "control")]
+
+use std::process::Command;
+
+fn acld(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+#[test]
+fn json_has_the_issue_keys_and_at_only_with_freq() {
+    let (ok, out, err) = acld(&[
+        "control",
+        "paper-cantilever",
+        "--sensor",
+        "1",
+        "--kp",
+        "3e5",
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for key in [
+        "stable",
+        "max_real_part",
+        "gain_margin_db",
+        "phase_margin_deg",
+        "closed_loop_modes",
+        "resolves_to_hz",
+    ] {
+        assert!(v.get(key).is_some(), "{key}");
+    }
+    assert!(v.get("at").is_none());
+    assert_eq!(v["stable"], true);
+    let first = &v["closed_loop_modes"][0];
+    // The issue's independent FE model: 29.995 Hz, eta 0.0891.
+    assert!((first["freq_hz"].as_f64().unwrap() - 29.995).abs() < 0.01);
+    assert!((first["loss_factor"].as_f64().unwrap() - 0.0891).abs() < 0.0005);
+    let (ok, out, _) = acld(&[
+        "control",
+        "paper-cantilever",
+        "--sensor",
+        "1",
+        "--kp",
+        "3e5",
+        "--freq",
+        "29",
+        "--json",
+    ]);
+    assert!(ok);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let at = &v["at"];
+    assert_eq!(at["freq_hz"], 29.0);
+    assert!(at["kinetic_energy_db"].as_f64().unwrap().is_finite());
+    let volt = &at["voltages"][0];
+    let (re, im, abs) = (
+        volt["re"].as_f64().unwrap(),
+        volt["im"].as_f64().unwrap(),
+        volt["abs"].as_f64().unwrap(),
+    );
+    assert!((re.hypot(im) - abs).abs() < 1e-12 * abs);
+}
+
+#[test]
+fn a_loop_that_never_crosses_has_null_margins() {
+    // Zero gain: L = 0 never reaches the unit circle nor the negative real axis.
+    let (ok, out, _) = acld(&["control", "paper-ss", "--sensor", "0.5", "--json"]);
+    assert!(ok);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(v["gain_margin_db"].is_null() && v["phase_margin_deg"].is_null());
+}
+
+#[test]
+fn bad_input_names_the_flag() {
+    for (args, flag) in [
+        (vec!["control", "paper-ss", "--sensor", "1.5"], "--sensor"),
+        (vec!["control", "paper-ss", "--sensor", "tip"], "--sensor"),
+        (
+            vec!["control", "paper-ss", "--sensor", "0.5", "--kd", "inf"],
+            "--kd",
+        ),
+        (
+            vec!["control", "paper-ss", "--sensor", "0.5", "--cutoff", "-3"],
+            "--cutoff",
+        ),
+        (
+            vec!["control", "paper-ss", "--sensor", "0.5", "--freq", "0"],
+            "--freq",
+        ),
+    ] {
+        let (ok, out, err) = acld(&args);
+        assert!(!ok && out.is_empty(), "{args:?}");
+        assert!(
+            err.contains(flag) && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+#[test]
+fn sweep_writes_csv_and_figures() {
+    let dir = std::env::temp_dir().join(format!("acld-control-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let (ok, _, err) = acld(&[
+        "control",
+        "paper-cantilever",
+        "--sensor",
+        "1",
+        "--kp",
+        "3e5",
+        "--from",
+        "20",
+        "--to",
+        "200",
+        "--points",
+        "12",
+        "--out",
+        d,
+    ]);
+    assert!(ok, "{err}");
+    let csv = std::fs::read_to_string(dir.join("control.csv")).unwrap();
+    assert!(csv.starts_with("freq_hz,closed_loop_ke_db,passive_ke_db,max_ke_db,v1_abs_v\n"));
+    assert_eq!(csv.lines().count(), 13);
+    assert!(!csv.contains("NaN") && !csv.contains("inf"));
+    for f in [
+        "loop.csv",
+        "root_locus.csv",
+        "control_ke.svg",
+        "loop_bode.svg",
+        "loop_phase.svg",
+        "nyquist.svg",
+        "root_locus.svg",
+    ] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
