@@ -426,8 +426,14 @@ fn bounds(series: &[(&str, Vec<(f64, f64)>)]) -> (f64, f64, f64, f64) {
             }
         }
     }
-    if !(b.0 < b.1) {
+    if !(b.0.is_finite() && b.2.is_finite()) {
+        b = (1.0, 10.0, 0.0, 1.0);
+    }
+    if b.0.partial_cmp(&b.1) != Some(std::cmp::Ordering::Less) {
         b.1 = b.0 + 1.0;
+    }
+    if b.2.partial_cmp(&b.3) != Some(std::cmp::Ordering::Less) {
+        b.3 = b.2 + 1.0;
     }
     let pad = 0.05 * (b.3 - b.2).max(1e-12);
     (b.0, b.1, b.2 - pad, b.3 + pad)
