@@ -87,13 +87,14 @@ pub fn realizable_modulus(patch: usize, m: &ModulusModel) -> Result<Ghm> {
     match m {
         ModulusModel::Ghm(g) => Ok(g.clone()),
         ModulusModel::PaperEq24(p) => Ok(Ghm::from_eq24(p)),
-        ModulusModel::Constant(_) => Err(ControlError::NotRealizable {
+        // Constant, custom and the other frequency-domain models: no realization here.
+        other => Err(ControlError::NotRealizable {
             field: format!("patch[{}].viscoelastic.modulus", patch + 1),
-            model: "constant".into(),
-        }),
-        ModulusModel::Custom(_) => Err(ControlError::NotRealizable {
-            field: format!("patch[{}].viscoelastic.modulus", patch + 1),
-            model: "a custom Rust model".into(),
+            model: format!("{other:?}")
+                .split(['(', ' '])
+                .next()
+                .unwrap_or("given")
+                .to_string(),
         }),
     }
 }

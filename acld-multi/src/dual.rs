@@ -37,8 +37,8 @@ use acld_core::control::{
 use acld_core::pencil::{self, AT_INFINITY_TOL};
 use acld_direct::EigenMaximizer;
 use faer::Mat;
-use std::cell::RefCell;
 use num_complex::Complex64 as c64;
+use std::cell::RefCell;
 use std::f64::consts::PI;
 use thiserror::Error;
 
@@ -237,7 +237,11 @@ impl VoltageSolver for Dual {
                 None,
                 0,
                 0.0,
-                "all patches held at V = 0".into(),
+                if prep.fixed.is_empty() {
+                    "all patches held at V = 0".into()
+                } else {
+                    "every limit negligible: V at the limit with the first-order best phase".into()
+                },
                 &self.settings,
             );
         }
@@ -574,7 +578,9 @@ fn barrier(df: &DualFn, mu0: &[f64]) -> Result<BarrierOut, SolveError> {
             - mu.iter().map(|m| m.ln()).sum::<f64>();
         Ok(Some((v, ev)))
     };
-    let (mut f, mut ev) = phi(t, &mu, tau)?.expect("strictly feasible start");
+    let Some((mut f, mut ev)) = phi(t, &mu, tau)? else {
+        return Err(barrier_failed(&mu, t));
+    };
     let stop = 1e-11 * scale;
     'outer: loop {
         for _ in 0..80 {
@@ -639,7 +645,10 @@ fn barrier(df: &DualFn, mu0: &[f64]) -> Result<BarrierOut, SolveError> {
             break;
         }
         tau *= 10.0;
-        f = phi(t, &mu, tau)?.expect("feasible").0;
+        f = match phi(t, &mu, tau)? {
+            Some((f, _)) => f,
+            None => return Err(barrier_failed(&mu, t)),
+        };
         if iterations > 2000 {
             break;
         }
@@ -657,6 +666,18 @@ fn barrier(df: &DualFn, mu0: &[f64]) -> Result<BarrierOut, SolveError> {
         gp,
         iterations,
     })
+}
+
+/// The barrier's point left the interior: `C(mu)` is not resolved in double
+/// precision there (its eigenvalues are not finite, or `t` no longer bounds them).
+fn barrier_failed(mu: &[f64], t: f64) -> SolveError {
+    SolveError::Failed {
+        solver: "dual".into(),
+        status: format!(
+            "the barrier method's point is not strictly feasible (t = {t:e}, mu = {mu:?}): \
+             the dual function is not resolved in double precision at these multipliers"
+        ),
+    }
 }
 
 /// Hermitian trace `tr(Q D)` for `r x r` Hermitian `Q`, `D`.
@@ -841,8 +862,8 @@ fn solve_prepared(
     let zn = x0[m].norm() / xnorm;
     let lam0 = ev0.lam[0];
     let last = ev0.lam[ev0.lam.len() - 1];
-    let repeated = ev0.lam.len() > 1
-        && pencil::repeated(lam0, ev0.lam[1], lam0.abs().max(last.abs()));
+    let repeated =
+        ev0.lam.len() > 1 && pencil::repeated(lam0, ev0.lam[1], lam0.abs().max(last.abs()));
     if !prep.any_limit() {
         // Every kept patch unlimited (the others held at 0): the verdicts of the
         // unlimited maximum.

@@ -79,12 +79,16 @@ impl Pencil2 {
     /// The scaled pencil of a one-patch problem, after the same checks as the
     /// general path; `None` for several patches, or a limit of 0 (the patch is
     /// then held at `V = 0`, which the general path does).
-    pub fn new(problem: &ControlProblem, options: &SolveOptions) -> Result<Option<Self>, SolveError> {
+    pub fn new(
+        problem: &ControlProblem,
+        options: &SolveOptions,
+    ) -> Result<Option<Self>, SolveError> {
         if problem.dissipation.nrows() != 2 {
             return Ok(None);
         }
         let vmax = options.limit(0);
-        if !(vmax > 0.0) {
+        if !(vmax > 0.0) || crate::prep::is_negligible(problem, 0, vmax) {
+            // Held at 0 or at a negligible limit: the general path's reduction.
             return Ok(None);
         }
         let s = [patch_scale(problem, options, 0), 1.0];

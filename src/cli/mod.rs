@@ -4,5 +4,6 @@ mod args;
 mod commands;
 #[cfg(feature = "control")]
 mod control;
+mod material;
 
 pub use args::run;
