@@ -2,6 +2,8 @@
 
 mod args;
 mod commands;
+#[cfg(feature = "control")]
+mod control;
 mod material;
 
 pub use args::run;
