@@ -31,7 +31,7 @@ use thiserror::Error;
 
 /// The default relative step `h` (see the step study in README: the sensitivities
 /// are flat to 1e-6 from 1e-5 to 1e-3 on the paper's beams).
-pub const DEFAULT_STEP: f64 = 1e-4;
+pub const DEFAULT_STEP: f64 = 1e-3;
 
 /// Default `+-` range of a relative input (fraction: 0.1 is +-10%).
 pub const DEFAULT_RANGE: f64 = 0.1;
@@ -784,9 +784,10 @@ fn one_input(
     }
 }
 
-/// `d ln y / dt * scale` at `t = 0` for every quantity: central
-/// `(ln y(h) - ln y(-h)) / 2h`, or one-sided second order
-/// `(-3 ln y(0) + 4 ln y(+-h) - ln y(+-2h)) / (+-2h)` when one side is out of range.
+/// `d ln y / dt * scale` at `t = 0` for every quantity: the fourth-order central
+/// difference `(-l(2h) + 8 l(h) - 8 l(-h) + l(-2h)) / 12h` of `l = ln y`, or, when a
+/// point is out of range (a patch at a beam end), the one-sided third-order
+/// `(-11 l(0) + 18 l(+-h) - 9 l(+-2h) + 2 l(+-3h)) / (+-6h)`.
 fn central(
     eval: &dyn Fn(f64) -> Outcome,
     p: impl Fn(f64) -> f64,
@@ -796,49 +797,49 @@ fn central(
     one_sided: &mut bool,
     notes: &mut Vec<String>,
 ) -> Vec<Option<f64>> {
-    let logs = |o: &Outcome| -> Option<Vec<f64>> {
-        match o {
+    let logs = |t: f64, notes: &mut Vec<String>| -> Option<Vec<f64>> {
+        match eval(p(t)) {
             Outcome::Ok(v) => Some(v.iter().map(|x| x.ln()).collect()),
-            _ => None,
+            Outcome::OutOfRange(m) | Outcome::Failed(m) => {
+                notes.push(format!("difference step {t:+e}: {m}"));
+                None
+            }
         }
     };
-    let plus = eval(p(h));
-    let minus = eval(p(-h));
-    let combine = |terms: &[(f64, &Vec<f64>)], denom: f64| -> Vec<Option<f64>> {
-        (0..terms[0].1.len())
+    let combine = |terms: &[(f64, Vec<f64>)], denom: f64| -> Vec<Option<f64>> {
+        (0..n)
             .map(|i| {
                 let d: f64 = terms.iter().map(|(c, l)| c * l[i]).sum::<f64>() / denom * scale;
                 d.is_finite().then_some(d)
             })
             .collect()
     };
-    match (logs(&plus), logs(&minus)) {
-        (Some(lp), Some(lm)) => combine(&[(1.0, &lp), (-1.0, &lm)], 2.0 * h),
-        (lp, lm) => {
-            *one_sided = true;
-            let (sign, l1, far) = match (lp, lm) {
-                (Some(lp), None) => (1.0, lp, eval(p(2.0 * h))),
-                (None, Some(lm)) => (-1.0, lm, eval(p(-2.0 * h))),
-                _ => {
-                    for o in [&plus, &minus] {
-                        if let Outcome::OutOfRange(m) | Outcome::Failed(m) = o {
-                            notes.push(format!("difference step: {m}"));
-                        }
-                    }
-                    return vec![None; n];
-                }
-            };
-            let Some(l2) = logs(&far) else {
-                notes.push("one-sided difference failed at 2 steps".into());
-                return vec![None; l1.len()];
-            };
-            let l0 = match eval(p(0.0)) {
-                Outcome::Ok(v) => v.iter().map(|x| x.ln()).collect::<Vec<_>>(),
-                _ => return vec![None; l1.len()],
-            };
-            combine(&[(-3.0, &l0), (4.0, &l1), (-1.0, &l2)], sign * 2.0 * h)
+    let mut tried = Vec::new();
+    let points: Option<Vec<Vec<f64>>> = [2.0, 1.0, -1.0, -2.0]
+        .iter()
+        .map(|&k| logs(k * h, &mut tried))
+        .collect();
+    if let Some(mut l) = points {
+        let (m2, m1, p1, p2) = (l.pop().unwrap(), l.pop().unwrap(), l.pop().unwrap(), l.pop().unwrap());
+        return combine(&[(-1.0, p2), (8.0, p1), (-8.0, m1), (1.0, m2)], 12.0 * h);
+    }
+    *one_sided = true;
+    for sign in [1.0, -1.0] {
+        let mut side_notes = Vec::new();
+        let l: Option<Vec<Vec<f64>>> = [0.0, 1.0, 2.0, 3.0]
+            .iter()
+            .map(|&k| logs(sign * k * h, &mut side_notes))
+            .collect();
+        if let Some(mut l) = l {
+            let (l3, l2, l1, l0) = (l.pop().unwrap(), l.pop().unwrap(), l.pop().unwrap(), l.pop().unwrap());
+            return combine(
+                &[(-11.0, l0), (18.0, l1), (-9.0, l2), (2.0, l3)],
+                sign * 6.0 * h,
+            );
         }
     }
+    notes.extend(tried);
+    vec![None; n]
 }
 
 /// One row of the slide study: the first two natural frequencies with the patch at
