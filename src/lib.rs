@@ -27,6 +27,7 @@
 
 pub use acld_core as core;
 pub use acld_direct as direct;
+pub use acld_sensitivity as sensitivity;
 #[cfg(feature = "iterative")]
 pub use acld_iterative as iterative;
 #[cfg(feature = "multi")]

@@ -191,7 +191,11 @@ pub fn slide(rows: &[SlideRow], title: &str, paper: Option<(f64, f64)>) -> Resul
             }
             chart
                 .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
+                .position(if k == 0 {
+                    SeriesLabelPosition::UpperRight
+                } else {
+                    SeriesLabelPosition::UpperMiddle
+                })
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
                 .label_font(("sans-serif", 12))

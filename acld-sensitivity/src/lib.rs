@@ -19,6 +19,7 @@
 #![warn(missing_docs)]
 
 pub mod figures;
+pub mod text;
 
 use acld_core::control::VoltageSolver;
 use acld_core::viscoelastic::ModulusModel;

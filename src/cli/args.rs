@@ -132,6 +132,10 @@ enum Command {
         #[arg(long, value_name = "FILE.toml")]
         out: PathBuf,
     },
+    /// Sensitivity of the natural frequencies, loss factors, |V| and kinetic energy to
+    /// every scalar input (d ln y / d ln p and the change over a +- range), or, with
+    /// --slide, f1 and f2 as the patch slides along the beam.
+    Sensitivity(super::sensitivity::SensitivityArgs),
     /// Reproduce the paper's Figs. 5-18: sweeps, SVG figures, summary.json, report.md.
     ///
     /// Runs the four embedded scenarios (validation, paper-ss, paper-clamped,
@@ -276,6 +280,7 @@ pub fn run() -> Result<(), String> {
             iters,
             &out,
         ),
+        Command::Sensitivity(a) => super::sensitivity::run(&a),
         Command::Reproduce {
             out,
             step,

@@ -2,5 +2,6 @@
 
 mod args;
 mod commands;
+mod sensitivity;
 
 pub use args::run;
