@@ -27,11 +27,11 @@
 
 pub use acld_core as core;
 pub use acld_direct as direct;
-pub use acld_sensitivity as sensitivity;
 #[cfg(feature = "iterative")]
 pub use acld_iterative as iterative;
 #[cfg(feature = "multi")]
 pub use acld_multi as multi;
+pub use acld_sensitivity as sensitivity;
 
 pub mod evaluate;
 pub mod optimize;

@@ -223,21 +223,57 @@ fn sensitivity_command() {
         .args(["sensitivity", "paper-ss", "--freq", "100", "--json"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["at"]["freq_hz"], 100.0);
-    let keys: Vec<&str> = v["quantities"].as_array().unwrap().iter().map(|q| q["key"].as_str().unwrap()).collect();
-    assert_eq!(keys, ["f1_hz", "f2_hz", "f3_hz", "eta_passive", "eta_max", "v_max_abs", "ke_passive_db"]);
-    let p = v["inputs"].as_array().unwrap().iter().find(|i| i["key"] == "excitation.pressure").unwrap();
-    let s = p["effects"]["ke_passive_db"]["elasticity"].as_f64().unwrap();
+    let keys: Vec<&str> = v["quantities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|q| q["key"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        keys,
+        [
+            "f1_hz",
+            "f2_hz",
+            "f3_hz",
+            "eta_passive",
+            "eta_max",
+            "v_max_abs",
+            "ke_passive_db"
+        ]
+    );
+    let p = v["inputs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|i| i["key"] == "excitation.pressure")
+        .unwrap();
+    let s = p["effects"]["ke_passive_db"]["elasticity"]
+        .as_f64()
+        .unwrap();
     assert!((s - 2.0).abs() < 1e-6, "{s}");
     let out = std::process::Command::new(exe)
-        .args(["sensitivity", "validation", "--slide", "--slide-step", "0.1"])
+        .args([
+            "sensitivity",
+            "validation",
+            "--slide",
+            "--slide-step",
+            "0.1",
+        ])
         .output()
         .unwrap();
     assert!(out.status.success());
     let csv = String::from_utf8(out.stdout).unwrap();
-    assert!(csv.starts_with("start_xi,end_xi,f1_hz,f2_hz\n0,0.4,28.9"), "{csv}");
+    assert!(
+        csv.starts_with("start_xi,end_xi,f1_hz,f2_hz\n0,0.4,28.9"),
+        "{csv}"
+    );
     assert!(csv.contains("\n0.3,0.7,25.3"), "{csv}");
     for bad in [
         vec!["sensitivity", "paper-ss"],
@@ -245,11 +281,21 @@ fn sensitivity_command() {
         vec!["sensitivity", "paper-ss", "--band", "500-20"],
         vec!["sensitivity", "paper-ss", "--freq", "100", "--of", "nope"],
         vec!["sensitivity", "paper-ss", "--freq", "100", "--step", "0"],
-        vec!["sensitivity", "paper-ss", "--freq", "100", "--range-percent", "100"],
+        vec![
+            "sensitivity",
+            "paper-ss",
+            "--freq",
+            "100",
+            "--range-percent",
+            "100",
+        ],
     ] {
         let out = std::process::Command::new(exe).args(&bad).output().unwrap();
         assert!(!out.status.success(), "{bad:?}");
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.starts_with("error:") && !err.contains("panicked"), "{bad:?}: {err}");
+        assert!(
+            err.starts_with("error:") && !err.contains("panicked"),
+            "{bad:?}: {err}"
+        );
     }
 }

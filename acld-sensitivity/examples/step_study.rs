@@ -13,8 +13,16 @@ fn main() {
     let studies: Vec<_> = steps
         .iter()
         .map(|&h| {
-            sensitivities(&s, &At::Freq { freq_hz: f }, &qs, &Options { step: h, ..Options::default() })
-                .expect("study")
+            sensitivities(
+                &s,
+                &At::Freq { freq_hz: f },
+                &qs,
+                &Options {
+                    step: h,
+                    ..Options::default()
+                },
+            )
+            .expect("study")
         })
         .collect();
     for (q, quantity) in qs.iter().enumerate() {
@@ -26,7 +34,10 @@ fn main() {
         println!("   max spread 3e-4..1e-2");
         for (i, row) in studies[0].inputs.iter().enumerate() {
             print!("{:<42}", row.key);
-            let v: Vec<Option<f64>> = studies.iter().map(|st| st.inputs[i].effects[q].elasticity).collect();
+            let v: Vec<Option<f64>> = studies
+                .iter()
+                .map(|st| st.inputs[i].effects[q].elasticity)
+                .collect();
             for x in &v {
                 match x {
                     Some(x) => print!("{x:>14.8}"),

@@ -42,7 +42,10 @@ pub fn tornado(study: &Study, i: usize, title: &str) -> Result<String, String> {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         let mut chart = ChartBuilder::on(&root)
-            .caption(format!("{title}: {} = {:.5}", q.key, q.nominal), ("sans-serif", 20))
+            .caption(
+                format!("{title}: {} = {:.5}", q.key, q.nominal),
+                ("sans-serif", 20),
+            )
             .margin(12)
             .x_label_area_size(45)
             .y_label_area_size(290)
@@ -62,7 +65,10 @@ pub fn tornado(study: &Study, i: usize, title: &str) -> Result<String, String> {
             .configure_mesh()
             .disable_y_mesh()
             .y_labels(0)
-            .x_desc(format!("change of {} over the input's {range} ({unit})", q.key))
+            .x_desc(format!(
+                "change of {} over the input's {range} ({unit})",
+                q.key
+            ))
             .axis_desc_style(("sans-serif", 15))
             .label_style(("sans-serif", 13))
             .draw()
@@ -73,13 +79,12 @@ pub fn tornado(study: &Study, i: usize, title: &str) -> Result<String, String> {
             root.draw(&Text::new(
                 label(y),
                 (px - 8, py),
-                ("sans-serif", 13)
-                    .into_font()
-                    .into_text_style(&root)
-                    .pos(plotters::style::text_anchor::Pos::new(
+                ("sans-serif", 13).into_font().into_text_style(&root).pos(
+                    plotters::style::text_anchor::Pos::new(
                         plotters::style::text_anchor::HPos::Right,
                         plotters::style::text_anchor::VPos::Center,
-                    )),
+                    ),
+                ),
             ))
             .map_err(err)?;
         }
@@ -110,7 +115,9 @@ pub fn tornado(study: &Study, i: usize, title: &str) -> Result<String, String> {
             )))
             .map_err(err)?
             .label("input at the low end")
-            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], low_colour.filled()));
+            .legend(move |(x, y)| {
+                Rectangle::new([(x, y - 6), (x + 18, y + 6)], low_colour.filled())
+            });
         chart
             .draw_series(std::iter::once(Rectangle::new(
                 [(-m, n as f64), (-m, n as f64)],
@@ -118,7 +125,9 @@ pub fn tornado(study: &Study, i: usize, title: &str) -> Result<String, String> {
             )))
             .map_err(err)?
             .label("input at the high end")
-            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], high_colour.filled()));
+            .legend(move |(x, y)| {
+                Rectangle::new([(x, y - 6), (x + 18, y + 6)], high_colour.filled())
+            });
         chart
             .configure_series_labels()
             .position(SeriesLabelPosition::LowerRight)
@@ -147,10 +156,17 @@ pub fn slide(rows: &[SlideRow], title: &str, paper: Option<(f64, f64)>) -> Resul
         let x0 = rows.first().map(|r| r.start_xi).unwrap_or(0.0);
         let x1 = rows.last().map(|r| r.start_xi).unwrap_or(1.0);
         for (k, area) in panels.iter().enumerate() {
-            let ys: Vec<f64> = rows.iter().map(|r| if k == 0 { r.f1_hz } else { r.f2_hz }).collect();
+            let ys: Vec<f64> = rows
+                .iter()
+                .map(|r| if k == 0 { r.f1_hz } else { r.f2_hz })
+                .collect();
             let p = paper.map(|(a, b)| if k == 0 { a } else { b });
             let lo = ys.iter().copied().chain(p).fold(f64::INFINITY, f64::min);
-            let hi = ys.iter().copied().chain(p).fold(f64::NEG_INFINITY, f64::max);
+            let hi = ys
+                .iter()
+                .copied()
+                .chain(p)
+                .fold(f64::NEG_INFINITY, f64::max);
             let pad = (hi - lo).max(1e-9) * 0.08;
             let mut chart = ChartBuilder::on(area)
                 .margin(10)
@@ -173,16 +189,19 @@ pub fn slide(rows: &[SlideRow], title: &str, paper: Option<(f64, f64)>) -> Resul
                 ))
                 .map_err(err)?
                 .label("acld")
-                .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RGBColor(31, 119, 180).stroke_width(2)));
+                .legend(|(x, y)| {
+                    PathElement::new(
+                        [(x, y), (x + 20, y)],
+                        RGBColor(31, 119, 180).stroke_width(2),
+                    )
+                });
             if let Some(p) = p {
                 let dashes = (0..40).map(|i| {
                     let a = x0 + (x1 - x0) * i as f64 / 40.0;
                     let b = a + (x1 - x0) / 80.0;
                     PathElement::new([(a, p), (b, p)], BLACK)
                 });
-                chart
-                    .draw_series(dashes)
-                    .map_err(err)?;
+                chart.draw_series(dashes).map_err(err)?;
                 chart
                     .draw_series(std::iter::once(PathElement::new([(x0, p), (x0, p)], BLACK)))
                     .map_err(err)?

@@ -362,9 +362,7 @@ impl Input {
                     (Field::Zeta(_), ModulusModel::PaperEq24(m)) => m.zeta = v,
                     (Field::OmegaHat(_), ModulusModel::PaperEq24(m)) => m.omega_hat = v,
                     (Field::Storage(_), ModulusModel::Constant(m)) => m.storage = v,
-                    (Field::ConstantLossFactor(_), ModulusModel::Constant(m)) => {
-                        m.loss_factor = v
-                    }
+                    (Field::ConstantLossFactor(_), ModulusModel::Constant(m)) => m.loss_factor = v,
                     (Field::PiezoThickness(_), _) => p.piezo.thickness = v,
                     (Field::PiezoModulus(_), _) => p.piezo.youngs_modulus = v,
                     (Field::PiezoDensity(_), _) => p.piezo.density = v,
@@ -406,7 +404,10 @@ pub fn inputs(s: &Scenario) -> Vec<Input> {
             kind: InputKind::Position,
             field: Field::End(k),
         });
-        v.push(rel(&key("viscoelastic.thickness"), Field::ViscoThickness(k)));
+        v.push(rel(
+            &key("viscoelastic.thickness"),
+            Field::ViscoThickness(k),
+        ));
         v.push(rel(&key("viscoelastic.density"), Field::ViscoDensity(k)));
         match p.viscoelastic.modulus {
             ModulusModel::PaperEq24(_) => {
@@ -741,7 +742,15 @@ fn one_input(
                 notes.push("nominal value 0: no relative sensitivity".into());
                 (vec![None; qs.len()], range)
             } else {
-                let d = central(&eval, |t| p0 * t.exp(), h, 1.0, qs.len(), &mut one_sided, &mut notes);
+                let d = central(
+                    &eval,
+                    |t| p0 * t.exp(),
+                    h,
+                    1.0,
+                    qs.len(),
+                    &mut one_sided,
+                    &mut notes,
+                );
                 (d, range)
             }
         }
@@ -750,7 +759,15 @@ fn one_input(
             let range = [p0 - dxi, p0 + dxi];
             // xi = p0 + t; per mm of x = xi a.
             let per_mm = 1.0 / (s.beam.length * 1e3);
-            let d = central(&eval, |t| p0 + t, h, per_mm, qs.len(), &mut one_sided, &mut notes);
+            let d = central(
+                &eval,
+                |t| p0 + t,
+                h,
+                per_mm,
+                qs.len(),
+                &mut one_sided,
+                &mut notes,
+            );
             (d, range)
         }
     };
@@ -821,7 +838,12 @@ fn central(
         .map(|&k| logs(k * h, &mut tried))
         .collect();
     if let Some(mut l) = points {
-        let (m2, m1, p1, p2) = (l.pop().unwrap(), l.pop().unwrap(), l.pop().unwrap(), l.pop().unwrap());
+        let (m2, m1, p1, p2) = (
+            l.pop().unwrap(),
+            l.pop().unwrap(),
+            l.pop().unwrap(),
+            l.pop().unwrap(),
+        );
         return combine(&[(-1.0, p2), (8.0, p1), (-8.0, m1), (1.0, m2)], 12.0 * h);
     }
     *one_sided = true;
@@ -832,7 +854,12 @@ fn central(
             .map(|&k| logs(sign * k * h, &mut side_notes))
             .collect();
         if let Some(mut l) = l {
-            let (l3, l2, l1, l0) = (l.pop().unwrap(), l.pop().unwrap(), l.pop().unwrap(), l.pop().unwrap());
+            let (l3, l2, l1, l0) = (
+                l.pop().unwrap(),
+                l.pop().unwrap(),
+                l.pop().unwrap(),
+                l.pop().unwrap(),
+            );
             return combine(
                 &[(-11.0, l0), (18.0, l1), (-9.0, l2), (2.0, l3)],
                 sign * 6.0 * h,

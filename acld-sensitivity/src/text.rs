@@ -44,9 +44,8 @@ pub fn table(study: &Study) -> String {
                 (Some(x), InputKind::Position) => format!("{x:.6}/mm"),
                 (None, _) => "-".into(),
             };
-            let c = |v: Option<f64>| {
-                v.map_or("-".into(), |v| format!("{:+.4}", study.change(i, v)))
-            };
+            let c =
+                |v: Option<f64>| v.map_or("-".into(), |v| format!("{:+.4}", study.change(i, v)));
             let note = if row.notes.is_empty() {
                 String::new()
             } else if row.one_sided {
@@ -119,11 +118,7 @@ pub fn json(study: &Study) -> Value {
 pub fn slide_csv(rows: &[SlideRow]) -> String {
     let mut out = String::from("start_xi,end_xi,f1_hz,f2_hz\n");
     for r in rows {
-        let _ = writeln!(
-            out,
-            "{},{},{},{}",
-            r.start_xi, r.end_xi, r.f1_hz, r.f2_hz
-        );
+        let _ = writeln!(out, "{},{},{},{}", r.start_xi, r.end_xi, r.f1_hz, r.f2_hz);
     }
     out
 }

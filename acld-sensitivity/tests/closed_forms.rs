@@ -3,9 +3,7 @@
 
 use acld_core::scenarios::builtin;
 use acld_core::Scenario;
-use acld_sensitivity::{
-    evaluate, sensitivities, slide, At, InputKind, Options, Quantity, Study,
-};
+use acld_sensitivity::{evaluate, sensitivities, slide, At, InputKind, Options, Quantity, Study};
 
 fn el(study: &Study, key: &str, q: usize) -> f64 {
     study
@@ -43,14 +41,21 @@ fn bare_beam_frequencies_scale_as_the_closed_form() {
                 ("beam.width", 0.0),
             ] {
                 let got = el(&st, key, q);
-                assert!((got - want).abs() < 1e-6, "{name} f{} {key}: {got} vs {want}", q + 1);
+                assert!(
+                    (got - want).abs() < 1e-6,
+                    "{name} f{} {key}: {got} vs {want}",
+                    q + 1
+                );
             }
         }
     }
 }
 
 fn sum(st: &Study, keys: &[&str], weights: &[f64], q: usize) -> f64 {
-    keys.iter().zip(weights).map(|(k, w)| w * el(st, k, q)).sum()
+    keys.iter()
+        .zip(weights)
+        .map(|(k, w)| w * el(st, k, q))
+        .sum()
 }
 
 /// Treated beam: scaling every modulus by s (and, for Eq. 24, the modulus's own
@@ -87,7 +92,11 @@ fn treated_beam_sum_rules() {
             let d = sum(&st, &densities, &[1.0, 1.0, 1.0, -0.5], q);
             let l = sum(&st, &lengths, &[1.0, 1.0, 1.0, 1.0, 1.0, -1.0], q);
             assert!((m - 0.5).abs() < 1e-6, "{name} f{}: moduli sum {m}", q + 1);
-            assert!((d + 0.5).abs() < 1e-6, "{name} f{}: densities sum {d}", q + 1);
+            assert!(
+                (d + 0.5).abs() < 1e-6,
+                "{name} f{}: densities sum {d}",
+                q + 1
+            );
             assert!((l + 1.0).abs() < 1e-6, "{name} f{}: lengths sum {l}", q + 1);
             // Not a trivial rule: the patch's share is visible.
             assert!(el(&st, "beam.youngs_modulus", q) < 0.499, "{name}");
@@ -123,8 +132,22 @@ fn constant_modulus_sum_rules() {
     }
     // d ln eta / d ln f by a central difference in the frequency.
     let h: f64 = 1e-4;
-    let up = evaluate(&s, &At::Freq { freq_hz: f * h.exp() }, &qs).unwrap();
-    let dn = evaluate(&s, &At::Freq { freq_hz: f * (-h).exp() }, &qs).unwrap();
+    let up = evaluate(
+        &s,
+        &At::Freq {
+            freq_hz: f * h.exp(),
+        },
+        &qs,
+    )
+    .unwrap();
+    let dn = evaluate(
+        &s,
+        &At::Freq {
+            freq_hz: f * (-h).exp(),
+        },
+        &qs,
+    )
+    .unwrap();
     for q in 2..4 {
         let dlnf = (up[q].ln() - dn[q].ln()) / (2.0 * h);
         let m = sum(&st, &moduli, &[1.0; 3], q);
@@ -154,12 +177,32 @@ fn load_and_d31_scalings() {
     let st = sensitivities(&s, &At::Freq { freq_hz: 150.0 }, &qs, &Options::default()).unwrap();
     let p = |q| el(&st, "excitation.pressure", q);
     let d = |q| el(&st, "patch[1].piezo.d31", q);
-    for (q, want_p, want_d) in [(0, 0.0, 0.0), (1, 0.0, 0.0), (2, 0.0, 0.0), (3, 1.0, -1.0), (4, 2.0, 0.0)] {
-        assert!((p(q) - want_p).abs() < 1e-6, "{} vs pressure: {}", qs[q].key(), p(q));
-        assert!((d(q) - want_d).abs() < 1e-6, "{} vs d31: {}", qs[q].key(), d(q));
+    for (q, want_p, want_d) in [
+        (0, 0.0, 0.0),
+        (1, 0.0, 0.0),
+        (2, 0.0, 0.0),
+        (3, 1.0, -1.0),
+        (4, 2.0, 0.0),
+    ] {
+        assert!(
+            (p(q) - want_p).abs() < 1e-6,
+            "{} vs pressure: {}",
+            qs[q].key(),
+            p(q)
+        );
+        assert!(
+            (d(q) - want_d).abs() < 1e-6,
+            "{} vs d31: {}",
+            qs[q].key(),
+            d(q)
+        );
     }
     // +-10% of the pressure: KE changes by 20 log10(1.1) dB exactly.
-    let row = st.inputs.iter().find(|i| i.key == "excitation.pressure").unwrap();
+    let row = st
+        .inputs
+        .iter()
+        .find(|i| i.key == "excitation.pressure")
+        .unwrap();
     let ke = &row.effects[4];
     let nominal = st.quantities[4].nominal;
     assert!((ke.high.unwrap() - nominal - 20.0 * 1.1f64.log10()).abs() < 1e-9);
@@ -173,14 +216,37 @@ fn second_step_size_agrees() {
     let s = builtin("paper-ss").unwrap();
     let qs = acld_sensitivity::default_quantities(&s);
     let at = At::Freq { freq_hz: 100.0 };
-    let a = sensitivities(&s, &at, &qs, &Options { step: 1e-3, ..Options::default() }).unwrap();
-    let b = sensitivities(&s, &at, &qs, &Options { step: 3e-4, ..Options::default() }).unwrap();
+    let a = sensitivities(
+        &s,
+        &at,
+        &qs,
+        &Options {
+            step: 1e-3,
+            ..Options::default()
+        },
+    )
+    .unwrap();
+    let b = sensitivities(
+        &s,
+        &at,
+        &qs,
+        &Options {
+            step: 3e-4,
+            ..Options::default()
+        },
+    )
+    .unwrap();
     for (ra, rb) in a.inputs.iter().zip(&b.inputs) {
         for (q, (ea, eb)) in ra.effects.iter().zip(&rb.effects).enumerate() {
             match (ea.elasticity, eb.elasticity) {
                 (Some(x), Some(y)) => {
                     let tol = 1e-6 * 1f64.max(x.abs());
-                    assert!((x - y).abs() < tol, "{} / {}: {x} (1e-3) vs {y} (3e-4)", ra.key, qs[q].key());
+                    assert!(
+                        (x - y).abs() < tol,
+                        "{} / {}: {x} (1e-3) vs {y} (3e-4)",
+                        ra.key,
+                        qs[q].key()
+                    );
                 }
                 (None, None) => {}
                 other => panic!("{} / {}: {other:?}", ra.key, qs[q].key()),
@@ -196,12 +262,22 @@ fn second_step_size_agrees() {
 fn position_at_a_bound_is_one_sided_and_out_of_range_is_reported() {
     let s = builtin("validation").unwrap();
     let st = sensitivities(&s, &at(), &FREQS, &Options::default()).unwrap();
-    let row = st.inputs.iter().find(|i| i.key == "patch[1].start").unwrap();
+    let row = st
+        .inputs
+        .iter()
+        .find(|i| i.key == "patch[1].start")
+        .unwrap();
     assert_eq!(row.kind, InputKind::Position);
     assert!(row.one_sided);
     assert!(row.effects[0].low.is_none());
     assert!(row.effects[0].high.is_some());
-    assert!(row.notes.iter().any(|n| n.contains("low end") && n.contains("patch[0].start")), "{:?}", row.notes);
+    assert!(
+        row.notes
+            .iter()
+            .any(|n| n.contains("low end") && n.contains("patch[0].start")),
+        "{:?}",
+        row.notes
+    );
     // Direct check: ln f1 at xi1 = 0, 2e-4, and the slope per mm.
     let f = |xi: f64| {
         let t = s.clone().with_patch_extents(&[(xi, 0.4)]).unwrap();
@@ -220,7 +296,17 @@ fn bad_options_and_quantities_are_errors() {
     let q = [Quantity::NaturalFrequency(1)];
     let o = Options::default();
     assert!(sensitivities(&s, &At::Freq { freq_hz: -1.0 }, &q, &o).is_err());
-    assert!(sensitivities(&s, &At::Band { from_hz: 100.0, to_hz: 50.0, points: 5 }, &q, &o).is_err());
+    assert!(sensitivities(
+        &s,
+        &At::Band {
+            from_hz: 100.0,
+            to_hz: 50.0,
+            points: 5
+        },
+        &q,
+        &o
+    )
+    .is_err());
     assert!(sensitivities(&s, &at(), &q, &Options { step: 0.0, ..o }).is_err());
     assert!(sensitivities(&s, &at(), &[Quantity::MaxVoltage(2)], &o).is_err());
     let bare: Scenario = s.bare(0.0);
@@ -233,8 +319,16 @@ fn slide_matches_direct_evaluation() {
     let s = builtin("validation").unwrap();
     let rows = slide(&s, &[0.0, 0.3]).unwrap();
     for r in &rows {
-        let t = s.clone().with_patch_extents(&[(r.start_xi, r.end_xi)]).unwrap();
-        let v = evaluate(&t, &at(), &[Quantity::NaturalFrequency(1), Quantity::NaturalFrequency(2)]).unwrap();
+        let t = s
+            .clone()
+            .with_patch_extents(&[(r.start_xi, r.end_xi)])
+            .unwrap();
+        let v = evaluate(
+            &t,
+            &at(),
+            &[Quantity::NaturalFrequency(1), Quantity::NaturalFrequency(2)],
+        )
+        .unwrap();
         assert_eq!((v[0], v[1]), (r.f1_hz, r.f2_hz));
         assert!((r.end_xi - r.start_xi - 0.4).abs() < 1e-12);
     }

@@ -12,7 +12,12 @@ pub struct SensitivityArgs {
     /// An embedded scenario name or a TOML file.
     scenario: String,
     /// Frequency (Hz) of the loss factors, |V| and kinetic energy.
-    #[arg(long = "freq", value_name = "HZ", allow_negative_numbers = true, conflicts_with = "band")]
+    #[arg(
+        long = "freq",
+        value_name = "HZ",
+        allow_negative_numbers = true,
+        conflicts_with = "band"
+    )]
     freq_hz: Option<f64>,
     /// A band "FROM-TO" in Hz: the mean over --points equally spaced frequencies.
     #[arg(long, value_name = "FROM-TO")]
@@ -25,10 +30,20 @@ pub struct SensitivityArgs {
     #[arg(long = "of", value_name = "QUANTITIES")]
     of: Option<String>,
     /// The +- range of relative inputs, in percent.
-    #[arg(long, value_name = "PERCENT", default_value_t = 10.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "PERCENT",
+        default_value_t = 10.0,
+        allow_negative_numbers = true
+    )]
     range_percent: f64,
     /// The +- range of patch positions, in mm.
-    #[arg(long, value_name = "MM", default_value_t = 1.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "MM",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
     range_mm: f64,
     /// Relative step of the central differences.
     #[arg(long, value_name = "H", default_value_t = sens::DEFAULT_STEP, allow_negative_numbers = true)]
@@ -52,7 +67,10 @@ pub struct SensitivityArgs {
 fn parse_band(band: &str) -> Result<(f64, f64), String> {
     let bad = || format!("--band `{band}`: expected FROM-TO in Hz, e.g. 20-500");
     let (a, b) = band.split_once('-').ok_or_else(bad)?;
-    Ok((a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?))
+    Ok((
+        a.trim().parse().map_err(|_| bad())?,
+        b.trim().parse().map_err(|_| bad())?,
+    ))
 }
 
 fn write(path: &Path, text: &str) -> Result<(), String> {
@@ -69,7 +87,10 @@ pub fn run(a: &SensitivityArgs) -> Result<(), String> {
     let scenario = load_scenario(&a.scenario)?;
     if a.slide {
         if !(a.slide_step > 0.0 && a.slide_step <= 0.5) {
-            return Err(format!("--slide-step {}: allowed 0 < XI <= 0.5", a.slide_step));
+            return Err(format!(
+                "--slide-step {}: allowed 0 < XI <= 0.5",
+                a.slide_step
+            ));
         }
         let p = scenario
             .patches
@@ -126,10 +147,16 @@ pub fn run(a: &SensitivityArgs) -> Result<(), String> {
             .collect::<Result<_, _>>()?,
     };
     if !(a.range_percent > 0.0 && a.range_percent < 100.0) {
-        return Err(format!("--range-percent {}: allowed 0 < PERCENT < 100", a.range_percent));
+        return Err(format!(
+            "--range-percent {}: allowed 0 < PERCENT < 100",
+            a.range_percent
+        ));
     }
     if !(a.range_mm > 0.0 && a.range_mm.is_finite()) {
-        return Err(format!("--range-mm {}: allowed a positive length", a.range_mm));
+        return Err(format!(
+            "--range-mm {}: allowed a positive length",
+            a.range_mm
+        ));
     }
     let options = Options {
         step: a.step,
@@ -146,10 +173,15 @@ pub fn run(a: &SensitivityArgs) -> Result<(), String> {
             let svg = sens::figures::tornado(&study, i, &scenario.name)?;
             write(&dir.join(format!("tornado_{}.svg", q.key)), &svg)?;
         }
-        eprintln!("wrote {} tornado figures to {}", study.quantities.len(), dir.display());
+        eprintln!(
+            "wrote {} tornado figures to {}",
+            study.quantities.len(),
+            dir.display()
+        );
     }
     if a.json {
-        let text = serde_json::to_string_pretty(&sens::text::json(&study)).map_err(|e| e.to_string())?;
+        let text =
+            serde_json::to_string_pretty(&sens::text::json(&study)).map_err(|e| e.to_string())?;
         println!("{text}");
     } else {
         print!("{}", sens::text::table(&study));
