@@ -3,5 +3,6 @@
 mod args;
 mod commands;
 mod sensitivity;
+mod material;
 
 pub use args::run;
