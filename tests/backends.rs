@@ -3,8 +3,8 @@
 //! itself checked against a dense grid and Eq. 23.
 
 use acld::core::{c64, scenarios, Layout, Model, Patch, VoltageSolver};
-use acld_testkit::{Problem, SolveCase};
 use acld::direct::{paper_roots, EigenMaximizer};
+use acld_testkit::{Problem, SolveCase};
 use std::f64::consts::PI;
 
 struct Lcg(u64);

@@ -6,10 +6,10 @@
 //! scenarios).
 
 use acld::core::control::{SolveError, VoltageSolver};
-use acld_testkit::{Problem, SolveCase};
 use acld::core::{c64, scenarios, Layout, Model, Scenario};
 use acld::direct::EigenMaximizer;
 use acld::evaluate::{Evaluator, EvaluatorOptions, Outcome};
+use acld_testkit::{Problem, SolveCase};
 use proptest::prelude::*;
 use std::f64::consts::PI;
 use std::process::Command;

@@ -30,11 +30,7 @@ fn bench_solver(
             // One caller-owned workspace, reused from solve to solve as in a sweep.
             let mut ws = SolverWorkspace::new();
             g.bench_with_input(BenchmarkId::new(case, name), &p.pencil, |b, prob| {
-                b.iter(|| {
-                    solver
-                        .solve(black_box(prob), opts, &mut ws)
-                        .expect("solve")
-                })
+                b.iter(|| solver.solve(black_box(prob), opts, &mut ws).expect("solve"))
             });
         }
     }

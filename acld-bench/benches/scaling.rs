@@ -66,9 +66,11 @@ fn scaling(c: &mut Criterion) {
             b.iter(|| eigen.solve(black_box(pr), &p.free, &mut sws))
         });
         check("newton", np, newton.solve(&p.pencil, &p.free, &mut sws));
-        g.bench_with_input(BenchmarkId::new("patches-newton", np), &p.pencil, |b, pr| {
-            b.iter(|| newton.solve(black_box(pr), &p.free, &mut sws))
-        });
+        g.bench_with_input(
+            BenchmarkId::new("patches-newton", np),
+            &p.pencil,
+            |b, pr| b.iter(|| newton.solve(black_box(pr), &p.free, &mut sws)),
+        );
         let active = limited(&p.pencil, 0.5);
         check("dual", np, dual.solve(&p.pencil, &active, &mut sws));
         g.bench_with_input(BenchmarkId::new("patches-dual", np), &p.pencil, |b, pr| {

@@ -465,9 +465,36 @@ impl Whitening {
             buf.resize(m * m, ZERO);
         }
         match m {
-            2 => factor_into(2, a, b, &self.s, &mut self.l, &mut self.l_inv, &mut self.at, &mut self.bt),
-            3 => factor_into(3, a, b, &self.s, &mut self.l, &mut self.l_inv, &mut self.at, &mut self.bt),
-            _ => factor_into(m, a, b, &self.s, &mut self.l, &mut self.l_inv, &mut self.at, &mut self.bt),
+            2 => factor_into(
+                2,
+                a,
+                b,
+                &self.s,
+                &mut self.l,
+                &mut self.l_inv,
+                &mut self.at,
+                &mut self.bt,
+            ),
+            3 => factor_into(
+                3,
+                a,
+                b,
+                &self.s,
+                &mut self.l,
+                &mut self.l_inv,
+                &mut self.at,
+                &mut self.bt,
+            ),
+            _ => factor_into(
+                m,
+                a,
+                b,
+                &self.s,
+                &mut self.l,
+                &mut self.l_inv,
+                &mut self.at,
+                &mut self.bt,
+            ),
         }
     }
 
@@ -729,7 +756,10 @@ pub fn general_eig(a: &Mat<c64>, b: &Mat<c64>) -> Result<GeneralEig, SolveError>
 /// scaled to `z_n = 1`, after the verdicts ([`check_top`]). Returns the voltages
 /// and `lambda = 2 pi eta_max`. For one patch the closed form ([`geig2`]) unless
 /// `closed_form` is false.
-pub fn maximize(problem: &ControlProblem, closed_form: bool) -> Result<(Vec<c64>, f64), SolveError> {
+pub fn maximize(
+    problem: &ControlProblem,
+    closed_form: bool,
+) -> Result<(Vec<c64>, f64), SolveError> {
     let (a, b) = (&problem.dissipation, &problem.reference);
     let n = a.nrows() - 1;
     if n == 1 && closed_form {

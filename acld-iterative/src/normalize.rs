@@ -13,9 +13,9 @@ use crate::objective::{zeros, LossFactorObjective};
 use crate::NAME;
 use acld_core::control::{ControlProblem, SolveError};
 use acld_core::pencil::Whitening;
-use num_complex::Complex64 as c64;
 #[cfg(test)]
 use faer::Mat;
+use num_complex::Complex64 as c64;
 
 const ZERO: c64 = c64 { re: 0.0, im: 0.0 };
 
@@ -258,13 +258,22 @@ mod tests {
         }
         p.reference = Mat::<c64>::identity(m, m);
         p.dissipation[(1, 1)] = c64::new(f64::NAN, 0.0);
-        assert!(matches!(checked(&p), Err(SolveError::InvalidProblem { .. })));
+        assert!(matches!(
+            checked(&p),
+            Err(SolveError::InvalidProblem { .. })
+        ));
         // No patch, and mismatched shapes.
         p.dissipation = Mat::<c64>::identity(1, 1);
         p.reference = Mat::<c64>::identity(1, 1);
-        assert!(matches!(checked(&p), Err(SolveError::InvalidProblem { .. })));
+        assert!(matches!(
+            checked(&p),
+            Err(SolveError::InvalidProblem { .. })
+        ));
         p.dissipation = Mat::<c64>::identity(3, 3);
         p.reference = Mat::<c64>::identity(2, 2);
-        assert!(matches!(checked(&p), Err(SolveError::InvalidProblem { .. })));
+        assert!(matches!(
+            checked(&p),
+            Err(SolveError::InvalidProblem { .. })
+        ));
     }
 }

@@ -260,7 +260,9 @@ fn escapes_saddle_start() {
             let g: f64 = p.gradient(v_k).iter().map(|g| g.norm()).sum();
             assert!(g.is_finite() && eta_k.is_finite());
             p.start = Some(v_k.clone());
-            let sol = solver.solve_case(&p).unwrap_or_else(|e| panic!("n {n}: {e}"));
+            let sol = solver
+                .solve_case(&p)
+                .unwrap_or_else(|e| panic!("n {n}: {e}"));
             check_against_eigen(&sol, &a, &b, &format!("saddle start n {n}"));
             if !sol
                 .diagnostics

@@ -37,8 +37,8 @@ use acld_core::control::{
 use acld_core::pencil::{self, AT_INFINITY_TOL};
 use acld_direct::EigenMaximizer;
 use faer::Mat;
-use std::cell::RefCell;
 use num_complex::Complex64 as c64;
+use std::cell::RefCell;
 use std::f64::consts::PI;
 use thiserror::Error;
 
@@ -841,8 +841,8 @@ fn solve_prepared(
     let zn = x0[m].norm() / xnorm;
     let lam0 = ev0.lam[0];
     let last = ev0.lam[ev0.lam.len() - 1];
-    let repeated = ev0.lam.len() > 1
-        && pencil::repeated(lam0, ev0.lam[1], lam0.abs().max(last.abs()));
+    let repeated =
+        ev0.lam.len() > 1 && pencil::repeated(lam0, ev0.lam[1], lam0.abs().max(last.abs()));
     if !prep.any_limit() {
         // Every kept patch unlimited (the others held at 0): the verdicts of the
         // unlimited maximum.

@@ -79,7 +79,10 @@ impl Pencil2 {
     /// The scaled pencil of a one-patch problem, after the same checks as the
     /// general path; `None` for several patches, or a limit of 0 (the patch is
     /// then held at `V = 0`, which the general path does).
-    pub fn new(problem: &ControlProblem, options: &SolveOptions) -> Result<Option<Self>, SolveError> {
+    pub fn new(
+        problem: &ControlProblem,
+        options: &SolveOptions,
+    ) -> Result<Option<Self>, SolveError> {
         if problem.dissipation.nrows() != 2 {
             return Ok(None);
         }

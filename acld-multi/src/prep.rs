@@ -53,7 +53,10 @@ impl Prepared {
         let keep: Vec<usize> = (0..n).filter(|&k| limits[k] > 0.0).collect();
         let m = keep.len();
         let idx: Vec<usize> = keep.iter().copied().chain(std::iter::once(n)).collect();
-        let mut s: Vec<f64> = keep.iter().map(|&k| patch_scale(problem, options, k)).collect();
+        let mut s: Vec<f64> = keep
+            .iter()
+            .map(|&k| patch_scale(problem, options, k))
+            .collect();
         s.push(1.0);
         let limited: Vec<bool> = keep.iter().map(|&k| limits[k].is_finite()).collect();
         let mut a = Mat::from_fn(m + 1, m + 1, |i, j| a0[(idx[i], idx[j])] * (s[i] * s[j]));

@@ -469,6 +469,9 @@ pub fn evaluate(s: &Scenario, at: &At, quantities: &[Quantity]) -> Result<Vec<f6
         let mut ws = model.workspace();
         let zeros = vec![c64::new(0.0, 0.0); n];
         let mut q = vec![c64::new(0.0, 0.0); model.n_dof()];
+        // The unconstrained maximum (voltage limits are not part of this study).
+        let unlimited = acld_core::SolveOptions::unlimited();
+        let mut solver_ws = acld_core::SolverWorkspace::new();
         for &f in &freqs {
             let omega = 2.0 * PI * f;
             model.respond(omega, &mut ws)?;
@@ -478,7 +481,7 @@ pub fn evaluate(s: &Scenario, at: &At, quantities: &[Quantity]) -> Result<Vec<f6
                 sums[0] += ws.problem().loss_factor(&zeros);
             }
             if needs_max && n > 0 {
-                let sol = EigenMaximizer::new().solve(ws.problem())?;
+                let sol = EigenMaximizer::new().solve(ws.problem(), &unlimited, &mut solver_ws)?;
                 sums[1] += sol.loss_factor;
                 for (k, v) in sol.voltages.iter().enumerate() {
                     sums[2 + k] += v.norm();

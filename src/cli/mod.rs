@@ -2,7 +2,7 @@
 
 mod args;
 mod commands;
-mod sensitivity;
 mod material;
+mod sensitivity;
 
 pub use args::run;

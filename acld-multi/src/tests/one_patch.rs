@@ -369,7 +369,10 @@ fn degenerate_pencils_give_the_general_paths_verdicts() {
     // the circle.
     let p = pencil([[1.0, 0.0], [0.0, 0.0]], [[1.0, 0.0], [0.0, 1.0]], None);
     for d in [Dual::default(), general()] {
-        assert!(matches!(d.solve_case(&p), Err(SolveError::AtInfinity { .. })));
+        assert!(matches!(
+            d.solve_case(&p),
+            Err(SolveError::AtInfinity { .. })
+        ));
     }
     let p = pencil(
         [[1.0, 0.0], [0.0, 0.0]],
@@ -382,7 +385,10 @@ fn degenerate_pencils_give_the_general_paths_verdicts() {
     // A = 3 B: every voltage is critical; limited, every voltage is optimal.
     let p = pencil([[3.0, 0.3], [0.3, 3.0]], [[1.0, 0.1], [0.1, 1.0]], None);
     for d in [Dual::default(), general()] {
-        assert!(matches!(d.solve_case(&p), Err(SolveError::NotUnique { .. })));
+        assert!(matches!(
+            d.solve_case(&p),
+            Err(SolveError::NotUnique { .. })
+        ));
     }
     let p = pencil(
         [[3.0, 0.3], [0.3, 3.0]],
@@ -396,7 +402,10 @@ fn degenerate_pencils_give_the_general_paths_verdicts() {
     for vmax in [None, Some(1.0), Some(1e-9)] {
         let p = pencil([[1.0, 0.2], [0.2, 1.0]], [[1.0, 1.0], [1.0, 1.0]], vmax);
         for d in [Dual::default(), general()] {
-            assert!(matches!(d.solve_case(&p), Err(SolveError::Unbounded { .. })));
+            assert!(matches!(
+                d.solve_case(&p),
+                Err(SolveError::Unbounded { .. })
+            ));
         }
     }
     // Non-finite or non-Hermitian input, or a bad limit: typed errors.
@@ -478,5 +487,8 @@ fn clarabel_answers_do_not_depend_on_the_problems_before() {
         ..Clarabel::default()
     };
     loose.solve_case(&problems[0]).unwrap();
-    assert_eq!(Clarabel::default().solve_case(&problems[3]).unwrap(), fresh[3]);
+    assert_eq!(
+        Clarabel::default().solve_case(&problems[3]).unwrap(),
+        fresh[3]
+    );
 }
