@@ -35,6 +35,7 @@ pub use acld_iterative as iterative;
 pub use acld_material as material;
 #[cfg(feature = "multi")]
 pub use acld_multi as multi;
+pub use acld_sensitivity as sensitivity;
 
 pub mod error;
 pub mod evaluate;

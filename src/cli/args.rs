@@ -157,6 +157,10 @@ enum Command {
         #[arg(long)]
         no_strategies: bool,
     },
+    /// Sensitivity of the natural frequencies, loss factors, |V| and kinetic energy to
+    /// every scalar input (d ln y / d ln p and the change over a +- range), or, with
+    /// --slide, f1 and f2 as the patch slides along the beam.
+    Sensitivity(super::sensitivity::SensitivityArgs),
     /// Viscoelastic material data: fit a modulus model to measured data, show a modulus.
     Material {
         #[command(subcommand)]
@@ -402,6 +406,7 @@ pub fn run() -> Result<(), String> {
             out,
             no_strategies,
         } => commands::study(&model, &range, &out, !no_strategies),
+        Command::Sensitivity(a) => super::sensitivity::run(&a),
         #[cfg(feature = "material")]
         Command::Material {
             action:

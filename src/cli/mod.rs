@@ -5,5 +5,6 @@ mod commands;
 #[cfg(feature = "control")]
 mod control;
 mod material;
+mod sensitivity;
 
 pub use args::run;
