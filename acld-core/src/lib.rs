@@ -15,6 +15,7 @@ pub mod control;
 pub mod damped;
 pub mod energy;
 pub mod error;
+pub mod fe;
 pub mod layout;
 pub mod modes;
 pub mod natural;

@@ -1,0 +1,876 @@
+//! Finite elements of the same energies (MODEL.md section 3): the second
+//! discretization beside the assumed modes of [`crate::assembly`].
+//!
+//! - `w`: Hermite cubic elements over the whole beam (nodal `w` and `w' = dw/dx`);
+//! - `u_c^k`: quadratic Lagrange elements on patch `k` (end nodes shared, one
+//!   midpoint node per element), free at the patch ends (the natural condition);
+//! - patch ends and point-force positions are nodes; the essential conditions of
+//!   the boundary (`w = 0` at a support, `w = w' = 0` at a clamp) remove dofs;
+//! - integrals by 4-point Gauss-Legendre per element, exact for every product of
+//!   these polynomials.
+//!
+//! Dofs are numbered by position (per node `w`, `w'`, the patch's `u` at the
+//! node, then the element's midpoint `u`), so every matrix is banded with a
+//! half-bandwidth of 6 or 7; [`Band`] stores them and [`band_solve`] factors the
+//! dynamic stiffness with partial pivoting inside the band.
+//!
+//! The objects are those of Eqs. 12-14: `M`, `K_e`, `K_G^k`, `K_b`, `g_k`, `f_ext`,
+//! and the host's mass for the kinetic energy.
+
+use crate::acoustics::Radiator;
+use crate::control::ControlProblem;
+use crate::error::{AcldError, Result};
+use crate::layout::Layout;
+use crate::modes::{Boundary, ModeShapes};
+use crate::quadrature::GaussLegendre;
+use crate::viscoelastic::{ModulusModel, ShearModulus};
+use faer::Mat;
+use num_complex::Complex64 as c64;
+use std::f64::consts::PI;
+
+/// Gauss points per element for the matrices (exact to degree 7).
+const ELEMENT_ORDER: usize = 4;
+
+/// Breakpoints closer than this (in xi) are merged into one node.
+const NODE_MERGE: f64 = 1e-12;
+
+/// A real banded matrix, `(i, j)` stored when `|i - j| <= half`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Band {
+    n: usize,
+    half: usize,
+    data: Vec<f64>,
+}
+
+impl Band {
+    fn zeros(n: usize, half: usize) -> Band {
+        Band {
+            n,
+            half,
+            data: vec![0.0; n * (2 * half + 1)],
+        }
+    }
+    /// Order `n`.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+    /// Half-bandwidth.
+    pub fn half(&self) -> usize {
+        self.half
+    }
+    /// Entry `(i, j)` (zero outside the band).
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        if i.abs_diff(j) > self.half {
+            0.0
+        } else {
+            self.data[i * (2 * self.half + 1) + j + self.half - i]
+        }
+    }
+    fn add(&mut self, i: usize, j: usize, v: f64) {
+        debug_assert!(i.abs_diff(j) <= self.half);
+        self.data[i * (2 * self.half + 1) + j + self.half - i] += v;
+    }
+    /// The columns of row `i` stored: `lo..hi`.
+    fn row_range(&self, i: usize) -> std::ops::Range<usize> {
+        i.saturating_sub(self.half)..(i + self.half + 1).min(self.n)
+    }
+    /// The dense matrix.
+    pub fn to_dense(&self) -> Mat<f64> {
+        Mat::from_fn(self.n, self.n, |i, j| self.get(i, j))
+    }
+    /// `x^H K x` for real symmetric `K`.
+    pub fn form(&self, x: &[c64]) -> f64 {
+        let mut s = 0.0;
+        for (i, xi) in x.iter().enumerate() {
+            let mut r = c64::new(0.0, 0.0);
+            for j in self.row_range(i) {
+                r += self.get(i, j) * x[j];
+            }
+            s += (xi.conj() * r).re;
+        }
+        s
+    }
+    /// `y^H K x`.
+    pub fn bilinear(&self, y: &[c64], x: &[c64]) -> c64 {
+        let mut s = c64::new(0.0, 0.0);
+        for (i, yi) in y.iter().enumerate() {
+            let mut r = c64::new(0.0, 0.0);
+            for j in self.row_range(i) {
+                r += self.get(i, j) * x[j];
+            }
+            s += yi.conj() * r;
+        }
+        s
+    }
+}
+
+/// Solves `Z X = R` in place for a banded `Z` (`n x n`, lower and upper
+/// half-bandwidth `half`, stored in `z` by rows of width `3 half + 1`: entry
+/// `(i, j)` at `i * w + j + half - i`, with room for the fill-in of row
+/// interchanges) and `m` right-hand sides `r` (row-major `n x m`).
+/// Gaussian elimination with partial pivoting within the band (LAPACK `gbsv`'s
+/// algorithm). Returns the smallest and largest pivot magnitudes.
+pub fn band_solve(z: &mut [c64], n: usize, half: usize, r: &mut [c64], m: usize) -> (f64, f64) {
+    let w = 3 * half + 1;
+    let at = |i: usize, j: usize| i * w + j + half - i;
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for k in 0..n {
+        let last = (k + half).min(n - 1);
+        let far = (k + 2 * half).min(n - 1);
+        let mut p = k;
+        let mut best = z[at(k, k)].norm_sqr();
+        for i in k + 1..=last {
+            let v = z[at(i, k)].norm_sqr();
+            if v > best {
+                best = v;
+                p = i;
+            }
+        }
+        if p != k {
+            for j in k..=far {
+                z.swap(at(k, j), at(p, j));
+            }
+            for c in 0..m {
+                r.swap(k * m + c, p * m + c);
+            }
+        }
+        let piv = z[at(k, k)];
+        let mag = piv.norm();
+        lo = lo.min(mag);
+        hi = hi.max(mag);
+        if mag == 0.0 {
+            continue;
+        }
+        let inv = piv.inv();
+        for i in k + 1..=last {
+            let l = z[at(i, k)] * inv;
+            if l == c64::new(0.0, 0.0) {
+                continue;
+            }
+            for j in k + 1..=far {
+                let u = z[at(k, j)];
+                z[at(i, j)] -= l * u;
+            }
+            for c in 0..m {
+                let u = r[k * m + c];
+                r[i * m + c] -= l * u;
+            }
+        }
+    }
+    if lo == 0.0 {
+        return (lo, hi);
+    }
+    for k in (0..n).rev() {
+        let far = (k + 2 * half).min(n - 1);
+        let inv = z[at(k, k)].inv();
+        for c in 0..m {
+            let mut s = r[k * m + c];
+            for j in k + 1..=far {
+                s -= z[at(k, j)] * r[j * m + c];
+            }
+            r[k * m + c] = s * inv;
+        }
+    }
+    (lo, hi)
+}
+
+/// One beam element: its ends (xi) and the dofs of its Hermite `w` (`None` where
+/// a boundary condition removes it), and of its patch's `u` if it lies on one.
+#[derive(Clone, Debug)]
+pub struct Element {
+    /// Left end (xi).
+    pub xi0: f64,
+    /// Right end (xi).
+    pub xi1: f64,
+    /// `w_0, w'_0, w_1, w'_1`.
+    pub w: [Option<usize>; 4],
+    /// The patch index and the dofs of `u` at the left end, midpoint, right end.
+    pub u: Option<(usize, [usize; 3])>,
+}
+
+/// The mesh: breakpoints (beam ends, patch ends, point forces) are nodes, and each
+/// segment between them is split uniformly into elements of at most `1 / elements`.
+pub fn mesh_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
+    let s = layout.scenario();
+    let mut brk = vec![0.0, 1.0];
+    for p in &s.patches {
+        brk.push(p.start);
+        brk.push(p.end);
+    }
+    for pf in &s.excitation.point_forces {
+        brk.push(pf.at);
+    }
+    brk.sort_by(f64::total_cmp);
+    brk.dedup_by(|a, b| (*a - *b).abs() < NODE_MERGE);
+    let mut nodes = vec![0.0];
+    for w in brk.windows(2) {
+        let len = w[1] - w[0];
+        let count = ((len * elements as f64) - 1e-9).ceil().max(1.0) as usize;
+        for i in 1..=count {
+            nodes.push(if i == count {
+                w[1]
+            } else {
+                w[0] + len * i as f64 / count as f64
+            });
+        }
+    }
+    nodes
+}
+
+/// The finite-element model: every frequency-independent object of Eqs. 12-14.
+#[derive(Clone, Debug)]
+pub struct FiniteElements {
+    layout: Layout,
+    n_dof: usize,
+    elements: Vec<Element>,
+    /// The node positions (xi).
+    nodes: Vec<f64>,
+    moduli: Vec<ModulusModel>,
+    /// The length `l` of the slope dofs `l w'` (m).
+    slope_scale: f64,
+    /// `M`.
+    pub mass: Band,
+    /// `K_e`.
+    pub stiffness: Band,
+    /// `K_b` (host bending).
+    pub bending: Band,
+    /// `K_G^k` per patch.
+    pub shear: Vec<Band>,
+    /// Host-beam mass `int b rho_b h_b N N^T dx` (kinetic energy).
+    pub host_mass: Band,
+    /// `f_ext`.
+    pub load: Vec<c64>,
+    /// `g_k` per volt.
+    pub control: Vec<Vec<f64>>,
+    radiator: Radiator,
+}
+
+/// Hermite cubic shape functions on `s in [0, 1]` for an element of length `h`
+/// (m): values, `d/dx`, `d2/dx2`. The slope dofs are `l w'` with `l` a
+/// reference element length, so that every dof is a displacement and the rows
+/// of the dynamic stiffness have comparable scales (partial pivoting compares them).
+fn hermite(s: f64, h: f64, l: f64) -> [[f64; 4]; 3] {
+    let mut n = hermite_raw(s, h);
+    for row in &mut n {
+        row[1] /= l;
+        row[3] /= l;
+    }
+    n
+}
+
+fn hermite_raw(s: f64, h: f64) -> [[f64; 4]; 3] {
+    let (s2, s3) = (s * s, s * s * s);
+    [
+        [
+            1.0 - 3.0 * s2 + 2.0 * s3,
+            h * (s - 2.0 * s2 + s3),
+            3.0 * s2 - 2.0 * s3,
+            h * (s3 - s2),
+        ],
+        [
+            (-6.0 * s + 6.0 * s2) / h,
+            1.0 - 4.0 * s + 3.0 * s2,
+            (6.0 * s - 6.0 * s2) / h,
+            3.0 * s2 - 2.0 * s,
+        ],
+        [
+            (-6.0 + 12.0 * s) / (h * h),
+            (-4.0 + 6.0 * s) / h,
+            (6.0 - 12.0 * s) / (h * h),
+            (6.0 * s - 2.0) / h,
+        ],
+    ]
+}
+
+/// Quadratic Lagrange shape functions at nodes `s = 0, 1/2, 1`: values, `d/dx`.
+fn lagrange(s: f64, h: f64) -> [[f64; 3]; 2] {
+    [
+        [
+            2.0 * (s - 0.5) * (s - 1.0),
+            -4.0 * s * (s - 1.0),
+            2.0 * s * (s - 0.5),
+        ],
+        [
+            (4.0 * s - 3.0) / h,
+            (4.0 - 8.0 * s) / h,
+            (4.0 * s - 1.0) / h,
+        ],
+    ]
+}
+
+impl FiniteElements {
+    /// Assembles the finite-element matrices of a validated layout with elements
+    /// of at most `1 / elements` of the beam (`elements >= 1`).
+    pub fn new(layout: &Layout, elements: usize) -> Result<FiniteElements> {
+        if elements == 0 || elements > MAX_ELEMENTS {
+            return Err(AcldError::InvalidInput {
+                field: "discretization.elements".into(),
+                value: elements.to_string(),
+                allowed: format!("an integer from 1 to {MAX_ELEMENTS}"),
+            });
+        }
+        let s = layout.scenario();
+        let beam = &s.beam;
+        let (a, b) = (beam.length, beam.width);
+        let d_b = beam.youngs_modulus * beam.thickness.powi(3) / 12.0;
+        let a_b = beam.youngs_modulus * beam.thickness;
+        let nodes = mesh_nodes(layout, elements);
+        let nn = nodes.len();
+        let (fix_w0, fix_t0, fix_w1, fix_t1) = match beam.boundary {
+            Boundary::SimplySupported => (true, false, true, false),
+            Boundary::Clamped => (true, true, true, true),
+            Boundary::Cantilever => (true, true, false, false),
+        };
+        let on_patch = |k: usize, xi0: f64, xi1: f64| {
+            let p = &s.patches[k];
+            xi0 >= p.start - NODE_MERGE && xi1 <= p.end + NODE_MERGE
+        };
+        // Number the dofs by position.
+        let mut n_dof = 0;
+        let mut next = || {
+            n_dof += 1;
+            n_dof - 1
+        };
+        let mut w_dof = vec![[None, None]; nn];
+        // u at a node, per patch (two patches may share a node).
+        let mut u_node: Vec<Vec<(usize, usize)>> = vec![Vec::new(); nn];
+        let mut u_mid = vec![None; nn - 1];
+        let patch_of =
+            |e: usize| (0..s.patches.len()).find(|&k| on_patch(k, nodes[e], nodes[e + 1]));
+        for i in 0..nn {
+            let (end0, end1) = (i == 0, i == nn - 1);
+            if !((end0 && fix_w0) || (end1 && fix_w1)) {
+                w_dof[i][0] = Some(next());
+            }
+            if !((end0 && fix_t0) || (end1 && fix_t1)) {
+                w_dof[i][1] = Some(next());
+            }
+            for (k, p) in s.patches.iter().enumerate() {
+                if nodes[i] >= p.start - NODE_MERGE && nodes[i] <= p.end + NODE_MERGE {
+                    u_node[i].push((k, next()));
+                }
+            }
+            if i + 1 < nn {
+                if let Some(k) = patch_of(i) {
+                    u_mid[i] = Some((k, next()));
+                }
+            }
+        }
+        let u_at = |i: usize, k: usize| u_node[i].iter().find(|(q, _)| *q == k).map(|(_, d)| *d);
+        let elems: Vec<Element> = (0..nn - 1)
+            .map(|e| Element {
+                xi0: nodes[e],
+                xi1: nodes[e + 1],
+                w: [w_dof[e][0], w_dof[e][1], w_dof[e + 1][0], w_dof[e + 1][1]],
+                u: u_mid[e].map(|(k, mid)| {
+                    (
+                        k,
+                        [
+                            u_at(e, k).expect("patch node"),
+                            mid,
+                            u_at(e + 1, k).expect("patch node"),
+                        ],
+                    )
+                }),
+            })
+            .collect();
+        let half = elems
+            .iter()
+            .map(|el| {
+                let d: Vec<usize> =
+                    el.w.iter()
+                        .flatten()
+                        .copied()
+                        .chain(el.u.iter().flat_map(|(_, u)| u.iter().copied()))
+                        .collect();
+                d.iter().max().unwrap_or(&0) - d.iter().min().unwrap_or(&0)
+            })
+            .max()
+            .unwrap_or(0);
+        let np = s.patches.len();
+        let mut mass = Band::zeros(n_dof, half);
+        let mut stiffness = Band::zeros(n_dof, half);
+        let mut bending = Band::zeros(n_dof, half);
+        let mut host_mass = Band::zeros(n_dof, half);
+        let mut shear: Vec<Band> = (0..np).map(|_| Band::zeros(n_dof, half)).collect();
+        let mut load = vec![c64::new(0.0, 0.0); n_dof];
+        let mut control = vec![vec![0.0; n_dof]; np];
+        let gauss = GaussLegendre::new(ELEMENT_ORDER);
+        let h_ref = a / (nn - 1) as f64;
+        let mu_b = b * beam.density * beam.thickness;
+        for el in &elems {
+            let h = a * (el.xi1 - el.xi0);
+            let patch = el.u.map(|(k, u)| (k, u, &s.patches[k]));
+            for (&t, &wt) in gauss.nodes.iter().zip(&gauss.weights) {
+                let sg = 0.5 * (t + 1.0);
+                let dx = 0.5 * wt * h;
+                let [n, n1, n2] = hermite(sg, h, h_ref);
+                for (r, dr) in el.w.iter().enumerate() {
+                    let Some(dr) = *dr else { continue };
+                    load[dr] += dx * b * s.excitation.pressure * n[r];
+                    for (c, dc) in el.w.iter().enumerate() {
+                        let Some(dc) = *dc else { continue };
+                        bending.add(dr, dc, dx * b * d_b * n2[r] * n2[c]);
+                        host_mass.add(dr, dc, dx * mu_b * n[r] * n[c]);
+                    }
+                }
+                let Some((k, u, p)) = patch else { continue };
+                let (pv, pc) = (&p.viscoelastic, &p.piezo);
+                let a_c = pc.youngs_modulus * pc.thickness;
+                let d_c = pc.youngs_modulus * pc.thickness.powi(3) / 12.0;
+                let c1 = a_c / a_b;
+                let alpha = 1.0 + (beam.thickness + pc.thickness) / (2.0 * pv.thickness);
+                let [l, l1] = lagrange(sg, h);
+                let mu_w = b * (pc.density * pc.thickness + pv.density * pv.thickness);
+                let mu_u =
+                    b * (beam.density * beam.thickness * c1 * c1 + pc.density * pc.thickness);
+                let k_u = b * (a_b * c1 * c1 + a_c);
+                for (r, dr) in el.w.iter().enumerate() {
+                    let Some(dr) = *dr else { continue };
+                    for (c, dc) in el.w.iter().enumerate() {
+                        let Some(dc) = *dc else { continue };
+                        stiffness.add(dr, dc, dx * b * d_c * n2[r] * n2[c]);
+                        mass.add(dr, dc, dx * mu_w * n[r] * n[c]);
+                    }
+                }
+                for r in 0..3 {
+                    for c in 0..3 {
+                        stiffness.add(u[r], u[c], dx * k_u * l1[r] * l1[c]);
+                        mass.add(u[r], u[c], dx * mu_u * l[r] * l[c]);
+                    }
+                }
+                // gamma = (1 + c1) u_c / h_v + alpha w' = s^T q (Eq. 1 with Eq. 9).
+                let mut sv = [(0usize, 0.0f64); 7];
+                let mut len = 0;
+                for (r, dr) in el.w.iter().enumerate() {
+                    if let Some(dr) = *dr {
+                        sv[len] = (dr, alpha * n1[r]);
+                        len += 1;
+                    }
+                }
+                for r in 0..3 {
+                    sv[len] = (u[r], (1.0 + c1) * l[r] / pv.thickness);
+                    len += 1;
+                }
+                for &(dr, vr) in &sv[..len] {
+                    for &(dc, vc) in &sv[..len] {
+                        shear[k].add(dr, dc, dx * b * pv.thickness * vr * vc);
+                    }
+                }
+            }
+        }
+        // K_e = K_b + the patch terms; M = host + patch terms.
+        for (e, (kb, mb)) in stiffness
+            .data
+            .iter_mut()
+            .zip(mass.data.iter_mut())
+            .zip(bending.data.iter().zip(&host_mass.data))
+        {
+            *e.0 += kb;
+            *e.1 += mb;
+        }
+        // g_k = b A_c (d31 / h_c) int u' dx: the nodal values at the patch's ends (Eq. 14).
+        for (k, p) in s.patches.iter().enumerate() {
+            let fpv =
+                b * p.piezo.youngs_modulus * p.piezo.thickness * p.piezo.d31 / p.piezo.thickness;
+            let first = (0..nn).find_map(|i| u_at(i, k)).expect("patch has nodes");
+            let last = (0..nn)
+                .rev()
+                .find_map(|i| u_at(i, k))
+                .expect("patch has nodes");
+            control[k][first] -= fpv;
+            control[k][last] += fpv;
+        }
+        for pf in &s.excitation.point_forces {
+            let i = nodes
+                .iter()
+                .position(|x| (x - pf.at).abs() < NODE_MERGE)
+                .expect("point forces are nodes");
+            if let Some(d) = w_dof[i][0] {
+                load[d] += c64::from_polar(pf.force, pf.phase_deg.to_radians());
+            }
+        }
+        let radiator = Radiator::new(a, b, &ModeShapes::new(beam.boundary, 1), s.air);
+        Ok(FiniteElements {
+            layout: layout.clone(),
+            n_dof,
+            elements: elems,
+            nodes,
+            slope_scale: h_ref,
+            moduli: s
+                .patches
+                .iter()
+                .map(|p| p.viscoelastic.modulus.clone())
+                .collect(),
+            mass,
+            stiffness,
+            bending,
+            shear,
+            host_mass,
+            load,
+            control,
+            radiator,
+        })
+    }
+
+    /// The layout.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+    /// Number of unknowns.
+    pub fn n_dof(&self) -> usize {
+        self.n_dof
+    }
+    /// Number of beam elements.
+    pub fn n_elements(&self) -> usize {
+        self.elements.len()
+    }
+    /// The elements.
+    pub fn elements(&self) -> &[Element] {
+        &self.elements
+    }
+    /// The nodes (xi).
+    pub fn nodes(&self) -> &[f64] {
+        &self.nodes
+    }
+    /// Half-bandwidth of every matrix.
+    pub fn half_bandwidth(&self) -> usize {
+        self.mass.half
+    }
+    /// Number of patches.
+    pub fn n_patches(&self) -> usize {
+        self.shear.len()
+    }
+    /// Shear modulus of each patch at `omega` (Pa).
+    pub fn moduli_at(&self, omega: f64) -> Vec<c64> {
+        self.moduli.iter().map(|m| m.modulus(omega)).collect()
+    }
+
+    /// A workspace for [`FiniteElements::respond`].
+    pub fn workspace(&self) -> FeWorkspace {
+        let n = self.n_dof;
+        let m = self.n_patches() + 1;
+        FeWorkspace {
+            z: vec![c64::new(0.0, 0.0); n * (3 * self.mass.half + 1)],
+            rhs: vec![c64::new(0.0, 0.0); n * m],
+            kt: vec![c64::new(0.0, 0.0); n * m],
+            moduli: vec![c64::new(0.0, 0.0); m - 1],
+        }
+    }
+
+    /// The transfer `T = [Fc | Ex]` at `omega` (row-major `n x (patches + 1)` in
+    /// `ws.rhs`), by one banded LU of the dynamic stiffness (Eq. 15).
+    pub fn respond(&self, omega: f64, ws: &mut FeWorkspace) -> Result<()> {
+        let (n, half) = (self.n_dof, self.mass.half);
+        let np = self.n_patches();
+        let m = np + 1;
+        let w = 3 * half + 1;
+        let eta_b = self.layout.beam().loss_factor;
+        for (g, model) in ws.moduli.iter_mut().zip(&self.moduli) {
+            *g = model.modulus(omega);
+        }
+        let w2 = omega * omega;
+        ws.z.fill(c64::new(0.0, 0.0));
+        let bw = 2 * half + 1;
+        for i in 0..n {
+            for j in self.mass.row_range(i) {
+                let src = i * bw + j + half - i;
+                let mut v = c64::new(
+                    self.stiffness.data[src] - w2 * self.mass.data[src],
+                    eta_b * self.bending.data[src],
+                );
+                for (kg, g) in self.shear.iter().zip(&ws.moduli) {
+                    v += g * kg.data[src];
+                }
+                ws.z[i * w + j + half - i] = v;
+            }
+            for k in 0..np {
+                ws.rhs[i * m + k] = c64::new(self.control[k][i], 0.0);
+            }
+            ws.rhs[i * m + np] = self.load[i];
+        }
+        let (lo, hi) = band_solve(&mut ws.z, n, half, &mut ws.rhs, m);
+        if lo.is_nan() || lo <= crate::response::SINGULAR_PIVOT * hi {
+            return Err(AcldError::SingularDynamicStiffness {
+                freq_hz: omega / (2.0 * PI),
+                pivot: lo / hi,
+            });
+        }
+        Ok(())
+    }
+
+    /// The transfer column `c` of the last [`FiniteElements::respond`].
+    pub fn column(&self, ws: &FeWorkspace, c: usize) -> Vec<c64> {
+        let m = self.n_patches() + 1;
+        (0..self.n_dof).map(|i| ws.rhs[i * m + c]).collect()
+    }
+
+    /// The pencil `A = T^H (sum_k pi G_k'' K_G^k) T`, `B = T^H (K_b / 2) T`
+    /// (MODEL.md section 5) of the last [`FiniteElements::respond`].
+    pub fn pencil(&self, omega: f64, ws: &mut FeWorkspace) -> ControlProblem {
+        let np = self.n_patches();
+        let m = np + 1;
+        let cols: Vec<Vec<c64>> = (0..m).map(|c| self.column(ws, c)).collect();
+        let mut a = Mat::<c64>::zeros(m, m);
+        let mut bm = Mat::<c64>::zeros(m, m);
+        for r in 0..m {
+            for c in 0..m {
+                let mut s = c64::new(0.0, 0.0);
+                for (kg, g) in self.shear.iter().zip(&ws.moduli) {
+                    s += PI * g.im * kg.bilinear(&cols[r], &cols[c]);
+                }
+                a[(r, c)] = s;
+                bm[(r, c)] = 0.5 * self.bending.bilinear(&cols[r], &cols[c]);
+            }
+        }
+        ControlProblem {
+            omega,
+            dissipation: a,
+            reference: bm,
+            max_voltage: self.layout.max_voltages(),
+            start: None,
+        }
+    }
+
+    /// `q = Fc V + Ex` of the last [`FiniteElements::respond`].
+    pub fn amplitudes(&self, ws: &FeWorkspace, v: &[c64]) -> Vec<c64> {
+        let m = self.n_patches() + 1;
+        (0..self.n_dof)
+            .map(|i| {
+                let row = &ws.rhs[i * m..(i + 1) * m];
+                row[m - 1] + v.iter().zip(row).map(|(vk, t)| vk * t).sum::<c64>()
+            })
+            .collect()
+    }
+
+    /// Loss factor of `q` at the moduli of the last respond (Eq. 20).
+    pub fn loss_factor(&self, ws: &FeWorkspace, q: &[c64]) -> f64 {
+        let dw: f64 = self
+            .shear
+            .iter()
+            .zip(&ws.moduli)
+            .map(|(kg, g)| PI * g.im * kg.form(q))
+            .sum();
+        dw / (2.0 * PI * 0.5 * self.bending.form(q))
+    }
+
+    /// Time-averaged kinetic energy of the host, `1/4 omega^2 int b rho_b h_b |w|^2 dx` (J).
+    pub fn kinetic_energy(&self, omega: f64, q: &[c64]) -> f64 {
+        0.25 * omega * omega * self.host_mass.form(q)
+    }
+
+    /// `1/2 Re(j omega (f_ext + sum V_k g_k)^H q)` (W).
+    pub fn input_power(&self, omega: f64, v: &[c64], q: &[c64]) -> f64 {
+        let mut s = c64::new(0.0, 0.0);
+        for (i, qi) in q.iter().enumerate() {
+            let mut f = self.load[i];
+            for (k, vk) in v.iter().enumerate() {
+                f += vk * self.control[k][i];
+            }
+            s += f.conj() * qi;
+        }
+        0.5 * (c64::new(0.0, omega) * s).re
+    }
+
+    /// `omega/2 (sum_k G_k'' q^H K_G^k q + eta_b q^H K_b q)` (W).
+    pub fn dissipated_power(&self, omega: f64, ws: &FeWorkspace, q: &[c64]) -> f64 {
+        let s: f64 = self
+            .shear
+            .iter()
+            .zip(&ws.moduli)
+            .map(|(kg, g)| g.im * kg.form(q))
+            .sum::<f64>()
+            + self.layout.beam().loss_factor * self.bending.form(q);
+        0.5 * omega * s
+    }
+
+    /// `w(xi)` (m).
+    pub fn displacement(&self, q: &[c64], xi: f64) -> c64 {
+        let a = self.layout.beam().length;
+        let e = self
+            .elements
+            .iter()
+            .position(|el| xi <= el.xi1)
+            .unwrap_or(self.elements.len() - 1);
+        let el = &self.elements[e];
+        let h = a * (el.xi1 - el.xi0);
+        let n = hermite((xi - el.xi0) / (el.xi1 - el.xi0), h, self.slope_scale)[0];
+        el.w.iter()
+            .zip(n)
+            .filter_map(|(d, v)| d.map(|d| q[d] * v))
+            .sum()
+    }
+
+    /// `int_0^1 w(a xi) e^{j kappa xi} dxi` (m): Gauss sums per element, 8 points
+    /// per 2 rad of the exponential.
+    pub fn transform(&self, q: &[c64], kappa: f64) -> c64 {
+        let a = self.layout.beam().length;
+        let mut s = c64::new(0.0, 0.0);
+        let g = GaussLegendre::new(8);
+        for el in &self.elements {
+            let len = el.xi1 - el.xi0;
+            let h = a * len;
+            let panels = (kappa.abs() * len / 2.0).ceil().max(1.0) as usize;
+            let wdofs: Vec<(usize, c64)> =
+                el.w.iter()
+                    .enumerate()
+                    .filter_map(|(r, d)| d.map(|d| (r, q[d])))
+                    .collect();
+            for pnl in 0..panels {
+                let (s0, s1) = (pnl as f64 / panels as f64, (pnl + 1) as f64 / panels as f64);
+                for (&t, &wt) in g.nodes.iter().zip(&g.weights) {
+                    let sg = s0 + (s1 - s0) * 0.5 * (t + 1.0);
+                    let n = hermite(sg, h, self.slope_scale)[0];
+                    let wv: c64 = wdofs.iter().map(|&(r, qd)| qd * n[r]).sum();
+                    let xi = el.xi0 + len * sg;
+                    s += wv * c64::from_polar(0.5 * wt * (s1 - s0) * len, kappa * xi);
+                }
+            }
+        }
+        s
+    }
+
+    /// Radiated sound power (W) of `q` at `omega` (Eq. 25), through the far-field
+    /// transform of `w`.
+    pub fn sound_power(&self, omega: f64, q: &[c64]) -> f64 {
+        self.radiator
+            .sound_power_profile(omega, |kappa| self.transform(q, kappa))
+    }
+
+    /// The first `count` flexural natural frequencies (Hz): fixed points
+    /// `omega^2 = lambda_i(K_e + G'(omega) K_G, M)` (MODEL.md section 6) to 1e-10,
+    /// skipping modes whose kinetic energy is mostly axial, as
+    /// [`crate::Model::natural_frequencies`] does.
+    pub fn natural_frequencies(&self, count: usize) -> Result<Vec<f64>> {
+        let n = self.n_dof;
+        let m = self.mass.to_dense();
+        let ke = self.stiffness.to_dense();
+        let kgs: Vec<Mat<f64>> = self.shear.iter().map(Band::to_dense).collect();
+        // w mass: the rows that the Hermite elements own.
+        let mut is_w = vec![false; n];
+        for el in &self.elements {
+            for d in el.w.iter().flatten() {
+                is_w[*d] = true;
+            }
+        }
+        let mut out = Vec::new();
+        let mut omega = 2.0 * PI * 10.0;
+        for i in 0..n {
+            if out.len() == count {
+                break;
+            }
+            let mut phi_i = vec![0.0; n];
+            let mut change = f64::INFINITY;
+            let mut it = 0;
+            while it < 100 && change >= 1e-10 {
+                let mut k = ke.clone();
+                for (kg, model) in kgs.iter().zip(&self.moduli) {
+                    let g = model.modulus(omega).re;
+                    for c in 0..n {
+                        for r in 0..n {
+                            k[(r, c)] += g * kg[(r, c)];
+                        }
+                    }
+                }
+                let (vals, vecs) = generalized_eigen(&k, &m)?;
+                let next = vals[i].max(0.0).sqrt();
+                change = (next - omega).abs() / next.max(f64::MIN_POSITIVE);
+                omega = next;
+                phi_i = (0..n).map(|r| vecs[(r, i)]).collect();
+                it += 1;
+            }
+            if change >= 1e-10 {
+                return Err(AcldError::NoConvergence {
+                    what: format!(
+                        "finite-element natural-frequency fixed point of mode {}",
+                        i + 1
+                    ),
+                    iterations: it,
+                    residual: change,
+                });
+            }
+            let quad = |mask: bool| {
+                let mut s = 0.0;
+                for r in 0..n {
+                    for c in 0..n {
+                        if !mask || (is_w[r] && is_w[c]) {
+                            s += phi_i[r] * m[(r, c)] * phi_i[c];
+                        }
+                    }
+                }
+                s
+            };
+            if quad(true) / quad(false) >= 0.5 {
+                out.push(omega / (2.0 * PI));
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// Largest element count accepted ([`FiniteElements::new`]).
+pub const MAX_ELEMENTS: usize = 2000;
+
+/// Ascending eigenvalues and M-normalized eigenvectors of `K x = lambda M x`,
+/// through `L_K^-1 M L_K^-T y = (1 / lambda) y` (`K = L_K L_K^T`): the low modes
+/// are the largest eigenvalues of that form, so they keep full relative accuracy
+/// although `K`'s condition number grows as `h^-4`.
+fn generalized_eigen(k: &Mat<f64>, m: &Mat<f64>) -> Result<(Vec<f64>, Mat<f64>)> {
+    use faer::linalg::triangular_solve::{
+        solve_lower_triangular_in_place, solve_upper_triangular_in_place,
+    };
+    use faer::{Par, Side};
+    let n = k.nrows();
+    let fail = |what: &str| AcldError::NoConvergence {
+        what: what.into(),
+        iterations: 0,
+        residual: f64::NAN,
+    };
+    let llt = k
+        .llt(Side::Lower)
+        .map_err(|_| fail("Cholesky factorization of K_e + G' K_G (not positive definite)"))?;
+    let l = llt.L();
+    let mut c = m.clone();
+    solve_lower_triangular_in_place(l, c.as_mut(), Par::Seq);
+    let mut c = c.transpose().to_owned();
+    solve_lower_triangular_in_place(l, c.as_mut(), Par::Seq);
+    for i in 0..n {
+        for j in 0..i {
+            let v = 0.5 * (c[(i, j)] + c[(j, i)]);
+            c[(i, j)] = v;
+            c[(j, i)] = v;
+        }
+    }
+    let evd = c
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|_| fail("symmetric eigen-decomposition"))?;
+    // Ascending mu: descending lambda; reverse.
+    let vals = (0..n).rev().map(|i| 1.0 / evd.S()[i]).collect();
+    let u = evd.U();
+    let mut phi = Mat::<f64>::from_fn(n, n, |r, c| u[(r, n - 1 - c)]);
+    solve_upper_triangular_in_place(l.transpose(), phi.as_mut(), Par::Seq);
+    // M-normalize.
+    for c in 0..n {
+        let mut s = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                s += phi[(i, c)] * m[(i, j)] * phi[(j, c)];
+            }
+        }
+        let inv = 1.0 / s.sqrt();
+        for i in 0..n {
+            phi[(i, c)] *= inv;
+        }
+    }
+    Ok((vals, phi))
+}
+
+/// The per-frequency buffers of [`FiniteElements::respond`].
+#[derive(Clone, Debug)]
+pub struct FeWorkspace {
+    z: Vec<c64>,
+    rhs: Vec<c64>,
+    #[allow(dead_code)]
+    kt: Vec<c64>,
+    moduli: Vec<c64>,
+}
