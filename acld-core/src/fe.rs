@@ -74,6 +74,23 @@ impl Band {
     fn row_range(&self, i: usize) -> std::ops::Range<usize> {
         i.saturating_sub(self.half)..(i + self.half + 1).min(self.n)
     }
+    /// `Y = K X` for `X`, `Y` row-major `n x m`.
+    fn apply_rows(&self, x: &[c64], m: usize, y: &mut [c64]) {
+        let bw = 2 * self.half + 1;
+        for i in 0..self.n {
+            let yi = &mut y[i * m..(i + 1) * m];
+            yi.fill(c64::new(0.0, 0.0));
+            let row = &self.data[i * bw..(i + 1) * bw];
+            for j in self.row_range(i) {
+                let k = row[j + self.half - i];
+                if k != 0.0 {
+                    for (yc, xc) in yi.iter_mut().zip(&x[j * m..(j + 1) * m]) {
+                        *yc += k * xc;
+                    }
+                }
+            }
+        }
+    }
     /// The dense matrix.
     pub fn to_dense(&self) -> Mat<f64> {
         Mat::from_fn(self.n, self.n, |i, j| self.get(i, j))
@@ -109,14 +126,26 @@ impl Band {
 /// `(i, j)` at `i * w + j + half - i`, with room for the fill-in of row
 /// interchanges) and `m` right-hand sides `r` (row-major `n x m`).
 /// Gaussian elimination with partial pivoting within the band (LAPACK `gbsv`'s
-/// algorithm). Returns the smallest and largest pivot magnitudes.
-pub fn band_solve(z: &mut [c64], n: usize, half: usize, r: &mut [c64], m: usize) -> (f64, f64) {
+/// algorithm); the work follows the fill-in actually made (`reach`, scratch of
+/// length `n`), so without interchanges it is that of the symmetric band.
+/// Returns the smallest and largest pivot magnitudes.
+pub fn band_solve(
+    z: &mut [c64],
+    n: usize,
+    half: usize,
+    r: &mut [c64],
+    m: usize,
+    reach: &mut [usize],
+) -> (f64, f64) {
     let w = 3 * half + 1;
     let at = |i: usize, j: usize| i * w + j + half - i;
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    // Last column stored non-zero in each row: i + half, until interchanges fill in.
+    for (i, x) in reach[..n].iter_mut().enumerate() {
+        *x = (i + half).min(n - 1);
+    }
     for k in 0..n {
         let last = (k + half).min(n - 1);
-        let far = (k + 2 * half).min(n - 1);
         let mut p = k;
         let mut best = z[at(k, k)].norm_sqr();
         for i in k + 1..=last {
@@ -127,12 +156,15 @@ pub fn band_solve(z: &mut [c64], n: usize, half: usize, r: &mut [c64], m: usize)
             }
         }
         if p != k {
+            let far = reach[k].max(reach[p]);
             for j in k..=far {
                 z.swap(at(k, j), at(p, j));
             }
             for c in 0..m {
                 r.swap(k * m + c, p * m + c);
             }
+            reach.swap(k, p);
+            reach[k] = far;
         }
         let piv = z[at(k, k)];
         let mag = piv.norm();
@@ -142,18 +174,23 @@ pub fn band_solve(z: &mut [c64], n: usize, half: usize, r: &mut [c64], m: usize)
             continue;
         }
         let inv = piv.inv();
+        let far = reach[k];
         for i in k + 1..=last {
             let l = z[at(i, k)] * inv;
             if l == c64::new(0.0, 0.0) {
                 continue;
             }
-            for j in k + 1..=far {
-                let u = z[at(k, j)];
-                z[at(i, j)] -= l * u;
+            // Row i -= l row k over columns k+1..=far, on contiguous slices.
+            let (top, bottom) = z.split_at_mut(i * w);
+            let row_k = &top[at(k, k + 1)..=at(k, far)];
+            let row_i = &mut bottom[k + 1 + half - i..=far + half - i];
+            for (a, u) in row_i.iter_mut().zip(row_k) {
+                *a -= l * u;
             }
-            for c in 0..m {
-                let u = r[k * m + c];
-                r[i * m + c] -= l * u;
+            reach[i] = reach[i].max(far);
+            let (rt, rb) = r.split_at_mut(i * m);
+            for (a, u) in rb[..m].iter_mut().zip(&rt[k * m..(k + 1) * m]) {
+                *a -= l * u;
             }
         }
     }
@@ -161,12 +198,13 @@ pub fn band_solve(z: &mut [c64], n: usize, half: usize, r: &mut [c64], m: usize)
         return (lo, hi);
     }
     for k in (0..n).rev() {
-        let far = (k + 2 * half).min(n - 1);
+        let far = reach[k];
         let inv = z[at(k, k)].inv();
+        let row = &z[at(k, k)..];
         for c in 0..m {
             let mut s = r[k * m + c];
             for j in k + 1..=far {
-                s -= z[at(k, j)] * r[j * m + c];
+                s -= row[j - k] * r[j * m + c];
             }
             r[k * m + c] = s * inv;
         }
@@ -554,7 +592,15 @@ impl FiniteElements {
             z: vec![c64::new(0.0, 0.0); n * (3 * self.mass.half + 1)],
             rhs: vec![c64::new(0.0, 0.0); n * m],
             kt: vec![c64::new(0.0, 0.0); n * m],
+            reach: vec![0; n],
             moduli: vec![c64::new(0.0, 0.0); m - 1],
+            problem: ControlProblem {
+                omega: 0.0,
+                dissipation: Mat::zeros(m, m),
+                reference: Mat::zeros(m, m),
+                max_voltage: self.layout.max_voltages(),
+                start: None,
+            },
         }
     }
 
@@ -589,7 +635,7 @@ impl FiniteElements {
             }
             ws.rhs[i * m + np] = self.load[i];
         }
-        let (lo, hi) = band_solve(&mut ws.z, n, half, &mut ws.rhs, m);
+        let (lo, hi) = band_solve(&mut ws.z, n, half, &mut ws.rhs, m, &mut ws.reach);
         if lo.is_nan() || lo <= crate::response::SINGULAR_PIVOT * hi {
             return Err(AcldError::SingularDynamicStiffness {
                 freq_hz: omega / (2.0 * PI),
@@ -606,30 +652,68 @@ impl FiniteElements {
     }
 
     /// The pencil `A = T^H (sum_k pi G_k'' K_G^k) T`, `B = T^H (K_b / 2) T`
-    /// (MODEL.md section 5) of the last [`FiniteElements::respond`].
-    pub fn pencil(&self, omega: f64, ws: &mut FeWorkspace) -> ControlProblem {
-        let np = self.n_patches();
-        let m = np + 1;
-        let cols: Vec<Vec<c64>> = (0..m).map(|c| self.column(ws, c)).collect();
-        let mut a = Mat::<c64>::zeros(m, m);
-        let mut bm = Mat::<c64>::zeros(m, m);
-        for r in 0..m {
-            for c in 0..m {
-                let mut s = c64::new(0.0, 0.0);
-                for (kg, g) in self.shear.iter().zip(&ws.moduli) {
-                    s += PI * g.im * kg.bilinear(&cols[r], &cols[c]);
+    /// (MODEL.md section 5) of the last [`FiniteElements::respond`], into
+    /// `ws.problem` (no allocation).
+    pub fn pencil_into(&self, omega: f64, ws: &mut FeWorkspace) {
+        let m = self.n_patches() + 1;
+        let FeWorkspace {
+            rhs,
+            kt,
+            moduli,
+            problem,
+            ..
+        } = ws;
+        problem.omega = omega;
+        const MAX_M: usize = crate::layout::MAX_PATCHES + 1;
+        let mut acc = [c64::new(0.0, 0.0); MAX_M * MAX_M];
+        let forms = std::iter::once((&self.bending, 0.5, false)).chain(
+            self.shear
+                .iter()
+                .zip(moduli.iter())
+                .map(|(k, g)| (k, PI * g.im, true)),
+        );
+        problem.dissipation.fill(c64::new(0.0, 0.0));
+        for (band, scale, dissipation) in forms {
+            band.apply_rows(rhs, m, kt);
+            let target = if dissipation {
+                &mut problem.dissipation
+            } else {
+                &mut problem.reference
+            };
+            // T^H (K T): m x m, by rows of T.
+            let acc = &mut acc[..m * m];
+            acc.fill(c64::new(0.0, 0.0));
+            for (t, y) in rhs.chunks_exact(m).zip(kt.chunks_exact(m)) {
+                for (r, tr) in t.iter().enumerate() {
+                    let tc = tr.conj();
+                    for (c, yc) in y.iter().enumerate() {
+                        acc[r * m + c] += tc * yc;
+                    }
                 }
-                a[(r, c)] = s;
-                bm[(r, c)] = 0.5 * self.bending.bilinear(&cols[r], &cols[c]);
+            }
+            for r in 0..m {
+                for c in 0..m {
+                    target[(r, c)] += scale * acc[r * m + c];
+                }
             }
         }
-        ControlProblem {
-            omega,
-            dissipation: a,
-            reference: bm,
-            max_voltage: self.layout.max_voltages(),
-            start: None,
+        // Hermitian to round-off; make it exact, as the assumed-mode path does.
+        for mat in [&mut problem.dissipation, &mut problem.reference] {
+            for r in 0..m {
+                mat[(r, r)] = c64::new(mat[(r, r)].re, 0.0);
+                for c in 0..r {
+                    let v = 0.5 * (mat[(r, c)] + mat[(c, r)].conj());
+                    mat[(r, c)] = v;
+                    mat[(c, r)] = v.conj();
+                }
+            }
         }
+    }
+
+    /// [`FiniteElements::pencil_into`], returned by value.
+    pub fn pencil(&self, omega: f64, ws: &mut FeWorkspace) -> ControlProblem {
+        self.pencil_into(omega, ws);
+        ws.problem.clone()
     }
 
     /// `q = Fc V + Ex` of the last [`FiniteElements::respond`].
@@ -870,7 +954,15 @@ fn generalized_eigen(k: &Mat<f64>, m: &Mat<f64>) -> Result<(Vec<f64>, Mat<f64>)>
 pub struct FeWorkspace {
     z: Vec<c64>,
     rhs: Vec<c64>,
-    #[allow(dead_code)]
     kt: Vec<c64>,
+    reach: Vec<usize>,
     moduli: Vec<c64>,
+    problem: ControlProblem,
+}
+
+impl FeWorkspace {
+    /// The control problem of the last [`FiniteElements::pencil_into`].
+    pub fn problem(&self) -> &ControlProblem {
+        &self.problem
+    }
 }

@@ -491,6 +491,39 @@ mod tests {
         }
     }
 
+    /// The stable evaluation holds to mode 128 (beta ~ 400): the cap
+    /// [`crate::layout::MAX_MODES`] rests on this test.
+    #[test]
+    fn orthogonality_mass_and_stiffness_to_mode_128() {
+        let (x, w) = composite(0.0, 1.0, 320, 24);
+        let n = 128;
+        for bc in Boundary::ALL {
+            let ms = ModeShapes::new(bc, n);
+            let vals: Vec<Vec<[f64; 3]>> = (0..n)
+                .map(|m| x.iter().map(|&t| ms.eval(m, t)).collect())
+                .collect();
+            let (mut worst_m, mut worst_k): (f64, f64) = (0.0, 0.0);
+            for i in (0..n).step_by(3).chain([n - 1]) {
+                for j in 0..=i {
+                    let (mut mass, mut stiff) = (0.0, 0.0);
+                    for (q, wq) in w.iter().enumerate() {
+                        mass += wq * vals[i][q][0] * vals[j][q][0];
+                        stiff += wq * vals[i][q][2] * vals[j][q][2];
+                    }
+                    let nrm = ms.norm_sq(i);
+                    let (bi, bj) = (ms.beta(i), ms.beta(j));
+                    let em = mass / nrm - if i == j { 1.0 } else { 0.0 };
+                    let ek = stiff / (nrm * bi * bi * bj * bj) - if i == j { 1.0 } else { 0.0 };
+                    worst_m = worst_m.max(em.abs());
+                    worst_k = worst_k.max(ek.abs());
+                }
+            }
+            eprintln!("{bc}: worst mass {worst_m:e}, stiffness {worst_k:e} to mode {n}");
+            assert!(worst_m < 1e-10, "{bc}: mass orthogonality {worst_m:e}");
+            assert!(worst_k < 1e-10, "{bc}: stiffness orthogonality {worst_k:e}");
+        }
+    }
+
     #[test]
     fn boundary_conditions_hold() {
         let n = 60;

@@ -193,7 +193,7 @@ fn band_solve_matches_dense_lu() {
         }
     }
     let mut x = rhs.clone();
-    let (lo, hi) = band_solve(&mut z, n, half, &mut x, 1);
+    let (lo, hi) = band_solve(&mut z, n, half, &mut x, 1, &mut vec![0; n]);
     assert!(lo > 0.0 && hi.is_finite());
     let lu = dense.partial_piv_lu();
     let b = Mat::<c64>::from_fn(n, 1, |i, _| rhs[i]);
@@ -206,6 +206,45 @@ fn band_solve_matches_dense_lu() {
             x[i],
             y[(i, 0)]
         );
+    }
+}
+
+/// With zero diagonals the banded LU must interchange rows (and fill in beyond
+/// the band): it still matches faer's dense LU.
+#[test]
+fn band_solve_pivots() {
+    let (n, half) = (23, 3);
+    let entry = |i: usize, j: usize| {
+        if i.abs_diff(j) > half || (i == j && i % 2 == 0) {
+            c64::new(0.0, 0.0)
+        } else {
+            c64::new(
+                ((3 * i + 7 * j) % 11) as f64 - 5.0,
+                ((i * j) % 5) as f64 - 2.0,
+            ) + 0.1
+        }
+    };
+    let dense = Mat::<c64>::from_fn(n, n, entry);
+    let w = 3 * half + 1;
+    let mut z = vec![c64::new(0.0, 0.0); n * w];
+    for i in 0..n {
+        for j in i.saturating_sub(half)..(i + half + 1).min(n) {
+            z[i * w + j + half - i] = entry(i, j);
+        }
+    }
+    let rhs: Vec<c64> = (0..2 * n).map(|i| c64::new(i as f64, 1.0)).collect();
+    let mut x = rhs.clone();
+    band_solve(&mut z, n, half, &mut x, 2, &mut vec![0; n]);
+    let y = dense
+        .partial_piv_lu()
+        .solve(Mat::<c64>::from_fn(n, 2, |i, c| rhs[2 * i + c]));
+    for i in 0..n {
+        for c in 0..2 {
+            assert!(
+                (x[2 * i + c] - y[(i, c)]).norm() < 1e-10 * (1.0 + y[(i, c)].norm()),
+                "({i}, {c})"
+            );
+        }
     }
 }
 
