@@ -30,6 +30,7 @@ pub use acld_iterative as iterative;
 #[cfg(feature = "multi")]
 pub use acld_multi as multi;
 
+pub mod accuracy;
 pub mod evaluate;
 pub mod optimize;
 pub mod plots;

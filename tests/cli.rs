@@ -90,6 +90,64 @@ fn eval_json_has_the_documented_keys() {
     );
     assert_eq!(v["strategies"]["max"]["solver"].as_str(), Some("eigen"));
     assert!(!out.contains("NaN") && !out.contains("inf"));
+    // Issue 15: the discretization and an error estimate from a second solve.
+    assert_eq!(
+        v["discretization"]["method"].as_str(),
+        Some("assumed-modes")
+    );
+    assert_eq!(v["discretization"]["flexural"].as_u64(), Some(12));
+    let e = &v["error_estimate"];
+    for k in [
+        "passive_loss_factor",
+        "max_loss_factor",
+        "max_voltages",
+        "passive_kinetic_energy_db",
+        "reference_error",
+    ] {
+        let x = e[k].as_f64().unwrap_or(f64::NAN);
+        assert!(x.is_finite() && x >= 0.0, "error_estimate.{k} = {x}");
+    }
+    assert!(e["reference_error"].as_f64().unwrap() < 1e-5);
+}
+
+/// The error estimate is honest: the default 12/12 modes miss 1e-4 on the
+/// paper-ss max loss factor at 640 Hz (1.7e-2 by independent finite elements,
+/// issue 15), which the estimate shows and a warning says; at 48/48 the estimate
+/// falls by more than 10x.
+#[test]
+fn error_estimate_warns_where_the_modes_miss_the_target() {
+    let (code, out, err) = acld(&[
+        "eval",
+        "paper-ss",
+        "--freq",
+        "640",
+        "--json",
+        "--no-sound-power",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let e12 = v["error_estimate"]["max_loss_factor"].as_f64().unwrap();
+    assert!((1e-2..3e-2).contains(&e12), "{e12}");
+    assert!(
+        err.contains("warning") && err.contains("miss the 1e-4 target"),
+        "{err}"
+    );
+    let (code, out, err) = acld(&[
+        "eval",
+        "paper-ss",
+        "--freq",
+        "640",
+        "--json",
+        "--no-sound-power",
+        "--modes-flexural",
+        "48",
+        "--modes-longitudinal",
+        "48",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let e48 = v["error_estimate"]["max_loss_factor"].as_f64().unwrap();
+    assert!(e48 < e12 / 10.0, "{e48} vs {e12}");
 }
 
 #[test]
@@ -116,7 +174,7 @@ fn bad_input_is_refused_clearly() {
     );
     assert_clean_error(
         &["eval", "paper-ss", "--freq", "60", "--modes-flexural", "0"],
-        &["modes.flexural", "1 to 48"],
+        &["modes.flexural", "1 to 128"],
     );
     assert_clean_error(
         &["eval", "paper-ss", "--freq", "60", "--patches", "0.5-0.2"],

@@ -77,8 +77,8 @@ fn main() {
         ("paper-cantilever", 430.0),
     ];
     for (name, f) in cases {
-        let r = fe(name, 640, f);
-        println!("\n{name} {f} Hz; reference FE 640 elements: passive {:.10} max {:.10} |V| {:.8e} KE {:.6} dB", r.passive, r.max, r.v_max.norm(), r.ke_db);
+        let r = fe(name, 160, f);
+        println!("\n{name} {f} Hz; reference FE 160 elements: passive {:.10} max {:.10} |V| {:.8e} KE {:.6} dB", r.passive, r.max, r.v_max.norm(), r.ke_db);
         println!(
             "{:>12} {:>10} {:>10} {:>10} {:>10}",
             "basis", "passive", "max", "V_max", "KE dB"
@@ -92,10 +92,10 @@ fn main() {
                 (m.ke_db - r.ke_db).abs()
             )
         };
-        for n in [5, 10, 20, 40, 80, 160, 320] {
+        for n in [10, 20, 30, 40, 80, 160] {
             row(format!("FE {n}"), fe(name, n, f));
         }
-        for n in [12, 24, 48] {
+        for n in [12, 24, 48, 96, 128] {
             row(format!("AM {n}/{n}"), am(name, n, n, f));
         }
     }

@@ -11,9 +11,11 @@ use crate::viscoelastic::limits::{BEAM_SIZE, DENSITY, LOSS_FACTOR_MAX, MODULUS, 
 use crate::viscoelastic::{non_negative_at_most, positive_in, ModulusModel, PaperEq24};
 use serde::{Deserialize, Serialize};
 
-/// The largest mode count accepted per field (beyond it the model is no more
-/// accurate, only slower; the mode shapes are tested to 48).
-pub const MAX_MODES: usize = 48;
+/// The largest mode count accepted per field. The clamped and cantilever shapes
+/// are evaluated stably to it (orthogonality to 1e-13 to mode 128, beta ~ 400,
+/// `modes::tests::orthogonality_mass_and_stiffness_to_mode_128`); the cost of a
+/// point grows as the cube of the flexural count.
+pub const MAX_MODES: usize = 128;
 
 /// The largest number of patches accepted.
 pub const MAX_PATCHES: usize = 16;

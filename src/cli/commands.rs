@@ -156,13 +156,74 @@ pub fn eval(
     let layout = layout(args)?;
     let ev = evaluator(&layout, solver, sound_power, strategies)?;
     let point = ev.evaluate(freq_hz).map_err(|e| e.to_string())?;
+    let modes = layout.scenario().modes;
+    let discretization = acld::accuracy::Discretization {
+        method: "assumed-modes",
+        flexural: modes.flexural,
+        longitudinal: modes.longitudinal,
+    };
+    let estimate = point.max().and_then(|max| {
+        let v: Vec<acld::core::c64> = max
+            .voltages
+            .iter()
+            .map(|v| acld::core::c64::new(v.re, v.im))
+            .collect();
+        let p = &point.strategies.passive;
+        // Without an estimate (e.g. the reference is singular) the answer stands alone.
+        acld::accuracy::estimate(
+            &layout,
+            freq_hz,
+            p.loss_factor,
+            max.loss_factor,
+            &v,
+            p.kinetic_energy_db,
+        )
+        .ok()
+    });
+    if let Some(e) = estimate.as_ref().filter(|e| !e.meets_target) {
+        eprintln!(
+            "warning: at {freq_hz} Hz the assumed modes ({} flexural, {} longitudinal) miss the 1e-4 target: estimated relative error {:.1e} (passive loss factor), {:.1e} (max loss factor), {:.1e} (voltages); raise --modes-flexural / --modes-longitudinal (up to {})",
+            modes.flexural,
+            modes.longitudinal,
+            e.passive_loss_factor,
+            e.max_loss_factor,
+            e.max_voltages,
+            acld::core::layout::MAX_MODES
+        );
+    }
     if json {
+        // The point's keys in their order, then the additions of issue 15.
+        #[derive(serde::Serialize)]
+        struct Doc<'a> {
+            #[serde(flatten)]
+            point: &'a acld::evaluate::PointResult,
+            discretization: &'a acld::accuracy::Discretization,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            error_estimate: Option<&'a acld::accuracy::ErrorEstimate>,
+        }
+        let doc = Doc {
+            point: &point,
+            discretization: &discretization,
+            error_estimate: estimate.as_ref(),
+        };
         println!(
             "{}",
-            serde_json::to_string_pretty(&point).map_err(|e| e.to_string())?
+            serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?
         );
     } else {
         print!("{}", table(&point));
+        if let Some(e) = &estimate {
+            println!(
+                "estimated relative error (assumed modes {}/{} against finite elements, {} elements): passive {:.1e}, max {:.1e}, voltages {:.1e}, KE {:.1e} dB",
+                modes.flexural,
+                modes.longitudinal,
+                e.reference_elements,
+                e.passive_loss_factor,
+                e.max_loss_factor,
+                e.max_voltages,
+                e.passive_kinetic_energy_db
+            );
+        }
     }
     Ok(())
 }
