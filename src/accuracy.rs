@@ -61,7 +61,11 @@ fn reference(layout: &Layout, elements: usize, freq_hz: f64) -> Result<Reference
     let p = ws.problem().clone();
     let zero = vec![c64::new(0.0, 0.0); m.n_patches()];
     let sol = acld_direct::EigenMaximizer::new()
-        .solve(&p)
+        .solve(
+            &p,
+            &acld_core::SolveOptions::unlimited(),
+            &mut acld_core::control::SolverWorkspace::new(),
+        )
         .map_err(|e| e.to_string())?;
     let q = m.amplitudes(&ws, &zero);
     Ok(Reference {

@@ -5,6 +5,8 @@
 //! radiated sound. This facade re-exports the workspace's crates and adds what
 //! the `acld` program is made of, so that every command is a library call first:
 //! [`evaluate`] (the strategies at one frequency) and [`solvers`] (backends by name).
+//! The model itself, with the paper's equation numbers, is stated in the
+//! repository's model document, `docs/model.md`.
 //!
 //! ```
 //! use acld::core::{Beam, Boundary, Layout, Patch};
@@ -27,14 +29,18 @@ pub use acld_core as core;
 pub use acld_direct as direct;
 #[cfg(feature = "iterative")]
 pub use acld_iterative as iterative;
+#[cfg(feature = "material")]
+pub use acld_material as material;
 #[cfg(feature = "multi")]
 pub use acld_multi as multi;
 
 pub mod accuracy;
 pub mod evaluate;
+pub mod material_plot;
 pub mod optimize;
 pub mod plots;
 pub mod report;
 pub mod solvers;
 pub mod strategies;
 pub mod sweep;
+pub mod temperature_map;

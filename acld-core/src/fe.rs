@@ -598,8 +598,6 @@ impl FiniteElements {
                 omega: 0.0,
                 dissipation: Mat::zeros(m, m),
                 reference: Mat::zeros(m, m),
-                max_voltage: self.layout.max_voltages(),
-                start: None,
             },
         }
     }
