@@ -215,7 +215,7 @@ fn band_solve_matches_dense_lu() {
 fn band_solve_pivots() {
     let (n, half) = (23, 3);
     let entry = |i: usize, j: usize| {
-        if i.abs_diff(j) > half || (i == j && i % 2 == 0) {
+        if i.abs_diff(j) > half || (i == j && i.is_multiple_of(2)) {
             c64::new(0.0, 0.0)
         } else {
             c64::new(
