@@ -37,6 +37,7 @@ pub use acld_material as material;
 pub use acld_multi as multi;
 pub use acld_sensitivity as sensitivity;
 
+pub mod accuracy;
 pub mod error;
 pub mod evaluate;
 pub mod material_plot;

@@ -16,6 +16,7 @@ pub mod control;
 pub mod damped;
 pub mod energy;
 pub mod error;
+pub mod fe;
 pub mod fractional;
 pub mod layout;
 pub mod modes;
