@@ -24,6 +24,9 @@
 #![warn(missing_docs)]
 
 pub use acld_core as core;
+/// Layout design (`acld optimize`): global search over patch positions and lengths.
+#[cfg(feature = "design")]
+pub use acld_design as design;
 pub use acld_direct as direct;
 #[cfg(feature = "iterative")]
 pub use acld_iterative as iterative;
@@ -31,7 +34,6 @@ pub use acld_iterative as iterative;
 pub use acld_multi as multi;
 
 pub mod evaluate;
-pub mod optimize;
 pub mod plots;
 pub mod report;
 pub mod solvers;

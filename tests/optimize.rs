@@ -1,91 +1,209 @@
-//! Layout design: feasibility of the parametrization, mirror symmetry on the
-//! symmetric simply supported beam, and the optimizer never losing to its start.
+//! `acld optimize` end to end: a failed or early-failing run writes nothing and
+//! never replaces an earlier result; the scenario's limits, start layout and mode
+//! counts are kept; the description and the printed cost say what the result is.
+#![cfg(feature = "design")]
 
-use acld::core::scenarios;
-use acld::optimize::{self, Design, LayoutObjective};
+use acld::core::Scenario;
+use std::path::{Path, PathBuf};
+use std::process::Command;
 
-fn design(objective: LayoutObjective, patches: usize, vmax: Option<f64>) -> Design {
-    Design {
-        scenario: scenarios::builtin("paper-ss").unwrap(),
-        patches,
-        coverage: 0.4,
-        band: (20.0, 300.0),
-        points: 12,
-        objective,
-        max_voltage: vmax,
-    }
+fn acld(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
+        .args(args)
+        .output()
+        .expect("run acld");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("acld-optimize-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A short run's flags.
+const QUICK: [&str; 10] = [
+    "--points",
+    "8",
+    "--band",
+    "20-300",
+    "--generations",
+    "4",
+    "--population",
+    "8",
+    "--iters",
+    "10",
+];
+
+fn run(scenario: &str, out: &Path, extra: &[&str]) -> (i32, String, String) {
+    let out = out.to_str().unwrap();
+    let mut args = vec!["optimize", scenario, "--out", out];
+    args.extend_from_slice(&QUICK);
+    args.extend_from_slice(extra);
+    acld(&args)
+}
+
+fn read(path: &Path) -> Scenario {
+    Scenario::from_toml_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
 #[test]
-fn every_parameter_is_a_feasible_layout() {
-    let d = design(LayoutObjective::KineticEnergy, 3, None);
-    let mut s = 1u64;
-    for _ in 0..500 {
-        let theta: Vec<f64> = (0..d.dim())
-            .map(|_| {
-                s = s
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 40.0
-            })
-            .collect();
-        let e = d.extents(&theta);
-        let total: f64 = e.iter().map(|(a, b)| b - a).sum();
-        assert!((total - 0.4).abs() < 1e-12, "coverage {total}");
-        assert!(e[0].0 >= 0.0 && e[e.len() - 1].1 <= 1.0);
-        for w in e.windows(2) {
-            assert!(w[1].0 > w[0].1, "overlap {e:?}");
-        }
-        assert!(d.scenario_at(&e).is_ok());
-    }
-}
-
-#[test]
-fn mirrored_layout_has_the_same_objective() {
-    let layout = vec![(0.08, 0.21), (0.47, 0.74)];
-    let m = optimize::mirror(&layout);
-    for obj in [
-        LayoutObjective::KineticEnergy,
-        LayoutObjective::SoundPower,
-        LayoutObjective::LossFactor,
-    ] {
-        for vmax in [None, Some(2.0)] {
-            let d = design(obj, 2, vmax);
-            let (a, b) = (d.cost_of(&layout), d.cost_of(&m));
-            assert!(a.is_finite());
-            assert!(
-                (a - b).abs() <= 1e-9 * a.abs().max(1.0),
-                "{obj:?} {vmax:?}: {a} vs mirror {b}"
+fn failed_and_early_failing_runs_write_nothing_and_keep_an_earlier_result() {
+    let dir = temp_dir("fail");
+    let good = dir.join("good.toml");
+    let (code, _, err) = run("paper-ss", &good, &["--objective", "ke"]);
+    assert_eq!(code, 0, "{err}");
+    let svg = good.with_extension("svg");
+    let (toml0, svg0) = (std::fs::read(&good).unwrap(), std::fs::read(&svg).unwrap());
+    let cases: [(&[&str], &[&str]); 4] = [
+        (&["--objective", "loss-factor"], &["--max-voltage"]),
+        (&["--band", "20-20"], &["--band", "FROM < TO"]),
+        (&["--points", "1"], &["--points", "2 to"]),
+        (
+            &["--count", "4", "--coverage", "0.6", "--min-gap", "0.15"],
+            &["infeasible", "lower --coverage"],
+        ),
+    ];
+    for (flags, needles) in cases {
+        for out in [&good, &dir.join("fresh.toml")] {
+            let (code, _, err) = acld(
+                &[
+                    &["optimize", "paper-ss", "--out", out.to_str().unwrap()],
+                    flags,
+                ]
+                .concat(),
             );
+            assert_ne!(code, 0, "{flags:?} should fail");
+            assert!(!err.contains("panicked"), "{err}");
+            for n in needles {
+                assert!(err.contains(n), "{flags:?}: `{n}` not in: {err}");
+            }
         }
+        assert_eq!(
+            std::fs::read(&good).unwrap(),
+            toml0,
+            "{flags:?} rewrote the result"
+        );
+        assert_eq!(
+            std::fs::read(&svg).unwrap(),
+            svg0,
+            "{flags:?} rewrote the figure"
+        );
+        assert!(!dir.join("fresh.toml").exists() && !dir.join("fresh.svg").exists());
     }
+    // A run that cannot beat the earlier result (no generations, no polish, other
+    // seed) leaves it as it is.
+    let (code, _, err) = acld(&[
+        "optimize",
+        "paper-ss",
+        "--out",
+        good.to_str().unwrap(),
+        "--points",
+        "8",
+        "--band",
+        "20-300",
+        "--population",
+        "8",
+        "--objective",
+        "ke",
+        "--seed",
+        "9",
+        "--generations",
+        "0",
+        "--iters",
+        "0",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("kept"), "{err}");
+    assert_eq!(std::fs::read(&good).unwrap(), toml0);
+    assert_eq!(std::fs::read(&svg).unwrap(), svg0);
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
-fn optimizer_improves_and_respects_symmetry() {
-    for obj in [LayoutObjective::KineticEnergy, LayoutObjective::SoundPower] {
-        let d = design(obj, 2, Some(50.0));
-        let start = d.uniform_start();
-        let e0 = d.extents(&start);
-        // The uniform start is symmetric about mid-span.
-        for (x, y) in e0.iter().zip(optimize::mirror(&e0)) {
-            assert!((x.0 - y.0).abs() < 1e-12 && (x.1 - y.1).abs() < 1e-12);
-        }
-        let r = optimize::optimize(&d, Some(start), 25, &|| {}).unwrap();
-        assert!(
-            r.best.2 <= r.start.2,
-            "{obj:?}: best {} > start {}",
-            r.best.2,
-            r.start.2
-        );
-        // The reported cost is the layout's, and its mirror is as good.
-        let again = d.cost_of(&r.best.1);
-        assert!((again - r.best.2).abs() <= 1e-9 * again.abs().max(1.0));
-        let mirrored = d.cost_of(&optimize::mirror(&r.best.1));
-        assert!(
-            (mirrored - r.best.2).abs() <= 1e-9 * mirrored.abs().max(1.0),
-            "{obj:?}: {mirrored} vs {}",
-            r.best.2
-        );
+fn limits_start_layout_and_modes_are_kept_and_described() {
+    let dir = temp_dir("keep");
+    let (_, text, _) = acld(&["scenario", "show", "paper-ss"]);
+    let mut s = Scenario::from_toml_str(&text).unwrap();
+    s.patches[0].max_voltage = Some(5.0);
+    let src = dir.join("limited.toml");
+    std::fs::write(&src, s.to_toml_string().unwrap()).unwrap();
+    let out = dir.join("best.toml");
+    let (code, _, err) = run(
+        src.to_str().unwrap(),
+        &out,
+        &[
+            "--objective",
+            "sound-power",
+            "--count",
+            "2",
+            "--patches",
+            "0.1-0.3,0.6-0.8",
+            "--modes-flexural",
+            "8",
+            "--modes-longitudinal",
+            "6",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("cost evaluations of 8 points"), "{err}");
+    assert!(
+        err.contains(" -> ") && err.contains("dB re 1e-12 W"),
+        "{err}"
+    );
+    let r = read(&out);
+    assert_eq!(r.patches.len(), 2);
+    assert_eq!((r.modes.flexural, r.modes.longitudinal), (8, 6));
+    for p in &r.patches {
+        assert_eq!(p.max_voltage, Some(5.0), "the limit was dropped");
+        assert!(p.end - p.start >= 0.02 - 1e-9);
     }
+    assert!(r.patches[1].start - r.patches[0].end >= 0.02 - 1e-9);
+    let cov: f64 = r.patches.iter().map(|p| p.end - p.start).sum();
+    assert!(
+        (cov - 0.4).abs() < 1e-9,
+        "coverage {cov} (start layout's is 0.4)"
+    );
+    assert!(!r.description.contains("0.3-0.7"), "{}", r.description);
+    let first = format!("{:.4}-{:.4}", r.patches[0].start, r.patches[0].end);
+    assert!(r.description.contains(&first), "{}", r.description);
+    assert!(r.description.contains("5 V"), "{}", r.description);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_loss_factor_objective_without_a_limit_is_refused_at_once() {
+    let dir = temp_dir("lf");
+    let out = dir.join("x.toml");
+    let (code, _, err) = acld(&[
+        "optimize",
+        "paper-cantilever",
+        "--objective",
+        "loss-factor",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("--max-voltage") && !err.contains("cost evaluations"),
+        "{err}"
+    );
+    assert!(!out.exists());
+    // With a limit it runs, and the limit is in the result.
+    let (code, _, err) = run(
+        "paper-cantilever",
+        &out,
+        &["--objective", "loss-factor", "--max-voltage", "50"],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(read(&out)
+        .patches
+        .iter()
+        .all(|p| p.max_voltage == Some(50.0)));
+    let _ = std::fs::remove_dir_all(&dir);
 }

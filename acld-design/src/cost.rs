@@ -79,10 +79,12 @@ impl Objective {
     /// Parses `ke`, `sound-power`, `loss-factor`, or a weighted sum
     /// `ke=1,sound-power=0.5` (dB added with these weights).
     pub fn parse(s: &str) -> Result<Objective, DesignError> {
-        let bad = || DesignError::Invalid {
+        let bad = || {
+            DesignError::Invalid {
             flag: "--objective",
             value: s.to_string(),
             allowed: "sound-power, ke, loss-factor, or a weighted sum of them such as ke=1,sound-power=0.5 (weights > 0)".into(),
+        }
         };
         let mut terms: Vec<(Term, f64)> = Vec::new();
         for item in s.split(',').map(str::trim) {
@@ -126,7 +128,10 @@ impl fmt::Display for Objective {
         match self.terms.as_slice() {
             [(t, w)] if *w == 1.0 => write!(f, "{}", t.name()),
             terms => {
-                let parts: Vec<String> = terms.iter().map(|(t, w)| format!("{}={w}", t.name())).collect();
+                let parts: Vec<String> = terms
+                    .iter()
+                    .map(|(t, w)| format!("{}={w}", t.name()))
+                    .collect();
                 write!(f, "{}", parts.join(","))
             }
         }
@@ -224,7 +229,11 @@ impl Design {
                     };
                     let m = q.minimize(p.limits.as_deref(), &mut v[..]).map_err(|e| {
                         DesignError::Strategy {
-                            what: if *term == Term::KineticEnergy { "min-KE control" } else { "min-power control" },
+                            what: if *term == Term::KineticEnergy {
+                                "min-KE control"
+                            } else {
+                                "min-power control"
+                            },
                             freq_hz,
                             reason: e.to_string(),
                         }
@@ -232,11 +241,14 @@ impl Design {
                     m.value.max(0.0)
                 }
                 Term::LossFactor => {
-                    let sol = p.dual.solve(core.problem()).map_err(|e| DesignError::Strategy {
-                        what: "maximum loss factor",
-                        freq_hz,
-                        reason: e.to_string(),
-                    })?;
+                    let sol = p
+                        .dual
+                        .solve(core.problem())
+                        .map_err(|e| DesignError::Strategy {
+                            what: "maximum loss factor",
+                            freq_hz,
+                            reason: e.to_string(),
+                        })?;
                     sol.loss_factor
                 }
             };
@@ -252,7 +264,11 @@ impl Design {
         Ok(())
     }
 
-    fn spectrum_with(&self, extents: &[(f64, f64)], parallel: bool) -> Result<Spectrum, DesignError> {
+    fn spectrum_with(
+        &self,
+        extents: &[(f64, f64)],
+        parallel: bool,
+    ) -> Result<Spectrum, DesignError> {
         let p = self.prepare(extents)?;
         let freqs = self.frequencies();
         let nt = self.objective.terms.len();

@@ -81,7 +81,10 @@ impl Quadratic {
     /// A zero form for `n` patches.
     pub fn zeros(n: usize) -> Quadratic {
         assert!(n <= MAX_PATCHES, "at most {MAX_PATCHES} patches");
-        Quadratic { n, q: [ZERO; M * M] }
+        Quadratic {
+            n,
+            q: [ZERO; M * M],
+        }
     }
     /// Entry `Q_ij`.
     #[inline]
@@ -182,7 +185,9 @@ impl Quadratic {
             rr[i] = r[keep[i]];
         }
         let c = self.at(n, n).re;
-        let dmax = (0..p).map(|i| a[i * MAX_PATCHES + i].re).fold(0.0, f64::max);
+        let dmax = (0..p)
+            .map(|i| a[i * MAX_PATCHES + i].re)
+            .fold(0.0, f64::max);
         let mut x = [ZERO; MAX_PATCHES];
         let write = |x: &[c64], v: &mut [c64]| {
             for i in 0..p {
@@ -201,7 +206,9 @@ impl Quadratic {
                 });
             }
         } else if (0..p).all(|i| rr[i].is_infinite()) {
-            let Err(relative_pivot) = free else { unreachable!() };
+            let Err(relative_pivot) = free else {
+                unreachable!()
+            };
             return Err(LimitError::Singular { relative_pivot });
         }
         if p == 1 {
@@ -254,7 +261,11 @@ impl Quadratic {
         let primal = |xv: &[c64; MAX_PATCHES], xp: &mut [c64; MAX_PATCHES]| -> f64 {
             for i in 0..p {
                 let nrm = xv[i].norm();
-                xp[i] = if nrm > r[i] { xv[i] * (r[i] / nrm) } else { xv[i] };
+                xp[i] = if nrm > r[i] {
+                    xv[i] * (r[i] / nrm)
+                } else {
+                    xv[i]
+                };
             }
             let mut s = c;
             for i in 0..p {
@@ -287,7 +298,9 @@ impl Quadratic {
                 for i in 0..p {
                     mu[i] = if limited(i) { scale } else { 0.0 };
                 }
-                dual_at(mu, &mut xv).ok_or(LimitError::Singular { relative_pivot: 0.0 })?
+                dual_at(mu, &mut xv).ok_or(LimitError::Singular {
+                    relative_pivot: 0.0,
+                })?
             }
         };
         let mut best_gap = f64::INFINITY;
@@ -464,7 +477,11 @@ fn cholesky(
 
 /// Solves a small real symmetric positive definite system (Gaussian elimination
 /// with partial pivoting), `None` if singular.
-fn solve_real(h: &[f64; MAX_PATCHES * MAX_PATCHES], q: usize, rhs: &[f64; MAX_PATCHES]) -> Option<[f64; MAX_PATCHES]> {
+fn solve_real(
+    h: &[f64; MAX_PATCHES * MAX_PATCHES],
+    q: usize,
+    rhs: &[f64; MAX_PATCHES],
+) -> Option<[f64; MAX_PATCHES]> {
     let mut m = *h;
     let mut y = *rhs;
     for col in 0..q {
@@ -507,11 +524,15 @@ mod tests {
     fn form(n: usize, seed: u64) -> Quadratic {
         let mut s = seed;
         let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
         let rows = n + 3;
-        let c: Vec<c64> = (0..rows * (n + 1)).map(|_| c64::new(rnd(), rnd())).collect();
+        let c: Vec<c64> = (0..rows * (n + 1))
+            .map(|_| c64::new(rnd(), rnd()))
+            .collect();
         let mut q = Quadratic::zeros(n);
         for i in 0..=n {
             for j in i..=n {
@@ -531,10 +552,14 @@ mod tests {
     /// Against a brute force: projected gradient from many starts, long.
     fn reference(q: &Quadratic, r: &[f64]) -> f64 {
         let n = q.n;
-        let lmax: f64 = (0..n).map(|i| (0..n).map(|j| q.at(i, j).norm()).sum::<f64>()).fold(0.0, f64::max);
+        let lmax: f64 = (0..n)
+            .map(|i| (0..n).map(|j| q.at(i, j).norm()).sum::<f64>())
+            .fold(0.0, f64::max);
         let mut best = f64::INFINITY;
         for start in 0..4 {
-            let mut v: Vec<c64> = (0..n).map(|k| c64::from_polar(r[k], start as f64 * 1.3 + k as f64)).collect();
+            let mut v: Vec<c64> = (0..n)
+                .map(|k| c64::from_polar(r[k], start as f64 * 1.3 + k as f64))
+                .collect();
             for _ in 0..20000 {
                 let g: Vec<c64> = (0..n)
                     .map(|i| (0..n).map(|j| q.at(i, j) * v[j]).sum::<c64>() + q.at(i, n))
@@ -560,15 +585,31 @@ mod tests {
                 let mut v = [ZERO; MAX_PATCHES];
                 let free = q.minimize(None, &mut v).unwrap();
                 // Limits at a fraction of the free minimizer's magnitudes: some bind.
-                let r: Vec<f64> = (0..n).map(|k| 0.3 * v[k].norm() + 0.05 * k as f64).collect();
+                let r: Vec<f64> = (0..n)
+                    .map(|k| 0.3 * v[k].norm() + 0.05 * k as f64)
+                    .collect();
                 let m = q.minimize(Some(&r), &mut v).unwrap();
                 for k in 0..n {
-                    assert!(v[k].norm() <= r[k] * (1.0 + 1e-12), "n {n}: |V_{k}| = {} > {}", v[k].norm(), r[k]);
+                    assert!(
+                        v[k].norm() <= r[k] * (1.0 + 1e-12),
+                        "n {n}: |V_{k}| = {} > {}",
+                        v[k].norm(),
+                        r[k]
+                    );
                 }
                 let want = reference(&q, &r);
-                assert!(m.value <= want + 1e-9 * want.abs().max(1.0), "n {n} seed {seed}: {} vs {want} ({:?})", m.value, m.method);
+                assert!(
+                    m.value <= want + 1e-9 * want.abs().max(1.0),
+                    "n {n} seed {seed}: {} vs {want} ({:?})",
+                    m.value,
+                    m.method
+                );
                 assert!(m.value >= free.value - 1e-12 * free.value.abs().max(1.0));
-                assert!((m.value - want).abs() <= 1e-7 * want.abs().max(1.0), "n {n}: {} vs {want}", m.value);
+                assert!(
+                    (m.value - want).abs() <= 1e-7 * want.abs().max(1.0),
+                    "n {n}: {} vs {want}",
+                    m.value
+                );
             }
         }
     }
@@ -578,23 +619,41 @@ mod tests {
         let q = form(3, 7);
         // The measure of x = sum_k z_k e_k (columns: unit vectors scaled).
         let cols: Vec<Vec<c64>> = (0..4)
-            .map(|k| (0..4).map(|i| if i == k { c64::new(10f64.powi(k as i32 - 2), 0.0) } else { ZERO }).collect())
+            .map(|k| {
+                (0..4)
+                    .map(|i| {
+                        if i == k {
+                            c64::new(10f64.powi(k as i32 - 2), 0.0)
+                        } else {
+                            ZERO
+                        }
+                    })
+                    .collect()
+            })
             .collect();
         let mut buf = vec![ZERO; 4];
-        let back = Quadratic::from_measure(3, |k| &cols[k], &mut buf, |x| {
-            let z: Vec<c64> = (0..4).map(|i| x[i]).collect();
-            let mut s = 0.0;
-            for i in 0..4 {
-                let t: c64 = (0..4).map(|j| q.at(i, j) * z[j]).sum();
-                s += (z[i].conj() * t).re;
-            }
-            s
-        });
+        let back = Quadratic::from_measure(
+            3,
+            |k| &cols[k],
+            &mut buf,
+            |x| {
+                let z: Vec<c64> = (0..4).map(|i| x[i]).collect();
+                let mut s = 0.0;
+                for i in 0..4 {
+                    let t: c64 = (0..4).map(|j| q.at(i, j) * z[j]).sum();
+                    s += (z[i].conj() * t).re;
+                }
+                s
+            },
+        );
         for i in 0..4 {
             for j in 0..4 {
                 let s = 10f64.powi(i as i32 - 2) * 10f64.powi(j as i32 - 2);
                 let want = q.at(i, j) * s;
-                assert!((back.at(i, j) - want).norm() <= 1e-12 * s.max(1e-300) * 10.0, "{i}{j}");
+                assert!(
+                    (back.at(i, j) - want).norm() <= 1e-12 * s.max(1e-300) * 10.0,
+                    "{i}{j}"
+                );
             }
         }
     }

@@ -164,7 +164,11 @@ pub fn search(
     };
     let mut rng = Rng(options.seed ^ 0x5eed_ac1d_0000_0000u64.rotate_left(7));
     // First population: the starts, then uniform points (Latin-hypercube strata per axis).
-    let mut pop: Vec<Vec<f64>> = starts.iter().filter_map(|s| design.point_of(s)).take(np / 2).collect();
+    let mut pop: Vec<Vec<f64>> = starts
+        .iter()
+        .filter_map(|s| design.point_of(s))
+        .take(np / 2)
+        .collect();
     let fill = np - pop.len();
     let mut strata: Vec<Vec<usize>> = (0..d)
         .map(|_| {
@@ -182,7 +186,10 @@ pub fn search(
         pop.push(u);
     }
     strata.clear();
-    let mut costs: Vec<f64> = pop.par_iter().map(|u| ledger.cost(design, u, true, tick)).collect();
+    let mut costs: Vec<f64> = pop
+        .par_iter()
+        .map(|u| ledger.cost(design, u, true, tick))
+        .collect();
     let (f_w, cr) = (0.6, 0.9);
     let mut generations = 0;
     for _ in 0..options.generations {
@@ -231,7 +238,10 @@ pub fn search(
                     .collect()
             })
             .collect();
-        let tc: Vec<f64> = trials.par_iter().map(|u| ledger.cost(design, u, true, tick)).collect();
+        let tc: Vec<f64> = trials
+            .par_iter()
+            .map(|u| ledger.cost(design, u, true, tick))
+            .collect();
         for (i, (t, c)) in trials.into_iter().zip(tc).enumerate() {
             if c <= costs[i] || !costs[i].is_finite() {
                 pop[i] = t;
@@ -251,7 +261,11 @@ pub fn search(
         for j in 0..d {
             let mut v = x0.clone();
             let step = 0.05;
-            v[j] = if v[j] + step <= 1.0 { v[j] + step } else { v[j] - step };
+            v[j] = if v[j] + step <= 1.0 {
+                v[j] + step
+            } else {
+                v[j] - step
+            };
             simplex.push(v);
         }
         if let Ok(solver) = NelderMead::new(simplex).with_sd_tolerance(1e-7) {
@@ -274,7 +288,10 @@ pub fn search(
     );
     // Every finite evaluation, best first (ties by the point, so the order is repeatable).
     let mut seen = ledger.seen.into_inner().unwrap();
-    seen.sort_by(|a, b| a.1.total_cmp(&b.1).then_with(|| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal)));
+    seen.sort_by(|a, b| {
+        a.1.total_cmp(&b.1)
+            .then_with(|| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal))
+    });
     let Some((bu, bc)) = seen.first().cloned() else {
         return Err(DesignError::NoFiniteCost {
             evaluations,
@@ -292,10 +309,9 @@ pub fn search(
         }
         let e = design.extents(u);
         let far = |o: &Candidate| {
-            o.extents
-                .iter()
-                .zip(&e)
-                .any(|(x, y)| (x.0 - y.0).abs() > options.distinct_tol || (x.1 - y.1).abs() > options.distinct_tol)
+            o.extents.iter().zip(&e).any(|(x, y)| {
+                (x.0 - y.0).abs() > options.distinct_tol || (x.1 - y.1).abs() > options.distinct_tol
+            })
         };
         if distinct.iter().all(far) {
             distinct.push(Candidate {

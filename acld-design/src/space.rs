@@ -187,9 +187,16 @@ impl Design {
                 "a share in (0, 1), or a range MIN-MAX with 0 < MIN < MAX < 1",
             ));
         }
-        for (flag, v) in [("--min-length", self.min_length), ("--min-gap", self.min_gap)] {
+        for (flag, v) in [
+            ("--min-length", self.min_length),
+            ("--min-gap", self.min_gap),
+        ] {
             if !(v.is_finite() && (0.0..0.5).contains(&v)) {
-                return Err(invalid(flag, v, "a share of the beam in [0, 0.5), e.g. 0.02"));
+                return Err(invalid(
+                    flag,
+                    v,
+                    "a share of the beam in [0, 0.5), e.g. 0.02",
+                ));
             }
         }
         if !(self.min_length > 0.0) {
@@ -300,13 +307,21 @@ impl Design {
         let mut gs = [0.0; MAX_PATCHES + 1];
         for k in 0..n {
             let l = extents[k].1 - extents[k].0 - self.min_length;
-            ls[k] = if free_len > 0.0 { (l / free_len).max(0.0) } else { 1.0 / n as f64 };
+            ls[k] = if free_len > 0.0 {
+                (l / free_len).max(0.0)
+            } else {
+                1.0 / n as f64
+            };
             let g = if k == 0 {
                 extents[0].0
             } else {
                 extents[k].0 - extents[k - 1].1 - self.min_gap
             };
-            gs[k] = if free_gap > 0.0 { (g / free_gap).max(0.0) } else { 1.0 / (n + 1) as f64 };
+            gs[k] = if free_gap > 0.0 {
+                (g / free_gap).max(0.0)
+            } else {
+                1.0 / (n + 1) as f64
+            };
         }
         gs[n] = if free_gap > 0.0 {
             ((1.0 - extents[n - 1].1) / free_gap).max(0.0)
@@ -329,7 +344,11 @@ impl Design {
         let tol = FEASIBILITY_TOL;
         let out = |s: String| Err(DesignError::Outside(s));
         if extents.len() != self.count {
-            return out(format!("{} patches, the design has {}", extents.len(), self.count));
+            return out(format!(
+                "{} patches, the design has {}",
+                extents.len(),
+                self.count
+            ));
         }
         for (k, &(a, b)) in extents.iter().enumerate() {
             if !(a >= -tol && b <= 1.0 + tol) {
@@ -401,7 +420,9 @@ impl Design {
     /// The per-patch voltage limits of a layout of this design (V; `+inf` where none),
     /// or `None` when no patch has one.
     pub fn limits(&self) -> Option<Vec<f64>> {
-        let v: Vec<Option<f64>> = (0..self.count).map(|k| self.template(k).max_voltage).collect();
+        let v: Vec<Option<f64>> = (0..self.count)
+            .map(|k| self.template(k).max_voltage)
+            .collect();
         v.iter()
             .any(Option::is_some)
             .then(|| v.iter().map(|x| x.unwrap_or(f64::INFINITY)).collect())

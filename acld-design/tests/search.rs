@@ -23,7 +23,9 @@ fn design(name: &str, term: Term, count: usize, coverage: Coverage, vmax: Option
 fn every_cube_point_is_a_feasible_layout_and_maps_back() {
     let mut s = 7u64;
     let mut rnd = || {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (s >> 11) as f64 / (1u64 << 53) as f64
     };
     for count in 1..=8 {
@@ -33,11 +35,15 @@ fn every_cube_point_is_a_feasible_layout_and_maps_back() {
             for _ in 0..200 {
                 let u: Vec<f64> = (0..d.dim()).map(|_| rnd()).collect();
                 let e = d.extents(&u);
-                d.check(&e).unwrap_or_else(|err| panic!("{count} {cov:?} {u:?}: {err}"));
+                d.check(&e)
+                    .unwrap_or_else(|err| panic!("{count} {cov:?} {u:?}: {err}"));
                 let back = d.point_of(&e).expect("in the space");
                 let e2 = d.extents(&back);
                 for (x, y) in e.iter().zip(&e2) {
-                    assert!((x.0 - y.0).abs() < 1e-9 && (x.1 - y.1).abs() < 1e-9, "{e:?} vs {e2:?}");
+                    assert!(
+                        (x.0 - y.0).abs() < 1e-9 && (x.1 - y.1).abs() < 1e-9,
+                        "{e:?} vs {e2:?}"
+                    );
                 }
             }
         }
@@ -62,9 +68,27 @@ fn mirrored_layout_costs_the_same_on_the_symmetric_beam() {
 #[test]
 fn limits_only_raise_the_minimum_and_hold() {
     let layout = vec![(0.3, 0.7)];
-    let free = design("paper-ss", Term::KineticEnergy, 1, Coverage::fixed(0.4), None);
-    let lim = design("paper-ss", Term::KineticEnergy, 1, Coverage::fixed(0.4), Some(1.0));
-    let zero = design("paper-ss", Term::KineticEnergy, 1, Coverage::fixed(0.4), Some(0.0));
+    let free = design(
+        "paper-ss",
+        Term::KineticEnergy,
+        1,
+        Coverage::fixed(0.4),
+        None,
+    );
+    let lim = design(
+        "paper-ss",
+        Term::KineticEnergy,
+        1,
+        Coverage::fixed(0.4),
+        Some(1.0),
+    );
+    let zero = design(
+        "paper-ss",
+        Term::KineticEnergy,
+        1,
+        Coverage::fixed(0.4),
+        Some(0.0),
+    );
     let (f, l, z) = (
         free.evaluate(&layout).unwrap().cost_db,
         lim.evaluate(&layout).unwrap().cost_db,
@@ -75,7 +99,13 @@ fn limits_only_raise_the_minimum_and_hold() {
 
 #[test]
 fn one_patch_search_agrees_with_a_brute_force_grid() {
-    let d = design("paper-cantilever", Term::KineticEnergy, 1, Coverage { min: 0.1, max: 0.5 }, Some(50.0));
+    let d = design(
+        "paper-cantilever",
+        Term::KineticEnergy,
+        1,
+        Coverage { min: 0.1, max: 0.5 },
+        Some(50.0),
+    );
     let step = 0.025;
     let mut grid_best = (f64::INFINITY, 0.0, 0.0);
     let mut x = 0.0;
@@ -94,7 +124,12 @@ fn one_patch_search_agrees_with_a_brute_force_grid() {
     }
     let r = search(&d, &[], &SearchOptions::default(), &|| {}).unwrap();
     let (s, e) = r.best.extents[0];
-    assert!(r.best.cost_db <= grid_best.0 + 1e-9, "search {} worse than grid {:?}", r.best.cost_db, grid_best);
+    assert!(
+        r.best.cost_db <= grid_best.0 + 1e-9,
+        "search {} worse than grid {:?}",
+        r.best.cost_db,
+        grid_best
+    );
     assert!(
         (s - grid_best.1).abs() <= step && ((e - s) - grid_best.2).abs() <= step,
         "search at {s}-{e}, grid best at {:?}",
@@ -108,13 +143,40 @@ fn one_patch_search_agrees_with_a_brute_force_grid() {
 #[test]
 fn two_seeds_reach_the_same_optimum_on_the_paper_problems() {
     let problems = [
-        design("paper-ss", Term::KineticEnergy, 1, Coverage { min: 0.1, max: 0.5 }, None),
-        design("paper-clamped", Term::SoundPower, 2, Coverage::fixed(0.4), Some(50.0)),
-        design("paper-cantilever", Term::LossFactor, 1, Coverage { min: 0.1, max: 0.5 }, Some(50.0)),
+        design(
+            "paper-ss",
+            Term::KineticEnergy,
+            1,
+            Coverage { min: 0.1, max: 0.5 },
+            None,
+        ),
+        design(
+            "paper-clamped",
+            Term::SoundPower,
+            2,
+            Coverage::fixed(0.4),
+            Some(50.0),
+        ),
+        design(
+            "paper-cantilever",
+            Term::LossFactor,
+            1,
+            Coverage { min: 0.1, max: 0.5 },
+            Some(50.0),
+        ),
     ];
     for d in &problems {
         let run = |seed| {
-            search(d, &[], &SearchOptions { seed, ..Default::default() }, &|| {}).unwrap()
+            search(
+                d,
+                &[],
+                &SearchOptions {
+                    seed,
+                    ..Default::default()
+                },
+                &|| {},
+            )
+            .unwrap()
         };
         let (a, b, a2) = (run(1), run(2), run(1));
         assert_eq!(a.best, a2.best, "the same seed gave another result");

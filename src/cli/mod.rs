@@ -2,5 +2,7 @@
 
 mod args;
 mod commands;
+#[cfg(feature = "design")]
+mod optimize;
 
 pub use args::run;
