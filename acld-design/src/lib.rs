@@ -25,6 +25,8 @@
 //! (lower is better everywhere). A weighted sum adds terms in dB.
 #![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
+// `!(x > y)` on purpose: also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod cost;
 pub mod limits;

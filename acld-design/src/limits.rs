@@ -623,7 +623,7 @@ mod tests {
                 (0..4)
                     .map(|i| {
                         if i == k {
-                            c64::new(10f64.powi(k as i32 - 2), 0.0)
+                            c64::new(10f64.powi(k - 2), 0.0)
                         } else {
                             ZERO
                         }

@@ -119,23 +119,38 @@ pub fn run(args: &OptimizeArgs) -> Result<(), String> {
 
     // The start: the scenario's layout where it lies in the design space.
     let mut seeds = Vec::new();
+    let mut reference = design.clone();
     let start_cost = match design.check(&start_extents) {
         Ok(()) => {
             seeds.push(start_extents.clone());
-            Some(design.evaluate(&start_extents).map_err(|e| {
-                format!(
-                    "the start layout (xi {}) has no cost: {e}",
-                    extents_text(&start_extents)
-                )
-            })?)
+            Some(design.evaluate(&start_extents))
         }
         Err(e) => {
             eprintln!(
-                "note: the start layout (xi {}) is not in the design space ({e}); the search starts from spread points",
+                "note: the start layout (xi {}) is not in the design space ({e}); the search starts from spread points, and its cost is the reference",
+                extents_text(&start_extents)
+            );
+            // The same cost of the start layout as it is (its own count and coverage).
+            reference = Design {
+                count: start_extents.len(),
+                coverage: Coverage::fixed(start_extents.iter().map(|(a, b)| b - a).sum()),
+                min_length: f64::MIN_POSITIVE,
+                min_gap: 0.0,
+                ..design.clone()
+            };
+            Some(reference.evaluate(&start_extents))
+        }
+    };
+    let start_cost = match start_cost {
+        Some(Ok(c)) => Some(c),
+        Some(Err(e)) => {
+            eprintln!(
+                "note: the start layout (xi {}) has no cost: {e}",
                 extents_text(&start_extents)
             );
             None
         }
+        None => None,
     };
     // An earlier result at --out: seeded, and kept unless beaten.
     let earlier = existing_result(&args.out, &design);
@@ -233,11 +248,10 @@ pub fn run(args: &OptimizeArgs) -> Result<(), String> {
         args.seed
     );
     let text = sc.to_toml_string().map_err(|e| e.to_string())?;
-    let svg = figure(
-        &design,
-        start_cost.is_some().then_some(&start_extents[..]),
-        &res.best.extents,
-    )?;
+    let start_fig = start_cost
+        .is_some()
+        .then_some((&reference, &start_extents[..]));
+    let svg = figure(&design, start_fig, &res.best.extents)?;
     let svg_path = args.out.with_extension("svg");
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
@@ -268,7 +282,7 @@ fn existing_result(out: &Path, design: &Design) -> Option<(Vec<(f64, f64)>, f64)
 /// The first term's spectrum, start against best.
 fn figure(
     design: &Design,
-    start: Option<&[(f64, f64)]>,
+    start: Option<(&Design, &[(f64, f64)])>,
     best: &[(f64, f64)],
 ) -> Result<String, String> {
     let (term, _) = design.objective.terms[0];
@@ -290,23 +304,25 @@ fn figure(
     );
     let mut lines = vec![(
         "best",
+        design,
         best,
         acld::plots::colors::MAX,
         acld::plots::Dash::Solid,
     )];
-    if let Some(s) = start {
+    if let Some((d, s)) = start {
         lines.insert(
             0,
             (
                 "start",
+                d,
                 s,
                 acld::plots::colors::PASSIVE,
                 acld::plots::Dash::Dashed,
             ),
         );
     }
-    for (label, ext, color, dash) in lines {
-        let sp = design.spectrum(ext).map_err(|e| e.to_string())?;
+    for (label, d, ext, color, dash) in lines {
+        let sp = d.spectrum(ext).map_err(|e| e.to_string())?;
         fig.lines.push(acld::plots::Line {
             label: format!("{label}: xi {}", extents_text(ext)),
             points: sp
