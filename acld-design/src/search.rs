@@ -26,6 +26,8 @@ pub struct SearchOptions {
     pub generations: usize,
     /// Stop when the population's costs span less than this (dB).
     pub spread_db: f64,
+    /// Stop as soon as a cost at or below this is found (dB), if given.
+    pub target_db: Option<f64>,
     /// Nelder-Mead iterations of the polish at most (0: no polish).
     pub polish_iterations: u64,
     /// How many distinct layouts to report.
@@ -41,6 +43,7 @@ impl Default for SearchOptions {
             population: 0,
             generations: 60,
             spread_db: 1e-3,
+            target_db: None,
             polish_iterations: 80,
             distinct: 3,
             distinct_tol: 0.02,
@@ -192,7 +195,15 @@ pub fn search(
         .collect();
     let (f_w, cr) = (0.6, 0.9);
     let mut generations = 0;
+    let reached = |costs: &[f64]| {
+        options
+            .target_db
+            .is_some_and(|t| costs.iter().any(|&c| c <= t))
+    };
     for _ in 0..options.generations {
+        if reached(&costs) {
+            break;
+        }
         let finite: Vec<f64> = costs.iter().copied().filter(|c| c.is_finite()).collect();
         if finite.len() == np {
             let lo = finite.iter().copied().fold(f64::INFINITY, f64::min);
@@ -256,7 +267,7 @@ pub fn search(
         .min_by(|a, b| a.1.total_cmp(b.1))
         .expect("a population");
     let x0 = pop[bi].clone();
-    if options.polish_iterations > 0 && costs[bi].is_finite() {
+    if options.polish_iterations > 0 && costs[bi].is_finite() && !reached(&costs) {
         let mut simplex = vec![x0.clone()];
         for j in 0..d {
             let mut v = x0.clone();
