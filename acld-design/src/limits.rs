@@ -50,7 +50,7 @@ pub enum Method {
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 pub enum LimitError {
     /// `A` singular without a binding limit: the minimizer is not unique.
-    #[error("minimizer not unique: the form is singular in the voltages (relative pivot {relative_pivot:e}); set voltage limits")]
+    #[error("minimizer not unique: the form is singular in the voltages (relative pivot {relative_pivot:e}): some voltages cancel the response without limit; set voltage limits (--max-voltage V, or max_voltage per [[patch]])")]
     Singular {
         /// Smallest Cholesky pivot relative to the largest diagonal entry.
         relative_pivot: f64,
