@@ -7,7 +7,7 @@
 
 use acld_core::scenarios;
 use acld_design::{search, Coverage, Design, Objective, SearchOptions, Term};
-use argmin::core::{CostFunction, Error, Executor, State as _};
+use argmin::core::{CostFunction, Error, Executor};
 use argmin::solver::particleswarm::ParticleSwarm;
 use rand::SeedableRng;
 use std::sync::atomic::{AtomicU64, Ordering};
