@@ -17,7 +17,7 @@ use crate::limits::Quadratic;
 use crate::space::{Design, DesignError};
 use crate::MAX_PATCHES;
 use acld_core::acoustics::{energy_db, power_db, RadiationWorkspace};
-use acld_core::control::VoltageSolver;
+use acld_core::control::{SolverWorkspace, VoltageSolver};
 use acld_core::{c64, Model, Workspace};
 use rayon::prelude::*;
 use std::f64::consts::PI;
@@ -162,6 +162,7 @@ struct PointWs {
     radiation: RadiationWorkspace,
     buf: Vec<c64>,
     v: [c64; MAX_PATCHES],
+    solver: SolverWorkspace,
 }
 
 impl PointWs {
@@ -171,6 +172,7 @@ impl PointWs {
             radiation: model.radiator().workspace(),
             buf: vec![c64::new(0.0, 0.0); model.n_dof()],
             v: [c64::new(0.0, 0.0); MAX_PATCHES],
+            solver: SolverWorkspace::new(),
         }
     }
 }
@@ -215,6 +217,7 @@ impl Design {
                 radiation,
                 buf,
                 v,
+                solver,
             } = ws;
             let t = &core.response().transfer;
             let cols = |k: usize| t.col_as_slice(k);
