@@ -246,7 +246,7 @@ impl Design {
                 Term::LossFactor => {
                     let sol = p
                         .dual
-                        .solve(core.problem())
+                        .solve(core.problem(), core.options(), solver)
                         .map_err(|e| DesignError::Strategy {
                             what: "maximum loss factor",
                             freq_hz,
