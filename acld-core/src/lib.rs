@@ -16,6 +16,7 @@ pub mod control;
 pub mod damped;
 pub mod energy;
 pub mod error;
+pub mod fractional;
 pub mod layout;
 pub mod modes;
 pub mod natural;
@@ -23,6 +24,8 @@ pub mod pencil;
 pub mod quadrature;
 pub mod response;
 pub mod scenarios;
+pub mod tabulated;
+pub mod temperature;
 pub mod viscoelastic;
 
 pub use assembly::Model;

@@ -100,6 +100,7 @@ enum Command {
         #[arg(long, value_name = "FILE.csv")]
         out: PathBuf,
     },
+<<<<<<< HEAD
     /// Design the patch layout: where to put 1 to 8 patches and how long to make
     /// them (total coverage fixed or within bounds, minimum length and gap), so that a
     /// band-averaged response under each patch's own voltage limit is smallest.
@@ -107,6 +108,45 @@ enum Command {
     /// polish; writes a scenario TOML and FILE.svg beside it, only when it succeeds.
     #[cfg(feature = "design")]
     Optimize(super::optimize::OptimizeArgs),
+=======
+    /// Design the patch layout: positions and lengths (1 to 4 patches, total coverage
+    /// fixed, no overlap) minimizing a band-averaged response under the voltage limit
+    /// (Nelder-Mead), written as a scenario TOML, with the objective spectrum before
+    /// and after as FILE.svg beside it.
+    Optimize {
+        /// An embedded scenario name or a TOML file; its first patch is the template.
+        scenario: String,
+        /// Patch count (1 to 4).
+        #[arg(long, value_name = "N", default_value_t = 2)]
+        patches: usize,
+        /// Total covered share of the beam length.
+        #[arg(long, value_name = "SHARE", default_value_t = 0.4)]
+        coverage: f64,
+        /// Band in Hz, "FROM-TO".
+        #[arg(long, value_name = "FROM-TO", default_value = "20-1000")]
+        band: String,
+        /// sound-power (min-power control), ke (min-KE control) or loss-factor (max).
+        #[arg(long, default_value = "sound-power")]
+        objective: String,
+        /// Per-patch voltage-amplitude limit (V); none by default.
+        #[arg(long, value_name = "V")]
+        max_voltage: Option<f64>,
+        /// Frequency points in the band.
+        #[arg(long, value_name = "N", default_value_t = 100)]
+        points: usize,
+        /// Nelder-Mead iterations at most.
+        #[arg(long, value_name = "K", default_value_t = 150)]
+        iters: u64,
+        /// Output scenario TOML.
+        #[arg(long, value_name = "FILE.toml")]
+        out: PathBuf,
+    },
+    /// Viscoelastic material data: fit a modulus model to measured data, show a modulus.
+    Material {
+        #[command(subcommand)]
+        action: MaterialAction,
+    },
+>>>>>>> main
     /// Reproduce the paper's Figs. 5-18: sweeps, SVG figures, summary.json, report.md.
     ///
     /// Runs the four embedded scenarios (validation, paper-ss, paper-clamped,
@@ -156,6 +196,52 @@ pub struct StrategyArgs {
 }
 
 #[derive(Subcommand, Debug)]
+enum MaterialAction {
+    /// Fit `fractional` or `ghm:N` to a CSV (freq_hz,storage_pa,loss_factor
+    /// [,temperature_c]) by least squares on ln G' and ln eta; writes [modulus]
+    /// (nothing is written if the fit fails).
+    #[cfg(feature = "material")]
+    Fit {
+        /// The measured data (CSV with a header line).
+        data: PathBuf,
+        /// `fractional` or `ghm:N` (N mini-oscillators, 1 to 8).
+        #[arg(long)]
+        model: String,
+        /// The data has a temperature_c column: reduce it to one master curve with
+        /// --wlf or --arrhenius (kept in the fitted modulus).
+        #[arg(long)]
+        temperature_column: bool,
+        /// WLF shift law: C1,C2,T_REF_C.
+        #[arg(long, value_name = "C1,C2,T_REF_C", allow_negative_numbers = true)]
+        wlf: Option<String>,
+        /// Arrhenius shift law: EA_J_MOL,T_REF_C.
+        #[arg(long, value_name = "EA,T_REF_C", allow_negative_numbers = true)]
+        arrhenius: Option<String>,
+        /// Output material TOML (written whole: temporary file, then rename).
+        #[arg(long, value_name = "FILE.toml")]
+        out: PathBuf,
+    },
+    /// The modulus of a material file at a point (--freq [--temperature]), or the
+    /// figure of G' and the loss factor over reduced frequency with the fit's data.
+    Show {
+        /// A material TOML with a [modulus] table.
+        file: PathBuf,
+        /// Frequency (Hz).
+        #[arg(long = "freq", value_name = "HZ", allow_negative_numbers = true)]
+        freq_hz: Option<f64>,
+        /// Temperature (C), with --freq.
+        #[arg(long, value_name = "C", allow_negative_numbers = true)]
+        temperature: Option<f64>,
+        /// Print JSON (with --freq).
+        #[arg(long)]
+        json: bool,
+        /// The figure's SVG file (default: FILE.svg).
+        #[arg(long, value_name = "FILE.svg")]
+        out: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand, Debug)]
 enum ScenarioAction {
     /// Print the scenario NAME as TOML.
     Show {
@@ -181,6 +267,11 @@ pub struct ModelArgs {
     /// One voltage-amplitude limit for every patch (V).
     #[arg(long, value_name = "V", allow_negative_numbers = true)]
     pub max_voltage: Option<f64>,
+    /// Temperature of every viscoelastic layer (C; overrides the scenario's); it moves
+    /// moduli with a `wlf` or `arrhenius` shift. `acld sweep` also takes FROM:TO:STEP:
+    /// the map over frequency and temperature.
+    #[arg(long, value_name = "C", allow_negative_numbers = true)]
+    pub temperature: Option<String>,
 }
 
 /// Parses the command line and runs the command.
@@ -230,8 +321,57 @@ pub fn run() -> Result<(), String> {
             range,
             out,
         } => commands::frf(&model, at, &range, &out),
+<<<<<<< HEAD
         #[cfg(feature = "design")]
         Command::Optimize(args) => super::optimize::run(&args),
+=======
+        Command::Optimize {
+            scenario,
+            patches,
+            coverage,
+            band,
+            objective,
+            max_voltage,
+            points,
+            iters,
+            out,
+        } => commands::optimize(
+            &scenario,
+            patches,
+            coverage,
+            &band,
+            &objective,
+            max_voltage,
+            points,
+            iters,
+            &out,
+        ),
+        #[cfg(feature = "material")]
+        Command::Material {
+            action:
+                MaterialAction::Fit {
+                    data,
+                    model,
+                    temperature_column,
+                    wlf,
+                    arrhenius,
+                    out,
+                },
+        } => {
+            let shift = super::material::shift_from_flags(wlf.as_deref(), arrhenius.as_deref())?;
+            super::material::fit(&data, &model, temperature_column, shift, &out)
+        }
+        Command::Material {
+            action:
+                MaterialAction::Show {
+                    file,
+                    freq_hz,
+                    temperature,
+                    json,
+                    out,
+                },
+        } => super::material::show(&file, freq_hz, temperature, json, out),
+>>>>>>> main
         Command::Reproduce {
             out,
             step,

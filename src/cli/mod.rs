@@ -2,7 +2,11 @@
 
 mod args;
 mod commands;
+<<<<<<< HEAD
 #[cfg(feature = "design")]
 mod optimize;
+=======
+mod material;
+>>>>>>> main
 
 pub use args::run;
