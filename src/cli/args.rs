@@ -100,7 +100,6 @@ enum Command {
         #[arg(long, value_name = "FILE.csv")]
         out: PathBuf,
     },
-<<<<<<< HEAD
     /// Design the patch layout: where to put 1 to 8 patches and how long to make
     /// them (total coverage fixed or within bounds, minimum length and gap), so that a
     /// band-averaged response under each patch's own voltage limit is smallest.
@@ -108,45 +107,11 @@ enum Command {
     /// polish; writes a scenario TOML and FILE.svg beside it, only when it succeeds.
     #[cfg(feature = "design")]
     Optimize(super::optimize::OptimizeArgs),
-=======
-    /// Design the patch layout: positions and lengths (1 to 4 patches, total coverage
-    /// fixed, no overlap) minimizing a band-averaged response under the voltage limit
-    /// (Nelder-Mead), written as a scenario TOML, with the objective spectrum before
-    /// and after as FILE.svg beside it.
-    Optimize {
-        /// An embedded scenario name or a TOML file; its first patch is the template.
-        scenario: String,
-        /// Patch count (1 to 4).
-        #[arg(long, value_name = "N", default_value_t = 2)]
-        patches: usize,
-        /// Total covered share of the beam length.
-        #[arg(long, value_name = "SHARE", default_value_t = 0.4)]
-        coverage: f64,
-        /// Band in Hz, "FROM-TO".
-        #[arg(long, value_name = "FROM-TO", default_value = "20-1000")]
-        band: String,
-        /// sound-power (min-power control), ke (min-KE control) or loss-factor (max).
-        #[arg(long, default_value = "sound-power")]
-        objective: String,
-        /// Per-patch voltage-amplitude limit (V); none by default.
-        #[arg(long, value_name = "V")]
-        max_voltage: Option<f64>,
-        /// Frequency points in the band.
-        #[arg(long, value_name = "N", default_value_t = 100)]
-        points: usize,
-        /// Nelder-Mead iterations at most.
-        #[arg(long, value_name = "K", default_value_t = 150)]
-        iters: u64,
-        /// Output scenario TOML.
-        #[arg(long, value_name = "FILE.toml")]
-        out: PathBuf,
-    },
     /// Viscoelastic material data: fit a modulus model to measured data, show a modulus.
     Material {
         #[command(subcommand)]
         action: MaterialAction,
     },
->>>>>>> main
     /// Reproduce the paper's Figs. 5-18: sweeps, SVG figures, summary.json, report.md.
     ///
     /// Runs the four embedded scenarios (validation, paper-ss, paper-clamped,
@@ -321,31 +286,8 @@ pub fn run() -> Result<(), String> {
             range,
             out,
         } => commands::frf(&model, at, &range, &out),
-<<<<<<< HEAD
         #[cfg(feature = "design")]
         Command::Optimize(args) => super::optimize::run(&args),
-=======
-        Command::Optimize {
-            scenario,
-            patches,
-            coverage,
-            band,
-            objective,
-            max_voltage,
-            points,
-            iters,
-            out,
-        } => commands::optimize(
-            &scenario,
-            patches,
-            coverage,
-            &band,
-            &objective,
-            max_voltage,
-            points,
-            iters,
-            &out,
-        ),
         #[cfg(feature = "material")]
         Command::Material {
             action:
@@ -371,7 +313,6 @@ pub fn run() -> Result<(), String> {
                     out,
                 },
         } => super::material::show(&file, freq_hz, temperature, json, out),
->>>>>>> main
         Command::Reproduce {
             out,
             step,

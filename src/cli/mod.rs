@@ -2,11 +2,8 @@
 
 mod args;
 mod commands;
-<<<<<<< HEAD
 #[cfg(feature = "design")]
 mod optimize;
-=======
 mod material;
->>>>>>> main
 
 pub use args::run;
