@@ -28,6 +28,9 @@
 pub use error::Error;
 
 pub use acld_core as core;
+/// Layout design (`acld optimize`): global search over patch positions and lengths.
+#[cfg(feature = "design")]
+pub use acld_design as design;
 pub use acld_direct as direct;
 #[cfg(feature = "iterative")]
 pub use acld_iterative as iterative;
@@ -41,8 +44,6 @@ pub mod accuracy;
 pub mod error;
 pub mod evaluate;
 pub mod material_plot;
-#[cfg(feature = "optimize")]
-pub mod optimize;
 pub mod output;
 pub use acld_report::plots;
 pub mod progress;

@@ -5,6 +5,8 @@ mod commands;
 #[cfg(feature = "control")]
 mod control;
 mod material;
+#[cfg(feature = "design")]
+mod optimize;
 mod sensitivity;
 
 pub use args::run;
