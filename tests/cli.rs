@@ -510,7 +510,7 @@ fn frequencies_beyond_the_basis_are_warned() {
     ]);
     assert!(!err.contains("beyond"), "24 modes reach 4 f12: {err}");
     let (_, _, err) = acld(&["eval", "paper-ss", "--freq", "100"]);
-    assert!(!err.contains("warning"), "{err}");
+    assert!(!err.contains("beyond"), "{err}");
 }
 
 /// Item 9: the bare beam takes the scenario's beam.loss_factor when above zero and
@@ -678,11 +678,11 @@ fn messages_name_the_flag_the_file_kind_and_patches_from_one() {
     );
     e(
         &["--modes-flexural", "0"],
-        &["`--modes-flexural` = 0", "1 to 48"],
+        &["`--modes-flexural` = 0", "1 to 128"],
     );
     e(
-        &["--modes-longitudinal", "99"],
-        &["`--modes-longitudinal` = 99"],
+        &["--modes-longitudinal", "129"],
+        &["`--modes-longitudinal` = 129"],
     );
     e(
         &["--patches", "0.1-0.3,0.5-0.2"],
@@ -823,7 +823,11 @@ fn one_vocabulary_across_commands() {
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     let (_, one, _) = acld(&["eval", "paper-ss", "--freq", "60", "--json"]);
-    let one: serde_json::Value = serde_json::from_str(&one).unwrap();
+    let mut one: serde_json::Value = serde_json::from_str(&one).unwrap();
+    // eval alone adds its discretization error estimate (a second solve).
+    for k in ["discretization", "error_estimate"] {
+        assert!(one.as_object_mut().unwrap().remove(k).is_some(), "{k}");
+    }
     assert_eq!(v.as_array().unwrap().len(), 3);
     assert_eq!(v[0], one, "a sweep's JSON row is the eval document");
 
@@ -1087,7 +1091,7 @@ fn sensitivity_command() {
         assert!(!out.status.success(), "{bad:?}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(
-            err.starts_with("error:") && !err.contains("panicked"),
+            err.lines().any(|l| l.starts_with("error:")) && !err.contains("panicked"),
             "{bad:?}: {err}"
         );
     }

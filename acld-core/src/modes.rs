@@ -3,6 +3,18 @@
 //! Clamped and cantilever shapes are evaluated in the overflow-free form
 //! `X = (1-s)/2 e^{b xi} + (1+s)/2 e^{-b xi} - cos(b xi) + s sin(b xi)`, with
 //! `(1-s)` in closed form, so they are accurate to any mode number.
+//!
+//! Adding a boundary condition (say clamped-pinned): a variant of [`Boundary`] with its
+//! name in `Boundary::name` and `FromStr` (the scenario's `boundary` key), and in
+//! `Boundary::ALL` so that every test runs it; its characteristic root in `char_root`
+//! (a well-conditioned form, as `cos b -/+ sech b = 0` here) and its first root in
+//! `ModeShapes::new`; its `sigma` and the cancellation-free `1 - sigma` in the match of
+//! `ModeShapes::new`; `norm_sq`. `eval_all` and `fourier_with` (the sound power's
+//! far-field transform) need no change for shapes of the clamped family (growing and
+//! decaying exponentials plus sin/cos); a new family needs its own branch there. The
+//! finite elements take the boundary's fixed degrees of freedom in `fe.rs`
+//! (`(w, w')` at each end). The orthonormality tests at the end of this file must pass
+//! for it to m = 128.
 
 use std::f64::consts::PI;
 use std::fmt;
