@@ -103,7 +103,7 @@ fn model_moduli_at_patch_temperature() {
     // Beyond the WLF pole: refused, naming the patch's field.
     s.patches[0].viscoelastic.temperature_c = Some(-90.0);
     let e = Layout::new(s.clone()).unwrap_err().to_string();
-    assert!(e.contains("patch[0].viscoelastic.temperature_c"), "{e}");
+    assert!(e.contains("patch[1].viscoelastic.temperature_c"), "{e}");
     // A table from 10 to 1000 Hz, asked at 5 Hz.
     let freqs: Vec<f64> = (0..9).map(|i| 10f64.powf(1.0 + 0.25 * i as f64)).collect();
     let t = TableModulus::from_rows(
@@ -147,7 +147,7 @@ fn table_file_relative_to_scenario() {
     // From a string the file is not read: refused, naming the field.
     let e = Layout::new(acld_core::Scenario::from_toml_str(&text).unwrap()).unwrap_err();
     assert!(
-        e.to_string().contains("patch[0].viscoelastic.modulus.file"),
+        e.to_string().contains("patch[1].viscoelastic.modulus.file"),
         "{e}"
     );
     std::fs::remove_dir_all(&dir).ok();

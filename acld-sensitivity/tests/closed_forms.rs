@@ -274,7 +274,7 @@ fn position_at_a_bound_is_one_sided_and_out_of_range_is_reported() {
     assert!(
         row.notes
             .iter()
-            .any(|n| n.contains("low end") && n.contains("patch[0].start")),
+            .any(|n| n.contains("low end") && n.contains("patch[1].start")),
         "{:?}",
         row.notes
     );
