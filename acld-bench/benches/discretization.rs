@@ -1,7 +1,7 @@
 //! Cost of one frequency point's response and pencil by each discretization
 //! (group `discretization`): assumed modes (`Model::respond`, which forms the
 //! pencil) at 12/12, 24/24, 48/48, and finite elements (`FiniteElements::respond`
-//! + `pencil_into`, banded LU of our own) at 20, 40, 80, 160 elements; and the
+//! and `pencil_into`, banded LU of our own) at 20, 40, 80, 160 elements; and the
 //! factorization alone on the 40-element dynamic stiffness: the banded LU,
 //! faer's dense LU and faer's sparse LU (symbolic analysis reused).
 

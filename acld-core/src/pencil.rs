@@ -157,7 +157,7 @@ pub fn check_definite(ratio: f64) -> Result<(), SolveError> {
 /// value within [`SINGULAR_TOL`] of 0 (rounding in a singular `B`); a value below
 /// that is kept, since it says that `B` is indefinite, not a reference form at all.
 fn reported_ratio(ratio: f64) -> f64 {
-    if ratio.is_nan() || (ratio < 0.0 && ratio >= -SINGULAR_TOL) {
+    if ratio.is_nan() || (-SINGULAR_TOL..0.0).contains(&ratio) {
         0.0
     } else {
         ratio
@@ -416,7 +416,8 @@ fn polish_top(a: &M2, b: &M2, lam: f64) -> f64 {
         }
         let next = lam - f / df;
         let (fn_, dfn) = char_poly(a, b, next);
-        if !(fn_.abs() < f.abs()) {
+        // NaN-safe: stop unless the residual strictly fell.
+        if fn_.abs().partial_cmp(&f.abs()) != Some(std::cmp::Ordering::Less) {
             break;
         }
         (lam, f, df) = (next, fn_, dfn);
@@ -556,12 +557,12 @@ impl Whitening {
     /// `zs = L^{-H} y` (equilibrated coordinates) of a whitened vector `y`.
     pub fn equilibrated_of(&self, y: &[c64], zs: &mut [c64]) {
         let m = self.m;
-        for i in 0..m {
+        for (i, zi) in zs.iter_mut().enumerate().take(m) {
             let mut v = ZERO;
             for (j, yj) in y.iter().enumerate().skip(i) {
                 v += self.l_inv(j, i).conj() * yj;
             }
-            zs[i] = v;
+            *zi = v;
         }
     }
 }

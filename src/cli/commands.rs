@@ -439,7 +439,7 @@ fn table(p: &PointResult) -> String {
     for (strategy, o) in p.strategies.all() {
         let name = strategy.key();
         match o {
-            Outcome::Ok(r) => rows.push(strategy_row(name, &r)),
+            Outcome::Ok(r) => rows.push(strategy_row(name, r)),
             Outcome::Failed(error) => failed.push(format!("{name}: {error}")),
         }
     }
