@@ -340,6 +340,13 @@ pub fn fit(
                 let (Some(p), c) = (st.get_best_param(), st.get_best_cost()) else {
                     continue;
                 };
+                // Only a model a scenario accepts (a parameter can run out of range,
+                // e.g. a GHM frequency above 1e12 rad/s for data still stiffening at
+                // its top): the written [modulus] must load.
+                if let Err(e) = model.model(p).validate("modulus") {
+                    last = format!("the best point of a start leaves the valid range: {e}");
+                    continue;
+                }
                 if c.is_finite() && best.as_ref().is_none_or(|b| c < b.0) {
                     best = Some((c, p.clone(), st.get_iter()));
                 }

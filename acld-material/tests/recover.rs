@@ -132,3 +132,198 @@ fn ghm_fit_reproduces_data_to_its_residual() {
     }
     assert!(f.rms_residual < 0.05, "{}", f.rms_residual);
 }
+
+/// The GHM law in the time domain, integrated by RK4 (independent of the
+/// frequency-domain formula): `sigma = g0 [(1 + sum alpha_i) eps - sum alpha_i z_i]`
+/// with `z_i'' + 2 zeta_i W_i z_i' + W_i^2 z_i = W_i^2 eps`. Under `eps = sin(w t)`,
+/// from rest, past the slowest transient, the projection of `sigma` on one period
+/// gives `G'` (on sin) and `G''` (on cos).
+fn ghm_time_domain(g: &Ghm, omega: f64) -> (f64, f64) {
+    let rates = |t: &GhmTerm| {
+        let d = (t.zeta * t.zeta - 1.0).max(0.0).sqrt();
+        let slow = if t.zeta >= 1.0 {
+            t.omega_hat * (t.zeta - d)
+        } else {
+            t.zeta * t.omega_hat
+        };
+        (slow, t.omega_hat * (t.zeta + d).max(1.0))
+    };
+    let slow = g
+        .terms
+        .iter()
+        .map(|t| rates(t).0)
+        .fold(f64::INFINITY, f64::min);
+    let fast = g.terms.iter().map(|t| rates(t).1).fold(0.0, f64::max);
+    let period = 2.0 * PI / omega;
+    // Steps per period: fine for the input and within RK4's stability for the fast pole.
+    let n_per = ((period * fast / 1.0).ceil() as usize).max(1000);
+    let dt = period / n_per as f64;
+    let periods = (40.0 / slow / period).ceil() as usize + 1;
+    let n = g.terms.len();
+    let deriv = |t: f64, x: &[f64], dx: &mut [f64]| {
+        let eps = (omega * t).sin();
+        for (i, term) in g.terms.iter().enumerate() {
+            let (z, v) = (x[2 * i], x[2 * i + 1]);
+            let w = term.omega_hat;
+            dx[2 * i] = v;
+            dx[2 * i + 1] = w * w * (eps - z) - 2.0 * term.zeta * w * v;
+        }
+    };
+    let stress = |t: f64, x: &[f64]| {
+        let eps = (omega * t).sin();
+        let a: f64 = g.terms.iter().map(|t| t.alpha).sum();
+        let s: f64 = g
+            .terms
+            .iter()
+            .enumerate()
+            .map(|(i, t)| t.alpha * x[2 * i])
+            .sum();
+        g.g0 * ((1.0 + a) * eps - s)
+    };
+    let mut x = vec![0.0; 2 * n];
+    let (mut k1, mut k2, mut k3, mut k4, mut y) = (
+        vec![0.0; 2 * n],
+        vec![0.0; 2 * n],
+        vec![0.0; 2 * n],
+        vec![0.0; 2 * n],
+        vec![0.0; 2 * n],
+    );
+    let (mut gs, mut gc) = (0.0, 0.0);
+    for step in 0..periods * n_per {
+        let t = step as f64 * dt;
+        if step >= (periods - 1) * n_per {
+            // Periodic trapezoid = rectangle rule over the last whole period.
+            let s = stress(t, &x);
+            gs += s * (omega * t).sin();
+            gc += s * (omega * t).cos();
+        }
+        deriv(t, &x, &mut k1);
+        for j in 0..2 * n {
+            y[j] = x[j] + 0.5 * dt * k1[j];
+        }
+        deriv(t + 0.5 * dt, &y, &mut k2);
+        for j in 0..2 * n {
+            y[j] = x[j] + 0.5 * dt * k2[j];
+        }
+        deriv(t + 0.5 * dt, &y, &mut k3);
+        for j in 0..2 * n {
+            y[j] = x[j] + dt * k3[j];
+        }
+        deriv(t + dt, &y, &mut k4);
+        for j in 0..2 * n {
+            x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+        }
+    }
+    (2.0 * gs / n_per as f64, 2.0 * gc / n_per as f64)
+}
+
+/// The shipped table (`examples/materials/isd112-eq24-table.csv`, sampled from the
+/// paper's Eq. 24) fitted by GHM:2: every parameter positive (a passive realization),
+/// and the fit's time-domain realization, integrated in time, reproduces the table
+/// at every data point to the fit's largest log residual (and the frequency-domain
+/// formula to 1e-6).
+#[test]
+fn ghm_fit_time_domain_realization_reproduces_the_table() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../examples/materials/isd112-eq24-table.csv"
+    );
+    let text = std::fs::read_to_string(path).unwrap();
+    let rows = acld_core::tabulated::parse_csv(&text, path, "t").unwrap();
+    let f = fit(&rows, FitModel::Ghm(2), None).unwrap();
+    let ModulusModel::Ghm(g) = &f.model else {
+        panic!("{:?}", f.model)
+    };
+    assert!(g.g0 > 0.0);
+    for t in &g.terms {
+        assert!(t.alpha > 0.0 && t.zeta > 0.0 && t.omega_hat > 0.0, "{t:?}");
+    }
+    assert!(f.max_residual < 0.05, "{}", f.max_residual);
+    for r in &rows {
+        let w = 2.0 * PI * r.freq_hz;
+        let (g1, g2) = ghm_time_domain(g, w);
+        let fd = g.modulus(w);
+        assert!(
+            (g1 / fd.re - 1.0).abs() < 1e-6 && (g2 / fd.im - 1.0).abs() < 1e-6,
+            "{} Hz: time domain {g1}, {g2} vs {fd}",
+            r.freq_hz
+        );
+        let dg = (g1.ln() - r.storage_pa.ln()).abs();
+        let de = ((g2 / g1).ln() - r.loss_factor.ln()).abs();
+        let tol = f.max_residual + 1e-6;
+        assert!(
+            dg <= tol && de <= tol,
+            "{} Hz: {dg}, {de} vs {tol}",
+            r.freq_hz
+        );
+    }
+}
+
+/// A three-term GHM fitted to a law it cannot represent exactly (the cited
+/// fractional set): the parameters stay positive and the loss factor is positive
+/// at every frequency of a dense scan over 14 decades (dissipation, i.e. passive).
+#[test]
+fn ghm_fit_stays_passive_on_foreign_data() {
+    let truth = Fractional::new(3.504e5, 3.062e9, 0.675, 8.230e-9).unwrap();
+    let rows = sample(&truth, 1.0, 1e6, 31);
+    let f = fit(&rows, FitModel::Ghm(3), None).unwrap();
+    let ModulusModel::Ghm(g) = &f.model else {
+        panic!()
+    };
+    assert!(g.g0 > 0.0);
+    for t in &g.terms {
+        assert!(t.alpha > 0.0 && t.zeta > 0.0 && t.omega_hat > 0.0, "{t:?}");
+    }
+    assert!(ModulusModel::Ghm(g.clone()).validate("m").is_ok());
+    for i in 0..=1400 {
+        let w = 10f64.powf(-4.0 + i as f64 * 0.01);
+        let m = g.modulus(w);
+        assert!(m.re > 0.0 && m.im > 0.0, "w = {w}: {m}");
+    }
+}
+
+/// Arrhenius-shifted data at four temperatures (GHM:1 at T_ref): the master-curve
+/// fit recovers the reference parameters to 1e-6 and keeps the law.
+#[test]
+fn arrhenius_temperature_column_recovered() {
+    let truth = Ghm::new(
+        4e5,
+        vec![GhmTerm {
+            alpha: 5.0,
+            zeta: 2.0,
+            omega_hat: 3e3,
+        }],
+    )
+    .unwrap();
+    let shift = TemperatureShift::Arrhenius(acld_core::temperature::Arrhenius {
+        activation_energy_j_mol: 2e5,
+        t_ref_c: 25.0,
+    });
+    let mut rows = Vec::new();
+    for t in [5.0, 25.0, 45.0] {
+        let a = shift.shift_factor(t, "t").unwrap();
+        for i in 0..10 {
+            let f = 10f64.powf(i as f64 * 0.4);
+            let g = truth.modulus(2.0 * PI * f * a);
+            rows.push(TableRow {
+                freq_hz: f,
+                storage_pa: g.re,
+                loss_factor: g.im / g.re,
+                temperature_c: Some(t),
+            });
+        }
+    }
+    let f = fit(&rows, FitModel::Ghm(1), Some(&shift)).unwrap();
+    assert_eq!(f.model.shift(), Some(&shift));
+    let ModulusModel::Ghm(got) = f.model.base() else {
+        panic!()
+    };
+    let (a, b) = (got.terms[0], truth.terms[0]);
+    assert!(rel(got.g0, truth.g0) < 1e-6, "{got:?}");
+    assert!(
+        rel(a.alpha, b.alpha) < 1e-6
+            && rel(a.zeta, b.zeta) < 1e-6
+            && rel(a.omega_hat, b.omega_hat) < 1e-6,
+        "{got:?}"
+    );
+}
