@@ -200,6 +200,19 @@ pub fn carpet(title: &str, map: &[TemperatureSweep]) -> Figure {
             width: 1,
         });
     }
+    // Headroom above the highest curve for the legend (upper right, one entry per
+    // line), so that no curve runs under it.
+    let ys = fig
+        .lines
+        .iter()
+        .flat_map(|l| l.points.iter().filter_map(|p| p.1))
+        .filter(|y| y.is_finite() && *y > 0.0);
+    let (lo, hi) = ys.fold((f64::INFINITY, 0.0f64), |(a, b), y| (a.min(y), b.max(y)));
+    if lo < hi {
+        let decades = (hi / lo).log10();
+        let f = ((18 * fig.lines.len() + 20) as f64 / 440.0).min(0.5);
+        fig.y_range = Some((lo / 2.0, hi * 10f64.powf(f * decades / (1.0 - f))));
+    }
     fig
 }
 

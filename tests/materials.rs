@@ -228,3 +228,107 @@ fn cited_fractional_set_reproduces_its_modulus() {
         );
     }
 }
+
+/// `material fit --temperature-column --wlf`: rows at four temperatures of a
+/// WLF-shifted fractional law (written here from the closed form) give back the
+/// law's reference-temperature parameters to 1e-6 and the shift in `[modulus.wlf]`;
+/// without the flag or without the law the fit is refused, naming them.
+#[test]
+fn fit_temperature_column_cli() {
+    let (g0, gi, alpha, tau) = (3e5, 2e8, 0.5, 1e-4);
+    let (c1, c2, tr) = (8.86, 101.6, 20.0);
+    let mut csv = String::from("freq_hz,storage_pa,loss_factor,temperature_c\n");
+    for t in [0.0f64, 20.0, 40.0, 60.0] {
+        let a_t = 10f64.powf(-c1 * (t - tr) / (c2 + t - tr));
+        for i in 0..12 {
+            let f = 10f64.powf(i as f64 * 0.3);
+            let x = (2.0 * std::f64::consts::PI * f * a_t * tau).powf(alpha);
+            let th = alpha * std::f64::consts::FRAC_PI_2;
+            let (zr, zi) = (x * th.cos(), x * th.sin());
+            // (g0 + gi z) / (1 + z)
+            let (nr, ni) = (g0 + gi * zr, gi * zi);
+            let (dr, di) = (1.0 + zr, zi);
+            let d2 = dr * dr + di * di;
+            let (gr, gim) = ((nr * dr + ni * di) / d2, (ni * dr - nr * di) / d2);
+            csv.push_str(&format!("{f},{gr},{},{t}\n", gim / gr));
+        }
+    }
+    let data = tmp("multi.csv");
+    std::fs::write(&data, csv).unwrap();
+    let out = tmp("multi.toml");
+    let d = data.to_str().unwrap();
+    let o = out.to_str().unwrap();
+    let (rc, _, err) = acld(&["material", "fit", d, "--model", "fractional", "--out", o]);
+    assert_ne!(rc, 0);
+    assert!(err.contains("--temperature-column"), "{err}");
+    let (rc, _, err) = acld(&[
+        "material",
+        "fit",
+        d,
+        "--model",
+        "fractional",
+        "--temperature-column",
+        "--out",
+        o,
+    ]);
+    assert_ne!(rc, 0);
+    assert!(err.contains("--wlf"), "{err}");
+    assert!(!out.exists());
+    let (rc, _, err) = acld(&[
+        "material",
+        "fit",
+        d,
+        "--model",
+        "fractional",
+        "--temperature-column",
+        "--wlf",
+        "8.86,101.6,20",
+        "--out",
+        o,
+    ]);
+    assert_eq!(rc, 0, "{err}");
+    let v: toml::Value = toml::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let m = &v["modulus"];
+    for (k, want) in [("g0", g0), ("g_inf", gi), ("alpha", alpha), ("tau", tau)] {
+        let got = m[k].as_float().unwrap();
+        assert!((got / want - 1.0).abs() < 1e-6, "{k}: {got} vs {want}");
+    }
+    assert_eq!(m["wlf"]["c1"].as_float(), Some(c1));
+}
+
+/// `sensitivity --temperature`: it moves a WLF-shifted modulus (the nominal f1
+/// differs from the one at T_ref), and a temperature at the WLF pole is refused
+/// naming the flag.
+#[test]
+fn sensitivity_temperature_flag() {
+    let s = examples().join("paper-ss-wlf.toml");
+    let run = |t: &str| {
+        let (rc, out, err) = acld(&[
+            "--quiet",
+            "sensitivity",
+            s.to_str().unwrap(),
+            "--freq",
+            "100",
+            "--of",
+            "f1_hz",
+            "--json",
+            "--temperature",
+            t,
+        ]);
+        assert_eq!(rc, 0, "{err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        v["quantities"][0]["nominal"].as_f64().unwrap()
+    };
+    let (at20, at50) = (run("20"), run("50"));
+    assert!((at20 / at50 - 1.0).abs() > 1e-4, "{at20} vs {at50}");
+    let (rc, _, err) = acld(&[
+        "sensitivity",
+        s.to_str().unwrap(),
+        "--freq",
+        "100",
+        "--temperature",
+        "-90",
+    ]);
+    assert_ne!(rc, 0);
+    assert!(err.contains("--temperature"), "{err}");
+}

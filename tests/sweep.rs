@@ -175,6 +175,8 @@ fn reproduce_writes_every_file() {
         "validation/sweep.csv".into(),
         "validation/frf.csv".into(),
         "validation/fig05-frf.svg".into(),
+        "validation/slide.csv".into(),
+        "validation/slide.svg".into(),
     ];
     for (name, _, figs) in report::BEAMS {
         expected.push(format!("{name}/sweep.csv"));

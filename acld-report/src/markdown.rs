@@ -80,6 +80,12 @@ fn find<'a>(sum: &'a Summary, name: &str) -> Option<&'a ScenarioSummary> {
 
 /// The whole report.
 pub fn report(sum: &Summary) -> String {
+    report_with(sum, "")
+}
+
+/// [`report`] with `validation_extra` (markdown computed by the caller, e.g. the
+/// patch-slide figure and its sentence) at the end of the validation section.
+pub fn report_with(sum: &Summary, validation_extra: &str) -> String {
     let mut s = String::new();
     let g = sum.grid;
     let _ = writeln!(
@@ -141,6 +147,7 @@ pub fn report(sum: &Summary) -> String {
             "Fig. 5: tip displacement per volt of the validation cantilever",
             "validation/fig05-frf.svg",
         );
+        s.push_str(validation_extra);
     }
 
     for (name, label, figs) in BEAMS {

@@ -273,6 +273,19 @@ enum Field {
     PiezoDensity(usize),
     D31(usize),
     Pressure,
+    /// Fractional: g0, g_inf, alpha, tau of patch k.
+    FracG0(usize),
+    FracGInf(usize),
+    FracAlpha(usize),
+    FracTau(usize),
+    /// GHM: g0 of patch k; alpha, zeta, omega_hat of its term i.
+    GhmG0(usize),
+    GhmAlpha(usize, usize),
+    GhmZeta(usize, usize),
+    GhmOmegaHat(usize, usize),
+    /// Point force i: amplitude (relative), position (xi).
+    ForceAmplitude(usize),
+    ForceAt(usize),
 }
 
 /// How an input is perturbed.
@@ -312,7 +325,7 @@ impl Input {
             Field::ViscoThickness(k) => p(k).viscoelastic.thickness,
             Field::ViscoDensity(k) => p(k).viscoelastic.density,
             Field::Kappa(k) | Field::Alpha(k) | Field::Zeta(k) | Field::OmegaHat(k) => {
-                match &p(k).viscoelastic.modulus {
+                match p(k).viscoelastic.modulus.base() {
                     ModulusModel::PaperEq24(m) => match self.field {
                         Field::Kappa(_) => m.kappa,
                         Field::Alpha(_) => m.alpha,
@@ -322,18 +335,47 @@ impl Input {
                     _ => f64::NAN,
                 }
             }
-            Field::Storage(k) | Field::ConstantLossFactor(k) => match &p(k).viscoelastic.modulus {
-                ModulusModel::Constant(m) => match self.field {
-                    Field::Storage(_) => m.storage,
-                    _ => m.loss_factor,
-                },
-                _ => f64::NAN,
-            },
+            Field::Storage(k) | Field::ConstantLossFactor(k) => {
+                match p(k).viscoelastic.modulus.base() {
+                    ModulusModel::Constant(m) => match self.field {
+                        Field::Storage(_) => m.storage,
+                        _ => m.loss_factor,
+                    },
+                    _ => f64::NAN,
+                }
+            }
             Field::PiezoThickness(k) => p(k).piezo.thickness,
             Field::PiezoModulus(k) => p(k).piezo.youngs_modulus,
             Field::PiezoDensity(k) => p(k).piezo.density,
             Field::D31(k) => p(k).piezo.d31,
             Field::Pressure => s.excitation.pressure,
+            Field::FracG0(k) | Field::FracGInf(k) | Field::FracAlpha(k) | Field::FracTau(k) => {
+                match p(k).viscoelastic.modulus.base() {
+                    ModulusModel::Fractional(m) => match self.field {
+                        Field::FracG0(_) => m.g0,
+                        Field::FracGInf(_) => m.g_inf,
+                        Field::FracAlpha(_) => m.alpha,
+                        _ => m.tau,
+                    },
+                    _ => f64::NAN,
+                }
+            }
+            Field::GhmG0(k) => match p(k).viscoelastic.modulus.base() {
+                ModulusModel::Ghm(m) => m.g0,
+                _ => f64::NAN,
+            },
+            Field::GhmAlpha(k, i) | Field::GhmZeta(k, i) | Field::GhmOmegaHat(k, i) => {
+                match p(k).viscoelastic.modulus.base() {
+                    ModulusModel::Ghm(m) => match self.field {
+                        Field::GhmAlpha(..) => m.terms[i].alpha,
+                        Field::GhmZeta(..) => m.terms[i].zeta,
+                        _ => m.terms[i].omega_hat,
+                    },
+                    _ => f64::NAN,
+                }
+            }
+            Field::ForceAmplitude(i) => s.excitation.point_forces[i].force,
+            Field::ForceAt(i) => s.excitation.point_forces[i].at,
         }
     }
 
@@ -349,6 +391,8 @@ impl Input {
             Field::BeamDensity => b.density = v,
             Field::BeamLossFactor => b.loss_factor = v,
             Field::Pressure => s.excitation.pressure = v,
+            Field::ForceAmplitude(i) => s.excitation.point_forces[i].force = v,
+            Field::ForceAt(i) => s.excitation.point_forces[i].at = v,
             f => {
                 let k = match f {
                     Field::Start(k)
@@ -364,11 +408,24 @@ impl Input {
                     | Field::PiezoThickness(k)
                     | Field::PiezoModulus(k)
                     | Field::PiezoDensity(k)
-                    | Field::D31(k) => k,
-                    _ => unreachable!("beam fields handled above"),
+                    | Field::D31(k)
+                    | Field::FracG0(k)
+                    | Field::FracGInf(k)
+                    | Field::FracAlpha(k)
+                    | Field::FracTau(k)
+                    | Field::GhmG0(k)
+                    | Field::GhmAlpha(k, _)
+                    | Field::GhmZeta(k, _)
+                    | Field::GhmOmegaHat(k, _) => k,
+                    _ => unreachable!("beam and load fields handled above"),
                 };
                 let p = &mut s.patches[k];
-                match (f, &mut p.viscoelastic.modulus) {
+                // The base model of a shifted modulus (its parameters at T_ref).
+                let modulus = match &mut p.viscoelastic.modulus {
+                    ModulusModel::Shifted(m) => &mut m.base,
+                    m => m,
+                };
+                match (f, modulus) {
                     (Field::Start(_), _) => p.start = v,
                     (Field::End(_), _) => p.end = v,
                     (Field::ViscoThickness(_), _) => p.viscoelastic.thickness = v,
@@ -383,6 +440,14 @@ impl Input {
                     (Field::PiezoModulus(_), _) => p.piezo.youngs_modulus = v,
                     (Field::PiezoDensity(_), _) => p.piezo.density = v,
                     (Field::D31(_), _) => p.piezo.d31 = v,
+                    (Field::FracG0(_), ModulusModel::Fractional(m)) => m.g0 = v,
+                    (Field::FracGInf(_), ModulusModel::Fractional(m)) => m.g_inf = v,
+                    (Field::FracAlpha(_), ModulusModel::Fractional(m)) => m.alpha = v,
+                    (Field::FracTau(_), ModulusModel::Fractional(m)) => m.tau = v,
+                    (Field::GhmG0(_), ModulusModel::Ghm(m)) => m.g0 = v,
+                    (Field::GhmAlpha(_, i), ModulusModel::Ghm(m)) => m.terms[i].alpha = v,
+                    (Field::GhmZeta(_, i), ModulusModel::Ghm(m)) => m.terms[i].zeta = v,
+                    (Field::GhmOmegaHat(_, i), ModulusModel::Ghm(m)) => m.terms[i].omega_hat = v,
                     _ => {}
                 }
             }
@@ -393,7 +458,9 @@ impl Input {
 
 /// Every scalar input of `s`: the beam, each patch's extent, layers and modulus
 /// parameters (`paper-eq24`: kappa, alpha, zeta, omega_hat; `constant`: storage,
-/// loss factor; GHM parameters are not listed), and the pressure.
+/// loss factor; `fractional`: g0, g_inf, alpha, tau; `ghm`: g0 and each term's
+/// alpha, zeta, omega_hat; of a shifted modulus its base's, at T_ref; a table has
+/// none), the pressure and each point force's amplitude and position.
 pub fn inputs(s: &Scenario) -> Vec<Input> {
     let rel = |key: &str, field| Input {
         key: key.into(),
@@ -425,7 +492,23 @@ pub fn inputs(s: &Scenario) -> Vec<Input> {
             Field::ViscoThickness(k),
         ));
         v.push(rel(&key("viscoelastic.density"), Field::ViscoDensity(k)));
-        match p.viscoelastic.modulus {
+        match p.viscoelastic.modulus.base() {
+            ModulusModel::Fractional(_) => {
+                v.push(rel(&key("viscoelastic.modulus.g0"), Field::FracG0(k)));
+                v.push(rel(&key("viscoelastic.modulus.g_inf"), Field::FracGInf(k)));
+                v.push(rel(&key("viscoelastic.modulus.alpha"), Field::FracAlpha(k)));
+                v.push(rel(&key("viscoelastic.modulus.tau"), Field::FracTau(k)));
+            }
+            ModulusModel::Ghm(g) => {
+                v.push(rel(&key("viscoelastic.modulus.g0"), Field::GhmG0(k)));
+                for i in 0..g.terms.len() {
+                    let t =
+                        |name: &str| key(&format!("viscoelastic.modulus.terms[{}].{name}", i + 1));
+                    v.push(rel(&t("alpha"), Field::GhmAlpha(k, i)));
+                    v.push(rel(&t("zeta"), Field::GhmZeta(k, i)));
+                    v.push(rel(&t("omega_hat"), Field::GhmOmegaHat(k, i)));
+                }
+            }
             ModulusModel::PaperEq24(_) => {
                 v.push(rel(&key("viscoelastic.modulus.kappa"), Field::Kappa(k)));
                 v.push(rel(&key("viscoelastic.modulus.alpha"), Field::Alpha(k)));
@@ -450,6 +533,17 @@ pub fn inputs(s: &Scenario) -> Vec<Input> {
         v.push(rel(&key("piezo.d31"), Field::D31(k)));
     }
     v.push(rel("excitation.pressure", Field::Pressure));
+    for i in 0..s.excitation.point_forces.len() {
+        v.push(rel(
+            &format!("excitation.point_force[{}].force", i + 1),
+            Field::ForceAmplitude(i),
+        ));
+        v.push(Input {
+            key: format!("excitation.point_force[{}].at", i + 1),
+            kind: InputKind::Position,
+            field: Field::ForceAt(i),
+        });
+    }
     v
 }
 
@@ -922,7 +1016,8 @@ pub fn slide(scenario: &Scenario, starts: &[f64]) -> Result<Vec<SlideRow>, AcldE
     starts
         .par_iter()
         .map(|&start| {
-            let end = start + length;
+            // Rounded to 1e-12: no 0.41000000000000003 in the output.
+            let end = ((start + length) * 1e12).round() / 1e12;
             let s = scenario.clone().with_patch_extents(&[(start, end)])?;
             let v = evaluate(
                 &s,

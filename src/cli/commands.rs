@@ -196,7 +196,7 @@ fn scenario_range(layout: &Layout) -> (f64, f64) {
 }
 
 /// A temperature does nothing to a modulus without a shift law: say so.
-fn warn_if_no_shift(s: &Scenario) {
+pub(crate) fn warn_if_no_shift(s: &Scenario) {
     if !s
         .patches
         .iter()

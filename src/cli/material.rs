@@ -170,6 +170,11 @@ pub fn show(
         return figure(path, &m, out);
     };
     acld::core::layout::check_frequency("--freq", f).map_err(|e| e.to_string())?;
+    if temperature_c.is_some() && m.modulus.shift().is_none() && !super::commands::quiet() {
+        eprintln!(
+            "note: the modulus has no `wlf` or `arrhenius` shift: --temperature changes nothing"
+        );
+    }
     let a = m
         .modulus
         .shift_factor(temperature_c, "--temperature")

@@ -63,6 +63,10 @@ pub struct SensitivityArgs {
     /// Step of the patch start in the --slide study (xi).
     #[arg(long, value_name = "XI", default_value_t = 0.01, requires = "slide")]
     slide_step: f64,
+    /// Temperature of every viscoelastic layer (C; overrides the scenario's); it moves
+    /// moduli with a `wlf` or `arrhenius` shift.
+    #[arg(long, value_name = "C", allow_negative_numbers = true)]
+    temperature: Option<f64>,
 }
 
 fn parse_band(band: &str) -> Result<(f64, f64), String> {
@@ -85,7 +89,16 @@ fn out_dir(dir: &Path) -> Result<(), String> {
 
 /// Runs `acld sensitivity`.
 pub fn run(a: &SensitivityArgs) -> Result<(), String> {
-    let scenario = load_scenario(&a.scenario)?;
+    let mut scenario = load_scenario(&a.scenario)?;
+    if let Some(t) = a.temperature {
+        acld::core::temperature::check_temperature("--temperature", t)
+            .map_err(|e| e.to_string())?;
+        scenario = scenario.with_temperature(t);
+        super::commands::warn_if_no_shift(&scenario);
+        // The shift law's own limits (the WLF pole), named by the flag.
+        acld::core::Layout::new(scenario.clone())
+            .map_err(|e| format!("at --temperature {t}: {e}"))?;
+    }
     if a.slide {
         if !(a.slide_step > 0.0 && a.slide_step <= 0.5) {
             return Err(format!(

@@ -150,8 +150,7 @@ fn subject(
     )?;
     let fig = format!("{}temperature-carpet.svg", s.dir);
     // Every other temperature (and the one asked for) in the figure, so that its
-    // legend stays small; the table and the CSV have them all. Headroom above the
-    // curves for the legend.
+    // legend stays small; the table and the CSV have them all.
     let drawn: Vec<tm::TemperatureSweep> = map
         .iter()
         .enumerate()
@@ -161,26 +160,13 @@ fn subject(
             rows: m.rows.clone(),
         })
         .collect();
-    let mut carpet = tm::carpet(
+    let carpet = tm::carpet(
         &format!(
             "Loss factor against frequency and temperature, {}, WLF-shifted modulus",
             s.label
         ),
         &drawn,
     );
-    let ys = carpet
-        .lines
-        .iter()
-        .flat_map(|l| l.points.iter().filter_map(|p| p.1))
-        .filter(|y| y.is_finite() && *y > 0.0);
-    let (lo, hi) = ys.fold((f64::INFINITY, 0.0f64), |(a, b), y| (a.min(y), b.max(y)));
-    if lo < hi {
-        let decades = (hi / lo).log10();
-        // The legend's share of the plot's height (two entries per temperature),
-        // kept free above the highest curve.
-        let f = ((36 * drawn.len() + 20) as f64 / 440.0).min(0.5);
-        carpet.y_range = Some((lo / 2.0, hi * 10f64.powf(f * decades / (1.0 - f))));
-    }
     out.figure(&fig, &carpet)?;
     let rows = tm::summary(&map);
     let mut md = String::new();

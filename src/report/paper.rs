@@ -75,6 +75,8 @@ pub fn reproduce(opts: &StudyOptions) -> Result<Reproduced, String> {
     )?;
     let validation = summary::Validation::new(&vs.natural_frequencies_hz, &frf_peaks(&frf_rows));
     summaries.push(vs);
+    // After the summary: its file list (summary.json) stays as it was.
+    let slide_md = super::sensitivity::validation_slide(&v.layout, &dir, &mut out)?;
 
     // The three beams, named as the paper's figures.
     let mut runs = Vec::new();
@@ -121,7 +123,7 @@ pub fn reproduce(opts: &StudyOptions) -> Result<Reproduced, String> {
     summary.claims = summary::claims(&summary);
     let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
     out.write("summary.json", json.as_bytes())?;
-    let mut md = markdown::report(&summary);
+    let mut md = markdown::report_with(&summary, &slide_md);
     let comparisons: Vec<(compare::BeamComparison, Vec<String>)> = runs
         .iter()
         .filter_map(|(_, _, r)| r.comparison.clone())

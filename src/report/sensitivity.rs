@@ -136,3 +136,170 @@ fn fmt(x: f64) -> String {
         format!("{}", acld_report::summary::sig(x).unwrap_or(x))
     }
 }
+
+/// Step of the patch start in the validation section's slide (xi).
+pub const SLIDE_STEP: f64 = 0.01;
+
+/// The other position of the validation patch that the section names: the paper
+/// beams' own xi 0.3-0.7 (the patch of the validation length, 0.4, at mid-span).
+pub const SLIDE_EXAMPLE_START: f64 = 0.3;
+
+/// The paper's model frequencies of the validation cantilever (Hz), Fig. 5.
+fn paper_model_hz() -> (f64, f64) {
+    let p = acld_report::paper::PAPER_MODEL_HZ;
+    (p[0], p[1])
+}
+
+/// The starts of the slide: 0 to `1 - length` in steps of [`SLIDE_STEP`], plus the
+/// nominal start and [`SLIDE_EXAMPLE_START`] when they fit and are off the grid.
+pub fn slide_starts(nominal_start: f64, length: f64) -> Vec<f64> {
+    let top = 1.0 - length;
+    let count = (top / SLIDE_STEP + 1e-9).floor() as usize;
+    let mut starts: Vec<f64> = (0..=count)
+        .map(|i| (i as f64 * SLIDE_STEP * 1e9).round() / 1e9)
+        .collect();
+    for x in [nominal_start, SLIDE_EXAMPLE_START] {
+        if x <= top + 1e-12 && !starts.iter().any(|s| (s - x).abs() < 1e-9) {
+            starts.push(x);
+        }
+    }
+    starts.sort_by(f64::total_cmp);
+    starts
+}
+
+/// Relative difference in percent.
+fn pct(a: f64, b: f64) -> f64 {
+    100.0 * (a / b - 1.0)
+}
+
+/// The validation section's patch slide (issue 20): f1 and f2 of the validation
+/// cantilever as its patch (length kept) slides along the beam, against the
+/// paper's model frequencies; writes `DIR/slide.csv` and `DIR/slide.svg` and
+/// returns the figure and the sentence, every number computed here.
+pub fn validation_slide(
+    layout: &acld_core::Layout,
+    dir: &str,
+    out: &mut Out,
+) -> Result<String, String> {
+    let scenario = layout.scenario();
+    let Some(p) = scenario.patches.first() else {
+        return Ok(String::new());
+    };
+    let (start, length) = (p.start, p.end - p.start);
+    let rows = sens::slide(scenario, &slide_starts(start, length)).map_err(|e| e.to_string())?;
+    let at = |x: f64| rows.iter().find(|r| (r.start_xi - x).abs() < 1e-9);
+    let (paper1, paper2) = paper_model_hz();
+    // The report's CSV convention (units in brackets); the same numbers as
+    // `acld sensitivity validation --slide`.
+    let mut csv = String::from("start xi [-],end xi [-],f1 [Hz],f2 [Hz]\n");
+    for r in &rows {
+        let _ = writeln!(csv, "{},{},{},{}", r.start_xi, r.end_xi, r.f1_hz, r.f2_hz);
+    }
+    out.write(&format!("{dir}slide.csv"), csv.as_bytes())?;
+    let title = format!(
+        "Validation cantilever: f1 and f2 as the patch (length {length}) slides along the beam"
+    );
+    out.write(
+        &format!("{dir}slide.svg"),
+        sens::figures::slide(&rows, &title, Some((paper1, paper2)))?.as_bytes(),
+    )?;
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "The paper places the patch only \"near the clamped end\". The figure slides it (length {length} of the beam kept) \
+         from the clamped end (start xi 0) to the free end (start xi {}) in steps of {SLIDE_STEP}: f1 and f2 of acld's model \
+         against the patch's start, the paper's model frequencies ({paper1} and {paper2} Hz) dashed (the numbers are in \
+         [`{dir}slide.csv`]({dir}slide.csv)).\n",
+        sig(1.0 - length)
+    );
+    figure(
+        &mut md,
+        "f1 and f2 as the validation patch slides along the beam",
+        &format!("{dir}slide.svg"),
+    );
+    let Some(nominal) = at(start) else {
+        return Ok(md);
+    };
+    // The start on the grid closest to the paper's model: the smallest of the two
+    // relative differences' larger one.
+    let worst = |r: &sens::SlideRow| pct(r.f1_hz, paper1).abs().max(pct(r.f2_hz, paper2).abs());
+    let best = rows
+        .iter()
+        .filter(|r| r.f1_hz.is_finite() && r.f2_hz.is_finite())
+        .min_by(|a, b| worst(a).total_cmp(&worst(b)));
+    let mut text = format!(
+        "acld's validation cantilever (patch at xi {}-{}) gives {:.2} / {:.2} Hz against the paper's model {paper1} / {paper2} Hz \
+         ({:+.1}% / {:+.1}%)",
+        sig(nominal.start_xi),
+        sig(nominal.end_xi),
+        nominal.f1_hz,
+        nominal.f2_hz,
+        pct(nominal.f1_hz, paper1),
+        pct(nominal.f2_hz, paper2)
+    );
+    if let Some(e) = at(SLIDE_EXAMPLE_START).filter(|e| (e.start_xi - start).abs() > 1e-9) {
+        let _ = write!(
+            text,
+            ", but the same beam with the patch at xi {}-{} gives {:.2} / {:.2} Hz, within {:.1}% / {:.1}% of the paper's model",
+            sig(e.start_xi),
+            sig(e.end_xi),
+            e.f1_hz,
+            e.f2_hz,
+            pct(e.f1_hz, paper1).abs(),
+            pct(e.f2_hz, paper2).abs()
+        );
+    }
+    text.push('.');
+    if let Some(b) = best {
+        let _ = write!(
+            text,
+            " Of the starts computed, xi {}-{} comes closest ({:.2} / {:.2} Hz, within {:.1}% / {:.1}%).",
+            sig(b.start_xi),
+            sig(b.end_xi),
+            b.f1_hz,
+            b.f2_hz,
+            pct(b.f1_hz, paper1).abs(),
+            pct(b.f2_hz, paper2).abs()
+        );
+        let span = |f: fn(&sens::SlideRow) -> f64| {
+            let v = rows.iter().map(f).filter(|x| x.is_finite());
+            let lo = v.clone().fold(f64::INFINITY, f64::min);
+            (lo, v.fold(f64::NEG_INFINITY, f64::max))
+        };
+        let ((lo1, hi1), (lo2, hi2)) = (span(|r| r.f1_hz), span(|r| r.f2_hz));
+        let _ = write!(
+            text,
+            " Over the slide f1 runs from {lo1:.2} to {hi1:.2} Hz and f2 from {lo2:.2} to {hi2:.2} Hz."
+        );
+        if worst(b) < 0.5 * worst(nominal) {
+            let _ = write!(
+                text,
+                " The patch's position alone moves the frequencies by more than the gap, and the paper gives it only in words: \
+                 the paper's own patch position is a likelier cause of the gap than the model{}.",
+                if b.start_xi > 0.25 {
+                    format!(
+                        " (though the closest match starts the patch at xi {}, not near the clamped end as the paper's text says)",
+                        sig(b.start_xi)
+                    )
+                } else {
+                    String::new()
+                }
+            );
+        } else {
+            text.push_str(
+                " Sliding the patch does not close the gap: the patch position alone does not explain it.",
+            );
+        }
+    }
+    let _ = writeln!(md, "{text}\n");
+    Ok(md)
+}
+
+fn figure(md: &mut String, alt: &str, path: &str) {
+    let _ = writeln!(md, "![{alt}]({path})\n");
+}
+
+/// A position for prose: at most 4 significant digits, no rounding noise.
+fn sig(x: f64) -> String {
+    format!("{}", acld_report::summary::sig(x).unwrap_or(x))
+}
