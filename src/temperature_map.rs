@@ -210,7 +210,7 @@ pub fn carpet(title: &str, map: &[TemperatureSweep]) -> Figure {
     let (lo, hi) = ys.fold((f64::INFINITY, 0.0f64), |(a, b), y| (a.min(y), b.max(y)));
     if lo < hi {
         let decades = (hi / lo).log10();
-        let f = ((18 * fig.lines.len() + 20) as f64 / 440.0).min(0.5);
+        let f = ((18 * fig.lines.len() + 20) as f64 / 440.0).min(0.65);
         fig.y_range = Some((lo / 2.0, hi * 10f64.powf(f * decades / (1.0 - f))));
     }
     fig

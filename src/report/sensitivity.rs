@@ -207,7 +207,7 @@ pub fn validation_slide(
     let _ = writeln!(
         md,
         "The paper places the patch only \"near the clamped end\". The figure slides it (length {length} of the beam kept) \
-         from the clamped end (start xi 0) to the free end (start xi {}) in steps of {SLIDE_STEP}: f1 and f2 of acld's model \
+         from the clamped end (start xi 0) until it reaches the free end (start xi {}) in steps of {SLIDE_STEP}: f1 and f2 of acld's model \
          against the patch's start, the paper's model frequencies ({paper1} and {paper2} Hz) dashed (the numbers are in \
          [`{dir}slide.csv`]({dir}slide.csv)).\n",
         sig(1.0 - length)
