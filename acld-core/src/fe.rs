@@ -31,8 +31,12 @@ use faer::Mat;
 use num_complex::Complex64 as c64;
 use std::f64::consts::PI;
 
-/// Gauss points per element for the matrices (exact to degree 7).
+/// Gauss points per element for the matrices at order 3 (exact to degree 7);
+/// `order + 1` above.
 const ELEMENT_ORDER: usize = 4;
+
+/// Largest element order accepted (`[discretization] order`).
+pub const MAX_ORDER: usize = 8;
 
 /// Breakpoints closer than this (in xi) are merged into one node.
 const NODE_MERGE: f64 = 1e-12;
@@ -208,12 +212,25 @@ pub struct Element {
     pub xi1: f64,
     /// `w_0, w'_0, w_1, w'_1`.
     pub w: [Option<usize>; 4],
-    /// The patch index and the dofs of `u` at the left end, midpoint, right end.
-    pub u: Option<(usize, [usize; 3])>,
-    /// The dofs of the host's axial `u_b` at the left end, midpoint, right end
-    /// (layerwise kinematics; `None` where an axial support removes it, and
-    /// everywhere under the paper's kinematics).
-    pub ub: [Option<usize>; 3],
+    /// The interior `w` dofs (the bubbles of orders above 3).
+    pub w_bubbles: Vec<usize>,
+    /// The patch index and the dofs of `u` at the left end, the interior (the
+    /// midpoint at order 3), the right end.
+    pub u: Option<(usize, Vec<usize>)>,
+    /// The dofs of the host's axial `u_b` in the same order (layerwise kinematics;
+    /// `None` where an axial support removes it, and everywhere under the paper's kinematics).
+    pub ub: Vec<Option<usize>>,
+}
+
+impl Element {
+    /// Every `w` dof of the element (nodal, then bubbles).
+    pub fn w_dofs(&self) -> impl Iterator<Item = usize> + '_ {
+        self.w
+            .iter()
+            .flatten()
+            .copied()
+            .chain(self.w_bubbles.iter().copied())
+    }
 }
 
 /// The mesh: breakpoints (beam ends, patch ends, point forces) are nodes, and each
@@ -258,6 +275,10 @@ pub struct FiniteElements {
     shift: Vec<f64>,
     /// The length `l` of the slope dofs `l w'` (m).
     slope_scale: f64,
+    /// The element order (degree of `w`).
+    order: usize,
+    /// Monomial coefficients of the `w` bubbles ([`bubble_coefficients`]).
+    bubbles: Vec<[f64; MAX_ORDER + 1]>,
     /// `M`.
     pub mass: Band,
     /// `K_e`.
@@ -314,53 +335,48 @@ fn hermite_raw(s: f64, h: f64) -> [[f64; 4]; 3] {
     ]
 }
 
-/// The integrals `int_0^1 N_r(s) e^{j theta s} ds` of the four Hermite functions
-/// (slope functions scaled by `hs = h / l`, as in [`hermite`]) and `e^{j theta}`.
-/// The moments `mu_p = int_0^1 s^p e^{j theta s} ds` by their Taylor series for
-/// `|theta| < 2` (to terms below 1e-18, at most 24), else by the recursion
+/// The moments `mu_p = int_0^1 s^p e^{j theta s} ds`, `p = 0..=degree` (`degree`
+/// at most [`MAX_ORDER`]), and `e^{j theta}`: by their Taylor series for
+/// `|theta| < 2` (`degree` 3) or `|theta| < degree` (to terms below 1e-18), else by the recursion
 /// `mu_p = (e^{j theta} - p mu_{p-1}) / (j theta)`, which amplifies the round-off
 /// by at most `p! / |theta|^p <= 3/4` there.
-fn hermite_moments(theta: f64, hs: f64) -> ([c64; 4], c64) {
+fn moments(theta: f64, degree: usize) -> ([c64; MAX_ORDER + 1], c64) {
     let e = c64::from_polar(1.0, theta);
-    let mut mu = [c64::new(0.0, 0.0); 4];
-    if theta.abs() < 2.0 {
-        // Terms (j theta)^n / n!, to below 1e-18 (at most 24 for |theta| < 2).
-        const INV: [f64; 28] = {
-            let mut t = [0.0; 28];
-            let mut k = 1;
-            while k < 28 {
-                t[k] = 1.0 / k as f64;
-                k += 1;
+    let mut mu = [c64::new(0.0, 0.0); MAX_ORDER + 1];
+    let mu = {
+        let m = &mut mu[..=degree];
+        if theta.abs() < if degree <= 3 { 2.0 } else { degree as f64 } {
+            // Terms (j theta)^n / n!, to below 1e-18 (at most 64 for |theta| < 8).
+            const INV: [f64; 80] = {
+                let mut t = [0.0; 80];
+                let mut k = 1;
+                while k < 80 {
+                    t[k] = 1.0 / k as f64;
+                    k += 1;
+                }
+                t
+            };
+            let jt = c64::new(0.0, theta);
+            let mut t = c64::new(1.0, 0.0);
+            for n in 0..64 {
+                for (p, v) in m.iter_mut().enumerate() {
+                    *v += t * INV[n + p + 1];
+                }
+                t *= jt * INV[n + 1];
+                if t.norm_sqr() < 1e-36 {
+                    break;
+                }
             }
-            t
-        };
-        let jt = c64::new(0.0, theta);
-        let mut t = c64::new(1.0, 0.0);
-        for n in 0..24 {
-            for (p, m) in mu.iter_mut().enumerate() {
-                *m += t * INV[n + p + 1];
-            }
-            t *= jt * INV[n + 1];
-            if t.norm_sqr() < 1e-36 {
-                break;
+        } else {
+            let inv = c64::new(0.0, -1.0 / theta);
+            m[0] = (e - 1.0) * inv;
+            for p in 1..m.len() {
+                m[p] = (e - p as f64 * m[p - 1]) * inv;
             }
         }
-    } else {
-        let inv = c64::new(0.0, -1.0 / theta);
-        mu[0] = (e - 1.0) * inv;
-        for p in 1..4 {
-            mu[p] = (e - p as f64 * mu[p - 1]) * inv;
-        }
-    }
-    (
-        [
-            mu[0] - 3.0 * mu[2] + 2.0 * mu[3],
-            hs * (mu[1] - 2.0 * mu[2] + mu[3]),
-            3.0 * mu[2] - 2.0 * mu[3],
-            hs * (mu[3] - mu[2]),
-        ],
-        e,
-    )
+        mu
+    };
+    (mu, e)
 }
 
 /// Quadratic Lagrange shape functions at nodes `s = 0, 1/2, 1`: values, `d/dx`.
@@ -377,6 +393,111 @@ fn lagrange(s: f64, h: f64) -> [[f64; 3]; 2] {
             (4.0 * s - 1.0) / h,
         ],
     ]
+}
+
+/// Legendre polynomials `P_0 .. P_n` at `x` (three-term recurrence, stable on `[-1, 1]`).
+fn legendre(x: f64, n: usize, p: &mut [f64; MAX_ORDER + 1]) {
+    p[0] = 1.0;
+    if n > 0 {
+        p[1] = x;
+    }
+    for k in 1..n {
+        p[k + 1] = ((2 * k + 1) as f64 * x * p[k] - k as f64 * p[k - 1]) / (k + 1) as f64;
+    }
+}
+
+/// The shape functions of one element of order `p` at `s in [0, 1]`.
+///
+/// - `w`: the four Hermite cubics (slopes scaled by `l`, see [`hermite`]), then for
+///   `p > 3` the C1 bubbles `psi_j`, `j = 4..=p`, twice-integrated Legendre
+///   polynomials in `x = 2 s - 1` (`psi_j'' = (2/h)^2 P_{j-2}`, so that the bending
+///   stiffness among the bubbles is diagonal and they vanish with their slope at
+///   both ends);
+/// - `u` (degree `p - 1`, dof order left end, interior, right end): for `p = 3`
+///   the quadratic Lagrange functions of [`lagrange`]; above, the linear end
+///   functions and the integrated Legendre bubbles `N_j = (P_j - P_{j-2}) / (2j - 1)`,
+///   `j = 2..p`.
+#[derive(Clone, Copy, Debug)]
+struct Shapes {
+    /// `w`: values, `d/dx`, `d2/dx2` (the first `p + 1`).
+    w: [[f64; MAX_ORDER + 1]; 3],
+    /// The axial field: values, `d/dx` (the first `p`).
+    u: [[f64; MAX_ORDER]; 2],
+}
+
+fn shapes(p: usize, s: f64, h: f64, l: f64) -> Shapes {
+    let mut out = Shapes {
+        w: [[0.0; MAX_ORDER + 1]; 3],
+        u: [[0.0; MAX_ORDER]; 2],
+    };
+    for (row, cubic) in out.w.iter_mut().zip(hermite(s, h, l)) {
+        row[..4].copy_from_slice(&cubic);
+    }
+    if p == 3 {
+        for (row, quad) in out.u.iter_mut().zip(lagrange(s, h)) {
+            row[..3].copy_from_slice(&quad);
+        }
+        return out;
+    }
+    let x = 2.0 * s - 1.0;
+    let mut leg = [0.0; MAX_ORDER + 1];
+    legendre(x, p, &mut leg);
+    let (d1, d2) = (2.0 / h, 4.0 / (h * h));
+    // Integrated Legendre N_j (j >= 2), vanishing at both ends.
+    let integ = |j: usize| (leg[j] - leg[j - 2]) / (2 * j - 1) as f64;
+    for j in 4..=p {
+        let below = if j >= 4 { leg[j - 4] } else { 0.0 };
+        out.w[0][j] = ((leg[j] - leg[j - 2]) / (2 * j - 1) as f64
+            - (leg[j - 2] - below) / (2 * j - 5) as f64)
+            / (2 * j - 3) as f64;
+        out.w[1][j] = d1 * integ(j - 1);
+        out.w[2][j] = d2 * leg[j - 2];
+    }
+    out.u[0][0] = 1.0 - s;
+    out.u[1][0] = -1.0 / h;
+    for j in 2..p {
+        out.u[0][j - 1] = integ(j);
+        out.u[1][j - 1] = d1 * leg[j - 1];
+    }
+    out.u[0][p - 1] = s;
+    out.u[1][p - 1] = 1.0 / h;
+    out
+}
+
+/// Monomial coefficients (in `s in [0, 1]`) of the `w` bubbles `psi_4 .. psi_p` of
+/// [`shapes`], row `j - 4` (for the closed-form far-field moments).
+fn bubble_coefficients(p: usize) -> Vec<[f64; MAX_ORDER + 1]> {
+    // P_n(2 s - 1) by the recurrence on coefficient vectors.
+    let mut leg = vec![[0.0; MAX_ORDER + 1]; p + 1];
+    leg[0][0] = 1.0;
+    if p > 0 {
+        leg[1][0] = -1.0;
+        leg[1][1] = 2.0;
+    }
+    for k in 1..p {
+        let (a, b) = ((2 * k + 1) as f64, k as f64);
+        let mut next = [0.0; MAX_ORDER + 1];
+        for d in 0..=k {
+            // (2k+1)(2s - 1) P_k - k P_{k-1}
+            next[d + 1] += a * 2.0 * leg[k][d];
+            next[d] -= a * leg[k][d] + b * leg[k - 1][d];
+        }
+        for v in &mut next {
+            *v /= (k + 1) as f64;
+        }
+        leg[k + 1] = next;
+    }
+    (4..=p)
+        .map(|j| {
+            let mut c = [0.0; MAX_ORDER + 1];
+            for d in 0..=MAX_ORDER {
+                c[d] = ((leg[j][d] - leg[j - 2][d]) / (2 * j - 1) as f64
+                    - (leg[j - 2][d] - leg[j - 4][d]) / (2 * j - 5) as f64)
+                    / (2 * j - 3) as f64;
+            }
+            c
+        })
+        .collect()
 }
 
 impl FiniteElements {
@@ -410,7 +531,17 @@ impl FiniteElements {
             let p = &s.patches[k];
             xi0 >= p.start - NODE_MERGE && xi1 <= p.end + NODE_MERGE
         };
-        // Number the dofs by position.
+        let order = s.discretization.order;
+        if !(3..=MAX_ORDER).contains(&order) {
+            return Err(AcldError::InvalidInput {
+                field: "discretization.order".into(),
+                value: order.to_string(),
+                allowed: format!("an integer from 3 to {MAX_ORDER}"),
+            });
+        }
+        // Interior dofs per element: w bubbles, and of each axial field.
+        let (w_inner, u_inner) = (order - 3, order - 2);
+        // Number the dofs by position: a node's dofs, then its right element's interior ones.
         let mut n_dof = 0;
         let mut next = || {
             n_dof += 1;
@@ -419,9 +550,10 @@ impl FiniteElements {
         let mut w_dof = vec![[None, None]; nn];
         // u at a node, per patch (two patches may share a node).
         let mut u_node: Vec<Vec<(usize, usize)>> = vec![Vec::new(); nn];
+        let mut w_mid = vec![Vec::new(); nn - 1];
         let mut u_mid = vec![None; nn - 1];
         let mut ub_node = vec![None; nn];
-        let mut ub_mid = vec![None; nn - 1];
+        let mut ub_mid = vec![Vec::new(); nn - 1];
         let patch_of =
             |e: usize| (0..s.patches.len()).find(|&k| on_patch(k, nodes[e], nodes[e + 1]));
         for i in 0..nn {
@@ -440,12 +572,13 @@ impl FiniteElements {
                     u_node[i].push((k, next()));
                 }
             }
-            if i + 1 < nn && layerwise {
-                ub_mid[i] = Some(next());
-            }
             if i + 1 < nn {
+                w_mid[i] = (0..w_inner).map(|_| next()).collect();
+                if layerwise {
+                    ub_mid[i] = (0..u_inner).map(|_| next()).collect();
+                }
                 if let Some(k) = patch_of(i) {
-                    u_mid[i] = Some((k, next()));
+                    u_mid[i] = Some((k, (0..u_inner).map(|_| next()).collect::<Vec<_>>()));
                 }
             }
         }
@@ -455,29 +588,27 @@ impl FiniteElements {
                 xi0: nodes[e],
                 xi1: nodes[e + 1],
                 w: [w_dof[e][0], w_dof[e][1], w_dof[e + 1][0], w_dof[e + 1][1]],
-                ub: [ub_node[e], ub_mid[e], ub_node[e + 1]],
-                u: u_mid[e].map(|(k, mid)| {
-                    (
-                        k,
-                        [
-                            u_at(e, k).expect("patch node"),
-                            mid,
-                            u_at(e + 1, k).expect("patch node"),
-                        ],
-                    )
+                w_bubbles: w_mid[e].clone(),
+                ub: std::iter::once(ub_node[e])
+                    .chain(ub_mid[e].iter().map(|d| Some(*d)))
+                    .chain(std::iter::once(ub_node[e + 1]))
+                    .collect(),
+                u: u_mid[e].as_ref().map(|(k, mid)| {
+                    let mut u = vec![u_at(e, *k).expect("patch node")];
+                    u.extend(mid);
+                    u.push(u_at(e + 1, *k).expect("patch node"));
+                    (*k, u)
                 }),
             })
             .collect();
         let half = elems
             .iter()
             .map(|el| {
-                let d: Vec<usize> =
-                    el.w.iter()
-                        .chain(&el.ub)
-                        .flatten()
-                        .copied()
-                        .chain(el.u.iter().flat_map(|(_, u)| u.iter().copied()))
-                        .collect();
+                let d: Vec<usize> = el
+                    .w_dofs()
+                    .chain(el.ub.iter().flatten().copied())
+                    .chain(el.u.iter().flat_map(|(_, u)| u.iter().copied()))
+                    .collect();
                 d.iter().max().unwrap_or(&0) - d.iter().min().unwrap_or(&0)
             })
             .max()
@@ -490,33 +621,42 @@ impl FiniteElements {
         let mut shear: Vec<Band> = (0..np).map(|_| Band::zeros(n_dof, half)).collect();
         let mut load = vec![c64::new(0.0, 0.0); n_dof];
         let mut control = vec![vec![0.0; n_dof]; np];
-        let gauss = GaussLegendre::new(ELEMENT_ORDER);
+        // Exact for every product of two shape functions (degree 2 order).
+        let gauss = GaussLegendre::new(ELEMENT_ORDER.max(order + 1));
         let h_ref = a / (nn - 1) as f64;
         let mu_b = b * beam.density * beam.thickness;
+        let mut wd = Vec::with_capacity(MAX_ORDER + 1);
         for el in &elems {
             let h = a * (el.xi1 - el.xi0);
-            let patch = el.u.map(|(k, u)| (k, u, &s.patches[k]));
+            let patch = el.u.as_ref().map(|(k, u)| (*k, u, &s.patches[*k]));
+            // (dof, shape index) of w.
+            wd.clear();
+            wd.extend(
+                el.w.iter()
+                    .enumerate()
+                    .filter_map(|(r, d)| d.map(|d| (d, r)))
+                    .chain(el.w_bubbles.iter().enumerate().map(|(j, d)| (*d, 4 + j))),
+            );
             for (&t, &wt) in gauss.nodes.iter().zip(&gauss.weights) {
                 let sg = 0.5 * (t + 1.0);
                 let dx = 0.5 * wt * h;
-                let [n, n1, n2] = hermite(sg, h, h_ref);
-                for (r, dr) in el.w.iter().enumerate() {
-                    let Some(dr) = *dr else { continue };
+                let sh = shapes(order, sg, h, h_ref);
+                let [n, n1, n2] = sh.w;
+                for &(dr, r) in &wd {
                     load[dr] += dx * b * s.excitation.pressure * n[r];
-                    for (c, dc) in el.w.iter().enumerate() {
-                        let Some(dc) = *dc else { continue };
+                    for &(dc, c) in &wd {
                         bending.add(dr, dc, dx * b * d_b * n2[r] * n2[c]);
                         host_mass.add(dr, dc, dx * mu_b * n[r] * n[c]);
                     }
                 }
                 // Layerwise host axial: b A_b (u_b')^2 / 2, b rho_b h_b u_b^2 / 2 everywhere.
-                let [lb, lb1] = lagrange(sg, h);
+                let [l, l1] = sh.u;
                 for (r, dr) in el.ub.iter().enumerate() {
                     let Some(dr) = *dr else { continue };
                     for (c, dc) in el.ub.iter().enumerate() {
                         let Some(dc) = *dc else { continue };
-                        stiffness.add(dr, dc, dx * b * a_b * lb1[r] * lb1[c]);
-                        mass.add(dr, dc, dx * mu_b * lb[r] * lb[c]);
+                        stiffness.add(dr, dc, dx * b * a_b * l1[r] * l1[c]);
+                        mass.add(dr, dc, dx * mu_b * l[r] * l[c]);
                     }
                 }
                 let Some((k, u, p)) = patch else { continue };
@@ -525,7 +665,6 @@ impl FiniteElements {
                 let d_c = pc.youngs_modulus * pc.thickness.powi(3) / 12.0;
                 let c1 = a_c / a_b;
                 let alpha = 1.0 + (beam.thickness + pc.thickness) / (2.0 * pv.thickness);
-                let [l, l1] = lagrange(sg, h);
                 let mu_w = b * (pc.density * pc.thickness + pv.density * pv.thickness);
                 // Paper: the host moves as -c1 u_c under the patch; layerwise: its own field.
                 let (mu_u, k_u) = if layerwise {
@@ -536,33 +675,29 @@ impl FiniteElements {
                         b * (a_b * c1 * c1 + a_c),
                     )
                 };
-                for (r, dr) in el.w.iter().enumerate() {
-                    let Some(dr) = *dr else { continue };
-                    for (c, dc) in el.w.iter().enumerate() {
-                        let Some(dc) = *dc else { continue };
+                for &(dr, r) in &wd {
+                    for &(dc, c) in &wd {
                         stiffness.add(dr, dc, dx * b * d_c * n2[r] * n2[c]);
                         mass.add(dr, dc, dx * mu_w * n[r] * n[c]);
                     }
                 }
-                for r in 0..3 {
-                    for c in 0..3 {
-                        stiffness.add(u[r], u[c], dx * k_u * l1[r] * l1[c]);
-                        mass.add(u[r], u[c], dx * mu_u * l[r] * l[c]);
+                for (r, &dr) in u.iter().enumerate() {
+                    for (c, &dc) in u.iter().enumerate() {
+                        stiffness.add(dr, dc, dx * k_u * l1[r] * l1[c]);
+                        mass.add(dr, dc, dx * mu_u * l[r] * l[c]);
                     }
                 }
                 // Paper: gamma = (1 + c1) u_c / h_v + alpha w' = s^T q (Eq. 1 with Eq. 10b);
                 // layerwise: gamma = (u_c - u_b) / h_v + alpha w' (alpha = d / h_v).
                 let uc_share = if layerwise { 1.0 } else { 1.0 + c1 };
-                let mut sv = [(0usize, 0.0f64); 10];
+                let mut sv = [(0usize, 0.0f64); 3 * MAX_ORDER + 1];
                 let mut len = 0;
-                for (r, dr) in el.w.iter().enumerate() {
-                    if let Some(dr) = *dr {
-                        sv[len] = (dr, alpha * n1[r]);
-                        len += 1;
-                    }
+                for &(dr, r) in &wd {
+                    sv[len] = (dr, alpha * n1[r]);
+                    len += 1;
                 }
-                for r in 0..3 {
-                    sv[len] = (u[r], uc_share * l[r] / pv.thickness);
+                for (r, &dr) in u.iter().enumerate() {
+                    sv[len] = (dr, uc_share * l[r] / pv.thickness);
                     len += 1;
                 }
                 for (r, dr) in el.ub.iter().enumerate() {
@@ -617,6 +752,8 @@ impl FiniteElements {
             elements: elems,
             nodes,
             slope_scale: h_ref,
+            order,
+            bubbles: bubble_coefficients(order),
             moduli: s
                 .patches
                 .iter()
@@ -907,6 +1044,21 @@ impl FiniteElements {
         0.5 * omega * s
     }
 
+    /// `w` on element `el` from its shape-function values `n` ([`Shapes::w`]'s row 0).
+    fn w_at(el: &Element, n: &[f64; MAX_ORDER + 1], q: &[c64]) -> c64 {
+        let nodal: c64 =
+            el.w.iter()
+                .zip(n)
+                .filter_map(|(d, v)| d.map(|d| q[d] * v))
+                .sum();
+        nodal
+            + el.w_bubbles
+                .iter()
+                .zip(&n[4..])
+                .map(|(d, v)| q[*d] * v)
+                .sum::<c64>()
+    }
+
     /// `w(xi)` (m).
     pub fn displacement(&self, q: &[c64], xi: f64) -> c64 {
         let a = self.layout.beam().length;
@@ -917,11 +1069,13 @@ impl FiniteElements {
             .unwrap_or(self.elements.len() - 1);
         let el = &self.elements[e];
         let h = a * (el.xi1 - el.xi0);
-        let n = hermite((xi - el.xi0) / (el.xi1 - el.xi0), h, self.slope_scale)[0];
-        el.w.iter()
-            .zip(n)
-            .filter_map(|(d, v)| d.map(|d| q[d] * v))
-            .sum()
+        let sh = shapes(
+            self.order,
+            (xi - el.xi0) / (el.xi1 - el.xi0),
+            h,
+            self.slope_scale,
+        );
+        Self::w_at(el, &sh.w[0], q)
     }
 
     /// `int_0^1 w(a xi) e^{j kappa xi} dxi` (m): Gauss sums per element, 8 points
@@ -935,17 +1089,12 @@ impl FiniteElements {
             let len = el.xi1 - el.xi0;
             let h = a * len;
             let panels = (kappa.abs() * len / 2.0).ceil().max(1.0) as usize;
-            let wdofs: Vec<(usize, c64)> =
-                el.w.iter()
-                    .enumerate()
-                    .filter_map(|(r, d)| d.map(|d| (r, q[d])))
-                    .collect();
             for pnl in 0..panels {
                 let (s0, s1) = (pnl as f64 / panels as f64, (pnl + 1) as f64 / panels as f64);
                 for (&t, &wt) in g.nodes.iter().zip(&g.weights) {
                     let sg = s0 + (s1 - s0) * 0.5 * (t + 1.0);
-                    let n = hermite(sg, h, self.slope_scale)[0];
-                    let wv: c64 = wdofs.iter().map(|&(r, qd)| qd * n[r]).sum();
+                    let sh = shapes(self.order, sg, h, self.slope_scale);
+                    let wv = Self::w_at(el, &sh.w[0], q);
                     let xi = el.xi0 + len * sg;
                     s += wv * c64::from_polar(0.5 * wt * (s1 - s0) * len, kappa * xi);
                 }
@@ -955,7 +1104,7 @@ impl FiniteElements {
     }
 
     /// `(F(kappa), F(-kappa))`, `F(kappa) = int_0^1 w(a xi) e^{j kappa xi} dxi` (m),
-    /// in closed form per element: the Hermite functions are cubics, so each
+    /// in closed form per element: the shape functions are polynomials, so each
     /// element's integral is a combination of the moments `int_0^1 s^p e^{j theta s} ds`
     /// (`theta = kappa` times the element's length in xi), computed once per
     /// distinct element length; the phase `e^{j kappa xi}` of each element's left
@@ -965,23 +1114,41 @@ impl FiniteElements {
         let (mut plus, mut minus) = (c64::new(0.0, 0.0), c64::new(0.0, 0.0));
         let mut phase = c64::new(1.0, 0.0);
         let mut cached = f64::NAN;
-        let mut coef = [c64::new(0.0, 0.0); 4];
+        let zero = c64::new(0.0, 0.0);
+        let mut coef = [zero; 4];
+        let mut bubble = [zero; MAX_ORDER + 1];
         let mut step = c64::new(1.0, 0.0);
+        let degree = self.order.max(3);
         for el in &self.elements {
             let len = el.xi1 - el.xi0;
             // Equal lengths up to the round-off of the node positions share the moments.
             if (len - cached).abs() > 1e-13 * len || cached.is_nan() {
-                (coef, step) = hermite_moments(kappa * len, a * len / self.slope_scale);
+                let (mu, e) = moments(kappa * len, degree);
+                let hs = a * len / self.slope_scale;
+                coef = [
+                    mu[0] - 3.0 * mu[2] + 2.0 * mu[3],
+                    hs * (mu[1] - 2.0 * mu[2] + mu[3]),
+                    3.0 * mu[2] - 2.0 * mu[3],
+                    hs * (mu[3] - mu[2]),
+                ];
+                for (b, c) in bubble.iter_mut().zip(&self.bubbles) {
+                    *b = c.iter().zip(&mu).map(|(c, m)| c * m).sum();
+                }
+                step = e;
                 cached = len;
             }
             // With P = sum Re(c_r) q_r and Q = sum Im(c_r) q_r: sum c_r q_r = P + jQ,
             // sum conj(c_r) q_r = P - jQ (the shape functions are real).
-            let (mut p, mut im) = (c64::new(0.0, 0.0), c64::new(0.0, 0.0));
+            let (mut p, mut im) = (zero, zero);
             for (c, d) in coef.iter().zip(&el.w) {
                 if let Some(d) = *d {
                     p += c.re * q[d];
                     im += c.im * q[d];
                 }
+            }
+            for (c, d) in bubble.iter().zip(&el.w_bubbles) {
+                p += c.re * q[*d];
+                im += c.im * q[*d];
             }
             let jq = c64::new(-im.im, im.re);
             plus += phase * (p + jq) * len;
@@ -994,12 +1161,13 @@ impl FiniteElements {
     /// `row[d] = int_0^1 N_d(a xi) e^{j kappa xi} dxi` for every dof `d` (zero for
     /// the axial dofs): the far-field transforms of the shape functions, so that
     /// [`FiniteElements::transform`] is `sum_d q_d row[d]`. Gauss sums per element,
-    /// 4 points per rad of the exponential (exact for the cubics times a degree-4
-    /// polynomial; the exponential's remainder is below 1e-7 relative).
+    /// `(order + 5) / 2` points per rad of the exponential (exact for the shape
+    /// functions times a degree-4 polynomial; the exponential's remainder is below
+    /// 1e-7 relative).
     pub fn fourier_row(&self, kappa: f64, row: &mut [c64]) {
         let a = self.layout.beam().length;
         row.fill(c64::new(0.0, 0.0));
-        let g = GaussLegendre::new(4);
+        let g = GaussLegendre::new((self.order + 6) / 2);
         for el in &self.elements {
             let len = el.xi1 - el.xi0;
             let h = a * len;
@@ -1008,13 +1176,16 @@ impl FiniteElements {
                 let (s0, s1) = (pnl as f64 / panels as f64, (pnl + 1) as f64 / panels as f64);
                 for (&t, &wt) in g.nodes.iter().zip(&g.weights) {
                     let sg = s0 + (s1 - s0) * 0.5 * (t + 1.0);
-                    let n = hermite(sg, h, self.slope_scale)[0];
+                    let n = shapes(self.order, sg, h, self.slope_scale).w[0];
                     let e =
                         c64::from_polar(0.5 * wt * (s1 - s0) * len, kappa * (el.xi0 + len * sg));
                     for (d, v) in el.w.iter().zip(n) {
                         if let Some(d) = d {
                             row[*d] += e * v;
                         }
+                    }
+                    for (d, v) in el.w_bubbles.iter().zip(&n[4..]) {
+                        row[*d] += e * v;
                     }
                 }
             }
@@ -1062,8 +1233,8 @@ impl FiniteElements {
         // w mass: the rows that the Hermite elements own.
         let mut is_w = vec![false; n];
         for el in &self.elements {
-            for d in el.w.iter().flatten() {
-                is_w[*d] = true;
+            for d in el.w_dofs() {
+                is_w[d] = true;
             }
         }
         let mut out = Vec::new();

@@ -331,8 +331,8 @@ impl FiniteElements {
         let n = self.n_dof();
         let mut is_w = vec![false; n];
         for el in self.elements() {
-            for d in el.w.iter().flatten() {
-                is_w[*d] = true;
+            for d in el.w_dofs() {
+                is_w[d] = true;
             }
         }
         let half = self.half_bandwidth();

@@ -289,6 +289,10 @@ pub const DEFAULT_METHOD: Method = Method::Modes;
 /// beams to 10 kHz (README, convergence).
 pub const DEFAULT_ELEMENTS: usize = 40;
 
+/// The default element order of `method = "elements"` (`[discretization] order`):
+/// the degree of `w` (Hermite, C1); the axial fields are one degree lower.
+pub const DEFAULT_ORDER: usize = 3;
+
 /// The discretization of a scenario (`[discretization]`, optional).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -299,6 +303,14 @@ pub struct Discretization {
     /// Elements per beam length for `"elements"` (1 to [`crate::fe::MAX_ELEMENTS`]).
     #[serde(default = "default_elements")]
     pub elements: usize,
+    /// Element order for `"elements"`: the polynomial degree of `w` (3 to
+    /// [`crate::fe::MAX_ORDER`]; 3 is the Hermite cubic with quadratic axial fields).
+    #[serde(default = "default_order")]
+    pub order: usize,
+}
+
+fn default_order() -> usize {
+    DEFAULT_ORDER
 }
 
 fn default_method() -> Method {
@@ -314,6 +326,7 @@ impl Default for Discretization {
         Discretization {
             method: DEFAULT_METHOD,
             elements: DEFAULT_ELEMENTS,
+            order: DEFAULT_ORDER,
         }
     }
 }
@@ -497,6 +510,14 @@ impl Scenario {
                 "discretization.elements",
                 n,
                 format!("an integer from 1 to {}", crate::fe::MAX_ELEMENTS),
+            ));
+        }
+        let p = self.discretization.order;
+        if !(3..=crate::fe::MAX_ORDER).contains(&p) {
+            return Err(invalid(
+                "discretization.order",
+                p,
+                format!("an integer from 3 to {}", crate::fe::MAX_ORDER),
             ));
         }
         if let (Some(e), false) = (b.axial_ends, b.boundary == Boundary::SimplySupported) {
