@@ -61,6 +61,20 @@ fn point(c: &mut Criterion) {
             b.iter(|| ev.evaluate_with(black_box(f), &mut ws).expect("point"))
         });
     }
+    // Higher element orders (`[discretization] order`), `ELEMENTS:ORDER`: 10:8 is
+    // the cheapest measured to meet issue 15's goal to 10 kHz on the paper's beams.
+    for (n, order) in [(10, 8), (10, 7), (20, 6)] {
+        let mut s = scenario(SCENARIO, 12, 12);
+        s.discretization.method = acld_core::layout::Method::Elements;
+        s.discretization.elements = n;
+        s.discretization.order = order;
+        let ev = Evaluator::new(&layout(s), no_sound()).expect("evaluator");
+        let mut ws = ev.workspace();
+        g.bench_function(
+            BenchmarkId::new("evaluator-elements-order", format!("{n}:{order}")),
+            |b| b.iter(|| ev.evaluate_with(black_box(f), &mut ws).expect("point")),
+        );
+    }
     let mut ws = m.workspace();
     g.bench_function("respond", |b| {
         b.iter(|| m.respond(black_box(w), &mut ws).expect("respond"))

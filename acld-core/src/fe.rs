@@ -846,6 +846,25 @@ impl FiniteElements {
     /// Allocates nothing.
     pub fn respond(&self, omega: f64, ws: &mut FeWorkspace) -> Result<()> {
         self.moduli_into(omega, ws)?;
+        self.solve_at(omega, ws)
+    }
+
+    /// [`FiniteElements::respond`] with the shear moduli at `omega` already
+    /// evaluated (one per patch, as [`crate::Model::try_moduli_into`] gives them
+    /// for a frequency already checked): the element path of [`crate::Model::respond`]
+    /// evaluates them once per point.
+    pub(crate) fn respond_with_moduli(
+        &self,
+        omega: f64,
+        moduli: &[c64],
+        ws: &mut FeWorkspace,
+    ) -> Result<()> {
+        ws.moduli.copy_from_slice(moduli);
+        self.solve_at(omega, ws)
+    }
+
+    /// `T` at `omega` with the moduli in `ws.moduli`.
+    fn solve_at(&self, omega: f64, ws: &mut FeWorkspace) -> Result<()> {
         let (n, m) = (self.n_dof, self.n_patches() + 1);
         let eta_b = self.layout.beam().loss_factor;
         let z_max = self
@@ -856,7 +875,7 @@ impl FiniteElements {
             .factor(&mut ws.profile, z_max, &mut ws.inv_pivots);
         ws.factored = Some(f);
         if !f.usable() {
-            return self.respond_pivoting(omega, ws);
+            return self.solve_pivoting(omega, ws);
         }
         self.load_rhs(ws);
         self.skyline
@@ -896,6 +915,11 @@ impl FiniteElements {
     /// assembled and factored by [`band_solve`] with partial pivoting.
     pub fn respond_pivoting(&self, omega: f64, ws: &mut FeWorkspace) -> Result<()> {
         self.moduli_into(omega, ws)?;
+        self.solve_pivoting(omega, ws)
+    }
+
+    /// [`FiniteElements::respond_pivoting`] with the moduli in `ws.moduli`.
+    fn solve_pivoting(&self, omega: f64, ws: &mut FeWorkspace) -> Result<()> {
         let (n, half) = (self.n_dof, self.mass.half);
         let w = 3 * half + 1;
         let eta_b = self.layout.beam().loss_factor;

@@ -485,11 +485,12 @@ impl Model {
     }
 }
 
-/// [`Model::respond`] by the finite elements: one banded LU, then `T` and the
-/// pencil copied into the workspace's (the copy is `O(n)`, the LU's cost is not).
+/// [`Model::respond`] by the finite elements: one profile `L D L^T` at the moduli
+/// already in `ws.response` (evaluated once per point), then `T` and the pencil
+/// copied into the workspace's (the copy is `O(n)`, under 1% of the point).
 fn respond_elements(fe: &crate::fe::FiniteElements, omega: f64, ws: &mut Workspace) -> Result<()> {
     let few = ws.fe.as_mut().expect("an elements model's workspace");
-    fe.respond(omega, few)?;
+    fe.respond_with_moduli(omega, &ws.response.moduli, few)?;
     fe.pencil_into(omega, few);
     let cols = fe.n_patches() + 1;
     let t = &mut ws.response.transfer;

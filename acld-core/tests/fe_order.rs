@@ -71,6 +71,7 @@ fn errors(m: &FiniteElements, r: &FiniteElements, f: f64) -> [f64; 4] {
 /// 2(p-1) for orders 4 and 5 at 3 kHz (where the error is far above round-off;
 /// observed 5.6-6.9 for order 4 and 7.2-8.1 for order 5).
 #[test]
+#[allow(clippy::needless_range_loop)]
 fn higher_orders_converge_at_their_rate() {
     for name in ["paper-ss", "paper-cantilever"] {
         let r = fe(name, 40, 8);
