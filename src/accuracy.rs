@@ -36,7 +36,8 @@ pub struct ErrorEstimate {
     pub reference_elements: usize,
     /// `|eta - eta_ref| / eta_ref`, passive.
     pub passive_loss_factor: f64,
-    /// The same for the maximum loss factor (eigen maximizer on both).
+    /// The same for the maximum loss factor (under the layout's voltage limits on
+    /// both: the eigen maximizer without limits, the default limited backend with).
     pub max_loss_factor: f64,
     /// `|V - V_ref| / |V_ref|` of the voltages at the maximum (complex, all patches).
     pub max_voltages: f64,
@@ -64,10 +65,20 @@ fn reference(layout: &Layout, elements: usize, freq_hz: f64) -> Result<Reference
     m.pencil_into(w, &mut ws);
     let p = ws.problem().clone();
     let zero = vec![c64::new(0.0, 0.0); m.n_patches()];
-    let sol = acld_direct::EigenMaximizer::new()
+    // The answer's maximum is under the layout's limits: so is the reference's
+    // (against the unlimited maximum a binding limit would read as an error).
+    let limits = layout.max_voltages();
+    let solver: Box<dyn acld_core::control::VoltageSolver> = match limits {
+        None => Box::new(acld_direct::EigenMaximizer::new()),
+        Some(_) => {
+            crate::solvers::by_name(crate::solvers::default_for(true).map_err(|e| e.to_string())?)
+                .map_err(|e| e.to_string())?
+        }
+    };
+    let sol = solver
         .solve(
             &p,
-            &acld_core::SolveOptions::unlimited(),
+            &acld_core::SolveOptions::with_limits(limits),
             &mut acld_core::control::SolverWorkspace::new(),
         )
         .map_err(|e| e.to_string())?;

@@ -771,6 +771,16 @@ impl Evaluator {
     }
 }
 
+/// Refuses a load that excites nothing (see [`Evaluator::new`]) before a command
+/// that does not evaluate through an [`Evaluator`] (`optimize`) starts its work.
+pub fn check_load(layout: &Layout) -> Result<(), Error> {
+    let model = Model::new(layout)?;
+    match excites_nothing(&model) {
+        Some(why) => Err(Error::ExcitesNothing { why }),
+        None => Ok(()),
+    }
+}
+
 /// Why the load excites no flexural mode, if it does not: every point force at a
 /// node of every retained mode (a support) and no pressure. The passive response
 /// would be zero and every loss factor 0/0.

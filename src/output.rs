@@ -38,6 +38,15 @@ pub fn destination(path: &Path) -> io::Result<Destination> {
             Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(Destination::Replace(p)),
             Err(e) => return Err(e),
             Ok(m) if m.file_type().is_symlink() => {
+                // /dev/stdout, /dev/fd/N, /proc/self/fd/N: an open descriptor, whose
+                // link may name no path (`pipe:[..]`) or a file open for appending.
+                if let Some(fd) = open_descriptor(&p) {
+                    return Ok(if fd == 1 {
+                        Destination::Stdout
+                    } else {
+                        Destination::InPlace(p)
+                    });
+                }
                 let target = std::fs::read_link(&p)?;
                 p = match p.parent() {
                     Some(dir) if target.is_relative() => dir.join(target),
@@ -58,6 +67,15 @@ pub fn destination(path: &Path) -> io::Result<Destination> {
     )))
 }
 
+/// The descriptor number when `path` is `/proc/<this process or self>/fd/N`
+/// (`/dev/fd` and `/dev/stdout` lead there): the kernel's view of an open file.
+fn open_descriptor(path: &Path) -> Option<u32> {
+    let fd: u32 = path.file_name()?.to_str()?.parse().ok()?;
+    let dir = std::fs::canonicalize(path.parent()?).ok()?;
+    let own = std::fs::canonicalize("/proc/self/fd").ok()?;
+    (dir == own).then_some(fd)
+}
+
 /// An output being written; [`Output::commit`] makes it visible. Dropped without a
 /// commit, it removes its temporary file (the target is untouched).
 pub struct Output {
@@ -73,8 +91,10 @@ impl Output {
     pub fn create(path: &Path) -> io::Result<Output> {
         let (sink, rename): (Box<dyn Write + Send>, _) = match destination(path)? {
             Destination::Stdout => (Box::new(io::stdout()), None),
+            // Appending: a no-op on devices and FIFOs, and a descriptor open on a
+            // file (`2>> log`) keeps what it holds.
             Destination::InPlace(p) => (
-                Box::new(std::fs::OpenOptions::new().write(true).open(p)?),
+                Box::new(std::fs::OpenOptions::new().append(true).open(p)?),
                 None,
             ),
             Destination::Replace(target) => {
@@ -283,6 +303,21 @@ mod tests {
             assert_eq!(
                 destination(Path::new("/dev/null")).unwrap(),
                 Destination::InPlace("/dev/null".into())
+            );
+        }
+        #[cfg(target_os = "linux")]
+        {
+            assert_eq!(
+                destination(Path::new("/dev/stdout")).unwrap(),
+                Destination::Stdout
+            );
+            assert_eq!(
+                destination(Path::new("/proc/self/fd/1")).unwrap(),
+                Destination::Stdout
+            );
+            assert_eq!(
+                destination(Path::new("/dev/stderr")).unwrap(),
+                Destination::InPlace("/proc/self/fd/2".into())
             );
         }
         assert!(destination(&dir).is_err());

@@ -392,6 +392,90 @@ fn special_outputs_are_written_in_place_and_dash_is_stdout() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Item 1: `/dev/stdout` and `/dev/stderr` are the open descriptors, whatever they
+/// are: a pipe (whose `/proc/self/fd` link names no path) gets the rows, and a file
+/// opened for appending (`>> log.csv`) keeps what it held. `--out -` on the
+/// commands that print a summary leaves standard output to the result alone.
+#[test]
+fn standard_descriptors_as_out_are_written_in_place() {
+    let dir = temp_dir("descriptors");
+    let sweep = |out: &'static str| {
+        let mut a = vec!["sweep", "paper-ss", "--out", out];
+        a.extend(SHORT);
+        a
+    };
+    // A pipe on standard output.
+    let (code, out, err) = acld(&sweep("/dev/stdout"));
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.starts_with("freq [Hz],") && out.lines().count() == 6,
+        "{out}"
+    );
+    // A pipe on standard error: the rows among the notes.
+    let (code, _, err) = acld(&sweep("/dev/stderr"));
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("freq [Hz],"), "{err}");
+    // A file opened for appending on standard output: the old line stays first.
+    let log = dir.join("log.csv");
+    std::fs::write(&log, "old line\n").unwrap();
+    let f = std::fs::OpenOptions::new().append(true).open(&log).unwrap();
+    let status = Command::new(env!("CARGO_BIN_EXE_acld"))
+        .args(sweep("/dev/stdout"))
+        .stdout(std::process::Stdio::from(f))
+        .stderr(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.starts_with("old line\nfreq [Hz],"), "{text}");
+    assert_eq!(text.lines().count(), 7, "{text}");
+    assert!(hidden_temporaries(&dir).is_empty());
+
+    // material fit and show with `--out -`: standard output is the TOML (it reads
+    // back) and the SVG, with no "fitted"/"wrote" lines after them.
+    let data = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/materials/isd112-eq24-table.csv"
+    );
+    let (code, toml, err) = acld_in(
+        &dir,
+        &[
+            "material",
+            "fit",
+            data,
+            "--model",
+            "fractional",
+            "--out",
+            "-",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        !toml.contains("wrote") && !toml.contains("fitted "),
+        "{toml}"
+    );
+    assert!(err.contains("rms log residual"), "{err}");
+    let m = dir.join("fit.toml");
+    std::fs::write(&m, &toml).unwrap();
+    let (code, _, err) = acld(&["material", "show", m.to_str().unwrap(), "--freq", "100"]);
+    assert_eq!(
+        code, 0,
+        "the TOML on standard output does not read back: {err}"
+    );
+    let (code, svg, err) = acld_in(
+        &dir,
+        &["material", "show", m.to_str().unwrap(), "--out", "-"],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+        "{}",
+        &svg[svg.len().saturating_sub(200)..]
+    );
+    assert!(!dir.join("-").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Items 4 and 10: rows are written as they are computed (the hidden temporary
 /// grows during a long sweep), and SIGTERM or SIGINT removes it; the target is
 /// never created.

@@ -274,3 +274,71 @@ fn temperature_moves_the_cost_and_is_kept() {
     assert!(!dir.join("range.toml").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 14 item 1: `--out -` writes the scenario to standard output (it reads
+/// back) and no figure: before, the figure went to a file named `-.svg`.
+#[test]
+fn out_dash_is_the_scenario_on_standard_output_alone() {
+    let dir = temp_dir("dash");
+    let mut args = vec!["optimize", "paper-ss", "--out", "-", "--objective", "ke"];
+    args.extend_from_slice(&QUICK);
+    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
+        .args(&args)
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "{stderr}");
+    let s = Scenario::from_toml_str(&stdout).unwrap();
+    assert!(s.description.contains("acld optimize"), "{}", s.description);
+    assert!(stderr.contains("standard output"), "{stderr}");
+    let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+    assert!(left.is_empty(), "files written: {left:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Issue 14 item 7: a point force at a support with no pressure excites nothing;
+/// optimize (and tune on a response objective) refuse it at once instead of
+/// minimizing rounding noise (-250 dB re 1e-12 J), and an earlier file is kept.
+#[test]
+fn a_load_that_excites_nothing_is_refused_before_the_search() {
+    let dir = temp_dir("nothing");
+    let (_, text, _) = acld(&["scenario", "show", "paper-ss"]);
+    let text = text.replace(
+        "[excitation]\npressure = 1.0",
+        "[excitation]\npressure = 0.0\n\n[[excitation.point_force]]\nat = 1.0\nforce = 1.0",
+    );
+    assert!(text.contains("point_force"));
+    let src = dir.join("support.toml");
+    std::fs::write(&src, &text).unwrap();
+    let out = dir.join("earlier.toml");
+    std::fs::write(&out, "earlier").unwrap();
+    let (code, _, err) = run(src.to_str().unwrap(), &out, &["--objective", "ke"]);
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("excites nothing") && err.contains("nothing written"),
+        "{err}"
+    );
+    assert!(!err.contains("cost evaluations"), "the search ran: {err}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "earlier");
+    assert!(!out.with_extension("svg").exists());
+    let (code, _, err) = acld(&[
+        "tune",
+        src.to_str().unwrap(),
+        "--sensor",
+        "0.5",
+        "--objective",
+        "ke",
+        "--band",
+        "20-200",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_ne!(code, 0);
+    assert!(err.contains("excites nothing"), "{err}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "earlier");
+    let _ = std::fs::remove_dir_all(&dir);
+}

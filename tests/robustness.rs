@@ -766,6 +766,31 @@ fn a_tiny_voltage_limit_gives_a_tiny_voltage() {
             );
         }
     }
+    // The discretization error estimate of the maximum compares it with a finite
+    // element reference under the same limits: a binding limit is no error (against
+    // the unlimited maximum it read as 98%). The limited maximum's error is then of
+    // the order of the passive one's, and no warning blames it.
+    for lim in ["1e-300", "0.5"] {
+        let (code, out, err) = acld(&[
+            "eval",
+            "paper-ss",
+            "--freq",
+            "100",
+            "--max-voltage",
+            lim,
+            "--json",
+            "--no-sound-power",
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let v = finite_json(&out);
+        let e = &v["error_estimate"];
+        let (max, passive) = (
+            e["max_loss_factor"].as_f64().unwrap(),
+            e["passive_loss_factor"].as_f64().unwrap(),
+        );
+        assert!(max < 10.0 * passive.max(1e-4), "{lim}: {e}");
+        assert!(!err.contains("9.8e-1"), "{lim}: {err}");
+    }
 }
 
 /// One of three values of a range: its lower end, its upper end, or `nominal`.
@@ -854,6 +879,38 @@ proptest! {
                     prop_assert!(v.re.is_finite() && v.im.is_finite(), "{}", solver.name());
                     let lim = opts.limit(k);
                     prop_assert!(v.norm() <= lim * (1.0 + 1e-9), "{}: patch {k}: {} > {lim}", solver.name(), v.norm());
+                }
+            }
+        }
+        // Every strategy (passive, paper, max, min-KE, min-power, min-disp) through
+        // the evaluator with each backend that takes the layout: the point is a
+        // typed error or every strategy's answer is finite and within the limits
+        // (a panic fails the case).
+        #[cfg(feature = "multi")]
+        for name in acld::solvers::available() {
+            let opts = EvaluatorOptions { solver: Some(name.to_string()), sound_power: true };
+            let Ok(ev) = Evaluator::new(&layout, opts) else { continue };
+            let extras = [
+                acld::core::Objective::KineticEnergy,
+                acld::core::Objective::SoundPower,
+                acld::core::Objective::Displacement(0.5),
+            ];
+            let Ok(ev) = ev.with_strategies(&extras) else { continue };
+            let Ok(point) = ev.evaluate(f_hz) else { continue };
+            for (strategy, outcome) in point.strategies.all() {
+                let Outcome::Ok(r) = outcome else { continue };
+                prop_assert!(
+                    r.loss_factor.is_finite() && r.kinetic_energy_db.is_finite()
+                        && r.sound_power_db.is_none_or(f64::is_finite),
+                    "{name} {strategy:?}: {} {} {:?}", r.loss_factor, r.kinetic_energy_db, r.sound_power_db
+                );
+                for (k, v) in r.voltages.iter().enumerate() {
+                    let lim = layout.patches()[k].max_voltage.unwrap_or(f64::INFINITY);
+                    prop_assert!(v.re.is_finite() && v.im.is_finite(), "{name} {strategy:?}");
+                    // The paper's rule ignores limits (it has none to honour).
+                    if !matches!(strategy, acld::evaluate::Strategy::Paper) {
+                        prop_assert!(v.abs <= lim * (1.0 + 1e-9), "{name} {strategy:?}: patch {}: {} > {lim}", k + 1, v.abs);
+                    }
                 }
             }
         }

@@ -48,6 +48,22 @@ fn two_patches_with_limits() {
     assert!(v2.contains("maximum loss factor") && v2.contains("minimum sound power"));
     assert!(!v2.contains("paper&apos;s rule") && !v2.contains("paper's rule"));
     assert!(!read("loss-factor.svg").contains("paper's rule"));
+    // The strategy figures: the maximum is not labelled the paper's (its rule has
+    // no answer here), and the title states the limits in words, not `[50.0, 50.0]`.
+    for f in [
+        "strategies-kinetic-energy.svg",
+        "strategies-sound-power.svg",
+        "third-octave-kinetic-energy.svg",
+    ] {
+        let svg = read(f);
+        assert!(!svg.contains("(paper)"), "{f}");
+        assert!(svg.contains("maximum loss factor"), "{f}");
+    }
+    let ke = read("strategies-kinetic-energy.svg");
+    assert!(
+        ke.contains("voltage limit 50 V on patch 1, 50 V on patch 2") && !ke.contains("[50"),
+        "{ke}"
+    );
 
     // The sweep has one row per frequency of the grid (5 to 400 Hz at 5 Hz), and
     // the paper's status column says why it is empty.

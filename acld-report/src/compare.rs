@@ -18,7 +18,7 @@ use serde::Serialize;
 /// The strategies compared, with their legend names and colours.
 pub const COMPARED: [(&str, &str); 4] = [
     ("passive", "passive (V = 0)"),
-    ("max", "maximum loss factor (paper)"),
+    ("max", "maximum loss factor (true maximum)"),
     ("min_ke", "minimum kinetic energy"),
     ("min_power", "minimum sound power"),
 ];

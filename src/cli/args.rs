@@ -134,7 +134,7 @@ enum Command {
     /// Design the patch layout: where to put 1 to 8 patches and how long to make
     /// them (total coverage fixed or within bounds, minimum length and gap), so that a
     /// band-averaged response under each patch's own voltage limit is smallest.
-    /// Global search (differential evolution, repeatable with --seed) and a local
+    /// Global search (particle swarm, repeatable with --seed) and a local
     /// polish; writes a scenario TOML and FILE.svg beside it, only when it succeeds.
     #[cfg(feature = "design")]
     Optimize(super::optimize::OptimizeArgs),

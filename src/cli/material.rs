@@ -127,7 +127,8 @@ pub fn fit(
     );
     acld::sweep::write_atomic(out, text.as_bytes())
         .map_err(|e| format!("cannot write {}: {e}", out.display()))?;
-    println!(
+    let say = report_to(out);
+    say(format!(
         "fitted {model} to {} points ({} starts, best after {} iterations, {:.2} s): rms log residual {:.3e}, largest {:.3e}",
         rows.len(),
         f.starts,
@@ -135,9 +136,18 @@ pub fn fit(
         start.elapsed().as_secs_f64(),
         f.rms_residual,
         f.max_residual
-    );
-    println!("wrote {}", out.display());
+    ));
+    say(format!("wrote {}", out.display()));
     Ok(())
+}
+
+/// Where the messages of a command writing `out` go: standard output, unless the
+/// result itself goes there (`--out -`, /dev/stdout), then standard error.
+fn report_to(out: &Path) -> fn(String) {
+    match acld::output::destination(out) {
+        Ok(acld::output::Destination::Stdout) => |s| eprintln!("{s}"),
+        _ => |s| println!("{s}"),
+    }
 }
 
 /// Reads a material file (its table's CSV relative to it).
@@ -247,7 +257,7 @@ fn figure(path: &Path, m: &MaterialFile, out: Option<PathBuf>) -> Result<(), Str
     let out = out.unwrap_or_else(|| path.with_extension("svg"));
     acld::sweep::write_atomic(&out, svg.as_bytes())
         .map_err(|e| format!("cannot write {}: {e}", out.display()))?;
-    println!("wrote {}", out.display());
+    report_to(&out)(format!("wrote {}", out.display()));
     Ok(())
 }
 

@@ -78,6 +78,8 @@ fn extents_text(e: &[(f64, f64)]) -> String {
 pub fn run(args: &OptimizeArgs) -> Result<(), String> {
     let objective = Objective::parse(&args.objective).map_err(|e| e.to_string())?;
     let start_layout = commands::layout(&args.model)?;
+    // Every layout of the same beam and load would optimize numerical noise.
+    acld::evaluate::check_load(&start_layout).map_err(|e| format!("{e}; nothing written"))?;
     let start = start_layout.scenario().clone();
     let start_extents: Vec<(f64, f64)> = start.patches.iter().map(|p| (p.start, p.end)).collect();
     if start_extents.is_empty() {
@@ -152,8 +154,15 @@ pub fn run(args: &OptimizeArgs) -> Result<(), String> {
         }
         None => None,
     };
+    // Only a regular file (or a missing path) gets the figure beside it and can
+    // hold an earlier result; `-`, /dev/stdout, a device or a FIFO get the TOML alone.
+    let file = match acld::output::destination(&args.out) {
+        Ok(acld::output::Destination::Replace(p)) => Some(p),
+        Ok(_) => None,
+        Err(e) => return Err(format!("cannot write {}: {e}", args.out.display())),
+    };
     // An earlier result at --out: seeded, and kept unless beaten.
-    let earlier = existing_result(&args.out, &design);
+    let earlier = file.as_deref().and_then(|p| existing_result(p, &design));
     if let Some((e, _)) = &earlier {
         seeds.push(e.clone());
     }
@@ -252,8 +261,20 @@ pub fn run(args: &OptimizeArgs) -> Result<(), String> {
         .is_some()
         .then_some((&reference, &start_extents[..]));
     let svg = figure(&design, start_fig, &res.best.extents)?;
+    let Some(target) = file else {
+        write(&args.out, &text)?;
+        eprintln!(
+            "wrote the scenario to {} (no figure: --out is not a regular file)",
+            if args.out.as_os_str() == "-" {
+                "standard output".to_string()
+            } else {
+                args.out.display().to_string()
+            }
+        );
+        return Ok(());
+    };
     let svg_path = args.out.with_extension("svg");
-    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+    if let Some(dir) = target.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     }

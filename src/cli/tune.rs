@@ -210,6 +210,10 @@ pub fn run(args: &TuneArgs) -> Result<(), String> {
     }
     let sensor = parse_sensor(&args.sensor, np)?;
     let objective = parse_objective(&args.objective)?;
+    if objective != TuneObjective::Damping {
+        // The response to a load that excites nothing is numerical noise.
+        acld::evaluate::check_load(&layout).map_err(|e| format!("{e}; nothing written"))?;
+    }
     let band = parse_band(&args.band)?;
     if let Some(f) = args.cutoff {
         acld::core::layout::check_frequency("--cutoff", f).map_err(|e| e.to_string())?;

@@ -10,7 +10,7 @@ use super::{Context, Out};
 
 /// The search's seed.
 pub const SEED: u64 = 1;
-/// Population of the differential evolution.
+/// Population of the particle swarm.
 pub const POPULATION: usize = 8;
 /// Generations at most.
 pub const GENERATIONS: usize = 4;
@@ -57,7 +57,7 @@ pub fn section(ctx: &Context, out: &mut Out) -> Result<String, String> {
     let _ = writeln!(
         md,
         "\n## Best layouts: where the patches go\n\n\
-         For each scenario and objective, the layout design of `acld optimize` (differential evolution, then a \
+         For each scenario and objective, the layout design of `acld optimize` (particle swarm, then a \
          Nelder-Mead polish) over {counts_text}, each patch and gap at least {} of the beam, under the scenario's own \
          voltage limits. The cost is the band average over {POINTS} equally spaced frequencies from {} to {} Hz of the \
          sound power (min-power control) or the kinetic energy (min-KE control), as a level in dB (mean power or energy, \

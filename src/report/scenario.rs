@@ -291,10 +291,7 @@ fn study_figures(run: &mut Run, opts: &StudyOptions, out: &mut Out) -> Result<()
         use compare::Measure;
         let c = comparison(run, &name, opts);
         let data = &run.data;
-        let limit = match run.layout.max_voltages() {
-            Some(v) => format!("voltage limits {v:?} V"),
-            None => "no voltage limit".into(),
-        };
+        let limit = limits_text(run.layout.max_voltages().as_deref());
         let strategy_figures = [
             (
                 "kinetic energy per strategy",
@@ -406,4 +403,22 @@ pub fn study(layout: &Layout, opts: &StudyOptions) -> Result<Reproduced, String>
         files: out.files,
         summary,
     })
+}
+
+/// The voltage limits for a title: "no voltage limit", "voltage limit 150 V on
+/// patch 1", "voltage limit 150 V on patch 1, 20 V on patch 2" (patches without a
+/// limit left out).
+fn limits_text(limits: Option<&[f64]>) -> String {
+    let parts: Vec<String> = limits
+        .unwrap_or(&[])
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.is_finite())
+        .map(|(i, v)| format!("{} V on patch {}", sweep::fmt_num(*v), i + 1))
+        .collect();
+    if parts.is_empty() {
+        "no voltage limit".into()
+    } else {
+        format!("voltage limit {}", parts.join(", "))
+    }
 }
