@@ -156,6 +156,15 @@ fn limits_start_layout_and_modes_are_kept_and_described() {
         err.contains(" -> ") && err.contains("dB re 1e-12 W"),
         "{err}"
     );
+    // Every printed cost has its unit (the distinct layouts' list too).
+    let costs: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains(" cost ") && !l.contains("cost evaluations"))
+        .collect();
+    assert!(!costs.is_empty(), "{err}");
+    for l in costs {
+        assert!(l.contains("dB re 1e-12 W"), "no unit: {l}");
+    }
     let r = read(&out);
     assert_eq!(r.patches.len(), 2);
     assert_eq!((r.modes.flexural, r.modes.longitudinal), (8, 6));

@@ -201,7 +201,7 @@ pub fn run(args: &OptimizeArgs) -> Result<(), String> {
     eprintln!("best distinct layouts (xi):");
     for (i, c) in res.distinct.iter().enumerate() {
         eprintln!(
-            "  {}. {}  cost {:.4} dB",
+            "  {}. {}  cost {:.4} {unit}",
             i + 1,
             extents_text(&c.extents),
             c.cost_db
@@ -217,7 +217,7 @@ pub fn run(args: &OptimizeArgs) -> Result<(), String> {
     if let Some((e, c)) = &earlier {
         if res.best.cost_db >= c - 1e-9 && !args.force {
             eprintln!(
-                "kept {}: its layout (xi {}, cost {c:.4} dB) is as good as any found; nothing written (--force replaces it)",
+                "kept {}: its layout (xi {}, cost {c:.4} {unit}) is as good as any found; nothing written (--force replaces it)",
                 args.out.display(),
                 extents_text(e)
             );
