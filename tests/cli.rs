@@ -701,6 +701,12 @@ fn progress_only_on_a_terminal_and_never_with_quiet() {
     let (code, _, err) = acld(&args);
     assert_eq!(code, 0);
     assert_eq!(err, "", "--quiet");
+    // Two patches: the paper's rule is unsupported at every frequency; the note
+    // saying so is a note (the status column has it), left out with --quiet too.
+    args.extend(["--patches", "0.1-0.3,0.6-0.8"]);
+    let (code, _, err) = acld(&args);
+    assert_eq!(code, 0);
+    assert_eq!(err, "", "--quiet with two patches");
     let (code, _, err) = acld(&[
         "sweep",
         "paper-ss",

@@ -210,7 +210,27 @@ pub fn spectrum_figure(title: &str, rows: &[Sample], m: Measure) -> Figure {
             width: 1,
         });
     }
+    legend_headroom(&mut f);
     f
+}
+
+/// A y range with room above the curves for the upper-right legend of four
+/// entries (without it the legend hid the curves that run flat near the top, as
+/// the sound power does above the modes).
+fn legend_headroom(f: &mut Figure) {
+    let ys = f
+        .lines
+        .iter()
+        .flat_map(|l| l.points.iter().filter_map(|p| p.1));
+    let (lo, hi) = ys
+        .filter(|y| y.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+            (a.min(y), b.max(y))
+        });
+    if lo < hi {
+        let span = hi - lo;
+        f.y_range = Some((lo - 0.04 * span, hi + 0.3 * span));
+    }
 }
 
 /// 1/3-octave band levels per strategy (points at the nominal centres).
@@ -248,6 +268,7 @@ pub fn third_octave_figure(title: &str, c: &BeamComparison, m: Measure) -> Figur
             width: 2,
         });
     }
+    legend_headroom(&mut f);
     f
 }
 
@@ -335,4 +356,47 @@ pub fn markdown(beams: &[(BeamComparison, Vec<String>)]) -> String {
         table(&mut s, &c.third_octaves);
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::data::Measures;
+
+    /// Curves that run flat at the top of the range (the sound power above the
+    /// modes) leave the legend's corner free: the y range reaches at least a
+    /// quarter of the data's span above the highest point, and includes the lowest.
+    #[test]
+    fn strategy_figures_leave_room_for_the_legend() {
+        let m = |db: f64| Measures {
+            voltages: vec![],
+            electric_field_v_per_m: vec![],
+            loss_factor: 0.01,
+            kinetic_energy_db: db,
+            sound_power_db: Some(db),
+            second_variation_re: None,
+        };
+        let rows: Vec<Sample> = (1..=100)
+            .map(|i| {
+                let f = 10.0 * i as f64;
+                // Low at the start, flat at the top afterwards.
+                let db = if i < 10 {
+                    -200.0 + 20.0 * i as f64
+                } else {
+                    15.0
+                };
+                Sample {
+                    freq_hz: f,
+                    strategies: COMPARED.iter().map(|(k, _)| (*k, m(db))).collect(),
+                    bare: None,
+                }
+            })
+            .collect();
+        for measure in [Measure::KineticEnergy, Measure::SoundPower] {
+            let f = spectrum_figure("t", &rows, measure);
+            let (lo, hi) = f.y_range.expect("a y range");
+            let span = 15.0 - (-180.0);
+            assert!(lo <= -180.0 && hi >= 15.0 + 0.25 * span, "{lo} {hi}");
+        }
+    }
 }

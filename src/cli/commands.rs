@@ -21,7 +21,7 @@ pub(super) fn quiet() -> bool {
 }
 
 /// A note on stderr (left out with `--quiet`).
-fn note(msg: &str) {
+pub(super) fn note(msg: &str) {
     if !quiet() {
         eprintln!("{msg}");
     }
@@ -815,7 +815,7 @@ pub fn sweep(
         start.elapsed().as_secs_f64()
     ));
     if let Some(f) = sweep::failure_text(&failures) {
-        eprintln!("note: {f} (empty cells; see the status columns)");
+        note(&format!("note: {f} (empty cells; see the status columns)"));
     }
     // Left out with --quiet (the est_rel_err_* columns carry it on every row), as
     // a default sweep on 12/12 modes would always say it.
@@ -973,7 +973,7 @@ pub const REPRODUCE_MAX_POINTS: usize = 100_000;
 /// feature it is left out, and said so.
 fn strategies_in_this_build(asked: bool) -> bool {
     if asked && !cfg!(feature = "multi") {
-        eprintln!("note: the strategy comparison (min-ke, min-power) needs the cargo feature `multi`; left out");
+        note("note: the strategy comparison (min-ke, min-power) needs the cargo feature `multi`; left out");
         return false;
     }
     asked
@@ -1024,7 +1024,7 @@ pub fn study(
         .first()
         .and_then(|s| s.failures.as_ref())
     {
-        eprintln!("note: {f} (empty cells; see the status columns)");
+        note(&format!("note: {f} (empty cells; see the status columns)"));
     }
     println!("read {} first", out.join("report.md").display());
     Ok(())

@@ -128,10 +128,10 @@ pub fn run(args: &OptimizeArgs) -> Result<(), String> {
             Some(design.evaluate(&start_extents))
         }
         Err(e) => {
-            eprintln!(
+            commands::note(&format!(
                 "note: the start layout (xi {}) is not in the design space ({e}); the search starts from spread points, and its cost is the reference",
                 extents_text(&start_extents)
-            );
+            ));
             // The same cost of the start layout as it is (its own count and coverage).
             reference = Design {
                 count: start_extents.len(),
@@ -146,10 +146,10 @@ pub fn run(args: &OptimizeArgs) -> Result<(), String> {
     let start_cost = match start_cost {
         Some(Ok(c)) => Some(c),
         Some(Err(e)) => {
-            eprintln!(
+            commands::note(&format!(
                 "note: the start layout (xi {}) has no cost: {e}",
                 extents_text(&start_extents)
-            );
+            ));
             None
         }
         None => None,
@@ -208,11 +208,11 @@ pub fn run(args: &OptimizeArgs) -> Result<(), String> {
         );
     }
     if res.failures.0 > 0 {
-        eprintln!(
+        commands::note(&format!(
             "note: {} of the evaluations had no cost (last: {})",
             res.failures.0,
             res.failures.1.as_deref().unwrap_or("?")
-        );
+        ));
     }
     if let Some((e, c)) = &earlier {
         if res.best.cost_db >= c - 1e-9 && !args.force {
