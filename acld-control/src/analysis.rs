@@ -356,20 +356,7 @@ impl ClosedLoop {
         // where the loop does and the verdict just beyond each is decided right.
         curve.extend(crossings);
         curve.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let z_at = |g: f64| nyquist_count(&curve, g, p);
-        let z1 = z_at(1.0);
-        gains.sort_by(|a, b| a.ln().abs().total_cmp(&b.ln().abs()));
-        let gain_margin_db = gains
-            .iter()
-            .find(|&&g| {
-                let beyond = if g > 1.0 { g * 1.001 } else { g / 1.001 };
-                z_at(beyond) != z1
-            })
-            .map(|g| 20.0 * g.log10());
-        let phase_margin_deg = phases
-            .iter()
-            .cloned()
-            .min_by(|a, b| a.abs().total_cmp(&b.abs()));
+        let (z1, gain_margin_db, phase_margin_deg) = verdict(&curve, gains, &phases, p);
         Ok(Margins {
             gain_margin_db,
             phase_margin_deg,
@@ -455,6 +442,33 @@ pub fn closed_loop_response(
     }
     let q = ws.response().amplitudes(&v);
     Ok((q, v))
+}
+
+/// The Nyquist verdict at gain 1 of a loop `curve` (its crossings of the negative
+/// real axis on it), and the margins from the crossings: of the factors `gains` at
+/// which `L` meets -1, the one nearest 1 (in dB) beyond which the verdict changes;
+/// of the phase margins `phases`, the one nearest 0.
+pub(crate) fn verdict(
+    curve: &[(f64, c64)],
+    mut gains: Vec<f64>,
+    phases: &[f64],
+    open_loop_unstable: usize,
+) -> (i64, Option<f64>, Option<f64>) {
+    let z_at = |g: f64| nyquist_count(curve, g, open_loop_unstable);
+    let z1 = z_at(1.0);
+    gains.sort_by(|a, b| a.ln().abs().total_cmp(&b.ln().abs()));
+    let gain_margin_db = gains
+        .iter()
+        .find(|&&g| {
+            let beyond = if g > 1.0 { g * 1.001 } else { g / 1.001 };
+            z_at(beyond) != z1
+        })
+        .map(|g| 20.0 * g.log10());
+    let phase_margin_deg = phases
+        .iter()
+        .cloned()
+        .min_by(|a, b| a.abs().total_cmp(&b.abs()));
+    (z1, gain_margin_db, phase_margin_deg)
 }
 
 /// Right-half-plane zeros of `1 + g L` by the winding of `1 + g L(j omega)` over

@@ -18,7 +18,7 @@
 //! poles and the analysis' own margins ([`ClosedLoop::margins`]); only a result that
 //! passes is returned.
 
-use crate::analysis::{nyquist_count, ClosedLoop, Margins};
+use crate::analysis::{ClosedLoop, Margins};
 use crate::error::{ControlError, Result};
 use crate::feedback::{Feedback, PatchLoop, Sensor};
 use crate::realization::HostDamping;
@@ -257,20 +257,8 @@ pub fn curve_margins(raw: &[(f64, c64)], open_loop_unstable: usize) -> GridMargi
             phases.push(pm);
         }
     }
-    let z_at = |g: f64| nyquist_count(&curve, g, open_loop_unstable);
-    let z1 = z_at(1.0);
-    gains.sort_by(|a, b| a.ln().abs().total_cmp(&b.ln().abs()));
-    let gain_margin_db = gains
-        .iter()
-        .find(|&&g| {
-            let beyond = if g > 1.0 { g * 1.001 } else { g / 1.001 };
-            z_at(beyond) != z1
-        })
-        .map(|g| 20.0 * g.log10());
-    let phase_margin_deg = phases
-        .iter()
-        .cloned()
-        .min_by(|a, b| a.abs().total_cmp(&b.abs()));
+    let (z1, gain_margin_db, phase_margin_deg) =
+        crate::analysis::verdict(&curve, gains, &phases, open_loop_unstable);
     GridMargins {
         unstable: z1,
         gain_margin_db,
