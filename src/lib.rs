@@ -43,6 +43,10 @@ pub use acld_sensitivity as sensitivity;
 pub mod accuracy;
 pub mod error;
 pub mod evaluate;
+/// The ideal strategies as sensor-to-voltage transfer functions and the causal
+/// controllers fitted to them (`acld fit-controller`, the report's tuning section).
+#[cfg(feature = "control")]
+pub mod ideal_control;
 pub mod material_plot;
 pub mod output;
 pub use acld_report::plots;

@@ -67,6 +67,17 @@ impl<'de> Deserialize<'de> for SensorSpec {
     }
 }
 
+impl SensorSpec {
+    /// How the table names `sensor` (a per-patch sensor by its kind).
+    pub fn of(sensor: &Sensor) -> SensorSpec {
+        match sensor {
+            Sensor::Point { xi } => SensorSpec::Position(*xi),
+            Sensor::Extension { .. } => SensorSpec::Named("extension".into()),
+            Sensor::SlopeDifference { .. } => SensorSpec::Named("slope".into()),
+        }
+    }
+}
+
 /// One `[[control.rational]]` entry.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -139,6 +150,31 @@ impl ControlTable {
             control: &'a ControlTable,
         }
         toml::to_string(&Doc { control: self }).unwrap_or_default()
+    }
+
+    /// `scenario_toml` (a whole scenario document) with this table as its `[control]`
+    /// (one already there replaced), checked to parse back to this very table: the one
+    /// writer of `tune` and `fit-controller`.
+    pub fn with_scenario(&self, scenario_toml: &str) -> Result<String> {
+        let mut doc: toml::Table = scenario_toml.parse().map_err(|e| ControlError::Spec {
+            message: format!("the scenario's TOML does not parse: {e}"),
+        })?;
+        let body = if doc.remove("control").is_some() {
+            toml::to_string(&doc).map_err(|e| ControlError::Spec {
+                message: e.to_string(),
+            })?
+        } else {
+            scenario_toml.to_string()
+        };
+        let full = format!("{}\n\n{}", body.trim_end(), self.to_toml_string());
+        match from_scenario_toml(&full)? {
+            Some(back) if back == *self => Ok(full),
+            other => Err(ControlError::Spec {
+                message: format!(
+                    "internal error: the written [control] table reads back as {other:?}, not {self:?}"
+                ),
+            }),
+        }
     }
 
     /// The sensor of patch `k` (0-based), checked.
@@ -260,6 +296,16 @@ impl ControlTable {
 }
 
 impl RationalSpec {
+    /// The entry of `gain prod(s - zeros) / prod(s - poles)` (rad/s).
+    pub fn of(gain: f64, zeros: &[c64], poles: &[c64]) -> RationalSpec {
+        let pairs = |v: &[c64]| v.iter().map(|z| [z.re, z.im]).collect();
+        RationalSpec {
+            gain,
+            zeros: pairs(zeros),
+            poles: pairs(poles),
+        }
+    }
+
     /// Checks the entry (at dotted path `at`) and makes the controller.
     pub fn check(&self, at: &str) -> Result<Rational> {
         if !(self.gain.is_finite() && self.gain.abs() <= 1e300) {

@@ -6,15 +6,15 @@
 
 use super::args::ModelArgs;
 use super::commands::layout;
-use super::tune::{control_toml, parse_band, parse_sensor, sensor_value, write_with_control};
-use acld::core::{Model, Objective};
-use acld::evaluate::{Evaluator, EvaluatorOptions};
-use acld_control::fit::{closed_loop_eigenvalues, fit, Fit, FitMethod, ZerosPolesGain};
+use super::tune::{parse_band, parse_sensor, write_with_control};
+use acld::core::Model;
+use acld::ideal_control::{fit_controller, ideal_points, FittedController, Ideal};
+use acld_control::fit::{closed_loop_eigenvalues, FitMethod, ZerosPolesGain};
+use acld_control::spec::{ControlTable, RationalSpec, SensorSpec};
 use acld_control::tuning::{BandResponse, LoopPlant};
 use acld_control::{ClosedLoop, Feedback, HostDamping};
 use clap::Args;
 use num_complex::Complex64 as c64;
-use rayon::prelude::*;
 use std::f64::consts::PI;
 use std::path::PathBuf;
 
@@ -52,14 +52,6 @@ pub struct FitControllerArgs {
     out: PathBuf,
 }
 
-fn complex_list(z: &[c64]) -> toml::Value {
-    toml::Value::Array(
-        z.iter()
-            .map(|c| toml::Value::Array(vec![toml::Value::Float(c.re), toml::Value::Float(c.im)]))
-            .collect(),
-    )
-}
-
 fn db_mean(values_db: &[f64], db: fn(f64) -> f64) -> f64 {
     let mean = values_db
         .iter()
@@ -78,16 +70,12 @@ pub fn run(args: &FitControllerArgs) -> Result<(), String> {
     }
     let sensor = parse_sensor(&args.sensor, np)?;
     let band = parse_band(&args.band)?;
-    let extra = match args.strategy.as_str() {
-        "max" => None,
-        "min-ke" => Some(Objective::KineticEnergy),
-        "min-power" => Some(Objective::SoundPower),
-        other => {
-            return Err(format!(
-                "invalid input: `--strategy` = {other}; allowed: max, min-ke or min-power"
-            ))
-        }
-    };
+    let ideal_kind = Ideal::from_cli(&args.strategy).ok_or_else(|| {
+        format!(
+            "invalid input: `--strategy` = {}; allowed: max, min-ke or min-power",
+            args.strategy
+        )
+    })?;
     let methods: Vec<FitMethod> = match args.method.as_str() {
         "vector-fitting" => vec![FitMethod::VectorFitting],
         "fixed-poles" => vec![FitMethod::FixedPoles],
@@ -109,78 +97,18 @@ pub fn run(args: &FitControllerArgs) -> Result<(), String> {
     let started = std::time::Instant::now();
 
     // The ideal: the strategy's voltages and the sensor's reading under them.
-    let evaluator = Evaluator::new(
-        &layout,
-        EvaluatorOptions {
-            sound_power: true,
-            ..Default::default()
-        },
-    )?
-    .with_strategies(&extra.into_iter().collect::<Vec<_>>())?;
     let model = Model::new(&layout).map_err(|e| e.to_string())?;
     let row = sensor.row(&model).map_err(|e| e.to_string())?;
     let freqs: Vec<f64> = (0..args.points)
         .map(|i| band.0 + (band.1 - band.0) * i as f64 / (args.points - 1) as f64)
         .collect();
-    type Ideal = (Vec<c64>, c64, f64, Option<f64>);
-    let ideal: Vec<Ideal> = freqs
-        .par_iter()
-        .map_init(
-            || (evaluator.workspace(), model.workspace()),
-            |(ews, ws), &f| -> Result<Ideal, String> {
-                let point = evaluator.evaluate_with(f, ews).map_err(|e| e.to_string())?;
-                let r = match extra {
-                    None => point.max(),
-                    Some(o) => point.strategies.extra(o).and_then(|x| x.as_ref()),
-                }
-                .ok_or_else(|| {
-                    format!(
-                        "the `{}` strategy has no answer at {f} Hz (see `acld eval --freq {f}`)",
-                        args.strategy
-                    )
-                })?;
-                let v: Vec<c64> = r.voltages.iter().map(|x| c64::new(x.re, x.im)).collect();
-                model.respond(2.0 * PI * f, ws).map_err(|e| e.to_string())?;
-                let q = ws.response().amplitudes(&v);
-                let y: c64 = q.iter().zip(&row).map(|(a, c)| a * c).sum();
-                Ok((v, y, r.kinetic_energy_db, r.sound_power_db))
-            },
-        )
-        .collect::<Result<_, String>>()?;
+    let ideal = ideal_points(&layout, sensor, &[ideal_kind], &freqs)?.remove(0);
 
     // One fit per patch.
-    let mut fits: Vec<(Fit, Vec<Fit>)> = Vec::new();
-    for k in 0..np {
-        let samples: Vec<(f64, c64)> = freqs
-            .iter()
-            .zip(&ideal)
-            .map(|(&f, (v, y, _, _))| (2.0 * PI * f, -v[k] / y))
-            .collect();
-        let all: Vec<Fit> = methods
-            .iter()
-            .map(|&m| fit(&samples, args.order, m))
-            .collect::<Result<_, _>>()
-            .map_err(|e| format!("patch {}: {e}", k + 1))?;
-        let best = all
-            .iter()
-            .min_by(|a, b| a.rms_relative_error.total_cmp(&b.rms_relative_error))
-            .cloned()
-            .ok_or("no fit method")?;
-        fits.push((best, all));
-    }
-    let zpk: Vec<ZerosPolesGain> = fits
-        .iter()
-        .map(|(f, _)| f.model.to_zpk(f.omega0))
-        .collect::<Result<_, _>>()
-        .map_err(|e| e.to_string())?;
-    if let Some(k) = zpk.iter().position(|z| !z.is_stable_proper()) {
-        return Err(format!(
-            "patch {}: the fitted controller is not stable and proper (poles {:?}, {} zeros)",
-            k + 1,
-            zpk[k].poles,
-            zpk[k].zeros.len()
-        ));
-    }
+    let fits: Vec<FittedController> = (0..np)
+        .map(|k| fit_controller(&ideal, k, args.order, &methods, None))
+        .collect::<Result<_, _>>()?;
+    let zpk: Vec<ZerosPolesGain> = fits.iter().map(|f| f.zpk.clone()).collect();
 
     // The fitted controller's closed loop, with the scenario's own modulus.
     let ctl = |k: usize, s: c64| zpk[k].at(s);
@@ -195,8 +123,7 @@ pub fn run(args: &FitControllerArgs) -> Result<(), String> {
     let step = (band.1 - band.0) / (args.points - 1) as f64;
     let ideal_h = |k: usize, s: c64| {
         let i = ((s.im / (2.0 * PI) - band.0) / step).round() as usize;
-        let (v, y, _, _) = &ideal[i.min(ideal.len() - 1)];
-        -v[k] / y
+        ideal[i.min(ideal.len() - 1)].transfer(k)
     };
     let ideal_closed = resp.evaluate(&ideal_h).map_err(|e| e.to_string())?;
     // Stability: Nyquist on the realized model's plant, dense at the controller's poles.
@@ -218,41 +145,42 @@ pub fn run(args: &FitControllerArgs) -> Result<(), String> {
         HostDamping::Reject,
     )
     .map_err(|e| e.to_string())?;
-    let models: Vec<_> = fits.iter().map(|(f, _)| f.model.clone()).collect();
+    let models: Vec<_> = fits.iter().map(|f| f.fit.model.clone()).collect();
     let max_re = closed_loop_eigenvalues(&zero, &models)
         .map_err(|e| e.to_string())?
         .iter()
         .fold(f64::NEG_INFINITY, |a, l| a.max(l.re));
     let stable = max_re < 0.0;
     let ideal_ke = db_mean(
-        &ideal.iter().map(|x| x.2).collect::<Vec<_>>(),
+        &ideal
+            .iter()
+            .map(|x| x.kinetic_energy_db)
+            .collect::<Vec<_>>(),
         acld::core::acoustics::energy_db,
     );
     let ideal_power: Option<f64> = ideal
         .iter()
-        .map(|x| x.3)
+        .map(|x| x.sound_power_db)
         .collect::<Option<Vec<f64>>>()
         .map(|v| db_mean(&v, acld::core::acoustics::power_db));
     let ideal_peak: Vec<f64> = (0..np)
-        .map(|k| ideal.iter().map(|x| x.0[k].norm()).fold(0.0, f64::max))
-        .collect();
-
-    let entries = vec![("sensor", sensor_value(&sensor))];
-    let rational: Vec<Vec<(&str, toml::Value)>> = zpk
-        .iter()
-        .map(|z| {
-            vec![
-                ("gain", toml::Value::Float(z.gain)),
-                ("zeros", complex_list(&z.zeros)),
-                ("poles", complex_list(&z.poles)),
-            ]
+        .map(|k| {
+            ideal
+                .iter()
+                .map(|x| x.voltages[k].norm())
+                .fold(0.0, f64::max)
         })
         .collect();
-    write_with_control(
-        layout.scenario(),
-        &control_toml(&entries, &rational),
-        &args.out,
-    )?;
+
+    let control = ControlTable {
+        sensor: Some(SensorSpec::of(&sensor)),
+        rational: zpk
+            .iter()
+            .map(|z| RationalSpec::of(z.gain, &z.zeros, &z.poles))
+            .collect(),
+        ..ControlTable::default()
+    };
+    write_with_control(layout.scenario(), &control, &args.out)?;
     let elapsed = started.elapsed().as_secs_f64();
 
     if args.json {
@@ -260,7 +188,7 @@ pub fn run(args: &FitControllerArgs) -> Result<(), String> {
             "strategy": args.strategy,
             "order": args.order,
             "band_hz": [band.0, band.1],
-            "fits": fits.iter().map(|(best, all)| serde_json::json!({
+            "fits": fits.iter().map(|FittedController { fit: best, all, .. }| serde_json::json!({
                 "method": best.method.cli_name(),
                 "rms_relative_error": best.rms_relative_error,
                 "max_relative_error": best.max_relative_error,
@@ -311,7 +239,7 @@ pub fn run(args: &FitControllerArgs) -> Result<(), String> {
             args.points,
             args.order
         );
-        for (k, (best, all)) in fits.iter().enumerate() {
+        for (k, FittedController { fit: best, all, .. }) in fits.iter().enumerate() {
             for f in all {
                 println!(
                     "  patch {}: {:<15} rms relative error {:.3e}, max {:.3e}{}",

@@ -4,6 +4,7 @@
 use super::args::ModelArgs;
 use super::commands::layout;
 use acld_control::robust::{self, RobustRange};
+use acld_control::spec::{ControlTable, SensorSpec};
 use acld_control::tuning::{Assessment, Constraints, TuneObjective, TuneOptions, Tuner};
 use acld_control::Sensor;
 use clap::Args;
@@ -126,54 +127,16 @@ fn parse_objective(text: &str) -> Result<TuneObjective, String> {
     }
 }
 
-/// The sensor as the `[control]` table writes it.
-pub fn sensor_value(s: &Sensor) -> toml::Value {
-    match s {
-        Sensor::Point { xi } => toml::Value::Float(*xi),
-        Sensor::Extension { .. } => toml::Value::String("extension".into()),
-        Sensor::SlopeDifference { .. } => toml::Value::String("slope".into()),
-    }
-}
-
-/// The `[control]` table's text: `entries` in their order, then one
-/// `[[control.rational]]` table per item of `rational`.
-pub fn control_toml(
-    entries: &[(&str, toml::Value)],
-    rational: &[Vec<(&str, toml::Value)>],
-) -> String {
-    let mut s = String::from("[control]\n");
-    for (k, v) in entries {
-        s.push_str(&format!("{k} = {v}\n"));
-    }
-    for r in rational {
-        s.push_str("\n[[control.rational]]\n");
-        for (k, v) in r {
-            s.push_str(&format!("{k} = {v}\n"));
-        }
-    }
-    s
-}
-
-/// The scenario's TOML followed by `control` (the text of [`control_toml`]), a
-/// `[control]` table already in the scenario replaced; checked to parse back, then
-/// written atomically (a failed run leaves `out` as it was).
+/// The scenario with `control` as its `[control]` table (one already in the scenario
+/// replaced; checked to read back as the same table), written atomically: a failed
+/// run leaves `out` as it was.
 pub fn write_with_control(
     scenario: &acld::core::Scenario,
-    control: &str,
+    control: &ControlTable,
     out: &Path,
 ) -> Result<(), String> {
     let text = scenario.to_toml_string().map_err(|e| e.to_string())?;
-    let mut doc: toml::Table = text
-        .parse()
-        .map_err(|e| format!("the scenario's own TOML does not parse back: {e}"))?;
-    let body = if doc.remove("control").is_some() {
-        toml::to_string(&doc).map_err(|e| e.to_string())?
-    } else {
-        text
-    };
-    let full = format!("{}\n\n{control}", body.trim_end());
-    full.parse::<toml::Table>()
-        .map_err(|e| format!("internal error: the written [control] table does not parse: {e}"))?;
+    let full = control.with_scenario(&text).map_err(|e| e.to_string())?;
     acld::output::write_atomic(out, full.as_bytes())
         .map_err(|e| format!("cannot write `--out` {}: {e}", out.display()))
 }
@@ -266,14 +229,13 @@ pub fn run(args: &TuneArgs) -> Result<(), String> {
     };
 
     let best = &result.best;
-    let arr = |v: &[f64]| toml::Value::Array(v.iter().map(|x| toml::Value::Float(*x)).collect());
-    let mut entries = vec![("sensor", sensor_value(&sensor))];
-    if let Some(c) = args.cutoff {
-        entries.push(("cutoff_hz", toml::Value::Float(c)));
-    }
-    entries.push(("kp", arr(&best.gains.kp)));
-    entries.push(("kd", arr(&best.gains.kd)));
-    let control = control_toml(&entries, &[]);
+    let control = ControlTable {
+        sensor: Some(SensorSpec::of(&sensor)),
+        cutoff_hz: args.cutoff,
+        kp: Some(best.gains.kp.clone()),
+        kd: Some(best.gains.kd.clone()),
+        rational: Vec::new(),
+    };
     write_with_control(layout.scenario(), &control, &args.out)?;
 
     if args.json {
