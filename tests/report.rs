@@ -39,6 +39,7 @@ fn sections_and_temperature_only_add() {
             layouts: false,
             kinematics: false,
             control: false,
+            tuning: false,
         },
         Some(35.0),
     ))

@@ -193,6 +193,11 @@ fn reproduce_writes_every_file() {
     if cfg!(feature = "design") {
         expected.push("layouts.json".into());
     }
+    if cfg!(feature = "control") {
+        for (name, _, _) in report::BEAMS {
+            expected.push(format!("{name}/tuning-ke.svg"));
+        }
+    }
     for f in &expected {
         let p = dir.join(f);
         let len = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);

@@ -9,7 +9,8 @@
 //! - The sections after the standard report, each in its own file and called by one
 //!   line of [`sections`]: [`materials`] (loss factors against temperature),
 //!   [`sensitivity`] (which inputs move the answers), [`layouts`] (the best layouts),
-//!   `control` (a controller that can be built; feature `control`).
+//!   `control` (a controller that can be built; feature `control`), `tuning` (tuned
+//!   and fitted controllers against the ideal strategies; feature `control`).
 //!
 //! Every file is written whole (a temporary file in the same directory, then a
 //! rename); files already in the output directory are replaced, others are left alone.
@@ -28,6 +29,8 @@ pub mod materials;
 pub mod paper;
 pub mod scenario;
 pub mod sensitivity;
+#[cfg(feature = "control")]
+pub mod tuning;
 
 use crate::plots;
 use crate::sweep::{self, write_atomic, FrfRow, Row};
@@ -108,6 +111,9 @@ pub struct Sections {
     /// `control`: feedback designs beside the ideal strategies (`reproduce`, feature
     /// `control`).
     pub control: bool,
+    /// `tuning`: the tuned PD and the fitted controllers against the ideal strategies
+    /// (`reproduce`, feature `control`).
+    pub tuning: bool,
 }
 
 impl Sections {
@@ -118,6 +124,7 @@ impl Sections {
         layouts: true,
         kinematics: true,
         control: true,
+        tuning: true,
     };
     /// None: the standard report only.
     pub const NONE: Sections = Sections {
@@ -126,6 +133,7 @@ impl Sections {
         layouts: false,
         kinematics: false,
         control: false,
+        tuning: false,
     };
 }
 
@@ -363,6 +371,8 @@ fn sections(ctx: &Context, out: &mut Out) -> Result<String, String> {
     }
     #[cfg(feature = "control")]
     md.push_str(&control::section(ctx, out)?);
+    #[cfg(feature = "control")]
+    md.push_str(&tuning::section(ctx, out)?);
     Ok(md)
 }
 
