@@ -159,9 +159,72 @@ fn check(o: &SimulateOptions) -> Result<usize> {
     Ok(n.max(1.0) as usize)
 }
 
-/// One saturation pattern's stacked step matrix `[Phi; M_D; M_V; M_F]` (column-major).
+/// One saturation pattern's step, as the per-step kernel reads it. `Z = [X; e; v]`
+/// with `X` the `nx` dynamic states and the tail `e` (the load's generator) and `v`
+/// (the held voltages): `e` and `v` evolve by themselves (a rotation, a constant), so
+/// only `X` needs `Phi`'s rows, and each energy form `Z^T M Z` splits into its
+/// `X`-`X` block, stored as a packed upper triangle (off-diagonal entries doubled,
+/// `None` where the block is exactly zero: the load's work always, the actuators'
+/// when every patch is held) and its tail rows. Per step `2 nx^2` multiply-adds in
+/// one pass over the columns instead of the `4 nz^2` of the stacked dense product.
 struct Step {
-    s: Vec<f64>,
+    nx: usize,
+    nz: usize,
+    /// `Phi`'s first `nx` rows, column-major (`nx x nz`).
+    phi: Vec<f64>,
+    /// `Phi`'s generator block `[[p00, p01], [p10, p11]]` (rows and columns `nx, nx + 1`).
+    rot: [f64; 4],
+    /// The dissipation, actuator-work and load-work forms.
+    forms: [Form; 3],
+    /// The stacked dense `[Phi; M_D; M_V; M_F]` (column-major), for the reference stepping.
+    #[cfg(test)]
+    dense: Vec<f64>,
+}
+
+/// `Z^T M Z` of a symmetric `M` (see [`Step`]).
+struct Form {
+    /// The `X`-`X` block's upper triangle by columns: column `j` holds rows `0..=j`,
+    /// off-diagonal entries doubled.
+    packed: Option<Vec<f64>>,
+    /// The tail rows `M[nx + t, 0..nz]`, row after row.
+    tail: Vec<f64>,
+}
+
+impl Form {
+    fn new(m: &Mat<f64>, nx: usize) -> Form {
+        let nz = m.nrows();
+        let zero = (0..nx).all(|j| (0..nx).all(|i| m[(i, j)] == 0.0));
+        let packed = (!zero).then(|| {
+            let mut p = Vec::with_capacity(nx * (nx + 1) / 2);
+            for j in 0..nx {
+                for i in 0..=j {
+                    p.push(if i == j { m[(i, j)] } else { 2.0 * m[(i, j)] });
+                }
+            }
+            p
+        });
+        let mut tail = Vec::with_capacity((nz - nx) * nz);
+        for a in nx..nz {
+            tail.extend((0..nz).map(|b| m[(a, b)]));
+        }
+        Form { packed, tail }
+    }
+
+    /// The tail's share `2 z_t^T M_tx z_x + z_t^T M_tt z_t`.
+    fn tail_part(&self, nx: usize, z: &[f64]) -> f64 {
+        let nz = z.len();
+        let mut s = 0.0;
+        for (t, row) in self.tail.chunks_exact(nz).enumerate() {
+            let zt = z[nx + t];
+            if zt == 0.0 {
+                continue;
+            }
+            let x: f64 = row[..nx].iter().zip(&z[..nx]).map(|(a, b)| a * b).sum();
+            let tt: f64 = row[nx..].iter().zip(&z[nx..]).map(|(a, b)| a * b).sum();
+            s += zt * (2.0 * x + tt);
+        }
+        s
+    }
 }
 
 /// The system in the form the steps need.
@@ -227,29 +290,164 @@ impl Plan {
     fn step(&self, pattern: &[i8], h: f64) -> Step {
         let (f, qv) = self.matrices(pattern);
         let (phi, ms) = propagators(&f, &[&self.q_d, &qv, &self.q_f], h);
-        let nz = self.nz;
-        let rows = 4 * nz;
-        let mut s = vec![0.0; rows * nz];
+        let (nx, nz) = (self.nx, self.nz);
+        let mut p = Vec::with_capacity(nx * nz);
         for j in 0..nz {
-            for i in 0..nz {
-                s[j * rows + i] = phi[(i, j)];
-                for (b, m) in ms.iter().enumerate() {
-                    s[j * rows + (b + 1) * nz + i] = m[(i, j)];
-                }
-            }
+            p.extend((0..nx).map(|i| phi[(i, j)]));
         }
-        Step { s }
+        Step {
+            nx,
+            nz,
+            phi: p,
+            rot: [
+                phi[(nx, nx)],
+                phi[(nx, nx + 1)],
+                phi[(nx + 1, nx)],
+                phi[(nx + 1, nx + 1)],
+            ],
+            forms: [
+                Form::new(&ms[0], nx),
+                Form::new(&ms[1], nx),
+                Form::new(&ms[2], nx),
+            ],
+            #[cfg(test)]
+            dense: {
+                let rows = 4 * nz;
+                let mut s = vec![0.0; rows * nz];
+                for j in 0..nz {
+                    for i in 0..nz {
+                        s[j * rows + i] = phi[(i, j)];
+                        for (b, m) in ms.iter().enumerate() {
+                            s[j * rows + (b + 1) * nz + i] = m[(i, j)];
+                        }
+                    }
+                }
+                s
+            },
+        }
     }
 }
 
+/// The per-step buffers: `Phi z` and the packed forms' products.
+struct Scratch {
+    y: Vec<f64>,
+    w: [Vec<f64>; 2],
+    /// AVX2 and FMA present (checked once).
+    simd: bool,
+}
+
+impl Scratch {
+    fn new(nz: usize) -> Scratch {
+        #[cfg(target_arch = "x86_64")]
+        let simd = std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma");
+        #[cfg(not(target_arch = "x86_64"))]
+        let simd = false;
+        Scratch {
+            y: vec![0.0; 4 * nz],
+            w: [vec![0.0; nz], vec![0.0; nz]],
+            simd,
+        }
+    }
+}
+
+/// One pass over the columns `j`: `y += Phi[:, j] z_j` and, for the dissipation and
+/// actuator forms, `w_f[0..=j] += U_f[0..=j, j] z_j` (the packed triangles): plain
+/// `axpy`s, which the compiler vectorizes without reordering any sum.
+#[inline(always)]
+fn sweep(st: &Step, z: &[f64], y: &mut [f64], w: &mut [Vec<f64>; 2]) {
+    let nx = st.nx;
+    let y = &mut y[..nx];
+    y.iter_mut().for_each(|v| *v = 0.0);
+    let [w0, w1] = w;
+    let (w0, w1) = (&mut w0[..nx], &mut w1[..nx]);
+    w0.iter_mut().for_each(|v| *v = 0.0);
+    w1.iter_mut().for_each(|v| *v = 0.0);
+    let (u0, u1) = (
+        st.forms[0].packed.as_deref(),
+        st.forms[1].packed.as_deref(),
+    );
+    let mut off = 0;
+    for (j, &zj) in z.iter().enumerate() {
+        if zj != 0.0 {
+            let col = &st.phi[j * nx..(j + 1) * nx];
+            for (yi, ci) in y.iter_mut().zip(col) {
+                *yi += ci * zj;
+            }
+            if j < nx {
+                if let Some(u) = u0 {
+                    for (wi, ui) in w0[..=j].iter_mut().zip(&u[off..off + j + 1]) {
+                        *wi += ui * zj;
+                    }
+                }
+                if let Some(u) = u1 {
+                    for (wi, ui) in w1[..=j].iter_mut().zip(&u[off..off + j + 1]) {
+                        *wi += ui * zj;
+                    }
+                }
+            }
+        }
+        if j < nx {
+            off += j + 1;
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn sweep_avx2(st: &Step, z: &[f64], y: &mut [f64], w: &mut [Vec<f64>; 2]) {
+    sweep(st, z, y, w)
+}
+
 /// Applies a step: `z <- Phi z`, returns `(dissipated, actuator work, load work)` over it.
-fn apply(st: &Step, z: &mut [f64], y: &mut [f64]) -> (f64, f64, f64) {
+fn apply(st: &Step, z: &mut [f64], s: &mut Scratch) -> (f64, f64, f64) {
+    let (nx, nz) = (st.nx, st.nz);
+    debug_assert_eq!(z.len(), nz);
+    #[cfg(target_arch = "x86_64")]
+    if s.simd {
+        // SAFETY: AVX2 and FMA were detected at run time (Scratch::new).
+        unsafe { sweep_avx2(st, z, &mut s.y, &mut s.w) }
+    } else {
+        sweep(st, z, &mut s.y, &mut s.w)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    sweep(st, z, &mut s.y, &mut s.w);
+    let packed = |w: &[f64]| -> f64 { w[..nx].iter().zip(&z[..nx]).map(|(a, b)| a * b).sum() };
+    let mut flows = [0.0; 3];
+    for (f, (out, form)) in flows.iter_mut().zip(&st.forms).enumerate() {
+        let x = match (f, &form.packed) {
+            (0, Some(_)) => packed(&s.w[0]),
+            (1, Some(_)) => packed(&s.w[1]),
+            (_, Some(p)) => {
+                // The load's form has no X-X block; a general one is formed directly.
+                let mut v = 0.0;
+                let mut off = 0;
+                for j in 0..nx {
+                    let c: f64 = p[off..off + j + 1].iter().zip(&z[..=j]).map(|(a, b)| a * b).sum();
+                    v += c * z[j];
+                    off += j + 1;
+                }
+                v
+            }
+            (_, None) => 0.0,
+        };
+        *out = x + form.tail_part(nx, z);
+    }
+    z[..nx].copy_from_slice(&s.y[..nx]);
+    let (e0, e1) = (z[nx], z[nx + 1]);
+    z[nx] = st.rot[0] * e0 + st.rot[1] * e1;
+    z[nx + 1] = st.rot[2] * e0 + st.rot[3] * e1;
+    (flows[0], flows[1], flows[2])
+}
+
+/// The reference stepping: the stacked dense product of the earlier implementation.
+#[cfg(test)]
+fn apply_dense(st: &Step, z: &mut [f64], y: &mut [f64]) -> (f64, f64, f64) {
     let nz = z.len();
     let rows = 4 * nz;
     y.iter_mut().for_each(|v| *v = 0.0);
     for (j, &zj) in z.iter().enumerate() {
         if zj != 0.0 {
-            let col = &st.s[j * rows..(j + 1) * rows];
+            let col = &st.dense[j * rows..(j + 1) * rows];
             for (yi, ci) in y.iter_mut().zip(col) {
                 *yi += ci * zj;
             }
@@ -269,6 +467,13 @@ fn apply(st: &Step, z: &mut [f64], y: &mut [f64]) -> (f64, f64, f64) {
 
 /// Simulates the closed loop `cl` (its realization: the GHM core).
 pub fn simulate(cl: &ClosedLoop, o: &SimulateOptions) -> Result<TimeResponse> {
+    run(cl, o, false)
+}
+
+/// [`simulate`], with the reference (stacked dense) stepping when `dense`.
+fn run(cl: &ClosedLoop, o: &SimulateOptions, dense: bool) -> Result<TimeResponse> {
+    #[cfg(not(test))]
+    let _ = dense;
     let n_steps = check(o)?;
     let np = cl.feedback.loops.len();
     let limit: Vec<f64> = match o.max_voltage.len() {
@@ -372,7 +577,7 @@ pub fn simulate(cl: &ClosedLoop, o: &SimulateOptions) -> Result<TimeResponse> {
     };
     let mut cache: HashMap<Vec<i8>, Step> = HashMap::new();
     let mut pattern = vec![0i8; np];
-    let mut y = vec![0.0; 4 * nz];
+    let mut scratch = Scratch::new(nz);
     let (mut dissipated, mut actuator) = (0.0, 0.0);
     let mut ended = false;
     for n in 0..=n_steps {
@@ -421,7 +626,14 @@ pub fn simulate(cl: &ClosedLoop, o: &SimulateOptions) -> Result<TimeResponse> {
             _ => None,
         };
         let mut flows = |st: &Step, z: &mut Vec<f64>| {
-            let (d, a, f) = apply(st, z, &mut y);
+            #[cfg(test)]
+            let (d, a, f) = if dense {
+                apply_dense(st, z, &mut scratch.y)
+            } else {
+                apply(st, z, &mut scratch)
+            };
+            #[cfg(not(test))]
+            let (d, a, f) = apply(st, z, &mut scratch);
             dissipated += d;
             actuator += a;
             load_work += f;
@@ -457,4 +669,67 @@ pub fn simulate(cl: &ClosedLoop, o: &SimulateOptions) -> Result<TimeResponse> {
 
 fn v_finite(z: &[f64]) -> bool {
     z.iter().all(|v| v.is_finite() && v.abs() < 1e150)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Feedback, HostDamping, Sensor};
+    use acld_core::{scenarios, Layout};
+
+    /// The packed per-step kernel against the stacked dense product it replaced, on
+    /// the same propagators: every sample of every output to 1e-10 of its series' peak.
+    #[test]
+    fn packed_stepping_equals_the_dense_stepping() {
+        let layout = Layout::new(scenarios::builtin("paper-cantilever").unwrap()).unwrap();
+        let mut fb = Feedback::common(1, Sensor::Point { xi: 1.0 }, 3e5, 5.0);
+        fb.cutoff_hz = Some(3000.0);
+        let cl = ClosedLoop::new(&layout, fb, HostDamping::Reject).unwrap();
+        let burst = Input::Burst {
+            freq_hz: 30.0,
+            cycles: 2.5,
+        };
+        for (input, vmax) in [
+            (burst, vec![]),
+            (burst, vec![0.02]),
+            (Input::Step, vec![0.01]),
+            (Input::Impulse, vec![]),
+        ] {
+            let o = SimulateOptions {
+                input,
+                duration_s: 0.1,
+                step_s: 1e-4,
+                max_voltage: vmax.clone(),
+            };
+            let a = run(&cl, &o, false).unwrap();
+            let b = run(&cl, &o, true).unwrap();
+            if !vmax.is_empty() {
+                assert!(a.saturated_steps > 0, "{input:?}: the limit never acted");
+            }
+            assert_eq!(a.saturated_steps, b.saturated_steps);
+            let series: [(&str, &[f64], &[f64]); 8] = [
+                ("sensor", &a.sensor[0], &b.sensor[0]),
+                ("voltage", &a.voltage[0], &b.voltage[0]),
+                ("kinetic", &a.kinetic_energy_j, &b.kinetic_energy_j),
+                ("stored", &a.stored_energy_j, &b.stored_energy_j),
+                ("load work", &a.load_work_j, &b.load_work_j),
+                ("actuator work", &a.actuator_work_j, &b.actuator_work_j),
+                ("dissipated", &a.dissipated_j, &b.dissipated_j),
+                ("load", &a.load_factor, &b.load_factor),
+            ];
+            for (name, x, y) in series {
+                assert_eq!(x.len(), y.len());
+                let peak = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let worst = x
+                    .iter()
+                    .zip(y)
+                    .map(|(p, q)| (p - q).abs())
+                    .fold(0.0, f64::max);
+                assert!(
+                    worst <= 1e-10 * peak,
+                    "{input:?} {vmax:?} {name}: {worst:e} of {peak:e}"
+                );
+            }
+        }
+    }
 }
