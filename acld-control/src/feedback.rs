@@ -50,6 +50,9 @@ impl Sensor {
                 })
             }
         };
+        if let Some(fe) = model.elements() {
+            return self.element_row(model, fe);
+        }
         match *self {
             Sensor::Point { xi } => {
                 if !(xi.is_finite() && (0.0..=1.0).contains(&xi)) {
@@ -79,6 +82,61 @@ impl Sensor {
             }
         }
         Ok(c)
+    }
+
+    /// [`Sensor::row`] on the finite elements: the Hermite rows at `xi` or at the patch's
+    /// ends (which are nodes), and the patch's end nodes' `u_c` for the extension.
+    fn element_row(&self, model: &Model, fe: &acld_core::fe::FiniteElements) -> Result<Vec<f64>> {
+        let np = model.n_patches();
+        let patch_ok = |k: usize| {
+            if k < np {
+                Ok(())
+            } else {
+                Err(ControlError::Invalid {
+                    field: "sensor patch".into(),
+                    value: (k + 1).to_string(),
+                    allowed: format!("a patch number from 1 to {np}"),
+                })
+            }
+        };
+        match *self {
+            Sensor::Point { xi } => {
+                if !(xi.is_finite() && (0.0..=1.0).contains(&xi)) {
+                    return Err(ControlError::Invalid {
+                        field: "--sensor".into(),
+                        value: xi.to_string(),
+                        allowed: "a position xi = x/a from 0 to 1".into(),
+                    });
+                }
+                Ok(fe.transverse_rows(xi).0)
+            }
+            Sensor::SlopeDifference { patch } => {
+                patch_ok(patch)?;
+                let p = &model.layout().patches()[patch];
+                let (_, s2) = fe.transverse_rows(p.end);
+                let (_, s1) = fe.transverse_rows(p.start);
+                Ok(s2.iter().zip(&s1).map(|(a, b)| a - b).collect())
+            }
+            Sensor::Extension { patch } => {
+                patch_ok(patch)?;
+                let mut on = fe
+                    .elements()
+                    .iter()
+                    .filter_map(|el| el.u.filter(|(k, _)| *k == patch).map(|(_, u)| u));
+                let first = on.next().map(|u| u[0]);
+                let last = on.last().map(|u| u[2]).or_else(|| {
+                    fe.elements()
+                        .iter()
+                        .find_map(|el| el.u.filter(|(k, _)| *k == patch).map(|(_, u)| u[2]))
+                });
+                let mut c = vec![0.0; fe.n_dof()];
+                if let (Some(a), Some(b)) = (first, last) {
+                    c[b] += 1.0;
+                    c[a] -= 1.0;
+                }
+                Ok(c)
+            }
+        }
     }
 
     /// A short name for output.

@@ -13,6 +13,11 @@
 //! (g0 alpha / W^2) z'' + (2 zeta g0 alpha / W) z' + g0 alpha z - g0 alpha Khat^T q = 0
 //! ```
 //!
+//! On either discretization: the assumed modes' matrices, or with `method = "elements"`
+//! the finite elements' (the same `M`, `K_e`, `K_G^k`, `g_k`, `f` split, assembled by
+//! `acld_core::fe`, dense here), so that `q` is the model's own and the sensors,
+//! transfer and frequency-domain checks use the discretization in use.
+//!
 //! Eliminating `z` gives back `K_e + sum_k G_k(s) K_G^k` exactly. The second-order
 //! system `M2 p'' + C2 p' + K2 p = F` is then put in first order in energy
 //! coordinates (`M2 = L L^T`, `K2 = R^T R`, both Cholesky): `x = [R p; L^T p']`,
@@ -99,12 +104,77 @@ pub fn realizable_modulus(patch: usize, m: &ModulusModel) -> Result<Ghm> {
     }
 }
 
+/// The second-order matrices of the model's discretization: the assumed modes'
+/// `M`, `K_e`, `K_b`, `K_G^k`, `g_k`, `f`, or the finite elements' (the same split,
+/// assembled by [`acld_core::fe`]), and what each coordinate is.
+struct SecondOrder {
+    mass: Mat<f64>,
+    stiffness: Mat<f64>,
+    bending: Mat<f64>,
+    shear: Vec<Mat<f64>>,
+    control: Vec<Vec<f64>>,
+    load: Vec<c64>,
+    kinds: Vec<Coordinate>,
+}
+
+impl SecondOrder {
+    fn of(model: &Model) -> SecondOrder {
+        let np = model.n_patches();
+        match model.elements() {
+            None => {
+                let n5 = model.n_flexural();
+                SecondOrder {
+                    mass: model.mass().clone(),
+                    stiffness: model.stiffness().clone(),
+                    bending: model.bending().clone(),
+                    shear: model.shear().to_vec(),
+                    control: model.control_forces().to_vec(),
+                    load: model.load().to_vec(),
+                    kinds: (0..model.n_dof())
+                        .map(|i| {
+                            if i < n5 {
+                                Coordinate::Flexural
+                            } else {
+                                Coordinate::Axial((i - n5) / (model.n_longitudinal() + 1))
+                            }
+                        })
+                        .collect(),
+                }
+            }
+            Some(fe) => {
+                // Dofs are numbered by position: w, the host's u_b (layerwise, counted
+                // as axial of "patch" np) and each patch's u_c interleave.
+                let mut kinds = vec![Coordinate::Flexural; fe.n_dof()];
+                for el in fe.elements() {
+                    for d in el.ub.iter().flatten() {
+                        kinds[*d] = Coordinate::Axial(np);
+                    }
+                    if let Some((k, u)) = el.u {
+                        for d in u {
+                            kinds[d] = Coordinate::Axial(k);
+                        }
+                    }
+                }
+                SecondOrder {
+                    mass: fe.mass.to_dense(),
+                    stiffness: fe.stiffness.to_dense(),
+                    bending: fe.bending.to_dense(),
+                    shear: fe.shear.iter().map(|b| b.to_dense()).collect(),
+                    control: fe.control.clone(),
+                    load: fe.load.clone(),
+                    kinds,
+                }
+            }
+        }
+    }
+}
+
 impl Realization {
     /// Realizes `model` (its patches' moduli by [`realizable_modulus`]).
     pub fn new(model: &Model, host: HostDamping) -> Result<Realization> {
         let n = model.n_dof();
-        let n5 = model.n_flexural();
         let np = model.n_patches();
+        let so = SecondOrder::of(model);
         let eta_b = model.host_loss_factor();
         let viscous_b = match host {
             _ if eta_b == 0.0 => 0.0,
@@ -132,7 +202,7 @@ impl Realization {
 
         // The range of each K_G^k, on its nonzero rows.
         let mut khat: Vec<Mat<f64>> = Vec::with_capacity(np);
-        for (k, kg) in model.shear().iter().enumerate() {
+        for (k, kg) in so.shear.iter().enumerate() {
             let rows: Vec<usize> = (0..n)
                 .filter(|&i| (0..n).any(|j| kg[(i, j)] != 0.0))
                 .collect();
@@ -158,15 +228,7 @@ impl Realization {
         let ranks: Vec<usize> = khat.iter().map(|k| k.ncols()).collect();
 
         // Second-order matrices.
-        let mut coordinates: Vec<Coordinate> = (0..n)
-            .map(|i| {
-                if i < n5 {
-                    Coordinate::Flexural
-                } else {
-                    Coordinate::Axial((i - n5) / (model.n_longitudinal() + 1))
-                }
-            })
-            .collect();
+        let mut coordinates = so.kinds.clone();
         for (k, g) in moduli.iter().enumerate() {
             for t in &g.terms {
                 if t.alpha > 0.0 {
@@ -180,9 +242,9 @@ impl Realization {
         let mut c2 = Mat::<f64>::zeros(n2, n2);
         for j in 0..n {
             for i in 0..n {
-                m2[(i, j)] = model.mass()[(i, j)];
-                k2[(i, j)] = model.stiffness()[(i, j)];
-                c2[(i, j)] = viscous_b * model.bending()[(i, j)];
+                m2[(i, j)] = so.mass[(i, j)];
+                k2[(i, j)] = so.stiffness[(i, j)];
+                c2[(i, j)] = viscous_b * so.bending[(i, j)];
             }
         }
         let mut off = n;
@@ -250,13 +312,13 @@ impl Realization {
             (0..n2).map(|i| x[(i, 0)]).collect()
         };
         let mut b_u = Mat::<f64>::zeros(2 * n2, np);
-        for (k, g) in model.control_forces().iter().enumerate() {
+        for (k, g) in so.control.iter().enumerate() {
             for (i, v) in to_state(g).into_iter().enumerate() {
                 b_u[(n2 + i, k)] = v;
             }
         }
-        let fr: Vec<f64> = model.load().iter().map(|f| f.re).collect();
-        let fi: Vec<f64> = model.load().iter().map(|f| f.im).collect();
+        let fr: Vec<f64> = so.load.iter().map(|f| f.re).collect();
+        let fi: Vec<f64> = so.load.iter().map(|f| f.im).collect();
         let (br, bi) = (to_state(&fr), to_state(&fi));
         let mut b_f = vec![c64::new(0.0, 0.0); 2 * n2];
         for i in 0..n2 {

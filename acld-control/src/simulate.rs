@@ -362,10 +362,7 @@ fn sweep(st: &Step, z: &[f64], y: &mut [f64], w: &mut [Vec<f64>; 2]) {
     let (w0, w1) = (&mut w0[..nx], &mut w1[..nx]);
     w0.iter_mut().for_each(|v| *v = 0.0);
     w1.iter_mut().for_each(|v| *v = 0.0);
-    let (u0, u1) = (
-        st.forms[0].packed.as_deref(),
-        st.forms[1].packed.as_deref(),
-    );
+    let (u0, u1) = (st.forms[0].packed.as_deref(), st.forms[1].packed.as_deref());
     let mut off = 0;
     for (j, &zj) in z.iter().enumerate() {
         if zj != 0.0 {
@@ -422,7 +419,11 @@ fn apply(st: &Step, z: &mut [f64], s: &mut Scratch) -> (f64, f64, f64) {
                 let mut v = 0.0;
                 let mut off = 0;
                 for j in 0..nx {
-                    let c: f64 = p[off..off + j + 1].iter().zip(&z[..=j]).map(|(a, b)| a * b).sum();
+                    let c: f64 = p[off..off + j + 1]
+                        .iter()
+                        .zip(&z[..=j])
+                        .map(|(a, b)| a * b)
+                        .sum();
                     v += c * z[j];
                     off += j + 1;
                 }

@@ -344,12 +344,11 @@ impl BandResponse {
         sound_power: bool,
     ) -> Result<BandResponse> {
         let np = model.n_patches();
-        let n5 = model.n_flexural();
         let m = np + 1;
         let parts: Vec<(Vec<c64>, Vec<c64>, Vec<c64>)> = freqs_hz
             .par_iter()
             .map_init(
-                || (model.workspace(), model.radiator().workspace()),
+                || (model.workspace(), model.radiation_workspace()),
                 |(ws, rws), &f| -> Result<_> {
                     let w = 2.0 * PI * f;
                     model.respond(w, ws)?;
@@ -378,10 +377,9 @@ impl BandResponse {
                     };
                     let ke = form(&mut |q: &[c64]| model.kinetic_energy(w, q));
                     let power = if sound_power {
-                        model.radiator().prepare(w, rws);
-                        let rad = model.radiator();
+                        model.prepare_radiation(w, rws);
                         let rws = &*rws;
-                        form(&mut |q: &[c64]| rad.sound_power(rws, &q[..n5]))
+                        form(&mut |q: &[c64]| model.sound_power(rws, q))
                     } else {
                         Vec::new()
                     };

@@ -924,6 +924,28 @@ impl FiniteElements {
             .sum()
     }
 
+    /// The rows `c`, `c'` with `w(xi) = c^T q` (m) and `dw/dx(xi) = c'^T q`: the
+    /// element's Hermite functions at `xi` (for sensors and the time-domain realization).
+    pub fn transverse_rows(&self, xi: f64) -> (Vec<f64>, Vec<f64>) {
+        let a = self.layout.beam().length;
+        let e = self
+            .elements
+            .iter()
+            .position(|el| xi <= el.xi1)
+            .unwrap_or(self.elements.len() - 1);
+        let el = &self.elements[e];
+        let h = a * (el.xi1 - el.xi0);
+        let [n, n1, _] = hermite((xi - el.xi0) / (el.xi1 - el.xi0), h, self.slope_scale);
+        let (mut c, mut c1) = (vec![0.0; self.n_dof], vec![0.0; self.n_dof]);
+        for (r, d) in el.w.iter().enumerate() {
+            if let Some(d) = *d {
+                c[d] = n[r];
+                c1[d] = n1[r];
+            }
+        }
+        (c, c1)
+    }
+
     /// `int_0^1 w(a xi) e^{j kappa xi} dxi` (m): Gauss sums per element, 8 points
     /// per 2 rad of the exponential (the straightforward form of
     /// [`FiniteElements::transform_pair`], which the tests compare it with).

@@ -54,9 +54,6 @@ fn energy_db(e: f64) -> f64 {
 /// Runs `acld control`.
 pub fn run(args: &ControlArgs) -> Result<(), String> {
     let layout = layout(&args.model)?;
-    if layout.scenario().discretization.method != acld::core::layout::Method::Modes {
-        return Err("invalid input: `--discretization` = elements; allowed: modes for `acld control` (its time-domain GHM state space is built on the assumed modes)".into());
-    }
     if let Some(f) = args.freq_hz {
         acld::core::layout::check_frequency("--freq", f).map_err(|e| e.to_string())?;
     }
@@ -192,9 +189,7 @@ fn sweep(args: &ControlArgs, cl: &ClosedLoop, layout: &Layout, dir: &Path) -> Re
         ",closed_loop_power_db,passive_power_db,max_power_db,min_ke_ke_db,min_power_power_db\n",
     );
     let mut ws = cl.model.workspace();
-    let radiator = cl.model.radiator();
-    let mut rws = radiator.workspace();
-    let nf = cl.model.n_flexural();
+    let mut rws = cl.model.radiation_workspace();
     let mut ke = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut pw = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let cell = |x: Option<f64>| {
@@ -217,8 +212,8 @@ fn sweep(args: &ControlArgs, cl: &ClosedLoop, layout: &Layout, dir: &Path) -> Re
         for x in &v {
             let _ = write!(csv, ",{}", x.norm());
         }
-        radiator.prepare(w, &mut rws);
-        let closed_power = 10.0 * (radiator.sound_power(&rws, &q[..nf]) / 1e-12).log10();
+        cl.model.prepare_radiation(w, &mut rws);
+        let closed_power = 10.0 * (cl.model.sound_power(&rws, &q) / 1e-12).log10();
         let passive_power = point.strategies.passive().sound_power_db;
         let max_power = point.max().and_then(|m| m.sound_power_db);
         let min_ke = point
