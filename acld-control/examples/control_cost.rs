@@ -1,4 +1,4 @@
-//! CPU time (this thread's, from /proc: a loaded machine inflates wall time but not
+//! CPU time (the process's, from /proc: a loaded machine inflates wall time but not
 //! this) of the `simulate` and `control` bench cases, on the assumed modes and on
 //! finite elements: `cargo run --release -p acld-control --example control_cost [ELEMENTS]`.
 
@@ -50,7 +50,7 @@ fn main() {
         cl.realization.ranks,
         1e3 * t.elapsed().as_secs_f64()
     );
-    let reps = if elements.is_some() { 2 } else { 20 };
+    let reps = if elements.is_some() { 5 } else { 100 };
     time("closed-loop poles (eigenvalues)", reps, || {
         cl.eigenvalues(1.0).unwrap()
     });
@@ -62,6 +62,18 @@ fn main() {
         m[0].loss_factor,
         cl.max_real_part(1.0).unwrap() < 0.0
     );
+    let mut poles = cl.poles(1.0).unwrap();
+    poles.sort_by(|a, b| b.re.total_cmp(&a.re));
+    for p in poles.iter().take(3) {
+        println!(
+            "  pole re {:.3e} rad/s at {:.1} Hz, {:?}, flexural share {:.2}",
+            p.re,
+            p.freq_hz(),
+            p.kind,
+            p.flexural_share
+        );
+    }
+    println!("resolves to {:.0} Hz", cl.resolves_to_hz().unwrap());
     let o = SimulateOptions {
         input: Input::Burst {
             freq_hz: 30.0,
@@ -73,7 +85,7 @@ fn main() {
     };
     time(
         "simulate 1 s at 20 kHz",
-        if elements.is_some() { 1 } else { 5 },
+        if elements.is_some() { 1 } else { 10 },
         || simulate(&cl, &o).unwrap(),
     );
 }
