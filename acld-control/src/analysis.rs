@@ -252,6 +252,19 @@ impl ClosedLoop {
         Ok(l)
     }
 
+    /// [`ClosedLoop::loop_at`], stepping `1e-7` (relative) past a frequency where the
+    /// solve is singular: an undamped open-loop pole on the axis (the finite elements'
+    /// highest flexural modes, which the core barely shears), around which the Nyquist
+    /// contour is indented.
+    fn loop_near(&self, omega: f64, ws: &mut Workspace) -> Result<c64> {
+        match self.loop_at(omega, ws) {
+            Err(ControlError::Core(acld_core::AcldError::SingularDynamicStiffness { .. })) => self
+                .loop_at(omega * (1.0 + 1e-7), ws)
+                .or_else(|_| self.loop_at(omega * (1.0 - 1e-7), ws)),
+            r => r,
+        }
+    }
+
     /// `L(j omega)` on a grid that resolves its curve: log-spaced over the open-loop
     /// poles' range (from 1/100 of the lowest to 100 times the highest), dense at each
     /// oscillatory pole, then bisected wherever the angle or the log-magnitude of `L`
@@ -288,7 +301,7 @@ impl ClosedLoop {
         w.dedup();
         let mut pts: Vec<(f64, c64)> = w
             .iter()
-            .map(|&x| Ok((x, self.loop_at(x, &mut ws)?)))
+            .map(|&x| Ok((x, self.loop_near(x, &mut ws)?)))
             .collect::<Result<_>>()?;
         // Bisection where the curve moves too fast.
         for _ in 0..30 {
@@ -307,7 +320,7 @@ impl ClosedLoop {
                             || !ratio.re.is_finite());
                     if coarse && (w1 - w0) > 1e-12 * w1 {
                         let wm = 0.5 * (w0 + w1);
-                        next.push((wm, self.loop_at(wm, &mut ws)?));
+                        next.push((wm, self.loop_near(wm, &mut ws)?));
                         added += 1;
                     }
                 }
@@ -386,11 +399,11 @@ impl ClosedLoop {
         f: impl Fn(c64) -> f64,
         ws: &mut Workspace,
     ) -> Result<(f64, c64)> {
-        let mut f0 = f(self.loop_at(w0, ws)?);
+        let mut f0 = f(self.loop_near(w0, ws)?);
         let mut mid = (w0, c64::new(0.0, 0.0));
         for _ in 0..60 {
             let wm = 0.5 * (w0 + w1);
-            let lm = self.loop_at(wm, ws)?;
+            let lm = self.loop_near(wm, ws)?;
             mid = (wm, lm);
             let fm = f(lm);
             if fm.signum() == f0.signum() {
