@@ -119,16 +119,12 @@ impl Sensor {
             }
             Sensor::Extension { patch } => {
                 patch_ok(patch)?;
-                let mut on = fe
+                let on: Vec<[usize; 3]> = fe
                     .elements()
                     .iter()
-                    .filter_map(|el| el.u.filter(|(k, _)| *k == patch).map(|(_, u)| u));
-                let first = on.next().map(|u| u[0]);
-                let last = on.last().map(|u| u[2]).or_else(|| {
-                    fe.elements()
-                        .iter()
-                        .find_map(|el| el.u.filter(|(k, _)| *k == patch).map(|(_, u)| u[2]))
-                });
+                    .filter_map(|el| el.u.filter(|(k, _)| *k == patch).map(|(_, u)| u))
+                    .collect();
+                let (first, last) = (on.first().map(|u| u[0]), on.last().map(|u| u[2]));
                 let mut c = vec![0.0; fe.n_dof()];
                 if let (Some(a), Some(b)) = (first, last) {
                     c[b] += 1.0;
