@@ -119,12 +119,14 @@ impl Sensor {
             }
             Sensor::Extension { patch } => {
                 patch_ok(patch)?;
-                let on: Vec<[usize; 3]> = fe
+                // Each element's u dofs run from its left end to its right end.
+                let on: Vec<&Vec<usize>> = fe
                     .elements()
                     .iter()
-                    .filter_map(|el| el.u.filter(|(k, _)| *k == patch).map(|(_, u)| u))
+                    .filter_map(|el| el.u.as_ref().filter(|(k, _)| *k == patch).map(|(_, u)| u))
                     .collect();
-                let (first, last) = (on.first().map(|u| u[0]), on.last().map(|u| u[2]));
+                let first = on.first().and_then(|u| u.first().copied());
+                let last = on.last().and_then(|u| u.last().copied());
                 let mut c = vec![0.0; fe.n_dof()];
                 if let (Some(a), Some(b)) = (first, last) {
                     c[b] += 1.0;

@@ -149,9 +149,9 @@ impl SecondOrder {
                     for d in el.ub.iter().flatten() {
                         kinds[*d] = Coordinate::Axial(np);
                     }
-                    if let Some((k, u)) = el.u {
-                        for d in u {
-                            kinds[d] = Coordinate::Axial(k);
+                    if let Some((k, u)) = &el.u {
+                        for &d in u {
+                            kinds[d] = Coordinate::Axial(*k);
                         }
                     }
                 }

@@ -1113,10 +1113,20 @@ impl FiniteElements {
             .unwrap_or(self.elements.len() - 1);
         let el = &self.elements[e];
         let h = a * (el.xi1 - el.xi0);
-        let [n, n1, _] = hermite((xi - el.xi0) / (el.xi1 - el.xi0), h, self.slope_scale);
+        let sh = shapes(
+            self.order,
+            (xi - el.xi0) / (el.xi1 - el.xi0),
+            h,
+            self.slope_scale,
+        );
+        let (n, n1) = (&sh.w[0], &sh.w[1]);
         let (mut c, mut c1) = (vec![0.0; self.n_dof], vec![0.0; self.n_dof]);
-        for (r, d) in el.w.iter().enumerate() {
-            if let Some(d) = *d {
+        let dofs =
+            el.w.iter()
+                .copied()
+                .chain(el.w_bubbles.iter().map(|d| Some(*d)));
+        for (r, d) in dofs.enumerate() {
+            if let Some(d) = d {
                 c[d] = n[r];
                 c1[d] = n1[r];
             }
