@@ -4,19 +4,8 @@
 
 use acld::core::{c64, scenarios, Layout, Model, Patch};
 use acld::direct::{paper_roots, EigenMaximizer};
-use acld_testkit::{Problem, SolveCase};
+use acld_testkit::{Problem, Rng, SolveCase};
 use std::f64::consts::PI;
-
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64) / ((1u64 << 53) as f64)
-    }
-}
 
 fn problem(name: &str, patches: Option<Vec<Patch>>, freq_hz: f64) -> Problem {
     let mut s = scenarios::builtin(name).unwrap();
@@ -31,8 +20,8 @@ fn problem(name: &str, patches: Option<Vec<Patch>>, freq_hz: f64) -> Problem {
 }
 
 /// Non-overlapping random patches in 0..1.
-fn random_layout(rng: &mut Lcg, n: usize) -> Vec<Patch> {
-    let mut cuts: Vec<f64> = (0..2 * n).map(|_| rng.next()).collect();
+fn random_layout(rng: &mut Rng, n: usize) -> Vec<Patch> {
+    let mut cuts: Vec<f64> = (0..2 * n).map(|_| rng.uniform()).collect();
     cuts.sort_by(f64::total_cmp);
     (0..n)
         .filter_map(|k| {
@@ -109,7 +98,7 @@ fn paper_roots_are_the_eigenvectors_and_no_grid_point_beats_the_maximum() {
 #[test]
 fn newton_agrees_with_eigen_on_model_pencils() {
     let newton = acld::iterative::Newton::default();
-    let mut rng = Lcg(11);
+    let mut rng = Rng::new(11);
     let mut cases: Vec<(String, Problem)> = Vec::new();
     for name in scenarios::names() {
         for f in FREQS {
@@ -241,11 +230,11 @@ fn verdict(r: Result<acld::core::ControlSolution, acld::core::SolveError>) -> Ve
 /// A random one-to-four-patch pencil `A = T^H P T`, `B = T^H Q T` whose `B` has the
 /// condition `10^decades` (a rank-deficient `Q` plus `10^-decades` of a full one),
 /// in SI-like magnitudes.
-fn random_pencil(rng: &mut acld_testkit::Rng, n: usize, decades: f64) -> Problem {
+fn random_pencil(rng: &mut Rng, n: usize, decades: f64) -> Problem {
     use acld::core::ControlProblem;
     let m = n + 1;
     let rows = m + 3;
-    let mat = |rng: &mut acld_testkit::Rng, r: usize, c: usize| -> Vec<Vec<c64>> {
+    let mat = |rng: &mut Rng, r: usize, c: usize| -> Vec<Vec<c64>> {
         (0..r)
             .map(|_| (0..c).map(|_| rng.cnormal()).collect())
             .collect()
@@ -302,7 +291,7 @@ fn eigen_newton_and_unlimited_dual_agree_on_the_verdict() {
     // (label, pencil, relative tolerance on the loss factor: the accuracy the
     // whitening allows, about eps times the condition of B).
     let mut cases: Vec<(String, Problem, f64)> = Vec::new();
-    let mut rng = acld_testkit::Rng::new(2024);
+    let mut rng = Rng::new(2024);
     for k in 0..120 {
         let n = 1 + k % 4;
         let decades = (k / 4) as f64 * 0.6;
@@ -326,7 +315,7 @@ fn eigen_newton_and_unlimited_dual_agree_on_the_verdict() {
             1e-8,
         ));
     }
-    let mut lcg = Lcg(5);
+    let mut lcg = Rng::new(5);
     for count in 2..=4 {
         for f in [37.0, 150.0, 700.0] {
             let patches = random_layout(&mut lcg, count);

@@ -5,6 +5,7 @@
 use acld::core::{c64, scenarios, Layout};
 use acld::evaluate::{Evaluator, EvaluatorOptions};
 use acld::strategies::{self, Method, Objective};
+use acld_testkit::Rng;
 
 fn evaluator(patches: &[(f64, f64)], vmax: Option<f64>) -> Evaluator {
     let sc = scenarios::builtin("paper-ss")
@@ -23,27 +24,11 @@ fn evaluator(patches: &[(f64, f64)], vmax: Option<f64>) -> Evaluator {
         .unwrap()
 }
 
-/// A small deterministic generator (xorshift), uniform in [0, 1).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// A voltage in the disc of radius r (uniform in area).
-    fn disc(&mut self, r: f64) -> c64 {
-        let rho = r * self.next().sqrt();
-        c64::from_polar(rho, 2.0 * std::f64::consts::PI * self.next())
-    }
-}
-
 const FREQS: [f64; 6] = [23.0, 40.0, 70.0, 155.0, 200.0, 610.0];
 
 #[test]
 fn min_ke_never_loses_on_ke() {
-    let mut rng = Rng(0x9e3779b97f4a7c15);
+    let mut rng = Rng::new(0x9e3779b97f4a7c15);
     for patches in [vec![(0.1, 0.3)], vec![(0.1, 0.3), (0.55, 0.8)]] {
         for vmax in [None, Some(100.0), Some(2.0), Some(0.3)] {
             let ev = evaluator(&patches, vmax);
@@ -127,7 +112,7 @@ fn min_power_never_loses_on_sound_power() {
 /// is a stationary point that no perturbation improves.
 #[test]
 fn closed_form_is_the_unconstrained_minimum() {
-    let mut rng = Rng(12345);
+    let mut rng = Rng::new(12345);
     let patches = [(0.1, 0.3), (0.55, 0.8)];
     let ev = evaluator(&patches, None);
     let mut ws = ev.workspace();
@@ -186,7 +171,7 @@ fn closed_form_is_the_unconstrained_minimum() {
 /// feasible points, including on the limit's boundary.
 #[test]
 fn constrained_minimum_is_feasible_and_beats_samples() {
-    let mut rng = Rng(777);
+    let mut rng = Rng::new(777);
     let patches = [(0.05, 0.2), (0.4, 0.6), (0.7, 0.9)];
     for vmax in [0.5, 2.0, 20.0] {
         let ev = evaluator(&patches, Some(vmax));
@@ -218,7 +203,7 @@ fn constrained_minimum_is_feasible_and_beats_samples() {
                             if s % 2 == 0 {
                                 rng.disc(vmax)
                             } else {
-                                c64::from_polar(vmax, 6.3 * rng.next())
+                                c64::from_polar(vmax, 6.3 * rng.uniform())
                             }
                         })
                         .collect();

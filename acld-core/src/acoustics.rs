@@ -404,18 +404,10 @@ mod tests {
     use super::*;
     use crate::modes::Boundary;
 
-    /// Deterministic pseudo-random complex amplitudes (splitmix64).
+    /// Deterministic pseudo-random complex amplitudes.
     fn random_w(n: usize, seed: u64) -> Vec<c64> {
-        let mut state = seed;
-        let mut next = || {
-            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = state;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^= z >> 31;
-            (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
-        (0..n).map(|_| c64::new(next(), next()) * 1e-6).collect()
+        let mut rng = acld_testkit::Rng::new(seed);
+        (0..n).map(|_| rng.csquare(1.0) * 1e-6).collect()
     }
 
     fn omega(f: f64) -> f64 {

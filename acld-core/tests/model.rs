@@ -1,25 +1,8 @@
 //! Model-level checks against closed forms and independent balances.
 
 use acld_core::{c64, scenarios, Beam, Boundary, Layout, Model, Patch, Scenario};
+use acld_testkit::Rng;
 use std::f64::consts::PI;
-
-/// A small deterministic generator (no dependency needed).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64) / ((1u64 << 53) as f64)
-    }
-    fn complex(&mut self, scale: f64) -> c64 {
-        c64::new(
-            scale * (2.0 * self.next() - 1.0),
-            scale * (2.0 * self.next() - 1.0),
-        )
-    }
-}
 
 fn model(name: &str) -> Model {
     Model::new(&Layout::new(scenarios::builtin(name).unwrap()).unwrap()).unwrap()
@@ -34,7 +17,7 @@ fn rel(a: f64, b: f64) -> f64 {
 /// checks mass, stiffness, forcing and dissipation together.
 #[test]
 fn energy_balance_any_frequency_and_voltage() {
-    let mut rng = Lcg(7);
+    let mut rng = Rng::new(7);
     for name in scenarios::names() {
         for eta_b in [0.0, 0.02] {
             let mut s = scenarios::builtin(name).unwrap();
@@ -51,7 +34,7 @@ fn energy_balance_any_frequency_and_voltage() {
             for &f in &[3.0, 25.0, 79.0, 151.0, 420.0, 733.0, 999.5] {
                 m.respond(2.0 * PI * f, &mut ws).unwrap();
                 for _ in 0..4 {
-                    let v = vec![rng.complex(10.0)];
+                    let v = vec![rng.csquare(10.0)];
                     let q = ws.response().amplitudes(&v);
                     let pin = m.input_power(ws.response(), &v, &q);
                     let pd = m.dissipated_power(ws.response(), &q);
@@ -71,10 +54,10 @@ fn energy_balance_any_frequency_and_voltage() {
 fn pencil_matches_direct_energies() {
     let m = model("paper-ss");
     let mut ws = m.workspace();
-    let mut rng = Lcg(3);
+    let mut rng = Rng::new(3);
     for &f in &[40.0, 80.0, 300.0] {
         m.respond(2.0 * PI * f, &mut ws).unwrap();
-        let v = vec![rng.complex(5.0)];
+        let v = vec![rng.csquare(5.0)];
         let q = ws.response().amplitudes(&v);
         let (dw, u) = ws.problem().energies(&v);
         let dw_direct: f64 = m.dissipation_per_patch(ws.response(), &q).iter().sum();

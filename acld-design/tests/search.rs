@@ -21,19 +21,13 @@ fn design(name: &str, term: Term, count: usize, coverage: Coverage, vmax: Option
 
 #[test]
 fn every_cube_point_is_a_feasible_layout_and_maps_back() {
-    let mut s = 7u64;
-    let mut rnd = || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = acld_testkit::Rng::new(7);
     for count in 1..=8 {
         for cov in [Coverage::fixed(0.4), Coverage { min: 0.2, max: 0.7 }] {
             let d = design("paper-ss", Term::KineticEnergy, count, cov, None);
             d.validate().unwrap();
             for _ in 0..200 {
-                let u: Vec<f64> = (0..d.dim()).map(|_| rnd()).collect();
+                let u: Vec<f64> = (0..d.dim()).map(|_| rng.uniform()).collect();
                 let e = d.extents(&u);
                 d.check(&e)
                     .unwrap_or_else(|err| panic!("{count} {cov:?} {u:?}: {err}"));

@@ -200,13 +200,8 @@ mod tests {
     /// Jacobi against faer on seeded symmetric matrices, 1..12 dimensions.
     #[test]
     fn jacobi_matches_faer() {
-        let mut seed = 1u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rng = acld_testkit::Rng::new(1);
+        let mut rnd = || rng.between(-0.5, 0.5);
         for k in 1..=12usize {
             let r: Vec<f64> = (0..k * k).map(|_| rnd()).collect();
             let h = flat(k, |i, j| r[i * k + j] + r[j * k + i]);

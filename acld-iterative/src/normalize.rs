@@ -151,13 +151,8 @@ mod tests {
 
     /// A seeded Hermitian positive definite pencil `(A, B) = (T^H P T, T^H Q T)`.
     fn pencil(n: usize, seed: u64) -> ControlProblem {
-        let mut s = seed;
-        let mut rnd = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rng = acld_testkit::Rng::new(seed);
+        let mut rnd = move || rng.between(-0.5, 0.5);
         let m = n + 1;
         let rows = m + 3;
         let t = Mat::<c64>::from_fn(rows, m, |_, _| c64::new(rnd(), rnd()));

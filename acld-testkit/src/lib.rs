@@ -55,6 +55,22 @@ impl Rng {
         c64::new(self.normal(), self.normal())
     }
 
+    /// Uniform in `[lo, hi)`.
+    pub fn between(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.uniform()
+    }
+
+    /// Complex with both parts uniform in `[-half, half)`.
+    pub fn csquare(&mut self, half: f64) -> c64 {
+        c64::new(self.between(-half, half), self.between(-half, half))
+    }
+
+    /// Complex uniform (in area) in the disc of radius `r`.
+    pub fn disc(&mut self, r: f64) -> c64 {
+        let rho = r * self.uniform().sqrt();
+        c64::from_polar(rho, 2.0 * PI * self.uniform())
+    }
+
     /// Uniform in `0..k`.
     pub fn below(&mut self, k: usize) -> usize {
         (self.next_u64() % k as u64) as usize

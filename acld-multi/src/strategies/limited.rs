@@ -543,13 +543,8 @@ mod tests {
 
     /// A random PSD form `Q = C^H C` (C: `(n+1+extra) x (n+1)`), deterministic.
     fn form(n: usize, seed: u64) -> Quadratic {
-        let mut s = seed;
-        let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rng = acld_testkit::Rng::new(seed);
+        let mut rnd = || rng.between(-0.5, 0.5);
         let rows = n + 3;
         let c: Vec<c64> = (0..rows * (n + 1))
             .map(|_| c64::new(rnd(), rnd()))

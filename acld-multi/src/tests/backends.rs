@@ -107,7 +107,7 @@ fn one_patch_active_limit_matches_brute_force() {
 /// with probability 1/3, else uniform in the disk; phases uniform.
 fn sample_max(p: &Problem, count: usize, seed: u64) -> f64 {
     let vmax = p.max_voltage.as_ref().unwrap();
-    let mut rng = Rng::new(seed);
+    let mut rng = Rng::scrambled(seed);
     let mut best = f64::NEG_INFINITY;
     let mut v = vec![c64::new(0.0, 0.0); vmax.len()];
     for _ in 0..count {
@@ -481,7 +481,7 @@ fn rank_one_factor_with_an_inexact_active_limit_keeps_its_direction() {
     let mut d = Mat::<c64>::zeros(n1, n1);
     d[(0, 0)] = c64::new(1.0, 0.0);
     d[(2, 2)] = c64::new(-1.0, 0.0);
-    let mut rng = Rng::new(77);
+    let mut rng = Rng::scrambled(77);
     for case in 0..200 {
         // |x_0| = |x_2| (1 + delta): the limit of patch 0 met to delta.
         let delta = 1e-10 * (1.0 + 99.0 * rng.uniform());

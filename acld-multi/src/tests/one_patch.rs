@@ -149,7 +149,7 @@ fn compare(p: &Problem, what: &str) -> (f64, f64, f64) {
 
 #[test]
 fn closed_form_eigenpairs_of_random_pencils() {
-    let mut rng = Rng::new(1);
+    let mut rng = Rng::scrambled(1);
     let mut worst: f64 = 0.0;
     for case in 0..500 {
         let sv = 10f64.powf(-4.0 + 8.0 * rng.uniform());
@@ -188,7 +188,7 @@ fn closed_form_eigenpairs_of_random_pencils() {
 
 #[test]
 fn circle_maximum_of_random_pencils_matches_brute_force() {
-    let mut rng = Rng::new(2);
+    let mut rng = Rng::scrambled(2);
     let mut worst: f64 = 0.0;
     for case in 0..300 {
         let p = random_pencil(&mut rng, 1.0, case % 2 == 0);
@@ -217,7 +217,7 @@ const FACTORS: [f64; 9] = [1e-3, 0.1, 0.5, 0.9, 0.999, 1.0 - 1e-9, 1.0 + 1e-9, 2
 
 #[test]
 fn closed_form_matches_the_general_path_on_random_pencils() {
-    let mut rng = Rng::new(3);
+    let mut rng = Rng::scrambled(3);
     let (mut we, mut wv, mut wb): (f64, f64, f64) = (0.0, 0.0, 0.0);
     let mut cases = 0;
     for case in 0..60 {

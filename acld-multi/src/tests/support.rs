@@ -1,32 +1,13 @@
-//! Shared helpers: a small deterministic PRNG, random pencils, an independent
-//! unconstrained maximizer (Cholesky route) and the limit check.
+//! Shared helpers: random pencils (from the shared seeded generator, scrambled
+//! seeds), an independent unconstrained maximizer (Cholesky route) and the limit
+//! check.
 
 use acld_core::control::{ControlProblem, ControlSolution};
 use faer::{Mat, Side};
 use num_complex::Complex64 as c64;
 use std::f64::consts::PI;
 
-/// The shared seeded generator, scrambled seeds.
-pub struct Rng(acld_testkit::Rng);
-
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Self(acld_testkit::Rng::scrambled(seed))
-    }
-    /// Uniform in [0, 1).
-    pub fn uniform(&mut self) -> f64 {
-        self.0.uniform()
-    }
-    /// Standard normal.
-    pub fn normal(&mut self) -> f64 {
-        self.0.normal()
-    }
-    pub fn cnormal(&mut self) -> c64 {
-        self.0.cnormal()
-    }
-}
-
-pub use acld_testkit::{Problem, SolveCase};
+pub use acld_testkit::{Problem, Rng, SolveCase};
 
 fn mul_h(x: &Mat<c64>, m: &Mat<c64>, y: &Mat<c64>) -> Mat<c64> {
     // X^H M Y
@@ -44,7 +25,7 @@ fn mul_h(x: &Mat<c64>, m: &Mat<c64>, y: &Mat<c64>) -> Mat<c64> {
 /// rank 8 (scaled so eta is O(0.01-1)), `Q` full-rank PSD; then scaled so that
 /// `tr B ~ 1e-12`.
 pub fn random_problem(n: usize, seed: u64) -> Problem {
-    let mut rng = Rng::new(seed);
+    let mut rng = Rng::scrambled(seed);
     let rows = 12;
     let colscale: Vec<f64> = (0..=n)
         .map(|k| {
