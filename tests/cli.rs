@@ -1,17 +1,13 @@
 //! The `acld` program end to end: output formats and every error path.
 
+use acld_testkit::cli::Cli;
 use std::process::Command;
 
+/// The program; temporary folders `acld-cli-*`.
+const ACLD: Cli = Cli::new(env!("CARGO_BIN_EXE_acld"), "acld-cli");
+
 fn acld(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
-        .args(args)
-        .output()
-        .expect("run acld");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    ACLD.run(args).parts()
 }
 
 fn assert_clean_error(args: &[&str], needles: &[&str]) {
@@ -25,7 +21,7 @@ fn assert_clean_error(args: &[&str], needles: &[&str]) {
 
 fn temp_toml(name: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf {
     let (_, text, _) = acld(&["scenario", "show", "paper-ss"]);
-    let path = std::env::temp_dir().join(format!("acld-cli-{}-{name}.toml", std::process::id()));
+    let path = ACLD.temp_file(&format!("{name}.toml"));
     std::fs::write(&path, edit(text)).unwrap();
     path
 }
@@ -277,23 +273,11 @@ fn modes_damped_json_has_the_documented_keys() {
 // ---------------------------------------------------------------------------
 
 fn acld_in(dir: &std::path::Path, args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run acld");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    ACLD.run_in(dir, args).parts()
 }
 
 fn temp_dir(tag: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("acld-cli14-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    ACLD.temp_dir(tag)
 }
 
 fn hidden_temporaries(dir: &std::path::Path) -> Vec<String> {
@@ -399,7 +383,8 @@ fn special_outputs_are_written_in_place_and_dash_is_stdout() {
 fn a_signal_removes_the_hidden_temporary_of_a_streamed_sweep() {
     for signal in ["-TERM", "-INT"] {
         let dir = temp_dir(&format!("signal{signal}"));
-        let mut child = Command::new(env!("CARGO_BIN_EXE_acld"))
+        let mut child = ACLD
+            .command()
             .args([
                 "sweep",
                 "paper-ss",
@@ -1015,8 +1000,8 @@ fn grids_end_on_to_without_noise_and_tables_line_up() {
 /// the slide CSV at the two positions, and bad flags.
 #[test]
 fn sensitivity_command() {
-    let exe = env!("CARGO_BIN_EXE_acld");
-    let out = std::process::Command::new(exe)
+    let out = ACLD
+        .command()
         .args(["sensitivity", "paper-ss", "--freq", "100", "--json"])
         .output()
         .unwrap();
@@ -1056,7 +1041,8 @@ fn sensitivity_command() {
         .as_f64()
         .unwrap();
     assert!((s - 2.0).abs() < 1e-6, "{s}");
-    let out = std::process::Command::new(exe)
+    let out = ACLD
+        .command()
         .args([
             "sensitivity",
             "validation",
@@ -1088,7 +1074,7 @@ fn sensitivity_command() {
             "100",
         ],
     ] {
-        let out = std::process::Command::new(exe).args(&bad).output().unwrap();
+        let out = ACLD.command().args(&bad).output().unwrap();
         assert!(!out.status.success(), "{bad:?}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(

@@ -1,18 +1,13 @@
 //! `acld control`: the JSON contract, `at` only with --freq, bad flags, the figures.
 #![cfg(feature = "control")]
 
-use std::process::Command;
+use acld_testkit::cli::Cli;
+
+/// The program; temporary folders `acld-control-*`.
+const ACLD: Cli = Cli::new(env!("CARGO_BIN_EXE_acld"), "acld-control");
 
 fn acld(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8(out.stdout).unwrap(),
-        String::from_utf8(out.stderr).unwrap(),
-    )
+    ACLD.run(args).success_parts()
 }
 
 #[test]
@@ -107,7 +102,7 @@ fn bad_input_names_the_flag() {
 
 #[test]
 fn sweep_writes_csv_and_figures() {
-    let dir = std::env::temp_dir().join(format!("acld-control-{}", std::process::id()));
+    let dir = ACLD.temp_file("sweep");
     let d = dir.to_str().unwrap();
     let (ok, _, err) = acld(&[
         "control",

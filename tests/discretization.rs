@@ -6,19 +6,14 @@
 use acld::core::layout::Method;
 use acld::core::{c64, scenarios, Layout, Model, Scenario};
 use acld::evaluate::{Evaluator, EvaluatorOptions, PointResult};
+use acld_testkit::cli::Cli;
 use std::f64::consts::PI;
-use std::process::Command;
+
+/// The program; temporary folders `acld-disc-*`.
+const ACLD: Cli = Cli::new(env!("CARGO_BIN_EXE_acld"), "acld-disc");
 
 fn acld(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
-        .args(args)
-        .output()
-        .expect("run acld");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    ACLD.run(args).parts()
 }
 
 fn modes(name: &str, n: usize) -> Scenario {
@@ -430,7 +425,7 @@ fn every_command_runs_on_elements_with_the_same_shape() {
     }
 
     // study: writes its files on elements too.
-    let dir = std::env::temp_dir().join(format!("acld-disc-study-{}", std::process::id()));
+    let dir = ACLD.temp_file("study");
     let (code, _, err) = acld(&[
         "study",
         "paper-ss",

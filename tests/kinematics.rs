@@ -1,17 +1,12 @@
 //! `--kinematics` and the `[beam]` keys `kinematics` / `axial_ends` end to end.
 
-use std::process::Command;
+use acld_testkit::cli::Cli;
+
+/// The program; temporary folders `acld-kin-*`.
+const ACLD: Cli = Cli::new(env!("CARGO_BIN_EXE_acld"), "acld-kin");
 
 fn acld(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
-        .args(args)
-        .output()
-        .expect("run acld");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    ACLD.run(args).parts()
 }
 
 fn eval_json(args: &[&str]) -> serde_json::Value {
@@ -29,7 +24,7 @@ fn passive(v: &serde_json::Value) -> f64 {
 
 fn scenario_file(tag: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf {
     let (_, text, _) = acld(&["scenario", "show", "paper-ss"]);
-    let path = std::env::temp_dir().join(format!("acld-kin-{}-{tag}.toml", std::process::id()));
+    let path = ACLD.temp_file(&format!("{tag}.toml"));
     std::fs::write(&path, edit(text)).unwrap();
     path
 }
@@ -113,7 +108,7 @@ fn bad_kinematics_is_refused_clearly() {
         "{err}"
     );
     let (_, text, _) = acld(&["scenario", "show", "paper-clamped"]);
-    let path = std::env::temp_dir().join(format!("acld-kin-{}-bad.toml", std::process::id()));
+    let path = ACLD.temp_file("bad.toml");
     std::fs::write(
         &path,
         text.replacen("[beam]\n", "[beam]\naxial_ends = \"pinned-pinned\"\n", 1),

@@ -1,18 +1,13 @@
 //! `acld material` and the temperature flags, as a user runs them.
 
+use acld_testkit::cli::Cli;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+/// The program; temporary folders `acld-materials-*`.
+const ACLD: Cli = Cli::new(env!("CARGO_BIN_EXE_acld"), "acld-materials");
 
 fn acld(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
-        .args(args)
-        .output()
-        .expect("run acld");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-    )
+    ACLD.run(args).parts()
 }
 
 fn examples() -> PathBuf {
@@ -20,9 +15,7 @@ fn examples() -> PathBuf {
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("acld-materials-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
+    ACLD.temp_file(name)
 }
 
 /// `material show --json` at a point equals Eq. 24 as printed (independent

@@ -4,26 +4,18 @@
 #![cfg(feature = "design")]
 
 use acld::core::Scenario;
+use acld_testkit::cli::Cli;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+/// The program; temporary folders `acld-optimize-*`.
+const ACLD: Cli = Cli::new(env!("CARGO_BIN_EXE_acld"), "acld-optimize");
 
 fn acld(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
-        .args(args)
-        .output()
-        .expect("run acld");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    ACLD.run(args).parts()
 }
 
 fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("acld-optimize-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    ACLD.temp_dir(tag)
 }
 
 /// A short run's flags.
@@ -215,12 +207,12 @@ fn the_loss_factor_objective_without_a_limit_is_refused_at_once() {
 fn temperature_moves_the_cost_and_is_kept() {
     let ex = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("examples/materials/paper-ss-wlf.toml");
-    let dir = std::env::temp_dir().join(format!("acld-opt-temp-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = ACLD.temp_dir("temp");
     let mut costs = Vec::new();
     for t in ["0", "40"] {
         let out = dir.join(format!("t{t}.toml"));
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_acld"))
+        let o = ACLD
+            .command()
             .args([
                 "optimize",
                 ex.to_str().unwrap(),
@@ -258,7 +250,8 @@ fn temperature_moves_the_cost_and_is_kept() {
         (costs[0] - costs[1]).abs() > 1e-3,
         "the temperature changed nothing: {costs:?}"
     );
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_acld"))
+    let o = ACLD
+        .command()
         .args([
             "optimize",
             ex.to_str().unwrap(),

@@ -9,21 +9,16 @@ use acld::core::control::{SolveError, VoltageSolver};
 use acld::core::{c64, scenarios, Layout, Model, Scenario};
 use acld::direct::EigenMaximizer;
 use acld::evaluate::{Evaluator, EvaluatorOptions, Outcome};
+use acld_testkit::cli::Cli;
 use acld_testkit::{Problem, SolveCase};
 use proptest::prelude::*;
 use std::f64::consts::PI;
-use std::process::Command;
+
+/// The program; temporary folders `acld-robust-*`.
+const ACLD: Cli = Cli::new(env!("CARGO_BIN_EXE_acld"), "acld-robust");
 
 fn acld(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
-        .args(args)
-        .output()
-        .expect("run acld");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    ACLD.run(args).parts()
 }
 
 /// Walks a JSON value: no null anywhere (serde_json writes NaN and infinity as null).
@@ -54,10 +49,7 @@ fn finite_json(text: &str) -> serde_json::Value {
 }
 
 fn temp_dir(tag: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("acld-robust-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    ACLD.temp_dir(tag)
 }
 
 fn write_scenario(dir: &std::path::Path, name: &str, s: &Scenario) -> String {
@@ -868,7 +860,8 @@ fn a_closed_standard_output_ends_the_run_quietly() {
     use std::io::Read;
     use std::os::unix::process::ExitStatusExt;
     use std::process::Stdio;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_acld"))
+    let mut child = ACLD
+        .command()
         .args([
             "sweep", "paper-ss", "--points", "20000", "--out", "-", "--quiet",
         ])

@@ -3,26 +3,18 @@
 //! CSV's columns, `--out -`, and a failed run that leaves the old file.
 #![cfg(feature = "control")]
 
+use acld_testkit::cli::Cli;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+/// The program; temporary folders `acld-simulate-*`.
+const ACLD: Cli = Cli::new(env!("CARGO_BIN_EXE_acld"), "acld-simulate");
 
 fn acld(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8(out.stdout).unwrap(),
-        String::from_utf8(out.stderr).unwrap(),
-    )
+    ACLD.run(args).success_parts()
 }
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("acld-simulate-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    ACLD.temp_dir(name)
 }
 
 /// The embedded cantilever with a `[control]` table appended.

@@ -1,8 +1,11 @@
 //! Test helpers shared by the acld crates, as a dev-dependency only: the seeded
 //! generator the tests draw from, and a problem that carries its solve options
-//! for tests that solve one problem at a time.
+//! for tests that solve one problem at a time, and one runner for the
+//! command-line tests ([`cli`]).
 
 #![warn(missing_docs)]
+
+pub mod cli;
 
 use acld_core::control::{
     ControlProblem, ControlSolution, SolveError, SolveOptions, VoltageSolver,
