@@ -164,6 +164,12 @@ fn reported_ratio(ratio: f64) -> f64 {
     }
 }
 
+/// Whether an eigenvector with `zn_rel = |z_n| / |z|` (equilibrated or patch-scaled
+/// coordinates) is a direction at infinity: below [`AT_INFINITY_TOL`], or NaN.
+pub fn at_infinity(zn_rel: f64) -> bool {
+    zn_rel.is_nan() || zn_rel < AT_INFINITY_TOL
+}
+
 /// Whether the top two eigenvalues `l1 >= l2` coincide, relative to the spectral radius `scale`.
 pub fn repeated(l1: f64, l2: f64, scale: f64) -> bool {
     l1 - l2 <= REPEATED_TOL * scale
@@ -177,7 +183,7 @@ pub fn check_top(l1: f64, l2: f64, scale: f64, zn_rel: f64) -> Result<(), SolveE
             loss_factor: l1 / (2.0 * PI),
         });
     }
-    if zn_rel.is_nan() || zn_rel < AT_INFINITY_TOL {
+    if at_infinity(zn_rel) {
         return Err(SolveError::AtInfinity {
             sup_loss_factor: l1 / (2.0 * PI),
             z_n: zn_rel,

@@ -180,7 +180,7 @@ pub fn critical_points(problem: &ControlProblem) -> Result<Vec<CriticalPoint>, S
     let point = |lambda: f64, z: Vec<c64>, zn_rel: f64| CriticalPoint {
         loss_factor: lambda / (2.0 * PI),
         eigenvalue: lambda,
-        voltages: (zn_rel >= AT_INFINITY_TOL).then(|| z[..n].iter().map(|x| x / z[n]).collect()),
+        voltages: (!pencil::at_infinity(zn_rel)).then(|| z[..n].iter().map(|x| x / z[n]).collect()),
         eigenvector: z,
         z_n: zn_rel,
     };

@@ -544,7 +544,7 @@ impl Clarabel {
         });
         let (_, zu) = heig_desc(&zr)?;
         let x: Vec<c64> = (0..n1).map(|i| zu[(i, 0)]).collect();
-        if x[last].norm() <= 1e-12 {
+        if acld_core::pencil::at_infinity(x[last].norm()) {
             return Err(failed("the top eigenvector of Z has z_n = 0"));
         }
         let w = prep.w_of_z(&x);

@@ -34,7 +34,7 @@ use acld_core::control::{
     Capabilities, ControlProblem, ControlSolution, Diagnostics, SolveError, SolveOptions,
     SolveStatus, SolverWorkspace, VoltageSolver,
 };
-use acld_core::pencil::{self, AT_INFINITY_TOL};
+use acld_core::pencil;
 use acld_direct::EigenMaximizer;
 use faer::Mat;
 use num_complex::Complex64 as c64;
@@ -437,6 +437,11 @@ fn solve_psd_lstsq(h: &[Vec<f64>], rhs: &[f64]) -> Option<Vec<f64>> {
         }
     }
     y.iter().all(|v| v.is_finite()).then_some(y)
+}
+
+/// `|x_m| / |x|` of an eigenvector in the patch-scaled coordinates.
+fn zn_rel(x: &[c64], m: usize) -> f64 {
+    x[m].norm() / x.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt()
 }
 
 fn cholesky_solve(h: &[Vec<f64>], tau: f64, rhs: &[f64]) -> Option<Vec<f64>> {
@@ -898,8 +903,7 @@ fn solve_prepared(
     // Unconstrained maximizer (mu = 0): the top generalized eigenvector.
     let ev0 = df.eval(&vec![0.0; df.p()])?;
     let x0 = df.top_x(&ev0);
-    let xnorm = x0.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
-    let zn = x0[m].norm() / xnorm;
+    let zn = zn_rel(&x0, m);
     let lam0 = ev0.lam[0];
     let last = ev0.lam[ev0.lam.len() - 1];
     let repeated =
@@ -909,7 +913,7 @@ fn solve_prepared(
         // unlimited maximum.
         pencil::check_top(lam0, ev0.lam[1], lam0.abs().max(last.abs()), zn)?;
     }
-    if zn > AT_INFINITY_TOL && !repeated {
+    if !pencil::at_infinity(zn) && !repeated {
         let w: Vec<c64> = (0..m).map(|i| x0[i] / x0[m]).collect();
         let feasible = (0..m).all(|i| !prep.limited[i] || w[i].norm() <= 1.0);
         if feasible {
@@ -933,7 +937,7 @@ fn solve_prepared(
     let (mu, ev, residual, iters) = newton(df, settings)?;
     let bound = ev.lam[0];
     let x = df.top_x(&ev);
-    let at_infinity = x[m].norm() <= 1e-12 * x.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
+    let at_infinity = pencil::at_infinity(zn_rel(&x, m));
     if residual <= settings.tolerance {
         if at_infinity {
             return Err(SolveError::AtInfinity {
@@ -1015,7 +1019,7 @@ fn solve_prepared(
     });
     let (_, zu) = heig_desc(&z)?;
     let x = df.wh.unwhiten(&col(&zu, 0));
-    if x[m].norm() <= 1e-12 * x.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt() {
+    if pencil::at_infinity(zn_rel(&x, m)) {
         return Err(SolveError::AtInfinity {
             sup_loss_factor: bound / (2.0 * PI),
             z_n: x[m].norm(),

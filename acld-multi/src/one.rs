@@ -47,7 +47,7 @@
 use crate::dual::{finish, DualSettings};
 use crate::prep::patch_scale;
 use acld_core::control::{ControlProblem, ControlSolution, SolveError, SolveOptions};
-use acld_core::pencil::{self, AT_INFINITY_TOL};
+use acld_core::pencil;
 pub(crate) use acld_core::pencil::{geig2, m2, M2};
 use faer::Mat;
 use num_complex::Complex64 as c64;
@@ -174,7 +174,7 @@ pub(crate) fn solve(
     let zn = e.zn_rel[0];
     // An unlimited problem is the eigen maximizer's (see `Dual`).
     debug_assert!(p.limited, "one::solve takes a limited patch");
-    if zn > AT_INFINITY_TOL && !repeated(&lam) {
+    if !pencil::at_infinity(zn) && !repeated(&lam) {
         let w = top[0] / top[1];
         if w.norm() <= 1.0 {
             let note = "unconstrained maximizer within the limits (mu = 0)";
