@@ -7,7 +7,6 @@
 
 use crate::data::{FrfSample, Measures, Sample};
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
-use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
@@ -81,6 +80,19 @@ pub struct Marker {
     pub color: RGBColor,
 }
 
+/// Points drawn as dots, no line (measured data, poles).
+#[derive(Clone, Debug)]
+pub struct Points {
+    /// Legend text (empty: no legend entry).
+    pub label: String,
+    /// The points.
+    pub points: Vec<(f64, f64)>,
+    /// Colour.
+    pub color: RGBColor,
+    /// Dot radius (px).
+    pub radius: u32,
+}
+
 /// The y axis.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum YScale {
@@ -110,6 +122,8 @@ pub struct Figure {
     pub y_label: String,
     /// The y scale.
     pub y_scale: YScale,
+    /// A logarithmic x axis (non-positive x leaves gaps).
+    pub x_log: bool,
     /// The x range (`None`: the data's).
     pub x_range: Option<(f64, f64)>,
     /// The y range (`None`: the data's, padded).
@@ -122,6 +136,8 @@ pub struct Figure {
     pub bands: Vec<Bands>,
     /// Vertical markers.
     pub markers: Vec<Marker>,
+    /// Dots, drawn over the curves.
+    pub points: Vec<Points>,
     /// Legend position.
     pub legend: LegendPosition,
 }
@@ -134,12 +150,14 @@ impl Figure {
             x_label: x_label.into(),
             y_label: y_label.into(),
             y_scale,
+            x_log: false,
             x_range: None,
             y_range: None,
             secondary: None,
             lines: Vec::new(),
             bands: Vec::new(),
             markers: Vec::new(),
+            points: Vec::new(),
             legend: LegendPosition::UpperRight,
         }
     }
@@ -188,13 +206,18 @@ fn visible(y: Option<f64>, scale: YScale) -> Option<f64> {
     }
 }
 
+/// Whether `x` can be drawn on the x axis.
+fn visible_x(x: f64, x_log: bool) -> bool {
+    x.is_finite() && (!x_log || x > 0.0)
+}
+
 /// Runs of consecutive visible points.
-fn segments(points: &[(f64, Option<f64>)], scale: YScale) -> Vec<Vec<(f64, f64)>> {
+fn segments(points: &[(f64, Option<f64>)], scale: YScale, x_log: bool) -> Vec<Vec<(f64, f64)>> {
     let mut out = Vec::new();
     let mut cur = Vec::new();
     for &(x, y) in points {
         match visible(y, scale) {
-            Some(y) if x.is_finite() => cur.push((x, y)),
+            Some(y) if visible_x(x, x_log) => cur.push((x, y)),
             _ => {
                 if !cur.is_empty() {
                     out.push(std::mem::take(&mut cur));
@@ -214,13 +237,21 @@ type Ranges = ((f64, f64), (f64, f64));
 fn data_ranges(fig: &Figure) -> Result<Ranges, String> {
     let mut xs = (f64::INFINITY, f64::NEG_INFINITY);
     let mut ys = (f64::INFINITY, f64::NEG_INFINITY);
-    for l in &fig.lines {
-        for &(x, y) in &l.points {
-            if let Some(y) = visible(y, fig.y_scale) {
-                if x.is_finite() {
-                    xs = (xs.0.min(x), xs.1.max(x));
-                    ys = (ys.0.min(y), ys.1.max(y));
-                }
+    let dots = fig
+        .points
+        .iter()
+        .flat_map(|p| &p.points)
+        .map(|&(x, y)| (x, Some(y)));
+    for (x, y) in fig
+        .lines
+        .iter()
+        .flat_map(|l| l.points.iter().copied())
+        .chain(dots)
+    {
+        if let Some(y) = visible(y, fig.y_scale) {
+            if visible_x(x, fig.x_log) {
+                xs = (xs.0.min(x), xs.1.max(x));
+                ys = (ys.0.min(y), ys.1.max(y));
             }
         }
     }
@@ -310,44 +341,94 @@ pub fn decimate(points: &[(f64, Option<f64>)]) -> Vec<(f64, Option<f64>)> {
 
 /// Renders a figure to SVG text (curves of more than [`MAX_DRAWN`] points decimated).
 pub fn render(fig: &Figure) -> Result<String, String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        render_on(&root, fig)?;
+        root.present().map_err(err)?;
+    }
+    Ok(svg)
+}
+
+/// Renders panels one above the other, of equal height, under one caption (none if
+/// `title` is empty), to SVG text; a panel with an empty title has no caption of its own.
+pub fn render_stack(title: &str, size: (u32, u32), panels: &[Figure]) -> Result<String, String> {
+    if panels.is_empty() {
+        return Err(format!("figure `{title}` has no panels"));
+    }
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let root = if title.is_empty() {
+            root
+        } else {
+            root.titled(title, ("sans-serif", 20)).map_err(err)?
+        };
+        for (area, fig) in root.split_evenly((panels.len(), 1)).iter().zip(panels) {
+            render_on(area, fig)?;
+        }
+        root.present().map_err(err)?;
+    }
+    Ok(svg)
+}
+
+/// Draws a figure on a drawing area: the x scale, then the y scale.
+fn render_on(root: &Area<'_>, fig: &Figure) -> Result<(), String> {
     if fig.lines.iter().any(|l| l.points.len() > MAX_DRAWN) {
         let mut small = fig.clone();
         for l in &mut small.lines {
             l.points = decimate(&l.points);
         }
-        return render(&small);
+        return render_on(root, &small);
     }
-    let ((x0, x1), (y0, y1)) = data_ranges(fig)?;
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
-        root.fill(&WHITE).map_err(err)?;
-        match fig.y_scale {
-            YScale::Linear => draw(&root, fig, x0..x1, |a, b| a..b, (y0, y1), &|v| tick(*v))?,
-            YScale::Log => draw(
-                &root,
-                fig,
-                x0..x1,
-                |a: f64, b: f64| (a..b).log_scale(),
-                (y0, y1),
-                &|v| tick(*v),
-            )?,
-            YScale::SymLog { threshold } => draw(
-                &root,
-                fig,
-                x0..x1,
-                |a: f64, b: f64| SymLogCoord {
-                    lo: a,
-                    hi: b,
-                    t: threshold,
-                },
-                (y0, y1),
-                &|v| tick(*v),
-            )?,
-        }
-        root.present().map_err(err)?;
+    let ((x0, x1), y) = data_ranges(fig)?;
+    if fig.x_log {
+        with_y(root, fig, |a: f64, b: f64| (a..b).log_scale(), (x0, x1), y)
+    } else {
+        with_y(root, fig, |a: f64, b: f64| a..b, (x0, x1), y)
     }
-    Ok(svg)
+}
+
+fn with_y<X, FX>(
+    root: &Area<'_>,
+    fig: &Figure,
+    make_x: FX,
+    x: (f64, f64),
+    y: (f64, f64),
+) -> Result<(), String>
+where
+    FX: Fn(f64, f64) -> X,
+    X: AsRangedCoord<Value = f64>,
+    X::CoordDescType: ValueFormatter<f64>,
+{
+    let fmt = |v: &f64| tick(*v);
+    match fig.y_scale {
+        YScale::Linear => draw(root, fig, make_x, x, |a, b| a..b, y, &fmt),
+        YScale::Log => draw(
+            root,
+            fig,
+            make_x,
+            x,
+            |a: f64, b: f64| (a..b).log_scale(),
+            y,
+            &fmt,
+        ),
+        YScale::SymLog { threshold } => draw(
+            root,
+            fig,
+            make_x,
+            x,
+            |a: f64, b: f64| SymLogCoord {
+                lo: a,
+                hi: b,
+                t: threshold,
+            },
+            y,
+            &fmt,
+        ),
+    }
 }
 
 /// A signed-logarithmic axis: `y -> sign(y) log10(1 + |y|/t)`, ticks at 0 and
@@ -405,44 +486,55 @@ impl Ranged for SymLogCoord {
     }
 }
 
-fn draw<'a, Y, FY>(
+#[allow(clippy::too_many_arguments)]
+fn draw<'a, X, FX, Y, FY>(
     root: &Area<'a>,
     fig: &Figure,
-    x: std::ops::Range<f64>,
+    make_x: FX,
+    (x0, x1): (f64, f64),
     make_y: FY,
     (y0, y1): (f64, f64),
     y_fmt: &dyn Fn(&f64) -> String,
 ) -> Result<(), String>
 where
+    FX: Fn(f64, f64) -> X,
+    X: AsRangedCoord<Value = f64>,
+    X::CoordDescType: ValueFormatter<f64>,
     FY: Fn(f64, f64) -> Y,
     Y: AsRangedCoord<Value = f64>,
     Y::CoordDescType: ValueFormatter<f64>,
 {
     let mut builder = ChartBuilder::on(root);
+    if !fig.title.is_empty() {
+        builder.caption(&fig.title, ("sans-serif", 20));
+    }
     builder
-        .caption(&fig.title, ("sans-serif", 20))
         .margin(14)
         .x_label_area_size(50)
         .y_label_area_size(78);
     if fig.secondary.is_some() {
         builder.right_y_label_area_size(86);
     }
-    let chart = builder
-        .build_cartesian_2d::<RangedCoordf64, Y::CoordDescType>(
-            x.clone().into(),
+    let mut chart = builder
+        .build_cartesian_2d::<X::CoordDescType, Y::CoordDescType>(
+            make_x(x0, x1).into(),
             make_y(y0, y1).into(),
         )
         .map_err(err)?;
-    let x_fmt = |v: &f64| tick(*v);
+    // Tick text at 0 for values that are 0 up to rounding of the axis steps.
+    let (x_tiny, y_tiny) = (1e-9 * x0.abs().max(x1.abs()), 1e-9 * y0.abs().max(y1.abs()));
+    let x_fmt = |v: &f64| tick(if v.abs() < x_tiny { 0.0 } else { *v });
+    let y_zero = |v: &f64| y_fmt(if v.abs() < y_tiny { &0.0 } else { v });
+    // The mesh of a chart with a secondary axis is drawn on the dual chart (the
+    // primary chart's mesh would also label the right-hand axis).
     match &fig.secondary {
         None => {
-            let mut chart = chart;
             chart
                 .configure_mesh()
                 .x_desc(&fig.x_label)
                 .y_desc(&fig.y_label)
                 .x_label_formatter(&x_fmt)
-                .y_label_formatter(y_fmt)
+                .y_label_formatter(&y_zero)
                 .label_style(("sans-serif", 14))
                 .axis_desc_style(("sans-serif", 16))
                 .light_line_style(RGBColor(235, 235, 235))
@@ -452,13 +544,14 @@ where
             series(&mut chart, fig, (y0, y1))
         }
         Some((label, factor)) => {
-            let mut chart = chart.set_secondary_coord(x, make_y(y0 * factor, y1 * factor));
+            let mut chart =
+                chart.set_secondary_coord(make_x(x0, x1), make_y(y0 * factor, y1 * factor));
             chart
                 .configure_mesh()
                 .x_desc(&fig.x_label)
                 .y_desc(&fig.y_label)
                 .x_label_formatter(&x_fmt)
-                .y_label_formatter(y_fmt)
+                .y_label_formatter(&y_zero)
                 .label_style(("sans-serif", 14))
                 .axis_desc_style(("sans-serif", 16))
                 .light_line_style(RGBColor(235, 235, 235))
@@ -478,12 +571,13 @@ where
     }
 }
 
-fn series<'a, YC>(
-    chart: &mut ChartContext<'a, SVGBackend<'a>, Cartesian2d<RangedCoordf64, YC>>,
+fn series<'a, XC, YC>(
+    chart: &mut ChartContext<'a, SVGBackend<'a>, Cartesian2d<XC, YC>>,
     fig: &Figure,
     (y0, y1): (f64, f64),
 ) -> Result<(), String>
 where
+    XC: Ranged<ValueType = f64>,
     YC: Ranged<ValueType = f64>,
 {
     for b in &fig.bands {
@@ -517,7 +611,7 @@ where
     }
     for l in &fig.lines {
         let style = ShapeStyle::from(l.color).stroke_width(l.width);
-        let segs = segments(&l.points, fig.y_scale);
+        let segs = segments(&l.points, fig.y_scale, fig.x_log);
         let (dash, gap) = match l.dash {
             Dash::Solid => (0, 0),
             Dash::Dashed => (8, 5),
@@ -546,6 +640,26 @@ where
                 labelled = true;
             }
         }
+    }
+    for p in &fig.points {
+        let style = p.color.filled();
+        let r = p.radius;
+        let shown = p
+            .points
+            .iter()
+            .filter(|&&(x, y)| visible_x(x, fig.x_log) && visible(Some(y), fig.y_scale).is_some());
+        let s = chart
+            .draw_series(shown.map(|&xy| Circle::new(xy, r, style)))
+            .map_err(err)?;
+        if !p.label.is_empty() {
+            s.label(&p.label)
+                .legend(move |(x, y)| Circle::new((x + 11, y), r, style));
+        }
+    }
+    let labelled = !(fig.lines.is_empty() && fig.bands.is_empty() && fig.markers.is_empty())
+        || fig.points.iter().any(|p| !p.label.is_empty());
+    if !labelled {
+        return Ok(());
     }
     chart
         .configure_series_labels()
@@ -579,6 +693,31 @@ fn pts(rows: &[Sample], f: impl Fn(&Sample) -> Option<f64>) -> Vec<(f64, Option<
     rows.iter().map(|r| (r.freq_hz, f(r))).collect()
 }
 
+/// A curve of one strategy over a sweep: legend, the strategy's measures at a row,
+/// colour, stroke, width (px).
+type Curve<'a> = (
+    &'a str,
+    fn(&Sample) -> Option<&Measures>,
+    RGBColor,
+    Dash,
+    u32,
+);
+
+/// Pushes one line per curve, the quantity `of` of that curve's strategy at every row.
+fn push_curves(
+    f: &mut Figure,
+    rows: &[Sample],
+    of: impl Fn(&Measures) -> Option<f64>,
+    curves: &[Curve],
+) {
+    for &(label, strategy, color, dash, width) in curves {
+        f.lines.push(Line {
+            width,
+            ..line(label, pts(rows, |r| strategy(r).and_then(&of)), color, dash)
+        });
+    }
+}
+
 fn x_range(rows: &[Sample]) -> Option<(f64, f64)> {
     let lo = rows.first()?.freq_hz;
     let hi = rows.last()?.freq_hz;
@@ -596,22 +735,27 @@ pub fn voltage(title: &str, rows: &[Sample], piezo_thickness: f64) -> Figure {
     );
     f.x_range = x_range(rows);
     f.secondary = Some(("Electric field |V|/h_c (V/m)".into(), 1.0 / piezo_thickness));
-    f.lines.push(line(
-        "paper's rule (smaller root of Eq. 23)",
-        pts(rows, |r| {
-            r.paper().and_then(|s| s.voltages.first()).map(|v| v.abs)
-        }),
-        colors::PAPER,
-        Dash::Solid,
-    ));
-    f.lines.push(line(
-        "true maximum of the loss factor",
-        pts(rows, |r| {
-            r.max().and_then(|s| s.voltages.first()).map(|v| v.abs)
-        }),
-        colors::MAX,
-        Dash::Dashed,
-    ));
+    push_curves(
+        &mut f,
+        rows,
+        |s| s.voltages.first().map(|v| v.abs),
+        &[
+            (
+                "paper's rule (smaller root of Eq. 23)",
+                Sample::paper,
+                colors::PAPER,
+                Dash::Solid,
+                2,
+            ),
+            (
+                "true maximum of the loss factor",
+                Sample::max,
+                colors::MAX,
+                Dash::Dashed,
+                2,
+            ),
+        ],
+    );
     f.legend = LegendPosition::LowerLeft;
     f
 }
@@ -620,24 +764,34 @@ pub fn voltage(title: &str, rows: &[Sample], piezo_thickness: f64) -> Figure {
 pub fn loss_factor(title: &str, rows: &[Sample]) -> Figure {
     let mut f = Figure::new(title, FREQ, "Loss factor eta (-)", YScale::Log);
     f.x_range = x_range(rows);
-    f.lines.push(line(
-        "passive (V = 0)",
-        pts(rows, |r| r.passive().map(|s| s.loss_factor)),
-        colors::PASSIVE,
-        Dash::Dashed,
-    ));
-    f.lines.push(line(
-        "active, paper's rule",
-        pts(rows, |r| r.paper().map(|s| s.loss_factor)),
-        colors::PAPER,
-        Dash::Solid,
-    ));
-    f.lines.push(line(
-        "active, true maximum",
-        pts(rows, |r| r.max().map(|s| s.loss_factor)),
-        colors::MAX,
-        Dash::Dotted,
-    ));
+    push_curves(
+        &mut f,
+        rows,
+        |s| Some(s.loss_factor),
+        &[
+            (
+                "passive (V = 0)",
+                Sample::passive,
+                colors::PASSIVE,
+                Dash::Dashed,
+                2,
+            ),
+            (
+                "active, paper's rule",
+                Sample::paper,
+                colors::PAPER,
+                Dash::Solid,
+                2,
+            ),
+            (
+                "active, true maximum",
+                Sample::max,
+                colors::MAX,
+                Dash::Dotted,
+                2,
+            ),
+        ],
+    );
     f.legend = LegendPosition::LowerRight;
     f
 }
@@ -696,27 +850,28 @@ pub fn paper_vs_max(title: &str, rows: &[Sample]) -> Figure {
         intervals: intervals(rows, |r| paper_is_max(r) == Some(false)),
         color: colors::BAND_MIN,
     });
-    f.lines.push(Line {
-        width: 1,
-        ..line(
-            "passive (V = 0)",
-            pts(rows, |r| r.passive().map(|s| s.loss_factor)),
-            colors::BARE,
-            Dash::Dashed,
-        )
-    });
-    f.lines.push(line(
-        "paper's rule (smaller |V|)",
-        pts(rows, |r| r.paper().map(|s| s.loss_factor)),
-        colors::PAPER,
-        Dash::Solid,
-    ));
-    f.lines.push(line(
-        "true maximum",
-        pts(rows, |r| r.max().map(|s| s.loss_factor)),
-        colors::MAX,
-        Dash::Dashed,
-    ));
+    push_curves(
+        &mut f,
+        rows,
+        |s| Some(s.loss_factor),
+        &[
+            (
+                "passive (V = 0)",
+                Sample::passive,
+                colors::BARE,
+                Dash::Dashed,
+                1,
+            ),
+            (
+                "paper's rule (smaller |V|)",
+                Sample::paper,
+                colors::PAPER,
+                Dash::Solid,
+                2,
+            ),
+            ("true maximum", Sample::max, colors::MAX, Dash::Dashed, 2),
+        ],
+    );
     f.legend = LegendPosition::LowerRight;
     f
 }
@@ -758,27 +913,34 @@ fn response(
         colors::BARE,
         Dash::LongDash,
     ));
-    f.lines.push(line(
-        "passive damping (V = 0)",
-        pts(rows, |r| r.passive().and_then(&of)),
-        colors::PASSIVE,
-        Dash::Solid,
-    ));
-    f.lines.push(line(
-        "active damping, paper's rule",
-        pts(rows, |r| r.paper().and_then(&of)),
-        colors::PAPER,
-        Dash::Dashed,
-    ));
-    f.lines.push(Line {
-        width: 1,
-        ..line(
-            "active damping, true maximum",
-            pts(rows, |r| r.max().and_then(&of)),
-            colors::MAX,
-            Dash::Solid,
-        )
-    });
+    push_curves(
+        &mut f,
+        rows,
+        of,
+        &[
+            (
+                "passive damping (V = 0)",
+                Sample::passive,
+                colors::PASSIVE,
+                Dash::Solid,
+                2,
+            ),
+            (
+                "active damping, paper's rule",
+                Sample::paper,
+                colors::PAPER,
+                Dash::Dashed,
+                2,
+            ),
+            (
+                "active damping, true maximum",
+                Sample::max,
+                colors::MAX,
+                Dash::Solid,
+                1,
+            ),
+        ],
+    );
     f.legend = LegendPosition::UpperRight;
     f
 }
@@ -878,8 +1040,56 @@ mod tests {
             (3.0, Some(-1.0)),
             (4.0, Some(2.0)),
         ];
-        assert_eq!(segments(&p, YScale::Log).len(), 2);
-        assert_eq!(segments(&p, YScale::Linear).len(), 2);
+        assert_eq!(segments(&p, YScale::Log, false).len(), 2);
+        assert_eq!(segments(&p, YScale::Linear, false).len(), 2);
+        // On a log x axis the point at x <= 0 is a gap too.
+        let q = vec![(-1.0, Some(1.0)), (1.0, Some(1.0)), (2.0, Some(2.0))];
+        assert_eq!(
+            segments(&q, YScale::Linear, true),
+            vec![vec![(1.0, 1.0), (2.0, 2.0)]]
+        );
+    }
+
+    /// Two panels on log-log axes, a curve and labelled dots: every axis title, the
+    /// caption and both legend entries reach the SVG; a dot at x <= 0 is dropped
+    /// from the ranges (else the log axis would fail).
+    #[test]
+    fn stacks_panels_with_log_x_and_dots() {
+        let panel = |y_label: &str| {
+            let mut f = Figure::new("", "f (Hz)", y_label, YScale::Log);
+            f.x_log = true;
+            f.lines.push(line(
+                "model",
+                vec![(1.0, Some(1.0)), (100.0, Some(10.0))],
+                colors::PASSIVE,
+                Dash::Solid,
+            ));
+            f.points.push(Points {
+                label: "data".into(),
+                points: vec![(-5.0, 3.0), (10.0, 3.0)],
+                color: colors::PAPER,
+                radius: 3,
+            });
+            f
+        };
+        let svg =
+            render_stack("caption", (960, 760), &[panel("G' (Pa)"), panel("eta (-)")]).unwrap();
+        for text in [
+            "caption",
+            "f (Hz)",
+            "G&apos; (Pa)",
+            "eta (-)",
+            "model",
+            "data",
+        ] {
+            assert!(
+                svg.contains(text) || svg.contains(&text.replace("&apos;", "'")),
+                "{text}"
+            );
+        }
+        // Per panel: the dot at x = 10 and its legend entry.
+        assert_eq!(svg.matches("<circle").count(), 4);
+        assert!(render_stack("none", (100, 100), &[]).is_err());
     }
 
     #[test]

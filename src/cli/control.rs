@@ -1,13 +1,13 @@
 //! `acld control`: feedback from one sensor, closed-loop poles, margins, and the
-//! closed-loop response; with --out, a sweep CSV and SVG figures (a small local
-//! plotters function: the facade's figure code is moving to its own crate).
+//! closed-loop response; with --out, a sweep CSV and SVG figures (acld-report's
+//! [`Figure`]).
 
 use super::args::ModelArgs;
 use super::commands::layout;
 use acld::core::Layout;
 use acld::evaluate::{Evaluator, EvaluatorOptions};
 use acld_control::{ClosedLoop, HostDamping, PoleKind};
-use acld_report::plotters::prelude::*;
+use acld_report::plots::{colors, render, Dash, Figure, Line, Points, YScale};
 use clap::Args;
 use num_complex::Complex64 as c64;
 use std::f64::consts::PI;
@@ -446,6 +446,7 @@ fn bounds(series: &[(&str, Vec<(f64, f64)>)]) -> (f64, f64, f64, f64) {
     (b.0, b.1, b.2 - pad, b.3 + pad)
 }
 
+/// Curves on linear y (log x for the frequency axes), the ranges of [`bounds`].
 fn line_figure(
     title: &str,
     xl: &str,
@@ -453,59 +454,27 @@ fn line_figure(
     logx: bool,
     series: &[(&str, Vec<(f64, f64)>)],
 ) -> Result<String, String> {
-    let mut svg = String::new();
     let (x0, x1, y0, y1) = bounds(series);
-    {
-        let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
-        let e = |e: &dyn std::fmt::Display| format!("figure {title}: {e}");
-        root.fill(&WHITE).map_err(|x| e(&x))?;
-        let colors = [RED, BLUE, BLACK, GREEN];
-        let mut b = ChartBuilder::on(&root);
-        b.caption(title, ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(70);
-        macro_rules! draw {
-            ($chart:expr) => {{
-                let mut chart = $chart;
-                chart
-                    .configure_mesh()
-                    .x_desc(xl)
-                    .y_desc(yl)
-                    .draw()
-                    .map_err(|x| e(&x))?;
-                for (i, (name, s)) in series.iter().enumerate() {
-                    let c = colors[i % colors.len()];
-                    chart
-                        .draw_series(LineSeries::new(s.iter().cloned(), c.stroke_width(2)))
-                        .map_err(|x| e(&x))?
-                        .label(*name)
-                        .legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
-                        });
-                }
-                chart
-                    .configure_series_labels()
-                    .background_style(WHITE.mix(0.8))
-                    .border_style(BLACK)
-                    .draw()
-                    .map_err(|x| e(&x))?;
-            }};
-        }
-        if logx {
-            draw!(b
-                .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
-                .map_err(|x| e(&x))?);
-        } else {
-            draw!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(|x| e(&x))?);
-        }
-        root.present().map_err(|x| e(&x))?;
+    let mut f = Figure::new(title, xl, yl, YScale::Linear);
+    f.x_log = logx;
+    f.x_range = Some((x0, x1));
+    f.y_range = Some((y0, y1));
+    let palette = [colors::PAPER, colors::PASSIVE, colors::MAX, colors::OTHER];
+    let dashes = [Dash::Solid, Dash::Dashed, Dash::Dotted, Dash::LongDash];
+    for (i, (name, s)) in series.iter().enumerate() {
+        f.lines.push(Line {
+            label: name.to_string(),
+            points: s.iter().map(|&(x, y)| (x, Some(y))).collect(),
+            color: palette[i % palette.len()],
+            dash: dashes[i % dashes.len()],
+            width: 2,
+        });
     }
-    Ok(svg)
+    render(&f).map_err(|e| format!("figure {title}: {e}"))
 }
 
+/// Dots on a log y axis (the root locus), x spanning 0.
 fn scatter_figure(title: &str, xl: &str, yl: &str, pts: &[(f64, f64)]) -> Result<String, String> {
-    let mut svg = String::new();
     let (x0, x1, _, y1) = bounds(&[("", pts.to_vec())]);
     let y0 = pts
         .iter()
@@ -513,30 +482,14 @@ fn scatter_figure(title: &str, xl: &str, yl: &str, pts: &[(f64, f64)]) -> Result
         .fold(f64::INFINITY, f64::min)
         .max(1e-6)
         / 1.5;
-    {
-        let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
-        let e = |e: &dyn std::fmt::Display| format!("figure {title}: {e}");
-        root.fill(&WHITE).map_err(|x| e(&x))?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(
-                x0.min(0.0)..x1.max(0.0) + 1e-9,
-                (y0.max(1e-3)..y1).log_scale(),
-            )
-            .map_err(|x| e(&x))?;
-        chart
-            .configure_mesh()
-            .x_desc(xl)
-            .y_desc(yl)
-            .draw()
-            .map_err(|x| e(&x))?;
-        chart
-            .draw_series(pts.iter().map(|&p| Circle::new(p, 2, BLUE.filled())))
-            .map_err(|x| e(&x))?;
-        root.present().map_err(|x| e(&x))?;
-    }
-    Ok(svg)
+    let mut f = Figure::new(title, xl, yl, YScale::Log);
+    f.x_range = Some((x0.min(0.0), x1.max(0.0) + 1e-9));
+    f.y_range = Some((y0.max(1e-3), y1));
+    f.points.push(Points {
+        label: String::new(),
+        points: pts.to_vec(),
+        color: colors::PASSIVE,
+        radius: 2,
+    });
+    render(&f).map_err(|e| format!("figure {title}: {e}"))
 }

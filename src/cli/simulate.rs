@@ -10,7 +10,7 @@ use acld::sweep::fmt_num;
 use acld_control::simulate::simulate;
 use acld_control::spec::SensorSpec;
 use acld_control::{ClosedLoop, ControlTable, Feedback, HostDamping, Input, SimulateOptions};
-use acld_report::plotters::prelude::*;
+use acld_report::plots::{colors, render_stack, Dash, Figure, LegendPosition, Line, YScale};
 use clap::Args;
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -290,80 +290,83 @@ pub fn run(args: &SimulateArgs) -> Result<(), String> {
 
 /// Three panels: the sensor output, the voltages, the energies.
 fn time_figure(r: &acld_control::TimeResponse, fb: &Feedback) -> Result<String, String> {
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (900, 1000)).into_drawing_area();
-        let e = |e: &dyn std::fmt::Display| format!("figure: {e}");
-        root.fill(&WHITE).map_err(|x| e(&x))?;
-        let panels = root.split_evenly((3, 1));
-        let t0 = 0.0;
-        let t1 = r.time_s.last().cloned().unwrap_or(1.0).max(1e-12);
-        let colors = [RED, BLUE, BLACK, GREEN, MAGENTA, CYAN];
-        let unit = match fb.loops[0].sensor {
-            acld_control::Sensor::SlopeDifference { .. } => "rad",
-            _ => "m",
-        };
-        let sensors: Vec<(String, Vec<(f64, f64)>)> = if fb.single_sensor() {
-            vec![(
-                format!("y = {}", fb.loops[0].sensor.describe()),
-                r.time_s
-                    .iter()
-                    .cloned()
-                    .zip(r.sensor[0].iter().cloned())
-                    .collect(),
-            )]
-        } else {
-            (0..r.sensor.len())
-                .map(|k| {
-                    (
-                        format!("y{} = {}", k + 1, fb.loops[k].sensor.describe()),
-                        r.time_s
-                            .iter()
-                            .cloned()
-                            .zip(r.sensor[k].iter().cloned())
-                            .collect(),
-                    )
-                })
-                .collect()
-        };
-        let volts: Vec<(String, Vec<(f64, f64)>)> = (0..r.voltage.len())
+    let t0 = 0.0;
+    let t1 = r.time_s.last().cloned().unwrap_or(1.0).max(1e-12);
+    let unit = match fb.loops[0].sensor {
+        acld_control::Sensor::SlopeDifference { .. } => "rad",
+        _ => "m",
+    };
+    let sensors: Vec<(String, Vec<(f64, f64)>)> = if fb.single_sensor() {
+        vec![(
+            format!("y = {}", fb.loops[0].sensor.describe()),
+            r.time_s
+                .iter()
+                .cloned()
+                .zip(r.sensor[0].iter().cloned())
+                .collect(),
+        )]
+    } else {
+        (0..r.sensor.len())
             .map(|k| {
                 (
-                    format!("V{} (patch {})", k + 1, k + 1),
+                    format!("y{} = {}", k + 1, fb.loops[k].sensor.describe()),
                     r.time_s
                         .iter()
                         .cloned()
-                        .zip(r.voltage[k].iter().cloned())
+                        .zip(r.sensor[k].iter().cloned())
                         .collect(),
                 )
             })
-            .collect();
-        let series = |v: &[f64]| -> Vec<(f64, f64)> {
-            r.time_s.iter().cloned().zip(v.iter().cloned()).collect()
-        };
-        let energies = vec![
+            .collect()
+    };
+    let volts: Vec<(String, Vec<(f64, f64)>)> = (0..r.voltage.len())
+        .map(|k| {
             (
-                "stored (kinetic + strain)".to_string(),
-                series(&r.stored_energy_j),
-            ),
-            ("work of the load".to_string(), series(&r.load_work_j)),
-            (
-                "work of the actuators".to_string(),
-                series(&r.actuator_work_j),
-            ),
-            (
-                "dissipated in the core".to_string(),
-                series(&r.dissipated_j),
-            ),
-        ];
-        let sets = [
-            ("Sensor output", format!("y ({unit})"), sensors),
-            ("Voltage", "V (V)".to_string(), volts),
-            ("Energies", "energy (J)".to_string(), energies),
-        ];
-        for (n, (area, (title, ylabel, set))) in panels.iter().zip(sets.iter()).enumerate() {
+                format!("V{} (patch {})", k + 1, k + 1),
+                r.time_s
+                    .iter()
+                    .cloned()
+                    .zip(r.voltage[k].iter().cloned())
+                    .collect(),
+            )
+        })
+        .collect();
+    let series = |v: &[f64]| -> Vec<(f64, f64)> {
+        r.time_s.iter().cloned().zip(v.iter().cloned()).collect()
+    };
+    let energies = vec![
+        (
+            "stored (kinetic + strain)".to_string(),
+            series(&r.stored_energy_j),
+        ),
+        ("work of the load".to_string(), series(&r.load_work_j)),
+        (
+            "work of the actuators".to_string(),
+            series(&r.actuator_work_j),
+        ),
+        (
+            "dissipated in the core".to_string(),
+            series(&r.dissipated_j),
+        ),
+    ];
+    let sets = [
+        ("Sensor output", format!("y ({unit})"), sensors),
+        ("Voltage", "V (V)".to_string(), volts),
+        ("Energies", "energy (J)".to_string(), energies),
+    ];
+    let palette = [
+        colors::PAPER,
+        colors::PASSIVE,
+        colors::BARE,
+        colors::MAX,
+        colors::OTHER,
+    ];
+    let panels: Vec<Figure> = sets
+        .into_iter()
+        .enumerate()
+        .map(|(n, (title, ylabel, set))| {
             let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-            for (_, s) in set {
+            for (_, s) in &set {
                 for &(_, y) in s {
                     if y.is_finite() {
                         lo = lo.min(y);
@@ -380,84 +383,25 @@ fn time_figure(r: &acld_control::TimeResponse, fb: &Feedback) -> Result<String, 
                 hi += d;
             }
             let pad = 0.05 * (hi - lo);
-            let tiny = 1e-9 * hi.abs().max(lo.abs());
-            let tick = move |v: &f64| {
-                if v.abs() < tiny {
-                    "0".to_string()
-                } else {
-                    format!("{v:.2e}")
-                }
-            };
-            let mut chart = ChartBuilder::on(area)
-                .caption(*title, ("sans-serif", 20))
-                .margin(10)
-                .x_label_area_size(40)
-                .y_label_area_size(80)
-                .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
-                .map_err(|x| e(&x))?;
-            chart
-                .configure_mesh()
-                .x_desc("time (s)")
-                .y_desc(ylabel.as_str())
-                .y_label_formatter(&tick)
-                .draw()
-                .map_err(|x| e(&x))?;
-            for (i, (name, s)) in set.iter().enumerate() {
-                let c = colors[i % colors.len()];
-                chart
-                    .draw_series(LineSeries::new(thin(s), c.stroke_width(1)))
-                    .map_err(|x| e(&x))?
-                    .label(name.as_str())
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
-                    });
+            let mut f = Figure::new(title, "time (s)", &ylabel, YScale::Linear);
+            f.x_range = Some((t0, t1));
+            f.y_range = Some((lo - pad, hi + pad));
+            for (i, (name, s)) in set.into_iter().enumerate() {
+                f.lines.push(Line {
+                    label: name,
+                    points: s.into_iter().map(|(t, y)| (t, Some(y))).collect(),
+                    color: palette[i % palette.len()],
+                    dash: Dash::Solid,
+                    width: 1,
+                });
             }
-            chart
-                .configure_series_labels()
-                .position(if n == 2 {
-                    SeriesLabelPosition::MiddleRight
-                } else {
-                    SeriesLabelPosition::UpperRight
-                })
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(|x| e(&x))?;
-        }
-        root.present().map_err(|x| e(&x))?;
-    }
-    Ok(svg)
-}
-
-/// At most about 4000 points a line: each bucket's first, lowest and highest point,
-/// so that an oscillation keeps its envelope.
-fn thin(s: &[(f64, f64)]) -> Vec<(f64, f64)> {
-    let buckets = 1500;
-    if s.len() <= 3 * buckets {
-        return s.to_vec();
-    }
-    let per = s.len().div_ceil(buckets);
-    let mut out = Vec::with_capacity(3 * buckets + 1);
-    for c in s.chunks(per) {
-        let lo = c
-            .iter()
-            .cloned()
-            .fold(c[0], |a, p| if p.1 < a.1 { p } else { a });
-        let hi = c
-            .iter()
-            .cloned()
-            .fold(c[0], |a, p| if p.1 > a.1 { p } else { a });
-        out.push(c[0]);
-        if lo.0 <= hi.0 {
-            out.push(lo);
-            out.push(hi);
-        } else {
-            out.push(hi);
-            out.push(lo);
-        }
-    }
-    if let Some(&l) = s.last() {
-        out.push(l);
-    }
-    out
+            f.legend = if n == 2 {
+                LegendPosition::MiddleRight
+            } else {
+                LegendPosition::UpperRight
+            };
+            f
+        })
+        .collect();
+    render_stack("", (900, 1000), &panels).map_err(|e| format!("figure: {e}"))
 }
