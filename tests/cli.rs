@@ -403,7 +403,8 @@ fn standard_descriptors_as_out_are_written_in_place() {
     let log = dir.join("log.csv");
     std::fs::write(&log, "old line\n").unwrap();
     let f = std::fs::OpenOptions::new().append(true).open(&log).unwrap();
-    let status = Command::new(env!("CARGO_BIN_EXE_acld"))
+    let status = ACLD
+        .command()
         .args(sweep("/dev/stdout"))
         .stdout(std::process::Stdio::from(f))
         .stderr(std::process::Stdio::null())

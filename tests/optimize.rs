@@ -284,7 +284,8 @@ fn out_dash_is_the_scenario_on_standard_output_alone() {
     let dir = temp_dir("dash");
     let mut args = vec!["optimize", "paper-ss", "--out", "-", "--objective", "ke"];
     args.extend_from_slice(&QUICK);
-    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
+    let out = ACLD
+        .command()
         .args(&args)
         .current_dir(&dir)
         .output()
