@@ -1,8 +1,11 @@
 //! Test helpers shared by the acld crates, as a dev-dependency only: the seeded
 //! generator the tests draw from, and a problem that carries its solve options
-//! for tests that solve one problem at a time.
+//! for tests that solve one problem at a time, and one runner for the
+//! command-line tests ([`cli`]).
 
 #![warn(missing_docs)]
+
+pub mod cli;
 
 use acld_core::control::{
     ControlProblem, ControlSolution, SolveError, SolveOptions, VoltageSolver,
@@ -53,6 +56,22 @@ impl Rng {
     /// Complex with independent standard normal parts.
     pub fn cnormal(&mut self) -> c64 {
         c64::new(self.normal(), self.normal())
+    }
+
+    /// Uniform in `[lo, hi)`.
+    pub fn between(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.uniform()
+    }
+
+    /// Complex with both parts uniform in `[-half, half)`.
+    pub fn csquare(&mut self, half: f64) -> c64 {
+        c64::new(self.between(-half, half), self.between(-half, half))
+    }
+
+    /// Complex uniform (in area) in the disc of radius `r`.
+    pub fn disc(&mut self, r: f64) -> c64 {
+        let rho = r * self.uniform().sqrt();
+        c64::from_polar(rho, 2.0 * PI * self.uniform())
     }
 
     /// Uniform in `0..k`.
