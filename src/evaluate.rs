@@ -44,6 +44,9 @@ pub struct BasisLimit {
 pub fn basis_limit(layout: &Layout) -> BasisLimit {
     let s = layout.scenario();
     let b = &s.beam;
+    if s.discretization.method == acld_core::layout::Method::Elements {
+        return elements_limit(s);
+    }
     let n5 = s.modes.flexural;
     let shapes = acld_core::modes::ModeShapes::new(b.boundary, n5);
     let beta = shapes.beta(n5 - 1);
@@ -74,6 +77,28 @@ pub fn basis_limit(layout: &Layout) -> BasisLimit {
     limit
 }
 
+/// The highest frequency `elements` per beam length resolve to the target (1e-4,
+/// 0.002 dB): where the host's bending wavelength `2 pi / k`,
+/// `k^4 = omega^2 12 rho / (E h^2)`, spans
+/// [`acld_core::layout::MIN_ELEMENTS_PER_WAVELENGTH`] elements of `a / elements`.
+pub fn elements_resolve_hz(beam: &acld_core::layout::Beam, elements: usize) -> f64 {
+    let k =
+        2.0 * PI * elements as f64 / (acld_core::layout::MIN_ELEMENTS_PER_WAVELENGTH * beam.length);
+    k * k * (beam.youngs_modulus * beam.thickness * beam.thickness / (12.0 * beam.density)).sqrt()
+        / (2.0 * PI)
+}
+
+fn elements_limit(s: &acld_core::Scenario) -> BasisLimit {
+    let n = s.discretization.elements;
+    BasisLimit {
+        freq_hz: elements_resolve_hz(&s.beam, n),
+        what: format!(
+            "{} elements per bending wavelength of the host beam with discretization.elements = {n}",
+            acld_core::layout::MIN_ELEMENTS_PER_WAVELENGTH
+        ),
+    }
+}
+
 fn ordinal(n: usize) -> String {
     let suffix = match (n % 10, n % 100) {
         (_, 11..=13) => "th",
@@ -89,6 +114,20 @@ fn ordinal(n: usize) -> String {
 pub fn basis_warning(layout: &Layout, top_hz: f64) -> Option<String> {
     let lim = basis_limit(layout);
     (top_hz > lim.freq_hz).then(|| {
+        if layout.scenario().discretization.method == acld_core::layout::Method::Elements {
+            let b = &layout.scenario().beam;
+            let need = (1..=acld_core::fe::MAX_ELEMENTS)
+                .find(|&n| elements_resolve_hz(b, n) >= top_hz)
+                .unwrap_or(acld_core::fe::MAX_ELEMENTS);
+            return format!(
+                "warning: {} Hz lies above what the elements resolve to the 1e-4 / 0.002 dB target (about {} Hz, {}): raise --elements (about {need} for {} Hz; at most {}) or stay below",
+                crate::sweep::fmt_num(top_hz),
+                crate::sweep::fmt_num((lim.freq_hz * 10.0).round() / 10.0),
+                lim.what,
+                crate::sweep::fmt_num(top_hz),
+                acld_core::fe::MAX_ELEMENTS
+            );
+        }
         format!(
             "warning: {} Hz lies beyond what the retained basis resolves (about {} Hz, estimated from {}): the numbers above it are those of a truncated basis; raise --modes-flexural / --modes-longitudinal (at most {}) or stay below",
             crate::sweep::fmt_num(top_hz),

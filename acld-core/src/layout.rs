@@ -264,9 +264,10 @@ impl Default for ModeCounts {
 #[serde(rename_all = "lowercase")]
 pub enum Method {
     /// The paper's assumed modes, with the `[modes]` counts.
-    #[default]
     Modes,
-    /// Finite elements (`crate::fe`) with at most `1 / elements` of the beam each.
+    /// Finite elements (`crate::fe`) with at most `1 / elements` of the beam each
+    /// (the default, [`DEFAULT_METHOD`]).
+    #[default]
     Elements,
 }
 
@@ -280,14 +281,24 @@ impl Method {
     }
 }
 
-/// The default discretization of every scenario that does not say (see the
-/// README's convergence section for the measurements behind it).
-pub const DEFAULT_METHOD: Method = Method::Modes;
+/// The default discretization of every scenario that does not say (neither
+/// `[discretization]` nor `[modes]`): the finite elements, measured within 1e-4
+/// relative and 0.002 dB of the converged answer where the assumed modes 12/12 are
+/// up to 1.7e-2 off (README, "Discretization and its error").
+pub const DEFAULT_METHOD: Method = Method::Elements;
 
-/// The default element count (elements per beam length) of `method = "elements"`:
-/// measured within 1e-4 of the converged loss factors and voltages on the paper's
-/// beams to 10 kHz (README, convergence).
-pub const DEFAULT_ELEMENTS: usize = 40;
+/// The default element count (elements per beam length): the smallest that meets
+/// 1e-4 relative (loss factors, voltages, frequencies) and 0.002 dB (kinetic
+/// energy, sound power) against 320 elements on the paper's beams and layouts like
+/// them over the default band to 1 kHz (64 misses it by 2x; `cargo run --release
+/// --example default_convergence`). Above [`MIN_ELEMENTS_PER_WAVELENGTH`] a warning
+/// says so.
+pub const DEFAULT_ELEMENTS: usize = 80;
+
+/// Elements per host bending wavelength below which the elements miss the target
+/// (measured on the same layouts to 10 kHz: `default_convergence --resolved`);
+/// `acld::evaluate::basis_limit` warns above the frequency where it is reached.
+pub const MIN_ELEMENTS_PER_WAVELENGTH: f64 = 40.0;
 
 /// The discretization of a scenario (`[discretization]`, optional).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -361,39 +372,127 @@ impl Default for SweepRange {
 }
 
 /// A scenario as written in TOML: every input of the model, in SI units.
+///
+/// The method is read as: `[discretization] method` when given; else finite
+/// elements when `[discretization] elements` is given; else the assumed modes when
+/// `[modes]` is given (a file that sizes the modes keeps meaning them); else
+/// [`DEFAULT_METHOD`]. It is written so that it reads back the same.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(from = "ScenarioToml", into = "ScenarioToml")]
 pub struct Scenario {
     /// Short name.
-    #[serde(default)]
     pub name: String,
     /// One line on what it is.
-    #[serde(default)]
     pub description: String,
     /// Temperature of the viscoelastic layers (C) where a patch gives none; without
     /// one, each shifted modulus is at its reference temperature.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub temperature_c: Option<f64>,
     /// The host beam.
     pub beam: Beam,
     /// The ACLD patches (`[[patch]]`).
-    #[serde(default, rename = "patch")]
     pub patches: Vec<Patch>,
     /// The external load.
-    #[serde(default)]
     pub excitation: Excitation,
     /// Mode counts.
-    #[serde(default)]
     pub modes: ModeCounts,
     /// The surrounding air (sound power).
-    #[serde(default)]
     pub air: Air,
     /// Default sweep.
-    #[serde(default)]
     pub sweep: SweepRange,
     /// The discretization (assumed modes or finite elements).
-    #[serde(default, skip_serializing_if = "Discretization::is_default")]
     pub discretization: Discretization,
+}
+
+/// [`Scenario`] as its TOML text holds it: what was given and what was not.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScenarioToml {
+    #[serde(default)]
+    name: String,
+    #[serde(default)]
+    description: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    temperature_c: Option<f64>,
+    beam: Beam,
+    #[serde(default, rename = "patch")]
+    patches: Vec<Patch>,
+    #[serde(default)]
+    excitation: Excitation,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    modes: Option<ModeCounts>,
+    #[serde(default)]
+    air: Air,
+    #[serde(default)]
+    sweep: SweepRange,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    discretization: Option<DiscretizationToml>,
+}
+
+/// `[discretization]` as given.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DiscretizationToml {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    method: Option<Method>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    elements: Option<usize>,
+}
+
+impl From<ScenarioToml> for Scenario {
+    fn from(t: ScenarioToml) -> Scenario {
+        let d = t.discretization.unwrap_or(DiscretizationToml {
+            method: None,
+            elements: None,
+        });
+        let method = d.method.unwrap_or(if d.elements.is_some() {
+            Method::Elements
+        } else if t.modes.is_some() {
+            Method::Modes
+        } else {
+            DEFAULT_METHOD
+        });
+        Scenario {
+            name: t.name,
+            description: t.description,
+            temperature_c: t.temperature_c,
+            beam: t.beam,
+            patches: t.patches,
+            excitation: t.excitation,
+            modes: t.modes.unwrap_or_default(),
+            air: t.air,
+            sweep: t.sweep,
+            discretization: Discretization {
+                method,
+                elements: d.elements.unwrap_or(DEFAULT_ELEMENTS),
+            },
+        }
+    }
+}
+
+impl From<Scenario> for ScenarioToml {
+    fn from(s: Scenario) -> ScenarioToml {
+        let d = s.discretization;
+        let modes =
+            (d.method == Method::Modes || s.modes != ModeCounts::default()).then_some(s.modes);
+        // With `[modes]` written, the method must be too (else it would read as modes).
+        let discretization = (!d.is_default() || modes.is_some()).then_some(DiscretizationToml {
+            method: Some(d.method),
+            elements: (d.method == Method::Elements || d.elements != DEFAULT_ELEMENTS)
+                .then_some(d.elements),
+        });
+        ScenarioToml {
+            name: s.name,
+            description: s.description,
+            temperature_c: s.temperature_c,
+            beam: s.beam,
+            patches: s.patches,
+            excitation: s.excitation,
+            modes,
+            air: s.air,
+            sweep: s.sweep,
+            discretization,
+        }
+    }
 }
 
 impl Scenario {

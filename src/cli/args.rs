@@ -315,10 +315,12 @@ pub struct ModelArgs {
     /// file. An embedded name wins over a file of the same name: write `./NAME` for
     /// the file. Which one was loaded is said on stderr.
     pub scenario: String,
-    /// Flexural mode count N5 (overrides the scenario).
+    /// Flexural mode count N5 (overrides the scenario; selects the assumed modes
+    /// unless --discretization says otherwise).
     #[arg(long, value_name = "N")]
     pub modes_flexural: Option<usize>,
-    /// Longitudinal mode count N3 per patch (overrides the scenario).
+    /// Longitudinal mode count N3 per patch (overrides the scenario; selects the
+    /// assumed modes unless --discretization says otherwise).
     #[arg(long, value_name = "N")]
     pub modes_longitudinal: Option<usize>,
     /// Replace the patches by copies of the first at these extents in xi, e.g. "0.05-0.25,0.55-0.75".
@@ -333,12 +335,13 @@ pub struct ModelArgs {
     #[arg(long, value_name = "C", allow_negative_numbers = true)]
     pub temperature: Option<String>,
     /// The discretization of the energies (overrides the scenario's
-    /// [discretization] method): modes (the paper's assumed modes, counts from
-    /// [modes] or --modes-*) or elements (finite elements, --elements per beam length).
+    /// [discretization] method): elements (finite elements, --elements per beam
+    /// length; the default) or modes (the paper's assumed modes, counts from [modes]
+    /// or --modes-*; also chosen by a [modes] table or a --modes-* flag).
     #[arg(long, value_enum, value_name = "METHOD")]
     pub discretization: Option<DiscretizationArg>,
-    /// Elements per beam length with --discretization elements (overrides the
-    /// scenario's discretization.elements) [default: 40].
+    /// Elements per beam length with the elements (overrides the scenario's
+    /// discretization.elements) [default: 80].
     #[arg(long, value_name = "N")]
     pub elements: Option<usize>,
     /// Pick the sizes (mode counts or elements) so that the estimated relative error of

@@ -150,6 +150,54 @@ fn base_layout(args: &ModelArgs) -> Result<Layout, String> {
     Layout::new(s).map_err(|e| e.to_string())
 }
 
+/// The layout of the commands built on the GHM time-domain state space (`control`,
+/// `simulate`, `tune`, `fit-controller`), which lives on the assumed modes: a
+/// discretization not given explicitly (by `--discretization`, `--elements` or the
+/// scenario's `[discretization]`) falls back to the assumed modes, said once on
+/// stderr; explicit elements are refused, naming the flag or field.
+pub fn state_space_layout(args: &ModelArgs, command: &str) -> Result<Layout, String> {
+    use acld::core::layout::Method;
+    let mut base = base_layout(args)?;
+    if base.scenario().discretization.method == Method::Elements {
+        if let Some(given) = discretization_given(args) {
+            return Err(format!(
+                "invalid input: {given} = elements; allowed: modes for `acld {command}` (its time-domain GHM state space is built on the assumed modes)"
+            ));
+        }
+        let mut s = base.scenario().clone();
+        s.discretization.method = Method::Modes;
+        base = Layout::new(s).map_err(|e| e.to_string())?;
+        note(&format!(
+            "note: acld {command} runs on the assumed modes {}/{} (its GHM state space is built on them), not the default finite elements; --discretization modes says so explicitly",
+            base.scenario().modes.flexural,
+            base.scenario().modes.longitudinal
+        ));
+    }
+    let (from, to) = scenario_range(&base);
+    apply_accuracy(args, base, from, to)
+}
+
+/// Where the elements were asked for explicitly, if they were: the flag or the
+/// scenario file's `[discretization]` field (no embedded scenario names one).
+fn discretization_given(args: &ModelArgs) -> Option<String> {
+    if args.discretization.is_some() {
+        return Some("`--discretization`".into());
+    }
+    if args.elements.is_some() {
+        return Some("`--elements`".into());
+    }
+    if scenarios::names().any(|n| n == args.scenario) {
+        return None;
+    }
+    let text = std::fs::read_to_string(&args.scenario).ok()?;
+    let table = toml::from_str::<toml::Table>(&text).ok()?;
+    let d = table.get("discretization")?.as_table()?;
+    ["method", "elements"]
+        .into_iter()
+        .find(|k| d.contains_key(*k))
+        .map(|k| format!("`discretization.{k}`"))
+}
+
 /// [`layout`] with `--accuracy` applied: the sizes picked for `from_hz..to_hz`
 /// (a note says which; a warning when none of the ladder meets the tolerance).
 pub fn layout_for(args: &ModelArgs, from_hz: f64, to_hz: f64) -> Result<Layout, String> {
@@ -232,6 +280,12 @@ fn scenario_with_overrides(args: &ModelArgs) -> Result<Scenario, String> {
             *field = n;
         }
     }
+    // `--modes-*` without `--discretization` means the assumed modes, as `[modes]` does.
+    if args.discretization.is_none()
+        && (args.modes_flexural.is_some() || args.modes_longitudinal.is_some())
+    {
+        s.discretization.method = acld::core::layout::Method::Modes;
+    }
     if let Some(m) = args.discretization {
         s.discretization.method = match m {
             super::args::DiscretizationArg::Modes => acld::core::layout::Method::Modes,
@@ -247,7 +301,7 @@ fn scenario_with_overrides(args: &ModelArgs) -> Result<Scenario, String> {
         }
         if s.discretization.method != acld::core::layout::Method::Elements {
             return Err(format!(
-                "invalid input: `--elements` = {n}; allowed: only with --discretization elements (or method = \"elements\" in the scenario's [discretization])"
+                "invalid input: `--elements` = {n}; allowed: only with the elements (not with --discretization modes, --modes-* or a scenario on the assumed modes)"
             ));
         }
         s.discretization.elements = n;

@@ -3,7 +3,7 @@
 //! plotters function: the facade's figure code is moving to its own crate).
 
 use super::args::ModelArgs;
-use super::commands::layout;
+use super::commands::state_space_layout;
 use acld::core::Layout;
 use acld::evaluate::{Evaluator, EvaluatorOptions};
 use acld_control::{ClosedLoop, HostDamping, PoleKind};
@@ -53,10 +53,7 @@ fn energy_db(e: f64) -> f64 {
 
 /// Runs `acld control`.
 pub fn run(args: &ControlArgs) -> Result<(), String> {
-    let layout = layout(&args.model)?;
-    if layout.scenario().discretization.method != acld::core::layout::Method::Modes {
-        return Err("invalid input: `--discretization` = elements; allowed: modes for `acld control` (its time-domain GHM state space is built on the assumed modes)".into());
-    }
+    let layout = state_space_layout(&args.model, "control")?;
     if let Some(f) = args.freq_hz {
         acld::core::layout::check_frequency("--freq", f).map_err(|e| e.to_string())?;
     }

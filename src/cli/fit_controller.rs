@@ -5,7 +5,6 @@
 //! the ideal it came from.
 
 use super::args::ModelArgs;
-use super::commands::layout;
 use super::tune::{control_toml, parse_band, parse_sensor, sensor_value, write_with_control};
 use acld::core::{Model, Objective};
 use acld::evaluate::{Evaluator, EvaluatorOptions};
@@ -71,7 +70,7 @@ fn db_mean(values_db: &[f64], db: fn(f64) -> f64) -> f64 {
 
 /// Runs `acld fit-controller`.
 pub fn run(args: &FitControllerArgs) -> Result<(), String> {
-    let layout = layout(&args.model)?;
+    let layout = super::commands::state_space_layout(&args.model, "fit-controller")?;
     let np = layout.patches().len();
     if np == 0 {
         return Err("the scenario has no [[patch]]: feedback needs at least one".into());

@@ -4,7 +4,6 @@
 //! with `acld control`.
 
 use super::args::ModelArgs;
-use super::commands::layout;
 use acld::output::{destination, Destination, Output};
 use acld::sweep::fmt_num;
 use acld_control::simulate::simulate;
@@ -186,7 +185,7 @@ fn input(text: &str) -> Result<Input, String> {
 /// Runs `acld simulate`.
 pub fn run(args: &SimulateArgs) -> Result<(), String> {
     let input = input(&args.input)?;
-    let layout = layout(&args.model)?;
+    let layout = super::commands::state_space_layout(&args.model, "simulate")?;
     let table = control_table(&args.model.scenario)?;
     let fb = feedback(&args.law, table, layout.patches().len())?;
     let cl = ClosedLoop::new(&layout, fb, HostDamping::Reject).map_err(|e| e.to_string())?;

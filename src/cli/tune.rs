@@ -2,7 +2,6 @@
 //! as the scenario with its `[control]` table.
 
 use super::args::ModelArgs;
-use super::commands::layout;
 use acld_control::robust::{self, RobustRange};
 use acld_control::tuning::{Assessment, Constraints, TuneObjective, TuneOptions, Tuner};
 use acld_control::Sensor;
@@ -203,7 +202,7 @@ fn summary_json(a: &Assessment, o: TuneObjective) -> serde_json::Value {
 
 /// Runs `acld tune`.
 pub fn run(args: &TuneArgs) -> Result<(), String> {
-    let layout = layout(&args.model)?;
+    let layout = super::commands::state_space_layout(&args.model, "tune")?;
     let np = layout.patches().len();
     if np == 0 {
         return Err("the scenario has no [[patch]]: feedback needs at least one".into());

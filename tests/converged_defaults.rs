@@ -1,0 +1,280 @@
+//! The default discretization meets issue 15's goal: within 1e-4 relative (loss
+//! factors, voltages, natural frequencies) and 0.002 dB (kinetic energy, sound
+//! power) of a refined reference on the paper's three beams at held-out
+//! frequencies; the reference itself is checked against refined assumed modes (an
+//! independent basis); the warning fires above the frequency the default mesh
+//! resolves and not below; `[modes]` keeps meaning the assumed modes.
+
+use acld::core::layout::{Layout, Method, ModeCounts, DEFAULT_ELEMENTS, DEFAULT_METHOD};
+use acld::core::{scenarios, Model, Scenario};
+use acld::evaluate::{Evaluator, EvaluatorOptions, PointResult};
+use std::process::Command;
+
+const BEAMS: [&str; 3] = ["paper-ss", "paper-clamped", "paper-cantilever"];
+
+fn point(s: Scenario, f: f64, sound_power: bool) -> PointResult {
+    let options = EvaluatorOptions {
+        solver: None,
+        sound_power,
+    };
+    Evaluator::new(&Layout::new(s).unwrap(), options)
+        .unwrap()
+        .evaluate(f)
+        .unwrap()
+}
+
+fn refined(name: &str, elements: usize) -> Scenario {
+    let mut s = scenarios::builtin(name).unwrap();
+    s.discretization.method = Method::Elements;
+    s.discretization.elements = elements;
+    s
+}
+
+/// (name, value, in dB) of every number the goal names.
+fn numbers(p: &PointResult) -> Vec<(&'static str, f64, bool)> {
+    let passive = p.strategies.passive();
+    let max = p.max().unwrap();
+    let paper = p.strategies.result("paper").unwrap();
+    let mut v = vec![
+        ("passive loss factor", passive.loss_factor, false),
+        ("passive KE", passive.kinetic_energy_db, true),
+        ("max loss factor", max.loss_factor, false),
+        ("abs(V) at the max", max.voltages[0].abs, false),
+        ("max KE", max.kinetic_energy_db, true),
+        ("paper-rule abs(V)", paper.voltages[0].abs, false),
+    ];
+    if let (Some(a), Some(b)) = (passive.sound_power_db, max.sound_power_db) {
+        v.push(("passive sound power", a, true));
+        v.push(("max sound power", b, true));
+    }
+    v
+}
+
+fn assert_close(what: &str, a: &PointResult, b: &PointResult, rel: f64, db: f64) {
+    for ((q, x, is_db), (_, y, _)) in numbers(a).into_iter().zip(numbers(b)) {
+        if is_db {
+            assert!((x - y).abs() <= db, "{what}: {q} {x} vs {y} dB");
+        } else {
+            let e = (x - y).abs() / y.abs();
+            assert!(e <= rel, "{what}: {q} {x} vs {y}: relative {e:.2e}");
+        }
+    }
+}
+
+#[test]
+fn the_paper_beams_default_to_converged_elements() {
+    assert_eq!(DEFAULT_METHOD, Method::Elements);
+    for name in BEAMS {
+        let s = scenarios::builtin(name).unwrap();
+        assert_eq!(s.discretization.method, Method::Elements, "{name}");
+        assert_eq!(s.discretization.elements, DEFAULT_ELEMENTS, "{name}");
+    }
+}
+
+/// Held-out frequencies (none on a grid the snapshots or the measurement use).
+#[test]
+fn defaults_meet_the_goal_against_a_refined_mesh() {
+    for name in BEAMS {
+        for (f, sound) in [(61.7, false), (333.3, true), (787.9, false), (989.1, false)] {
+            let default = point(scenarios::builtin(name).unwrap(), f, sound);
+            let reference = point(refined(name, 320), f, sound);
+            assert_close(&format!("{name} {f} Hz"), &default, &reference, 1e-4, 0.002);
+        }
+    }
+}
+
+#[test]
+fn the_reference_agrees_with_refined_assumed_modes() {
+    // An independent basis (global modes, 6-7x per doubling): 128/128 modes are
+    // within about 6e-5 of converged (README), so this checks the reference.
+    for (name, f) in [
+        ("paper-ss", 333.3),
+        ("paper-clamped", 787.9),
+        ("paper-cantilever", 61.7),
+    ] {
+        let mut modes = scenarios::builtin(name).unwrap();
+        modes.discretization.method = Method::Modes;
+        modes.modes = ModeCounts {
+            flexural: 128,
+            longitudinal: 128,
+        };
+        let a = point(modes, f, false);
+        let b = point(refined(name, 320), f, false);
+        assert_close(
+            &format!("{name} {f} Hz, modes 128/128"),
+            &a,
+            &b,
+            3e-4,
+            0.003,
+        );
+    }
+}
+
+#[test]
+fn default_natural_frequencies_and_damped_modes_meet_the_goal() {
+    for name in BEAMS {
+        let d = Model::new(&Layout::new(scenarios::builtin(name).unwrap()).unwrap()).unwrap();
+        let r = Model::new(&Layout::new(refined(name, 320)).unwrap()).unwrap();
+        let (fd, fr) = (
+            d.natural_frequencies(4).unwrap(),
+            r.natural_frequencies(4).unwrap(),
+        );
+        for (a, b) in fd.iter().zip(&fr) {
+            let e = (a.freq_hz - b.freq_hz).abs() / b.freq_hz;
+            assert!(e <= 1e-4, "{name}: f {} vs {}", a.freq_hz, b.freq_hz);
+        }
+        let (dd, dr) = (d.damped_modes(4).unwrap(), r.damped_modes(4).unwrap());
+        for (a, b) in dd.iter().zip(&dr) {
+            let ef = (a.freq_hz - b.freq_hz).abs() / b.freq_hz;
+            let ee = (a.loss_factor - b.loss_factor).abs() / b.loss_factor;
+            assert!(ef <= 1e-4 && ee <= 1e-4, "{name}: {a:?} vs {b:?}");
+        }
+    }
+}
+
+fn acld(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+const RESOLVE: &str = "above what the elements resolve";
+
+#[test]
+fn the_resolution_warning_fires_above_the_resolved_frequency_only() {
+    let s = scenarios::builtin("paper-ss").unwrap();
+    let top = acld::evaluate::basis_limit(&Layout::new(s.clone()).unwrap()).freq_hz;
+    // The default band is resolved; the limit scales as elements^2.
+    assert!(top > s.sweep.to_hz, "{top}");
+    let mut twice = s.clone();
+    twice.discretization.elements = 2 * DEFAULT_ELEMENTS;
+    let top2 = acld::evaluate::basis_limit(&Layout::new(twice).unwrap()).freq_hz;
+    assert!((top2 / top - 4.0).abs() < 1e-9);
+    let below = format!("{}", (0.9 * top).round());
+    let above = format!("{}", (1.2 * top).round());
+    let (ok, _, err) = acld(&[
+        "eval",
+        "paper-ss",
+        "--freq",
+        &below,
+        "--no-sound-power",
+        "--json",
+    ]);
+    assert!(ok && !err.contains(RESOLVE), "{err}");
+    let (ok, _, err) = acld(&[
+        "eval",
+        "paper-ss",
+        "--freq",
+        &above,
+        "--no-sound-power",
+        "--json",
+    ]);
+    assert!(ok && err.contains(RESOLVE), "{err}");
+    // The mesh the warning asks for does resolve it.
+    let (ok, _, err) = acld(&[
+        "eval",
+        "paper-ss",
+        "--freq",
+        &above,
+        "--no-sound-power",
+        "--elements",
+        &format!("{}", 2 * DEFAULT_ELEMENTS),
+    ]);
+    assert!(ok && !err.contains(RESOLVE), "{err}");
+    // Above the resolved frequency the default mesh does miss the target somewhere
+    // (measured: the voltages at about 1.5 kHz), so the warning is not idle:
+    // at 2.6 kHz against 320 elements.
+    let f = 2641.8;
+    assert!(f > top);
+    let mut worst = 0.0f64;
+    for name in BEAMS {
+        let a = point(scenarios::builtin(name).unwrap(), f, false);
+        let b = point(refined(name, 320), f, false);
+        for ((_, x, db), (_, y, _)) in numbers(&a).into_iter().zip(numbers(&b)) {
+            worst = worst.max(if db {
+                (x - y).abs() / 0.002
+            } else {
+                (x - y).abs() / y.abs() / 1e-4
+            });
+        }
+    }
+    assert!(worst > 1.0, "{worst}");
+}
+
+#[test]
+fn a_modes_table_or_flag_keeps_the_assumed_modes() {
+    // A file that sizes the modes keeps meaning them.
+    let mut text = scenarios::toml_text("paper-ss").unwrap().to_string();
+    text.push_str("\n[modes]\nflexural = 12\nlongitudinal = 12\n");
+    let s = Scenario::from_toml_str(&text).unwrap();
+    assert_eq!(s.discretization.method, Method::Modes);
+    // And it reads back the same after writing.
+    let back = Scenario::from_toml_str(&s.to_toml_string().unwrap()).unwrap();
+    assert_eq!(back, s);
+    let d = Scenario::from_toml_str(
+        &scenarios::builtin("paper-ss")
+            .unwrap()
+            .to_toml_string()
+            .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(d.discretization.method, Method::Elements);
+    // `[discretization] method` wins over `[modes]`.
+    let both = format!("{text}\n[discretization]\nmethod = \"elements\"\n");
+    let s = Scenario::from_toml_str(&both).unwrap();
+    assert_eq!(s.discretization.method, Method::Elements);
+    // --modes-* means the modes.
+    let (ok, out, _) = acld(&[
+        "eval",
+        "paper-ss",
+        "--freq",
+        "250",
+        "--no-sound-power",
+        "--json",
+        "--modes-flexural",
+        "12",
+    ]);
+    assert!(ok);
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(doc["discretization"]["method"], "assumed-modes");
+    let (ok, out, _) = acld(&[
+        "eval",
+        "paper-ss",
+        "--freq",
+        "250",
+        "--no-sound-power",
+        "--json",
+    ]);
+    assert!(ok);
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(doc["discretization"]["method"], "finite-elements");
+    assert_eq!(doc["discretization"]["elements"], DEFAULT_ELEMENTS);
+    assert!(doc["error_estimate"]["meets_target"].as_bool().unwrap());
+}
+
+#[test]
+fn the_state_space_commands_fall_back_to_the_modes_unless_elements_are_explicit() {
+    let (ok, _, err) = acld(&["control", "paper-ss", "--kp", "1e4", "--sensor", "0.5"]);
+    assert!(ok, "{err}");
+    assert_eq!(err.matches("runs on the assumed modes").count(), 1, "{err}");
+    let (ok, _, err) = acld(&[
+        "control",
+        "paper-ss",
+        "--kp",
+        "1e4",
+        "--sensor",
+        "0.5",
+        "--discretization",
+        "elements",
+    ]);
+    assert!(
+        !ok && err.contains("`--discretization` = elements"),
+        "{err}"
+    );
+}
