@@ -152,6 +152,19 @@ pub const ELEMENTS_RATIO: f64 = 16.0;
 /// low end is taken, so that the estimate errs on the safe side.
 pub const MODES_RATIO: f64 = 4.0;
 
+/// The same layout on the assumed modes (its `[modes]` counts) where it is on the
+/// elements: the GHM time-domain state space of `acld-control` is built on the
+/// assumed modes. The one place of that fallback (the CLI's state-space commands
+/// and the report's control section use it).
+pub fn on_assumed_modes(layout: &Layout) -> Result<Layout, acld_core::AcldError> {
+    if layout.scenario().discretization.method == Method::Modes {
+        return Ok(layout.clone());
+    }
+    let mut s = layout.scenario().clone();
+    s.discretization.method = Method::Modes;
+    Layout::new(s)
+}
+
 /// The discretization of `layout`, as written to JSON.
 pub fn discretization_of(layout: &Layout) -> Discretization {
     let s = layout.scenario();

@@ -1,4 +1,5 @@
-//! The default discretization meets issue 15's goal: within 1e-4 relative (loss
+//! The elements at their default size (`DEFAULT_ELEMENTS`, what the default
+//! discretization switches to) meet issue 15's goal: within 1e-4 relative (loss
 //! factors, voltages, natural frequencies) and 0.002 dB (kinetic energy, sound
 //! power) of a refined reference on the paper's three beams at held-out
 //! frequencies; the reference itself is checked against refined assumed modes (an
@@ -61,14 +62,26 @@ fn assert_close(what: &str, a: &PointResult, b: &PointResult, rel: f64, db: f64)
     }
 }
 
+/// The embedded scenario on the elements at the default size.
+fn default_elements(name: &str) -> Scenario {
+    let mut s = scenarios::builtin(name).unwrap();
+    s.discretization.method = Method::Elements;
+    assert_eq!(s.discretization.elements, DEFAULT_ELEMENTS, "{name}");
+    s
+}
+
 #[test]
-fn the_paper_beams_default_to_converged_elements() {
-    assert_eq!(DEFAULT_METHOD, Method::Elements);
-    for name in BEAMS {
-        let s = scenarios::builtin(name).unwrap();
-        assert_eq!(s.discretization.method, Method::Elements, "{name}");
-        assert_eq!(s.discretization.elements, DEFAULT_ELEMENTS, "{name}");
-    }
+fn the_default_method_is_one_constant() {
+    let s = Scenario::from_toml_str(
+        &scenarios::toml_text("paper-ss")
+            .unwrap()
+            .replace("[modes]", "[unused]")
+            .replace("flexural = 12", "")
+            .replace("longitudinal = 12", "")
+            .replace("[unused]", ""),
+    )
+    .unwrap();
+    assert_eq!(s.discretization.method, DEFAULT_METHOD);
 }
 
 /// Held-out frequencies (none on a grid the snapshots or the measurement use).
@@ -76,7 +89,7 @@ fn the_paper_beams_default_to_converged_elements() {
 fn defaults_meet_the_goal_against_a_refined_mesh() {
     for name in BEAMS {
         for (f, sound) in [(61.7, false), (333.3, true), (787.9, false), (989.1, false)] {
-            let default = point(scenarios::builtin(name).unwrap(), f, sound);
+            let default = point(default_elements(name), f, sound);
             let reference = point(refined(name, 320), f, sound);
             assert_close(&format!("{name} {f} Hz"), &default, &reference, 1e-4, 0.002);
         }
@@ -113,7 +126,7 @@ fn the_reference_agrees_with_refined_assumed_modes() {
 #[test]
 fn default_natural_frequencies_and_damped_modes_meet_the_goal() {
     for name in BEAMS {
-        let d = Model::new(&Layout::new(scenarios::builtin(name).unwrap()).unwrap()).unwrap();
+        let d = Model::new(&Layout::new(default_elements(name)).unwrap()).unwrap();
         let r = Model::new(&Layout::new(refined(name, 320)).unwrap()).unwrap();
         let (fd, fr) = (
             d.natural_frequencies(4).unwrap(),
@@ -148,7 +161,7 @@ const RESOLVE: &str = "above what the elements resolve";
 
 #[test]
 fn the_resolution_warning_fires_above_the_resolved_frequency_only() {
-    let s = scenarios::builtin("paper-ss").unwrap();
+    let s = default_elements("paper-ss");
     let top = acld::evaluate::basis_limit(&Layout::new(s.clone()).unwrap()).freq_hz;
     // The default band is resolved; the limit scales as elements^2.
     assert!(top > s.sweep.to_hz, "{top}");
@@ -165,6 +178,8 @@ fn the_resolution_warning_fires_above_the_resolved_frequency_only() {
         &below,
         "--no-sound-power",
         "--json",
+        "--discretization",
+        "elements",
     ]);
     assert!(ok && !err.contains(RESOLVE), "{err}");
     let (ok, _, err) = acld(&[
@@ -174,6 +189,8 @@ fn the_resolution_warning_fires_above_the_resolved_frequency_only() {
         &above,
         "--no-sound-power",
         "--json",
+        "--discretization",
+        "elements",
     ]);
     assert!(ok && err.contains(RESOLVE), "{err}");
     // The mesh the warning asks for does resolve it.
@@ -183,6 +200,8 @@ fn the_resolution_warning_fires_above_the_resolved_frequency_only() {
         "--freq",
         &above,
         "--no-sound-power",
+        "--discretization",
+        "elements",
         "--elements",
         &format!("{}", 2 * DEFAULT_ELEMENTS),
     ]);
@@ -194,7 +213,7 @@ fn the_resolution_warning_fires_above_the_resolved_frequency_only() {
     assert!(f > top);
     let mut worst = 0.0f64;
     for name in BEAMS {
-        let a = point(scenarios::builtin(name).unwrap(), f, false);
+        let a = point(default_elements(name), f, false);
         let b = point(refined(name, 320), f, false);
         for ((_, x, db), (_, y, _)) in numbers(&a).into_iter().zip(numbers(&b)) {
             worst = worst.max(if db {
@@ -209,60 +228,64 @@ fn the_resolution_warning_fires_above_the_resolved_frequency_only() {
 
 #[test]
 fn a_modes_table_or_flag_keeps_the_assumed_modes() {
-    // A file that sizes the modes keeps meaning them.
-    let mut text = scenarios::toml_text("paper-ss").unwrap().to_string();
-    text.push_str("\n[modes]\nflexural = 12\nlongitudinal = 12\n");
+    // A file that sizes the modes keeps meaning them, whatever the default.
+    let text = scenarios::toml_text("paper-ss").unwrap().to_string();
+    assert!(text.contains("[modes]"));
     let s = Scenario::from_toml_str(&text).unwrap();
     assert_eq!(s.discretization.method, Method::Modes);
-    // And it reads back the same after writing.
+    // And it reads back the same after writing, on either method.
     let back = Scenario::from_toml_str(&s.to_toml_string().unwrap()).unwrap();
     assert_eq!(back, s);
-    let d = Scenario::from_toml_str(
-        &scenarios::builtin("paper-ss")
-            .unwrap()
-            .to_toml_string()
-            .unwrap(),
-    )
-    .unwrap();
-    assert_eq!(d.discretization.method, Method::Elements);
+    let fe = default_elements("paper-ss");
+    let back = Scenario::from_toml_str(&fe.to_toml_string().unwrap()).unwrap();
+    assert_eq!(back, fe);
     // `[discretization] method` wins over `[modes]`.
     let both = format!("{text}\n[discretization]\nmethod = \"elements\"\n");
     let s = Scenario::from_toml_str(&both).unwrap();
     assert_eq!(s.discretization.method, Method::Elements);
-    // --modes-* means the modes.
-    let (ok, out, _) = acld(&[
-        "eval",
-        "paper-ss",
-        "--freq",
-        "250",
-        "--no-sound-power",
-        "--json",
-        "--modes-flexural",
-        "12",
-    ]);
-    assert!(ok);
-    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
-    assert_eq!(doc["discretization"]["method"], "assumed-modes");
-    let (ok, out, _) = acld(&[
-        "eval",
-        "paper-ss",
-        "--freq",
-        "250",
-        "--no-sound-power",
-        "--json",
-    ]);
-    assert!(ok);
-    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
-    assert_eq!(doc["discretization"]["method"], "finite-elements");
+    // --modes-* means the modes, on a file on the elements too.
+    let dir = std::env::temp_dir().join(format!("acld-converged-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("fe.toml");
+    std::fs::write(&file, &both).unwrap();
+    let f = file.to_str().unwrap();
+    let method = |extra: &[&str]| {
+        let (ok, out, err) = acld(
+            &[
+                &["eval", f, "--freq", "250", "--no-sound-power", "--json"][..],
+                extra,
+            ]
+            .concat(),
+        );
+        assert!(ok, "{err}");
+        let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+        (
+            doc["discretization"]["method"]
+                .as_str()
+                .unwrap()
+                .to_string(),
+            doc,
+        )
+    };
+    let (m, doc) = method(&[]);
+    assert_eq!(m, "finite-elements");
     assert_eq!(doc["discretization"]["elements"], DEFAULT_ELEMENTS);
     assert!(doc["error_estimate"]["meets_target"].as_bool().unwrap());
+    assert_eq!(method(&["--modes-flexural", "12"]).0, "assumed-modes");
+    // The state-space commands refuse explicit elements, naming the field.
+    let (ok, _, err) = acld(&["control", f, "--kp", "1e4", "--sensor", "0.5"]);
+    assert!(
+        !ok && err.contains("`discretization.method` = elements"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
-fn the_state_space_commands_fall_back_to_the_modes_unless_elements_are_explicit() {
+fn the_state_space_commands_refuse_explicit_elements() {
     let (ok, _, err) = acld(&["control", "paper-ss", "--kp", "1e4", "--sensor", "0.5"]);
     assert!(ok, "{err}");
-    assert_eq!(err.matches("runs on the assumed modes").count(), 1, "{err}");
+    assert!(!err.contains("runs on the assumed modes"), "{err}");
     let (ok, _, err) = acld(&[
         "control",
         "paper-ss",

@@ -388,7 +388,10 @@ fn every_command_runs_on_elements_with_the_same_shape() {
     for (lf, la) in fe.lines().skip(1).zip(am.lines().skip(1)) {
         let (f, a): (Vec<&str>, Vec<&str>) = (lf.split(',').collect(), la.split(',').collect());
         assert_eq!(f.len(), cols.len());
-        assert_eq!(f[at("discretization")], "elements 40");
+        assert_eq!(
+            f[at("discretization")],
+            format!("elements {}", acld::core::layout::DEFAULT_ELEMENTS)
+        );
         let num = |r: &Vec<&str>, c: &str| r[at(c)].parse::<f64>().unwrap();
         let e = rel(num(&f, "max_loss_factor"), num(&a, "max_loss_factor"));
         assert!(e < 2e-4, "{lf}: {e:e}");
@@ -491,6 +494,8 @@ fn accuracy_picks_sizes_and_misses_are_warned() {
         "--out",
         "/dev/null",
         "--no-sound-power",
+        "--discretization",
+        "modes",
     ]);
     assert_eq!(code, 0);
     assert!(
@@ -532,8 +537,8 @@ fn bad_discretization_input_is_refused_clearly() {
         &["`--elements` = 0", "1 to 2000"],
     );
     bad(
-        &[&e[..], &["--elements", "40"]].concat(),
-        &["`--elements`", "only with --discretization elements"],
+        &[&e[..], &["--discretization", "modes", "--elements", "40"]].concat(),
+        &["`--elements`", "only with the elements"],
     );
     bad(
         &[&e[..], &["--discretization", "fem"]].concat(),

@@ -263,11 +263,10 @@ impl Default for ModeCounts {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
-    /// The paper's assumed modes, with the `[modes]` counts.
-    Modes,
-    /// Finite elements (`crate::fe`) with at most `1 / elements` of the beam each
-    /// (the default, [`DEFAULT_METHOD`]).
+    /// The paper's assumed modes, with the `[modes]` counts ([`DEFAULT_METHOD`]).
     #[default]
+    Modes,
+    /// Finite elements (`crate::fe`) with at most `1 / elements` of the beam each.
     Elements,
 }
 
@@ -282,12 +281,14 @@ impl Method {
 }
 
 /// The default discretization of every scenario that does not say (neither
-/// `[discretization]` nor `[modes]`): the finite elements, measured within 1e-4
-/// relative and 0.002 dB of the converged answer where the assumed modes 12/12 are
-/// up to 1.7e-2 off (README, "Discretization and its error").
-pub const DEFAULT_METHOD: Method = Method::Elements;
+/// `[discretization]` nor `[modes]`). The finite elements at [`DEFAULT_ELEMENTS`]
+/// meet 1e-4 / 0.002 dB to 1 kHz where the modes 12/12 are up to 1.7e-2 off (README,
+/// "Discretization and its error"); switching this constant to `Method::Elements`
+/// is the switch of issue 15 (the library tests that build a model from an embedded
+/// scenario and assume the modal path must pin `Method::Modes` first).
+pub const DEFAULT_METHOD: Method = Method::Modes;
 
-/// The default element count (elements per beam length): the smallest that meets
+/// The default element count of the elements (elements per beam length): the smallest that meets
 /// 1e-4 relative (loss factors, voltages, frequencies) and 0.002 dB (kinetic
 /// energy, sound power) against 320 elements on the paper's beams and layouts like
 /// them over the default band to 1 kHz (64 misses it by 2x; `cargo run --release

@@ -164,9 +164,7 @@ pub fn state_space_layout(args: &ModelArgs, command: &str) -> Result<Layout, Str
                 "invalid input: {given} = elements; allowed: modes for `acld {command}` (its time-domain GHM state space is built on the assumed modes)"
             ));
         }
-        let mut s = base.scenario().clone();
-        s.discretization.method = Method::Modes;
-        base = Layout::new(s).map_err(|e| e.to_string())?;
+        base = acld::accuracy::on_assumed_modes(&base).map_err(|e| e.to_string())?;
         note(&format!(
             "note: acld {command} runs on the assumed modes {}/{} (its GHM state space is built on them), not the default finite elements; --discretization modes says so explicitly",
             base.scenario().modes.flexural,

@@ -136,6 +136,7 @@ pub fn section(ctx: &Context, _out: &mut Out) -> Result<String, String> {
     );
     for (name, label, xs) in BEAMS {
         let layout = Layout::new(scenarios::builtin(name).map_err(|e| e.to_string())?)
+            .and_then(|l| crate::accuracy::on_assumed_modes(&l))
             .map_err(|e| e.to_string())?;
         let np = layout.patches().len();
         let passive = ClosedLoop::new(
