@@ -301,6 +301,10 @@ pub const DEFAULT_ELEMENTS: usize = 80;
 /// `acld::evaluate::basis_limit` warns above the frequency where it is reached.
 pub const MIN_ELEMENTS_PER_WAVELENGTH: f64 = 40.0;
 
+/// The default element order of `method = "elements"` (`[discretization] order`):
+/// the degree of `w` (Hermite, C1); the axial fields are one degree lower.
+pub const DEFAULT_ORDER: usize = 3;
+
 /// The discretization of a scenario (`[discretization]`, optional).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -311,6 +315,14 @@ pub struct Discretization {
     /// Elements per beam length for `"elements"` (1 to [`crate::fe::MAX_ELEMENTS`]).
     #[serde(default = "default_elements")]
     pub elements: usize,
+    /// Element order for `"elements"`: the polynomial degree of `w` (3 to
+    /// [`crate::fe::MAX_ORDER`]; 3 is the Hermite cubic with quadratic axial fields).
+    #[serde(default = "default_order")]
+    pub order: usize,
+}
+
+fn default_order() -> usize {
+    DEFAULT_ORDER
 }
 
 fn default_method() -> Method {
@@ -326,6 +338,7 @@ impl Default for Discretization {
         Discretization {
             method: DEFAULT_METHOD,
             elements: DEFAULT_ELEMENTS,
+            order: DEFAULT_ORDER,
         }
     }
 }
@@ -437,6 +450,8 @@ struct DiscretizationToml {
     method: Option<Method>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     elements: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    order: Option<usize>,
 }
 
 impl From<ScenarioToml> for Scenario {
@@ -444,14 +459,17 @@ impl From<ScenarioToml> for Scenario {
         let d = t.discretization.unwrap_or(DiscretizationToml {
             method: None,
             elements: None,
+            order: None,
         });
-        let method = d.method.unwrap_or(if d.elements.is_some() {
-            Method::Elements
-        } else if t.modes.is_some() {
-            Method::Modes
-        } else {
-            DEFAULT_METHOD
-        });
+        let method = d
+            .method
+            .unwrap_or(if d.elements.is_some() || d.order.is_some() {
+                Method::Elements
+            } else if t.modes.is_some() {
+                Method::Modes
+            } else {
+                DEFAULT_METHOD
+            });
         Scenario {
             name: t.name,
             description: t.description,
@@ -465,6 +483,7 @@ impl From<ScenarioToml> for Scenario {
             discretization: Discretization {
                 method,
                 elements: d.elements.unwrap_or(DEFAULT_ELEMENTS),
+                order: d.order.unwrap_or(DEFAULT_ORDER),
             },
         }
     }
@@ -480,6 +499,7 @@ impl From<Scenario> for ScenarioToml {
             method: Some(d.method),
             elements: (d.method == Method::Elements || d.elements != DEFAULT_ELEMENTS)
                 .then_some(d.elements),
+            order: (d.order != DEFAULT_ORDER).then_some(d.order),
         });
         ScenarioToml {
             name: s.name,
@@ -597,6 +617,14 @@ impl Scenario {
                 "discretization.elements",
                 n,
                 format!("an integer from 1 to {}", crate::fe::MAX_ELEMENTS),
+            ));
+        }
+        let p = self.discretization.order;
+        if !(3..=crate::fe::MAX_ORDER).contains(&p) {
+            return Err(invalid(
+                "discretization.order",
+                p,
+                format!("an integer from 3 to {}", crate::fe::MAX_ORDER),
             ));
         }
         if let (Some(e), false) = (b.axial_ends, b.boundary == Boundary::SimplySupported) {
