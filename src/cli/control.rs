@@ -3,7 +3,7 @@
 //! [`Figure`]).
 
 use super::args::ModelArgs;
-use super::commands::layout;
+use super::commands::state_space_layout;
 use acld::core::Layout;
 use acld::evaluate::{Evaluator, EvaluatorOptions};
 use acld_control::{ClosedLoop, HostDamping, PoleKind};
@@ -53,7 +53,7 @@ fn energy_db(e: f64) -> f64 {
 
 /// Runs `acld control`.
 pub fn run(args: &ControlArgs) -> Result<(), String> {
-    let layout = layout(&args.model)?;
+    let layout = state_space_layout(&args.model, "control")?;
     if let Some(f) = args.freq_hz {
         acld::core::layout::check_frequency("--freq", f).map_err(|e| e.to_string())?;
     }
