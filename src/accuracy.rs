@@ -25,6 +25,9 @@ pub struct Discretization {
     /// Elements per beam length (`"finite-elements"` only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub elements: Option<usize>,
+    /// Element order, the degree of `w` (`"finite-elements"` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub order: Option<usize>,
 }
 
 /// Estimated errors of one point's answer.
@@ -154,9 +157,16 @@ pub fn estimate(
     })
 }
 
-/// Per-doubling error ratio of the finite elements: `h^4` (measured 15-17 on the
-/// paper's beams, `acld-core/examples/fe_convergence.rs`).
+/// Per-doubling error ratio of the cubic finite elements: `h^4` (measured 15-17 on
+/// the paper's beams, `acld-core/examples/fe_convergence.rs`).
 pub const ELEMENTS_RATIO: f64 = 16.0;
+
+/// Per-doubling error ratio of elements of `order` p (the degree of `w`): the
+/// energy-norm error is `h^(p-1)`, the loss factors' and voltages' (energy
+/// quotients) its square, `2^(2(p-1))`; [`ELEMENTS_RATIO`] at p = 3.
+pub fn elements_ratio(order: usize) -> f64 {
+    2f64.powi(2 * (order.max(3) as i32 - 1))
+}
 
 /// Per-doubling error ratio of the assumed modes (both counts doubled): measured
 /// 4-11 on the paper's beams from 12/12 to 48/48 (6-7 on the max loss factor); the
@@ -188,6 +198,7 @@ pub fn discretization_of(layout: &Layout) -> Discretization {
         longitudinal: s.modes.longitudinal,
         elements: (s.discretization.method == Method::Elements)
             .then_some(s.discretization.elements),
+        order: (s.discretization.method == Method::Elements).then_some(s.discretization.order),
     }
 }
 
@@ -222,7 +233,7 @@ pub struct PointEstimate {
     /// How: `richardson`: `|a(N) - a(N/2)| / (r - 1)` relative to `|a(N)|`, with
     /// `r` the per-doubling ratio of the method.
     pub method: &'static str,
-    /// `r`: [`ELEMENTS_RATIO`] or [`MODES_RATIO`].
+    /// `r`: [`elements_ratio`] of the order or [`MODES_RATIO`].
     pub ratio: f64,
     /// Of the passive loss factor.
     pub passive_loss_factor: f64,
@@ -261,7 +272,7 @@ impl Coarse {
             label: label(layout),
             ratio: match layout.scenario().discretization.method {
                 Method::Modes => MODES_RATIO,
-                Method::Elements => ELEMENTS_RATIO,
+                Method::Elements => elements_ratio(layout.scenario().discretization.order),
             },
         })
     }

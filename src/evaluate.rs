@@ -80,21 +80,23 @@ pub fn basis_limit(layout: &Layout) -> BasisLimit {
 /// The highest frequency `elements` per beam length resolve to the target (1e-4,
 /// 0.002 dB): where the host's bending wavelength `2 pi / k`,
 /// `k^4 = omega^2 12 rho / (E h^2)`, spans
-/// [`acld_core::layout::MIN_ELEMENTS_PER_WAVELENGTH`] elements of `a / elements`.
-pub fn elements_resolve_hz(beam: &acld_core::layout::Beam, elements: usize) -> f64 {
-    let k =
-        2.0 * PI * elements as f64 / (acld_core::layout::MIN_ELEMENTS_PER_WAVELENGTH * beam.length);
+/// [`acld_core::layout::min_elements_per_wavelength`] elements of `a / elements` at
+/// element `order`.
+pub fn elements_resolve_hz(beam: &acld_core::layout::Beam, elements: usize, order: usize) -> f64 {
+    let k = 2.0 * PI * elements as f64
+        / (acld_core::layout::min_elements_per_wavelength(order) * beam.length);
     k * k * (beam.youngs_modulus * beam.thickness * beam.thickness / (12.0 * beam.density)).sqrt()
         / (2.0 * PI)
 }
 
 fn elements_limit(s: &acld_core::Scenario) -> BasisLimit {
     let n = s.discretization.elements;
+    let p = s.discretization.order;
     BasisLimit {
-        freq_hz: elements_resolve_hz(&s.beam, n),
+        freq_hz: elements_resolve_hz(&s.beam, n, p),
         what: format!(
-            "{} elements per bending wavelength of the host beam with discretization.elements = {n}",
-            acld_core::layout::MIN_ELEMENTS_PER_WAVELENGTH
+            "{} elements of order {p} per bending wavelength of the host beam with discretization.elements = {n}",
+            acld_core::layout::min_elements_per_wavelength(p)
         ),
     }
 }
@@ -116,8 +118,9 @@ pub fn basis_warning(layout: &Layout, top_hz: f64) -> Option<String> {
     (top_hz > lim.freq_hz).then(|| {
         if layout.scenario().discretization.method == acld_core::layout::Method::Elements {
             let b = &layout.scenario().beam;
+            let p = layout.scenario().discretization.order;
             let need = (1..=acld_core::fe::MAX_ELEMENTS)
-                .find(|&n| elements_resolve_hz(b, n) >= top_hz)
+                .find(|&n| elements_resolve_hz(b, n, p) >= top_hz)
                 .unwrap_or(acld_core::fe::MAX_ELEMENTS);
             return format!(
                 "warning: {} Hz lies above what the elements resolve to the 1e-4 / 0.002 dB target (about {} Hz, {}): raise --elements (about {need} for {} Hz; at most {}) or stay below",

@@ -87,10 +87,14 @@ fn eval_json_has_the_documented_keys() {
     assert_eq!(v["strategies"]["max"]["solver"].as_str(), Some("eigen"));
     assert!(!out.contains("NaN") && !out.contains("inf"));
     // Issue 15: the discretization and an error estimate from a second solve.
+    // The default since issue 15: elements of order 8, 10 per beam length (an
+    // added `order` key beside `elements`).
     assert_eq!(
         v["discretization"]["method"].as_str(),
-        Some("assumed-modes")
+        Some("finite-elements")
     );
+    assert_eq!(v["discretization"]["elements"].as_u64(), Some(10));
+    assert_eq!(v["discretization"]["order"].as_u64(), Some(8));
     assert_eq!(v["discretization"]["flexural"].as_u64(), Some(12));
     let e = &v["error_estimate"];
     for k in [
@@ -119,6 +123,8 @@ fn error_estimate_warns_where_the_modes_miss_the_target() {
         "640",
         "--json",
         "--no-sound-power",
+        "--discretization",
+        "modes",
     ]);
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
@@ -561,13 +567,30 @@ fn host_frequency_ss(n: f64) -> f64 {
 #[test]
 fn frequencies_beyond_the_basis_are_warned() {
     let f12 = host_frequency_ss(12.0);
-    let (code, _, err) = acld(&["eval", "paper-ss", "--freq", "1e6", "--no-sound-power"]);
+    let modes = ["--discretization", "modes"];
+    let (code, _, err) = acld(&[
+        "eval",
+        "paper-ss",
+        "--freq",
+        "1e6",
+        "--no-sound-power",
+        modes[0],
+        modes[1],
+    ]);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("warning") && err.contains("beyond"), "{err}");
     let shown = format!("{:.1}", f12);
     assert!(err.contains(&shown), "estimate {shown} Hz not in: {err}");
     let at = format!("{}", 1.5 * f12);
-    let (_, _, err) = acld(&["eval", "paper-ss", "--freq", &at, "--no-sound-power"]);
+    let (_, _, err) = acld(&[
+        "eval",
+        "paper-ss",
+        "--freq",
+        &at,
+        "--no-sound-power",
+        modes[0],
+        modes[1],
+    ]);
     assert!(err.contains("beyond"), "{err}");
     let (_, _, err) = acld(&[
         "eval",

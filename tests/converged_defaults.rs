@@ -229,8 +229,12 @@ fn the_resolution_warning_fires_above_the_resolved_frequency_only() {
 #[test]
 fn a_modes_table_or_flag_keeps_the_assumed_modes() {
     // A file that sizes the modes keeps meaning them, whatever the default.
-    let text = scenarios::toml_text("paper-ss").unwrap().to_string();
-    assert!(text.contains("[modes]"));
+    // The builtin scenarios follow the default (no `[modes]` table since issue 15).
+    let builtin = scenarios::toml_text("paper-ss").unwrap().to_string();
+    assert!(!builtin.contains("[modes]"));
+    let s = Scenario::from_toml_str(&builtin).unwrap();
+    assert_eq!(s.discretization.method, DEFAULT_METHOD);
+    let text = format!("{builtin}\n[modes]\nflexural = 12\nlongitudinal = 12\n");
     let s = Scenario::from_toml_str(&text).unwrap();
     assert_eq!(s.discretization.method, Method::Modes);
     // And it reads back the same after writing, on either method.

@@ -18,6 +18,7 @@ fn acld(args: &[&str]) -> (i32, String, String) {
 
 fn modes(name: &str, n: usize) -> Scenario {
     let mut s = scenarios::builtin(name).unwrap();
+    s.discretization.method = Method::Modes;
     s.modes.flexural = n;
     s.modes.longitudinal = n;
     s
@@ -27,6 +28,8 @@ fn elements(name: &str, n: usize) -> Scenario {
     let mut s = scenarios::builtin(name).unwrap();
     s.discretization.method = Method::Elements;
     s.discretization.elements = n;
+    // The cubic elements these tests were measured on (the default is order 8).
+    s.discretization.order = 3;
     s
 }
 
@@ -547,20 +550,19 @@ fn bad_discretization_input_is_refused_clearly() {
         &[&e[..], &["--accuracy", "1e-4", "--modes-flexural", "24"]].concat(),
         &["`--accuracy` with `--modes-flexural`"],
     );
+    for p in ["2", "9"] {
+        bad(
+            &[&e[..], &["--order", p]].concat(),
+            &[&format!("`--order` = {p}"), "3 to 8"],
+        );
+    }
     bad(
-        &[
-            "control",
-            "paper-ss",
-            "--sensor",
-            "1",
-            "--kp",
-            "1",
-            "--kd",
-            "0",
-            "--discretization",
-            "elements",
-        ],
-        &["elements", "modes"],
+        &[&e[..], &["--discretization", "modes", "--order", "5"]].concat(),
+        &["`--order`", "only with the elements"],
+    );
+    bad(
+        &[&e[..], &["--accuracy", "1e-4", "--order", "5"]].concat(),
+        &["`--accuracy` with `--order`"],
     );
     // Damped modes on the elements against the refined assumed modes (a second
     // discretization and a second eigen-solver).

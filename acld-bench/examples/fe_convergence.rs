@@ -3,7 +3,8 @@
 //! grid) and the default band (1 - 1000 Hz, 0.5 Hz) on paper-ss, paper-clamped and
 //! paper-cantilever. Usage:
 //! `cargo run --release -p acld-bench --example fe_convergence -- [--sound] REF SPEC...`
-//! with SPEC `N` (elements per beam length) or `N:ORDER` (element order 3 or 5).
+//! with SPEC `N` (elements per beam length) or `N:ORDER` (element order 3 to 8).
+//! The last column is the lowest frequency where any quantity misses the target.
 use acld::evaluate::{Evaluator, EvaluatorOptions, PointResult};
 use acld_bench::scenario;
 use acld_core::layout::Method;
@@ -90,6 +91,8 @@ fn main() {
             let ev = Evaluator::new(&Layout::new(s).unwrap(), opts()).unwrap();
             let mut ws = ev.workspace();
             let mut worst = [(0.0f64, 0.0f64); 10];
+            // The lowest frequency where any quantity misses 1e-4 / 0.002 dB.
+            let mut first_miss: Option<f64> = None;
             for (f, r) in freqs.iter().zip(&refs) {
                 let v = values(&ev.evaluate_with(*f, &mut ws).unwrap());
                 for c in 0..cols {
@@ -98,6 +101,10 @@ fn main() {
                     } else {
                         (v[c] - r[c]).abs()
                     };
+                    let target = if c < 4 { 1e-4 } else { 0.002 };
+                    if e > target && first_miss.is_none_or(|m| *f < m) {
+                        first_miss = Some(*f);
+                    }
                     if e > worst[c].0 {
                         worst[c] = (e, *f);
                     }
@@ -108,9 +115,10 @@ fn main() {
                 .map(|(e, f)| format!("{e:.1e} @{f:.0}"))
                 .collect();
             println!(
-                "| {name} | {sp} | {} | {} |",
+                "| {name} | {sp} | {} | {} | first miss {} |",
                 ev.model().elements().unwrap().n_dof(),
-                cells.join(" | ")
+                cells.join(" | "),
+                first_miss.map_or("none".to_string(), |f| format!("{f:.0} Hz"))
             );
         }
     }

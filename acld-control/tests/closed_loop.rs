@@ -15,6 +15,8 @@ fn closed_loop(
     modes: Option<(usize, usize)>,
 ) -> ClosedLoop {
     let mut s = scenarios::builtin(name).unwrap();
+    // On the assumed modes (closed forms and modal checks; the default is the elements).
+    s.discretization.method = acld_core::layout::Method::Modes;
     if let Some((f, l)) = modes {
         s.modes.flexural = f;
         s.modes.longitudinal = l;

@@ -104,6 +104,8 @@ fn nyquist_verdict_of_a_rational_controller_equals_its_poles() {
     use acld_control::tuning::LoopPlant;
     use acld_control::{Feedback, HostDamping, Sensor};
     let mut s = acld_core::scenarios::builtin("paper-cantilever").unwrap();
+    // On the assumed modes (closed forms and modal checks; the default is the elements).
+    s.discretization.method = acld_core::layout::Method::Modes;
     s.modes.flexural = 6;
     s.modes.longitudinal = 6;
     let layout = acld_core::Layout::new(s).unwrap();

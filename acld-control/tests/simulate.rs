@@ -16,6 +16,8 @@ use std::f64::consts::PI;
 
 fn layout(name: &str, modes: Option<(usize, usize)>) -> Layout {
     let mut s = scenarios::builtin(name).unwrap();
+    // On the assumed modes (closed forms and modal checks; the default is the elements).
+    s.discretization.method = acld_core::layout::Method::Modes;
     if let Some((f, l)) = modes {
         s.modes.flexural = f;
         s.modes.longitudinal = l;

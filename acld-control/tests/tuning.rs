@@ -17,6 +17,8 @@ const VMAX: f64 = 25.0;
 
 fn layout() -> Layout {
     let mut s = scenarios::builtin("paper-cantilever").unwrap();
+    // On the assumed modes (closed forms and modal checks; the default is the elements).
+    s.discretization.method = acld_core::layout::Method::Modes;
     s.modes.flexural = 8;
     s.modes.longitudinal = 8;
     Layout::new(s).unwrap()

@@ -263,10 +263,11 @@ impl Default for ModeCounts {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
-    /// The paper's assumed modes, with the `[modes]` counts ([`DEFAULT_METHOD`]).
-    #[default]
+    /// The paper's assumed modes, with the `[modes]` counts.
     Modes,
-    /// Finite elements (`crate::fe`) with at most `1 / elements` of the beam each.
+    /// Finite elements (`crate::fe`) with at most `1 / elements` of the beam each
+    /// ([`DEFAULT_METHOD`]).
+    #[default]
     Elements,
 }
 
@@ -281,29 +282,49 @@ impl Method {
 }
 
 /// The default discretization of every scenario that does not say (neither
-/// `[discretization]` nor `[modes]`). The finite elements at [`DEFAULT_ELEMENTS`]
-/// meet 1e-4 / 0.002 dB to 1 kHz where the modes 12/12 are up to 1.7e-2 off (README,
-/// "Discretization and its error"); switching this constant to `Method::Elements`
-/// is the switch of issue 15 (the library tests that build a model from an embedded
-/// scenario and assume the modal path must pin `Method::Modes` first).
-pub const DEFAULT_METHOD: Method = Method::Modes;
+/// `[discretization]` nor `[modes]`): finite elements of order [`DEFAULT_ORDER`] at
+/// [`DEFAULT_ELEMENTS`], which meet 1e-4 relative (loss factors, voltages) and
+/// 0.002 dB (kinetic energy, sound power) from 1 Hz to 10 kHz on the paper's beams,
+/// where the modes 12/12 are up to 1.7e-2 off (README, "Discretization and its
+/// error"; issue 15). Tests about the assumed modes pin `Method::Modes`.
+pub const DEFAULT_METHOD: Method = Method::Elements;
 
-/// The default element count of the elements (elements per beam length): the smallest that meets
-/// 1e-4 relative (loss factors, voltages, frequencies) and 0.002 dB (kinetic
-/// energy, sound power) against 320 elements on the paper's beams and layouts like
-/// them over the default band to 1 kHz (64 misses it by 2x; `cargo run --release
-/// --example default_convergence`). Above [`MIN_ELEMENTS_PER_WAVELENGTH`] a warning
-/// says so.
-pub const DEFAULT_ELEMENTS: usize = 80;
+/// The default element count (elements per beam length): at order 8, 10 elements
+/// meet the target against a refined reference over 1 Hz to 10 kHz on the paper's
+/// three beams (worst 3.2e-6 relative, 6.5e-5 dB; `cargo run --release -p
+/// acld-bench --example fe_convergence`); 80 cubic elements meet it only to 1 kHz
+/// and cost more. Below [`MIN_ELEMENTS_PER_WAVELENGTH`] a warning says so.
+pub const DEFAULT_ELEMENTS: usize = 10;
 
-/// Elements per host bending wavelength below which the elements miss the target
-/// (measured on the same layouts to 10 kHz: `default_convergence --resolved`);
+/// Cubic elements per host bending wavelength below which the elements miss the
+/// target (measured to 10 kHz: `default_convergence --resolved`; 80 elements miss it
+/// at 36.8 per wavelength); the order-`p` counts are [`min_elements_per_wavelength`].
 /// `acld::evaluate::basis_limit` warns above the frequency where it is reached.
 pub const MIN_ELEMENTS_PER_WAVELENGTH: f64 = 40.0;
 
+/// Elements per host bending wavelength below which elements of `order` miss the
+/// target (1e-4, 0.002 dB), for orders 3 to 8. Measured as the lowest frequency
+/// where any quantity misses it, against 24 elements of order 8 on the paper's
+/// three beams (`cargo run --release -p acld-bench --example fe_convergence -- 24:8
+/// 3:8 4:8 5:8 6:8 10:8`, and `10:5 16:5 24:5 32:5`): order 5 misses at 3.9 to 4.7
+/// per wavelength (5 kept), order 8 at 1.2 to 1.4 (1.5 kept; 10 elements resolve
+/// about 14 kHz on the paper's beams); orders 4, 6 and 7 are interpolated
+/// geometrically between the measured ones. Higher orders need far fewer w
+/// unknowns per wavelength (40 cubic, about 9 at order 8), so the count is per order.
+pub fn min_elements_per_wavelength(order: usize) -> f64 {
+    match order {
+        0..=3 => MIN_ELEMENTS_PER_WAVELENGTH,
+        4 => 14.0,
+        5 => 5.0,
+        6 => 3.4,
+        7 => 2.3,
+        _ => 1.5,
+    }
+}
+
 /// The default element order of `method = "elements"` (`[discretization] order`):
 /// the degree of `w` (Hermite, C1); the axial fields are one degree lower.
-pub const DEFAULT_ORDER: usize = 3;
+pub const DEFAULT_ORDER: usize = 8;
 
 /// The discretization of a scenario (`[discretization]`, optional).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

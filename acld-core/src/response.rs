@@ -537,6 +537,7 @@ mod tests {
 
     fn model(name: &str, n5: usize, bare: Option<f64>) -> Model {
         let mut s = scenarios::builtin(name).expect("scenario");
+        s.discretization.method = crate::layout::Method::Modes;
         s.modes.flexural = n5;
         s.modes.longitudinal = n5;
         if let Some(eta) = bare {

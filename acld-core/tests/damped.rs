@@ -5,13 +5,16 @@
 //!
 //! Run with `--nocapture` to see the agreement numbers.
 
-use acld_core::layout::PointForce;
+use acld_core::layout::{Method, PointForce};
 use acld_core::viscoelastic::{ConstantModulus, ModulusModel, PaperEq24, ShearModulus};
 use acld_core::{c64, scenarios, Boundary, DampedMode, Layout, Model, Patch, Scenario};
 use faer::Mat;
 use std::f64::consts::PI;
 
-fn model_of(s: Scenario) -> Model {
+/// On the assumed modes: these checks are about the modal matrices (the default
+/// is the elements since issue 15).
+fn model_of(mut s: Scenario) -> Model {
+    s.discretization.method = Method::Modes;
     Model::new(&Layout::new(s).unwrap()).unwrap()
 }
 

@@ -3,7 +3,7 @@
 //! 32, 64 and 128 modes.
 
 use acld_core::fe::FiniteElements;
-use acld_core::layout::{Layout, ModeCounts};
+use acld_core::layout::{Layout, Method, ModeCounts};
 use acld_core::{c64, scenarios, ControlProblem, Model};
 use std::f64::consts::PI;
 
@@ -37,6 +37,7 @@ fn fe_values(m: &FiniteElements, f: f64) -> [f64; 5] {
 
 fn am_values(name: &str, n: usize, f: f64) -> [f64; 5] {
     let mut s = scenarios::builtin(name).unwrap();
+    s.discretization.method = Method::Modes;
     s.modes = ModeCounts {
         flexural: n,
         longitudinal: n,

@@ -341,9 +341,13 @@ pub struct ModelArgs {
     #[arg(long, value_enum, value_name = "METHOD")]
     pub discretization: Option<DiscretizationArg>,
     /// Elements per beam length with the elements (overrides the scenario's
-    /// discretization.elements) [default: 80].
+    /// discretization.elements) [default: 10].
     #[arg(long, value_name = "N")]
     pub elements: Option<usize>,
+    /// Element order with the elements, the degree of w (overrides the scenario's
+    /// discretization.order; 3 to 8) [default: 8].
+    #[arg(long, value_name = "P")]
+    pub order: Option<usize>,
     /// Pick the sizes (mode counts or elements) so that the estimated relative error of
     /// the loss factors and voltages stays below TOL over the command's frequencies
     /// (from 1e-8 to 0.1); instead of --modes-* and --elements.
