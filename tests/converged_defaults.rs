@@ -206,14 +206,21 @@ fn the_resolution_warning_fires_above_the_resolved_frequency_only() {
         &format!("{}", 2 * DEFAULT_ELEMENTS),
     ]);
     assert!(ok && !err.contains(RESOLVE), "{err}");
-    // Above the resolved frequency the default mesh does miss the target somewhere
-    // (measured: the voltages at about 1.5 kHz), so the warning is not idle:
-    // at 2.6 kHz against 320 elements.
-    let f = 2641.8;
-    assert!(f > top);
+    // Above the resolved frequency a mesh does miss the target somewhere, so the
+    // warning is not idle: the default mesh resolves past 10 kHz, so 5 elements of
+    // the default order (limit about 3.5 kHz on the paper's beams; measured with
+    // `fe_convergence -- 24:8 5:8`: 0.078 dB in the bare KE of paper-cantilever at
+    // 8.6 kHz) against 320 elements.
+    let mut coarse = s.clone();
+    coarse.discretization.elements = 5;
+    let top5 = acld::evaluate::basis_limit(&Layout::new(coarse).unwrap()).freq_hz;
+    let f = 8577.0;
+    assert!(f > top5 && f < top, "{top5} {top}");
     let mut worst = 0.0f64;
     for name in BEAMS {
-        let a = point(default_elements(name), f, false);
+        let mut c = default_elements(name);
+        c.discretization.elements = 5;
+        let a = point(c, f, false);
         let b = point(refined(name, 320), f, false);
         for ((_, x, db), (_, y, _)) in numbers(&a).into_iter().zip(numbers(&b)) {
             worst = worst.max(if db {

@@ -272,8 +272,9 @@ fn same_shape(a: &serde_json::Value, b: &serde_json::Value, path: &str) {
     use serde_json::Value::*;
     match (a, b) {
         (Object(x), Object(y)) => {
-            let kx: Vec<_> = x.keys().filter(|k| *k != "elements").collect();
-            let ky: Vec<_> = y.keys().filter(|k| *k != "elements").collect();
+            let added = |k: &&std::string::String| *k != "elements" && *k != "order";
+            let kx: Vec<_> = x.keys().filter(added).collect();
+            let ky: Vec<_> = y.keys().filter(added).collect();
             assert_eq!(kx, ky, "keys at {path}");
             for k in kx {
                 same_shape(&x[k], &y[k], &format!("{path}.{k}"));
@@ -472,8 +473,11 @@ fn accuracy_picks_sizes_and_misses_are_warned() {
     assert!(err.contains("--accuracy 1e-5: elements"), "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let n = v["discretization"]["elements"].as_u64().unwrap() as usize;
+    let order = v["discretization"]["order"].as_u64().unwrap() as usize;
     let truth = eval(elements("paper-cantilever", 320), 430.0, false);
-    let got = eval(elements("paper-cantilever", n), 430.0, false);
+    let mut picked = elements("paper-cantilever", n);
+    picked.discretization.order = order;
+    let got = eval(picked, 430.0, false);
     let e = rel(
         got.max().unwrap().loss_factor,
         truth.max().unwrap().loss_factor,

@@ -581,6 +581,7 @@ mod tests {
 
     fn with_patches(name: &str, n5: usize, patches: &[(f64, f64)]) -> Model {
         let mut s = scenarios::builtin(name).expect("scenario");
+        s.discretization.method = crate::layout::Method::Modes;
         s.modes.flexural = n5;
         s.modes.longitudinal = n5;
         s.patches = patches
@@ -654,6 +655,7 @@ mod tests {
     #[test]
     fn vanishing_patch_pivot_falls_back_to_full_lu() {
         let mut s = scenarios::builtin("paper-ss").expect("scenario");
+        s.discretization.method = crate::layout::Method::Modes;
         s.beam.loss_factor = 0.01;
         s.patches[0].viscoelastic.modulus = crate::viscoelastic::ModulusModel::Constant(
             crate::viscoelastic::ConstantModulus::new(1e5, 0.0).expect("modulus"),

@@ -8,20 +8,28 @@ use faer::prelude::Solve;
 use faer::Mat;
 use std::f64::consts::PI;
 
+/// The scenario as these tests were written for it: the assumed modes, and cubic
+/// elements where `FiniteElements` is built on it (the defaults before issue 15).
+fn pre15(mut s: acld_core::Scenario) -> acld_core::Scenario {
+    s.discretization.method = acld_core::layout::Method::Modes;
+    s.discretization.order = 3;
+    s
+}
+
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)
 }
 
 fn fe(name: &str, elements: usize) -> FiniteElements {
     FiniteElements::new(
-        &Layout::new(scenarios::builtin(name).unwrap()).unwrap(),
+        &Layout::new(pre15(scenarios::builtin(name).unwrap())).unwrap(),
         elements,
     )
     .unwrap()
 }
 
 fn am(name: &str, n: usize) -> Model {
-    let mut s = scenarios::builtin(name).unwrap();
+    let mut s = pre15(scenarios::builtin(name).unwrap());
     s.modes = ModeCounts {
         flexural: n,
         longitudinal: n,
@@ -109,7 +117,7 @@ fn bare_beam_natural_frequencies_are_euler_bernoulli() {
         Boundary::Clamped,
         Boundary::Cantilever,
     ] {
-        let mut s = scenarios::builtin("paper-ss").unwrap();
+        let mut s = pre15(scenarios::builtin("paper-ss").unwrap());
         s.beam = Beam::paper(boundary);
         s.patches.clear();
         let layout = Layout::new(s.clone()).unwrap();
@@ -148,7 +156,7 @@ fn bare_beam_natural_frequencies_are_euler_bernoulli() {
 #[test]
 fn energy_balance_any_frequency_and_voltage() {
     for name in PAPER {
-        let mut s = scenarios::builtin(name).unwrap();
+        let mut s = pre15(scenarios::builtin(name).unwrap());
         s.beam.loss_factor = 0.02;
         s.excitation.point_forces.push(PointForce {
             at: 0.83,
@@ -252,7 +260,7 @@ fn band_solve_pivots() {
 /// opposite at the patch's two ends (`int u' dx` of each shape function).
 #[test]
 fn mesh_puts_patch_ends_and_forces_at_nodes() {
-    let mut s = scenarios::builtin("paper-clamped").unwrap();
+    let mut s = pre15(scenarios::builtin("paper-clamped").unwrap());
     s.excitation.point_forces.push(PointForce {
         at: 0.4137,
         force: 1.0,

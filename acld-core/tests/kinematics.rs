@@ -11,6 +11,14 @@ use acld_core::viscoelastic::{ConstantModulus, ModulusModel, PaperEq24, ShearMod
 use acld_core::{c64, scenarios, Boundary, ControlProblem, Layout, Model, Patch, Scenario};
 use std::f64::consts::PI;
 
+/// The scenario as these tests were written for it: the assumed modes, and cubic
+/// elements where `FiniteElements` is built on it (the defaults before issue 15).
+fn pre15(mut s: acld_core::Scenario) -> acld_core::Scenario {
+    s.discretization.method = acld_core::layout::Method::Modes;
+    s.discretization.order = 3;
+    s
+}
+
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)
 }
@@ -18,7 +26,7 @@ fn rel(a: f64, b: f64) -> f64 {
 /// A paper scenario with the given kinematics (and, for the simply supported beam,
 /// axial ends), `n` flexural and longitudinal modes.
 fn scenario(name: &str, kin: Kinematics, both_fixed: bool, n: usize) -> Scenario {
-    let mut s = scenarios::builtin(name).unwrap();
+    let mut s = pre15(scenarios::builtin(name).unwrap());
     s.beam.kinematics = kin;
     if both_fixed {
         s.beam.axial_ends = Some(AxialEnds::PinnedPinned);
@@ -269,7 +277,7 @@ fn fixed_point(g: &dyn ShearModulus, f: impl Fn(c64) -> c64) -> c64 {
 }
 
 fn full_coverage(kin: Kinematics, ends: Option<AxialEnds>, modulus: &ModulusModel) -> Scenario {
-    let mut s = scenarios::builtin("paper-ss").unwrap();
+    let mut s = pre15(scenarios::builtin("paper-ss").unwrap());
     assert_eq!(s.beam.boundary, Boundary::SimplySupported);
     let mut p = Patch::paper(0.0, 1.0);
     p.viscoelastic.modulus = modulus.clone();
@@ -427,13 +435,13 @@ fn scenario_keys() {
     assert_eq!(s.beam.axial_fixed_ends(), (true, true));
     let back = Scenario::from_toml_str(&s.to_toml_string().unwrap()).unwrap();
     assert_eq!(back, s);
-    let paper = scenarios::builtin("paper-ss").unwrap();
+    let paper = pre15(scenarios::builtin("paper-ss").unwrap());
     assert_eq!(paper.beam.kinematics, Kinematics::Paper);
     assert_eq!(paper.beam.axial_fixed_ends(), (true, false));
     assert!(!paper.to_toml_string().unwrap().contains("kinematics"));
     let bad = Scenario::from_toml_str(&with("kinematics = \"sandwich\"")).unwrap_err();
     assert!(bad.to_string().contains("kinematics"), "{bad}");
-    let mut clamped = scenarios::builtin("paper-clamped").unwrap();
+    let mut clamped = pre15(scenarios::builtin("paper-clamped").unwrap());
     clamped.beam.axial_ends = Some(AxialEnds::PinnedRoller);
     let e = Layout::new(clamped).unwrap_err().to_string();
     assert!(

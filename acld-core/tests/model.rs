@@ -4,8 +4,16 @@ use acld_core::{c64, scenarios, Beam, Boundary, Layout, Model, Patch, Scenario};
 use acld_testkit::Rng;
 use std::f64::consts::PI;
 
+/// The scenario as these tests were written for it: the assumed modes, and cubic
+/// elements where `FiniteElements` is built on it (the defaults before issue 15).
+fn pre15(mut s: acld_core::Scenario) -> acld_core::Scenario {
+    s.discretization.method = acld_core::layout::Method::Modes;
+    s.discretization.order = 3;
+    s
+}
+
 fn model(name: &str) -> Model {
-    Model::new(&Layout::new(scenarios::builtin(name).unwrap()).unwrap()).unwrap()
+    Model::new(&Layout::new(pre15(scenarios::builtin(name).unwrap())).unwrap()).unwrap()
 }
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -20,7 +28,7 @@ fn energy_balance_any_frequency_and_voltage() {
     let mut rng = Rng::new(7);
     for name in scenarios::names() {
         for eta_b in [0.0, 0.02] {
-            let mut s = scenarios::builtin(name).unwrap();
+            let mut s = pre15(scenarios::builtin(name).unwrap());
             s.beam.loss_factor = eta_b;
             s.excitation
                 .point_forces
@@ -138,7 +146,7 @@ fn bare_beam_natural_frequencies_are_euler_bernoulli() {
         Boundary::Clamped,
         Boundary::Cantilever,
     ] {
-        let mut s = scenarios::builtin("paper-ss").unwrap();
+        let mut s = pre15(scenarios::builtin("paper-ss").unwrap());
         s.beam = Beam::paper(boundary);
         s.patches.clear();
         let m = Model::new(&Layout::new(s.clone()).unwrap()).unwrap();
@@ -162,7 +170,7 @@ fn bare_beam_natural_frequencies_are_euler_bernoulli() {
 #[test]
 fn mode_count_convergence() {
     for name in scenarios::names() {
-        let base = scenarios::builtin(name).unwrap();
+        let base = pre15(scenarios::builtin(name).unwrap());
         let build = |n: usize| {
             let mut s = base.clone();
             s.modes.flexural = n;
@@ -200,7 +208,7 @@ fn mode_count_convergence() {
 /// Results do not depend on the order in which patches are given.
 #[test]
 fn patch_order_does_not_matter() {
-    let mut s = scenarios::builtin("paper-clamped").unwrap();
+    let mut s = pre15(scenarios::builtin("paper-clamped").unwrap());
     s.patches = vec![Patch::paper(0.05, 0.25), Patch::paper(0.55, 0.8)];
     let mut r = s.clone();
     r.patches.reverse();
@@ -222,7 +230,7 @@ fn patch_order_does_not_matter() {
 /// Bad input is refused naming the field and the allowed range.
 #[test]
 fn invalid_inputs_name_the_field() {
-    let base = scenarios::builtin("paper-ss").unwrap();
+    let base = pre15(scenarios::builtin("paper-ss").unwrap());
     let check = |mutate: &dyn Fn(&mut Scenario), field: &str| {
         let mut s = base.clone();
         mutate(&mut s);
@@ -266,7 +274,7 @@ fn invalid_inputs_name_the_field() {
 #[test]
 fn scenarios_round_trip() {
     for name in scenarios::names() {
-        let s = scenarios::builtin(name).unwrap();
+        let s = pre15(scenarios::builtin(name).unwrap());
         let back = Scenario::from_toml_str(&s.to_toml_string().unwrap()).unwrap();
         assert_eq!(s, back);
     }
@@ -299,7 +307,7 @@ fn transfer_solves_the_assembled_dynamics() {
     for name in scenarios::names() {
         for patches in &layouts {
             for eta_b in [0.0, 0.01] {
-                let mut s = scenarios::builtin(name).unwrap();
+                let mut s = pre15(scenarios::builtin(name).unwrap());
                 s.patches = patches.clone();
                 s.beam.loss_factor = eta_b;
                 if patches.is_empty() && eta_b == 0.0 {

@@ -9,8 +9,16 @@ use acld_core::{c64, scenarios, AcldError, Layout, Model, Patch, Scenario};
 use proptest::prelude::*;
 use std::f64::consts::PI;
 
+/// The scenario as these tests were written for it: the assumed modes, and cubic
+/// elements where `FiniteElements` is built on it (the defaults before issue 15).
+fn pre15(mut s: acld_core::Scenario) -> acld_core::Scenario {
+    s.discretization.method = acld_core::layout::Method::Modes;
+    s.discretization.order = 3;
+    s
+}
+
 fn base() -> Scenario {
-    scenarios::builtin("paper-ss").unwrap()
+    pre15(scenarios::builtin("paper-ss").unwrap())
 }
 
 fn small(mut s: Scenario) -> Scenario {
@@ -503,9 +511,11 @@ fn unknown_names_and_syntax_errors_are_located() {
     assert!(e.contains("maxwell") && e.contains("constant"), "{e}");
     let e = parse(text.replace("thickness = 0.002286", "thickness = 0.002286.5"));
     assert!(e.contains("line 9") && e.contains("column"), "{e}");
-    let e = parse(text.replace("flexural = 12", "flexural = -3"));
+    // The builtin files follow the default (no [modes] since issue 15): add one.
+    let with_modes = format!("{text}\n[modes]\nflexural = 12\nlongitudinal = 12\n");
+    let e = parse(with_modes.replace("flexural = 12", "flexural = -3"));
     assert!(e.contains("flexural") && e.contains("line"), "{e}");
-    let e = parse(text.replace("flexural = 12", "flexural = 2.5"));
+    let e = parse(with_modes.replace("flexural = 12", "flexural = 2.5"));
     assert!(e.contains("flexural"), "{e}");
     let e = parse(text.replace("[sweep]", "[sweeep]"));
     assert!(e.contains("sweeep"), "{e}");

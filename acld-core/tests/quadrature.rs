@@ -10,6 +10,8 @@ use faer::Mat;
 
 fn scenario(name: &str, extents: &[(f64, f64)], n5: usize, n3: usize) -> Scenario {
     let mut s = builtin(name).unwrap().with_patch_extents(extents).unwrap();
+    // On the assumed modes (the default is the elements since issue 15).
+    s.discretization.method = acld_core::layout::Method::Modes;
     s.modes = ModeCounts {
         flexural: n5,
         longitudinal: n3,
