@@ -547,21 +547,25 @@ fn bad_discretization_input_is_refused_clearly() {
         &[&e[..], &["--accuracy", "1e-4", "--modes-flexural", "24"]].concat(),
         &["`--accuracy` with `--modes-flexural`"],
     );
-    bad(
-        &[
-            "control",
-            "paper-ss",
-            "--sensor",
-            "1",
-            "--kp",
-            "1",
-            "--kd",
-            "0",
-            "--discretization",
-            "elements",
-        ],
-        &["elements", "modes"],
-    );
+    // `acld control` runs explicit elements on the element state space; at a
+    // negligible gain the loop is the passive beam, stable up to the undamped
+    // poles whose real part is zero to rounding.
+    let (code, out, err) = acld(&[
+        "control",
+        "paper-ss",
+        "--sensor",
+        "1",
+        "--kp",
+        "1",
+        "--kd",
+        "0",
+        "--discretization",
+        "elements",
+        "--elements",
+        "24",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("stable: true"), "{out}");
     // Damped modes on the elements against the refined assumed modes (a second
     // discretization and a second eigen-solver).
     let damped = |extra: &[&str]| {

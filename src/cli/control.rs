@@ -61,7 +61,12 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
     let err = |e: acld_control::ControlError| e.to_string();
     let poles = cl.poles(1.0).map_err(err)?;
     let max_re = poles.iter().fold(f64::NEG_INFINITY, |a, p| a.max(p.re));
-    let stable = max_re < 0.0;
+    // An undamped pole (eta_b = 0, a mode the core barely strains) has a real part
+    // of zero up to rounding, about eps |lambda| of the largest pole: call it so
+    // rather than let the sign of the rounding decide the verdict.
+    let rounding = 1e-13 * poles.iter().fold(0.0_f64, |a, p| a.max(p.re.hypot(p.im)));
+    let stable = max_re < rounding;
+    let marginal = max_re.abs() < rounding;
     let modes = cl.modes(1.0).map_err(err)?;
     let resolves = cl.resolves_to_hz().map_err(err)?;
     let margins = if cl.feedback.single_sensor() {
@@ -110,7 +115,12 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
             cl.realization.ranks
         );
         println!(
-            "stable: {stable} (largest real part {max_re:.6e} rad/s); the model resolves up to {resolves:.1} Hz (its highest flexural mode): a verdict that rests on higher poles is not to be trusted"
+            "stable: {stable} (largest real part {max_re:.6e} rad/s{}); the model resolves up to {resolves:.1} Hz (its highest flexural mode): a verdict that rests on higher poles is not to be trusted",
+            if marginal {
+                ", zero to rounding: an undamped pole"
+            } else {
+                ""
+            }
         );
         match &margins {
             Some(_) => println!(
