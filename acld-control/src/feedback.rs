@@ -39,17 +39,7 @@ impl Sensor {
         let n5 = model.n_flexural();
         let np = model.n_patches();
         let mut c = vec![0.0; n];
-        let patch_ok = |k: usize| {
-            if k < np {
-                Ok(())
-            } else {
-                Err(ControlError::Invalid {
-                    field: "sensor patch".into(),
-                    value: (k + 1).to_string(),
-                    allowed: format!("a patch number from 1 to {np}"),
-                })
-            }
-        };
+        let patch_ok = |k: usize| check_patch(k, np);
         if let Some(fe) = model.elements() {
             return self.element_row(model, fe);
         }
@@ -88,17 +78,7 @@ impl Sensor {
     /// ends (which are nodes), and the patch's end nodes' `u_c` for the extension.
     fn element_row(&self, model: &Model, fe: &acld_core::fe::FiniteElements) -> Result<Vec<f64>> {
         let np = model.n_patches();
-        let patch_ok = |k: usize| {
-            if k < np {
-                Ok(())
-            } else {
-                Err(ControlError::Invalid {
-                    field: "sensor patch".into(),
-                    value: (k + 1).to_string(),
-                    allowed: format!("a patch number from 1 to {np}"),
-                })
-            }
-        };
+        let patch_ok = |k: usize| check_patch(k, np);
         match *self {
             Sensor::Point { xi } => {
                 if !(xi.is_finite() && (0.0..=1.0).contains(&xi)) {
@@ -388,4 +368,17 @@ pub fn loop_system(real: &Realization, rows: &[Vec<f64>], fb: &Feedback) -> Loop
 /// for PD loops without a low-pass, with the loops' own states otherwise.
 pub fn closed_loop_matrix(real: &Realization, rows: &[Vec<f64>], fb: &Feedback) -> Mat<f64> {
     loop_system(real, rows, fb).closed()
+}
+
+/// A sensor's patch index `k` (from 0) among `np` patches; errors number from 1.
+fn check_patch(k: usize, np: usize) -> Result<()> {
+    if k < np {
+        Ok(())
+    } else {
+        Err(ControlError::Invalid {
+            field: "sensor patch".into(),
+            value: (k + 1).to_string(),
+            allowed: format!("a patch number from 1 to {np}"),
+        })
+    }
 }

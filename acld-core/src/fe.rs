@@ -1083,8 +1083,8 @@ impl FiniteElements {
                 .sum::<c64>()
     }
 
-    /// `w(xi)` (m).
-    pub fn displacement(&self, q: &[c64], xi: f64) -> c64 {
+    /// The element holding `xi` and its shape functions there.
+    fn shapes_at(&self, xi: f64) -> (&Element, Shapes) {
         let a = self.layout.beam().length;
         let e = self
             .elements
@@ -1099,26 +1099,19 @@ impl FiniteElements {
             h,
             self.slope_scale,
         );
+        (el, sh)
+    }
+
+    /// `w(xi)` (m).
+    pub fn displacement(&self, q: &[c64], xi: f64) -> c64 {
+        let (el, sh) = self.shapes_at(xi);
         Self::w_at(el, &sh.w[0], q)
     }
 
     /// The rows `c`, `c'` with `w(xi) = c^T q` (m) and `dw/dx(xi) = c'^T q`: the
     /// element's Hermite functions at `xi` (for sensors and the time-domain realization).
     pub fn transverse_rows(&self, xi: f64) -> (Vec<f64>, Vec<f64>) {
-        let a = self.layout.beam().length;
-        let e = self
-            .elements
-            .iter()
-            .position(|el| xi <= el.xi1)
-            .unwrap_or(self.elements.len() - 1);
-        let el = &self.elements[e];
-        let h = a * (el.xi1 - el.xi0);
-        let sh = shapes(
-            self.order,
-            (xi - el.xi0) / (el.xi1 - el.xi0),
-            h,
-            self.slope_scale,
-        );
+        let (el, sh) = self.shapes_at(xi);
         let (n, n1) = (&sh.w[0], &sh.w[1]);
         let (mut c, mut c1) = (vec![0.0; self.n_dof], vec![0.0; self.n_dof]);
         let dofs =
