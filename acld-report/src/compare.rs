@@ -240,6 +240,8 @@ pub fn third_octave_figure(title: &str, c: &BeamComparison, m: Measure) -> Figur
         Measure::SoundPower => "1/3-octave band sound power (dB re 1e-12 W)",
     };
     let mut f = Figure::new(title, "1/3-octave band centre (Hz)", y, YScale::Linear);
+    // The bands are equal steps of log f: a log axis spaces them evenly.
+    f.x_log = true;
     for (i, ((_, label), (color, dash))) in COMPARED.iter().zip(STYLE).enumerate() {
         f.lines.push(Line {
             label: label.to_string(),
