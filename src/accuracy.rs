@@ -138,7 +138,7 @@ pub fn estimate(
     .fold(0.0, f64::max)
         / 16.0;
     let e = ErrorEstimate {
-        method: "second solve by finite elements (Hermite cubic w, quadratic u_c); its own error from h and h/2",
+        method: "second solve by finite elements of the answer's order (w of degree p, axial fields p - 1; p = 3: Hermite cubic w, quadratic u_c); its own error from h and h/2",
         reference_elements: n,
         passive_loss_factor: rel(passive, fine.passive),
         max_loss_factor: rel(max, fine.max),
@@ -163,10 +163,19 @@ pub const ELEMENTS_RATIO: f64 = 16.0;
 
 /// Per-doubling error ratio of elements of `order` p (the degree of `w`): the
 /// energy-norm error is `h^(p-1)`, the loss factors' and voltages' (energy
-/// quotients) its square, `2^(2(p-1))`; [`ELEMENTS_RATIO`] at p = 3.
+/// quotients) its square, `2^(2(p-1))`; [`ELEMENTS_RATIO`] at p = 3. The per-point
+/// estimate uses it at p = 3 only (see [`Coarse::new`]).
 pub fn elements_ratio(order: usize) -> f64 {
     2f64.powi(2 * (order.max(3) as i32 - 1))
 }
+
+/// The ratio taken for the estimate from one order lower on the same mesh: the
+/// answer's error at most 1/1.25 of the lower order's, so the estimate is 4 times
+/// the difference (measured: the difference alone is 0.6 to 90 times the true
+/// error of the default from 4 to 11 kHz on the paper's beams and layouts like
+/// them, the low end on the voltages; `cargo run --release --example
+/// audit_defaults`).
+pub const ORDER_RATIO: f64 = 1.25;
 
 /// Per-doubling error ratio of the assumed modes (both counts doubled): measured
 /// 4-11 on the paper's beams from 12/12 to 48/48 (6-7 on the max loss factor); the
@@ -231,9 +240,13 @@ pub struct PointEstimate {
     /// The discretization, as in the CSV cell (`modes 12/12`, `elements 40`).
     pub discretization: String,
     /// How: `richardson`: `|a(N) - a(N/2)| / (r - 1)` relative to `|a(N)|`, with
-    /// `r` the per-doubling ratio of the method.
+    /// `r` the per-doubling ratio of the method (modes, cubic elements);
+    /// `order-lower`: `|a(p) - a(p-1)| / (r - 1)` on the same mesh (elements of
+    /// order above 3).
     pub method: &'static str,
-    /// `r`: [`elements_ratio`] of the order or [`MODES_RATIO`].
+    /// `r`: [`ORDER_RATIO`] (elements of order above 3, against one order
+    /// lower), [`elements_ratio`] (cubic elements, against half the elements) or
+    /// [`MODES_RATIO`].
     pub ratio: f64,
     /// Of the passive loss factor.
     pub passive_loss_factor: f64,
@@ -254,26 +267,53 @@ impl PointEstimate {
     }
 }
 
-/// The coarse model of the per-point estimate: half the modes or half the
-/// elements of the answer's, solved at the same frequency with the same backend.
+/// The coarse model of the per-point estimate: half the modes, one element order
+/// lower, or half the cubic elements ([`Coarse::new`]), solved at the same
+/// frequency with the same backend.
 pub struct Coarse {
     /// The coarse model.
     pub model: acld_core::Model,
     label: String,
     ratio: f64,
+    /// No coarser model differs from the answer's: no estimate.
+    none: bool,
 }
 
 impl Coarse {
-    /// The coarse model of `layout` (its sizes halved).
+    /// The coarse model of `layout`: half the modes; for elements of order p > 3
+    /// the same mesh at order p - 1 (ratio [`ORDER_RATIO`]); for cubic elements
+    /// half the elements (ratio [`ELEMENTS_RATIO`]), and no estimate where halving
+    /// leaves the mesh as it is (segments between patch ends already single
+    /// elements: [`Coarse::estimate`] says `None`).
+    ///
+    /// Why not half the elements at order 8 with the asymptotic `2^14`: 5 elements
+    /// are pre-asymptotic above a few kHz (measured ratio from 5 to 10 elements
+    /// down to 250 at 7.4 kHz, so the estimate was up to 50 times below the true
+    /// error), and a segment that is one element in both meshes (a 1 cm patch)
+    /// changes in neither, so its error was invisible; one order lower changes
+    /// every element (`cargo run --release --example audit_defaults`).
     pub fn new(layout: &Layout) -> Result<Coarse, crate::Error> {
-        let coarse = halved(layout)?;
+        let s = layout.scenario();
+        let (coarse, ratio, none) = match s.discretization.method {
+            Method::Modes => (halved(layout)?, MODES_RATIO, false),
+            Method::Elements if s.discretization.order > 3 => {
+                let mut c = s.clone();
+                c.discretization.order -= 1;
+                (Layout::new(c)?, ORDER_RATIO, false)
+            }
+            Method::Elements => {
+                let coarse = halved(layout)?;
+                let same =
+                    acld_core::fe::mesh_nodes(&coarse, coarse.scenario().discretization.elements)
+                        == acld_core::fe::mesh_nodes(layout, s.discretization.elements);
+                (coarse, elements_ratio(s.discretization.order), same)
+            }
+        };
         Ok(Coarse {
             model: acld_core::Model::new(&coarse)?,
             label: label(layout),
-            ratio: match layout.scenario().discretization.method {
-                Method::Modes => MODES_RATIO,
-                Method::Elements => elements_ratio(layout.scenario().discretization.order),
-            },
+            ratio,
+            none,
         })
     }
 
@@ -287,6 +327,9 @@ impl Coarse {
         passive: &crate::evaluate::StrategyResult,
         max: Option<&crate::evaluate::StrategyResult>,
     ) -> Option<PointEstimate> {
+        if self.none {
+            return None;
+        }
         self.model.respond(omega, ws).ok()?;
         let zero = [c64::new(0.0, 0.0); acld_core::layout::MAX_PATCHES];
         let np = self.model.n_patches();
@@ -302,7 +345,11 @@ impl Coarse {
         }
         let e = PointEstimate {
             discretization: self.label.clone(),
-            method: "richardson",
+            method: if self.ratio == ORDER_RATIO {
+                "order-lower"
+            } else {
+                "richardson"
+            },
             ratio: self.ratio,
             passive_loss_factor: rel(passive_c, passive.loss_factor) * scale,
             max_loss_factor: max_lf,

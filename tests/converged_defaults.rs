@@ -35,15 +35,23 @@ fn refined(name: &str, elements: usize) -> Scenario {
 fn numbers(p: &PointResult) -> Vec<(&'static str, f64, bool)> {
     let passive = p.strategies.passive();
     let max = p.max().unwrap();
-    let paper = p.strategies.result("paper").unwrap();
+    let v_max = max
+        .voltages
+        .iter()
+        .map(|z| z.abs * z.abs)
+        .sum::<f64>()
+        .sqrt();
     let mut v = vec![
         ("passive loss factor", passive.loss_factor, false),
         ("passive KE", passive.kinetic_energy_db, true),
         ("max loss factor", max.loss_factor, false),
-        ("abs(V) at the max", max.voltages[0].abs, false),
+        ("abs(V) at the max", v_max, false),
         ("max KE", max.kinetic_energy_db, true),
-        ("paper-rule abs(V)", paper.voltages[0].abs, false),
     ];
+    // The paper's rule is for one patch.
+    if let Some(paper) = p.strategies.result("paper") {
+        v.push(("paper-rule abs(V)", paper.voltages[0].abs, false));
+    }
     if let (Some(a), Some(b)) = (passive.sound_power_db, max.sound_power_db) {
         v.push(("passive sound power", a, true));
         v.push(("max sound power", b, true));
@@ -309,4 +317,221 @@ fn the_state_space_commands_take_explicit_elements() {
     assert!(!err.contains("runs on the assumed modes"), "{err}");
     let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert!(doc["stable"].is_boolean(), "{out}");
+}
+
+/// A loss factor below this is dissipation the beam does not have (the bare
+/// beam's is 1e-3): a patch where the curvature vanishes (at a cantilever's free
+/// end at low frequency, eta about 1e-10) has its shear from a cancellation
+/// (`u_c - u_b + d w'`) whose rounding alone is 1e-5 of it in every
+/// discretization (10, 20, ..., 160 elements of order 8 and 320, 640 cubic spread
+/// by that much), so its relative error is measured against this floor.
+const LOSS_FACTOR_FLOOR: f64 = 1e-6;
+
+fn elements(s: &Scenario, n: usize, order: usize) -> Scenario {
+    let mut s = s.clone();
+    s.discretization.method = Method::Elements;
+    s.discretization.elements = n;
+    s.discretization.order = order;
+    s
+}
+
+/// The worst error of `a` against `b` over every number the goal names, as a
+/// multiple of the target (1e-4 relative, 0.002 dB), and which.
+fn worst_over_target(a: &PointResult, b: &PointResult) -> (f64, &'static str) {
+    numbers(a)
+        .into_iter()
+        .zip(numbers(b))
+        .map(|((q, x, db), (_, y, _))| {
+            let e = if db {
+                (x - y).abs() / 0.002
+            } else {
+                let floor = if q.contains("loss factor") {
+                    LOSS_FACTOR_FLOOR
+                } else {
+                    f64::MIN_POSITIVE
+                };
+                (x - y).abs() / y.abs().max(floor) / 1e-4
+            };
+            (e, q)
+        })
+        .fold((0.0, ""), |w, e| if e.0 > w.0 { e } else { w })
+}
+
+/// Layouts like the paper's (other positions and lengths, two patches, short
+/// patches near an end, a 1 cm patch), both kinematics, held-out frequencies up to
+/// 10 kHz: the default against 40 elements of order 8, itself checked against 80.
+#[test]
+fn layouts_like_the_papers_meet_the_goal_on_both_kinematics() {
+    let cases: [(&str, &[(f64, f64)], f64); 8] = [
+        ("paper-ss", &[(0.137, 0.419)], 9973.0),
+        ("paper-ss", &[(0.1, 0.3), (0.55, 0.8)], 4344.8),
+        ("paper-clamped", &[(0.005, 0.045)], 9973.0),
+        ("paper-clamped", &[(0.5, 0.5 + 0.01 / 0.261)], 7531.0),
+        ("paper-clamped", &[(0.1, 0.3), (0.55, 0.8)], 9973.0),
+        ("paper-cantilever", &[(0.93, 0.99)], 2.5),
+        ("paper-cantilever", &[(0.05, 0.25)], 9973.0),
+        ("paper-cantilever", &[(0.43, 0.61)], 359.2),
+    ];
+    for (name, ext, f) in cases {
+        for k in acld::core::layout::Kinematics::ALL {
+            let mut s = scenarios::builtin(name)
+                .unwrap()
+                .with_patch_extents(ext)
+                .unwrap();
+            s.beam.kinematics = k;
+            let what = format!("{name} {ext:?} {k} {f} Hz");
+            let d = point(s.clone(), f, true);
+            let r = point(elements(&s, 40, 8), f, true);
+            let r80 = point(elements(&s, 80, 8), f, true);
+            let (own, q) = worst_over_target(&r80, &r);
+            assert!(own < 0.05, "{what}: the reference's own error {own} ({q})");
+            let (e, q) = worst_over_target(&d, &r);
+            assert!(e <= 1.0, "{what}: {e} x the target ({q})");
+        }
+    }
+}
+
+/// Where the default stops resolving: the resolution warning starts at or below
+/// the first frequency where the default misses the target on each paper beam
+/// (measured first misses: 13.56 kHz paper-cantilever, 15.1 kHz paper-clamped,
+/// 15.3 kHz paper-ss; `cargo run --release --example audit_defaults`), and the
+/// default meets it just below the warning.
+#[test]
+fn the_default_meets_the_goal_up_to_where_the_warning_starts() {
+    for name in BEAMS {
+        let s = default_elements(name);
+        let top = acld::evaluate::basis_limit(&Layout::new(s.clone()).unwrap()).freq_hz;
+        assert!(top > 10_000.0, "{name}: {top}");
+        for f in [0.95 * top, 0.99 * top] {
+            let d = point(s.clone(), f, true);
+            let r = point(elements(&s, 40, 8), f, true);
+            let (e, q) = worst_over_target(&d, &r);
+            assert!(
+                e <= 1.0,
+                "{name} {f} Hz: {e} x the target ({q}), no warning"
+            );
+        }
+    }
+}
+
+fn estimated(s: Scenario, f: f64) -> PointResult {
+    let options = EvaluatorOptions {
+        solver: None,
+        sound_power: false,
+    };
+    Evaluator::new(&Layout::new(s).unwrap(), options)
+        .unwrap()
+        .with_estimate()
+        .unwrap()
+        .evaluate(f)
+        .unwrap()
+}
+
+fn rel_v(a: &[acld::evaluate::VoltageOut], b: &[acld::evaluate::VoltageOut]) -> f64 {
+    let d: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x.re - y.re).powi(2) + (x.im - y.im).powi(2))
+        .sum();
+    let n: f64 = b.iter().map(|y| y.abs * y.abs).sum();
+    (d / n).sqrt()
+}
+
+/// (estimate, true error) of the passive and max loss factors and the voltages
+/// of `s` at `f` against 40 elements of order 8, where the truth is known (above
+/// 1e-8, below which the references of order 8 spread by rounding, and 10 times
+/// the reference's own error, 40 against 80 elements).
+fn estimate_and_truth(s: &Scenario, f: f64) -> Vec<(&'static str, f64, f64)> {
+    let p = estimated(s.clone(), f);
+    let r = estimated(elements(s, 40, 8), f);
+    let r80 = estimated(elements(s, 80, 8), f);
+    let e = p.estimate.as_ref().expect("an estimate");
+    let lf = |x: &PointResult| x.strategies.passive().loss_factor;
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+    let (pm, rm, rm80) = (p.max().unwrap(), r.max().unwrap(), r80.max().unwrap());
+    [
+        (
+            "passive loss factor",
+            e.passive_loss_factor,
+            rel(lf(&p), lf(&r)),
+            rel(lf(&r80), lf(&r)),
+        ),
+        (
+            "max loss factor",
+            e.max_loss_factor.unwrap(),
+            rel(pm.loss_factor, rm.loss_factor),
+            rel(rm80.loss_factor, rm.loss_factor),
+        ),
+        (
+            "max voltages",
+            e.max_voltages.unwrap(),
+            rel_v(&pm.voltages, &rm.voltages),
+            rel_v(&rm80.voltages, &rm.voltages),
+        ),
+    ]
+    .into_iter()
+    .filter(|&(_, _, t, own)| t > 1e-8 && t > 10.0 * own)
+    .map(|(q, e, t, _)| (q, e, t))
+    .collect()
+}
+
+/// The per-point estimate (`estimated_error`) is not smaller than the true
+/// error where the error is largest (4 to 10 kHz, and up to the warning), on the
+/// paper's beams and layouts like them (a 1 cm patch too), both kinematics: from
+/// half the elements with the asymptotic ratio 16384 of order 8 it was up to 50
+/// times smaller (5 elements are pre-asymptotic there, and a one-element segment
+/// changes in neither mesh).
+#[test]
+fn the_error_estimate_is_not_smaller_than_the_true_error() {
+    let mut checked = 0;
+    for name in BEAMS {
+        for ext in [
+            None,
+            Some(&[(0.05, 0.25)][..]),
+            Some(&[(0.1, 0.3), (0.55, 0.8)][..]),
+            Some(&[(0.5, 0.5 + 0.01 / 0.261)][..]),
+        ] {
+            for k in acld::core::layout::Kinematics::ALL {
+                let mut s = scenarios::builtin(name).unwrap();
+                if let Some(ext) = ext {
+                    s = s.with_patch_extents(ext).unwrap();
+                }
+                s.beam.kinematics = k;
+                for f in [4344.8, 7353.8, 9973.0, 10546.0] {
+                    for (q, e, t) in estimate_and_truth(&s, f) {
+                        assert!(
+                            e >= t,
+                            "{name} {ext:?} {k} {f} Hz: {q}: estimate {e:.2e} < true {t:.2e}"
+                        );
+                        checked += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(checked > 60, "{checked}");
+}
+
+/// `--elements 1` (the paper's patch ends make 3 elements, as would a half):
+/// the estimate is one order lower on the same mesh, not zero, and not smaller
+/// than the truth; cubic elements, where halving cannot coarsen this mesh, claim
+/// no estimate rather than a zero.
+#[test]
+fn a_mesh_halving_cannot_coarsen_still_gives_an_honest_estimate() {
+    let mut s = default_elements("paper-ss");
+    s.discretization.elements = 1;
+    let est = estimate_and_truth(&s, 1000.0);
+    assert!(!est.is_empty());
+    for (q, e, t) in est {
+        assert!(e >= t && e > 0.0, "{q}: estimate {e:.2e}, true {t:.2e}");
+    }
+    let p = estimated(s, 1000.0);
+    let e = p.estimate.unwrap();
+    assert_eq!((e.method, e.ratio), ("order-lower", 1.25));
+    let mut c = default_elements("paper-ss");
+    c.discretization.elements = 1;
+    c.discretization.order = 3;
+    assert!(estimated(c.clone(), 1000.0).estimate.is_none());
+    c.discretization.elements = 40;
+    assert_eq!(estimated(c, 1000.0).estimate.unwrap().method, "richardson");
 }

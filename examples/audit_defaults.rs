@@ -1,0 +1,413 @@
+//! Independent audit of issue 15's goal for the defaults (elements of order 8 at
+//! 10 per beam length): every number `acld eval` and `acld modes` print, on the
+//! paper's beams and layouts like them (other positions and lengths, two patches,
+//! short patches near an end, a 1 cm patch), both kinematics, at held-out
+//! frequencies from 1 Hz to 10 kHz, against 40 elements of order 8; that reference
+//! is cross-checked against 80 of order 8 and against cubic elements (320, and
+//! their Richardson extrapolation from 160/320, an independent basis of degree 3).
+//! Then the per-point error estimate (`estimated_error`) against the true error,
+//! and the frequency where the default stops meeting the target on each paper beam
+//! beside where the resolution warning starts.
+//!
+//! `cargo run --release --example audit_defaults [--quick]`
+
+use acld::core::layout::{Kinematics, Layout, Method};
+use acld::core::{scenarios, Model, Scenario};
+use acld::evaluate::{basis_limit, Evaluator, EvaluatorOptions, PointResult};
+use std::collections::BTreeMap;
+
+const BEAMS: [&str; 3] = ["paper-ss", "paper-clamped", "paper-cantilever"];
+
+fn layouts(quick: bool) -> Vec<(String, Scenario)> {
+    let extents: Vec<Vec<(f64, f64)>> = vec![
+        vec![],
+        vec![(0.05, 0.25)],
+        vec![(0.43, 0.61)],
+        vec![(0.137, 0.419)],
+        vec![(0.1, 0.3), (0.55, 0.8)],
+        vec![(0.005, 0.045)],
+        vec![(0.93, 0.99)],
+        // 1 cm on the 0.261 m beams.
+        vec![(0.5, 0.5 + 0.01 / 0.261)],
+    ];
+    let mut out = Vec::new();
+    for beam in BEAMS {
+        let s = scenarios::builtin(beam).unwrap();
+        for ext in &extents {
+            if quick && ext.len() == 1 && ext[0].0 > 0.1 && ext[0].0 < 0.9 {
+                continue;
+            }
+            let label = if ext.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    " @{}",
+                    ext.iter()
+                        .map(|(a, b)| format!("{a}-{b:.3}"))
+                        .collect::<Vec<_>>()
+                        .join(",")
+                )
+            };
+            let base = if ext.is_empty() {
+                s.clone()
+            } else {
+                s.clone().with_patch_extents(ext).unwrap()
+            };
+            for k in Kinematics::ALL {
+                let mut sc = base.clone();
+                sc.beam.kinematics = k;
+                out.push((format!("{beam}{label} {k}"), sc));
+            }
+        }
+    }
+    out
+}
+
+fn elements(s: &Scenario, n: usize, order: usize) -> Layout {
+    let mut s = s.clone();
+    s.discretization.method = Method::Elements;
+    s.discretization.elements = n;
+    s.discretization.order = order;
+    Layout::new(s).unwrap()
+}
+
+fn numbers(p: &PointResult) -> Vec<(&'static str, f64, bool)> {
+    let st = &p.strategies;
+    let passive = st.passive();
+    let mut v = vec![
+        ("passive loss factor", passive.loss_factor, false),
+        ("passive KE", passive.kinetic_energy_db, true),
+        (
+            "passive sound power",
+            passive.sound_power_db.unwrap_or(f64::NAN),
+            true,
+        ),
+        ("bare KE", p.bare.kinetic_energy_db, true),
+    ];
+    if let Some(m) = p.max() {
+        v.push(("max loss factor", m.loss_factor, false));
+        let vn = m.voltages.iter().map(|z| z.abs * z.abs).sum::<f64>().sqrt();
+        v.push(("abs(V) at the max", vn, false));
+        v.push(("max KE", m.kinetic_energy_db, true));
+        v.push((
+            "max sound power",
+            m.sound_power_db.unwrap_or(f64::NAN),
+            true,
+        ));
+    }
+    if let Some(r) = st.result("paper") {
+        v.push(("paper-rule abs(V)", r.voltages[0].abs, false));
+        v.push(("paper-rule loss factor", r.loss_factor, false));
+    }
+    v
+}
+
+fn err(a: f64, b: f64, db: bool) -> f64 {
+    if db {
+        (a - b).abs()
+    } else {
+        (a - b).abs() / b.abs().max(1e-300)
+    }
+}
+
+fn target(db: bool) -> f64 {
+    if db {
+        0.002
+    } else {
+        1e-4
+    }
+}
+
+fn point(layout: &Layout, f: f64, estimate: bool) -> Option<PointResult> {
+    let ev = Evaluator::new(layout, EvaluatorOptions::default()).ok()?;
+    let ev = if estimate {
+        ev.with_estimate().ok()?
+    } else {
+        ev
+    };
+    ev.evaluate(f).ok()
+}
+
+fn modes(layout: &Layout) -> Vec<(&'static str, f64)> {
+    let m = Model::new(layout).unwrap();
+    let sd = layout.scenario().discretization;
+    let nf = ["f1", "f2", "f3", "f4"];
+    let df = ["damped f1", "damped f2", "damped f3", "damped f4"];
+    let de = ["damped eta1", "damped eta2", "damped eta3", "damped eta4"];
+    let mut out = Vec::new();
+    let natural = match m.natural_frequencies(4) {
+        Ok(n) => n,
+        Err(e) => {
+            println!(
+                "natural frequencies of {} ({}:{} {}): {e}",
+                layout.scenario().name,
+                sd.elements,
+                sd.order,
+                layout.scenario().beam.kinematics
+            );
+            return nf
+                .iter()
+                .chain(&df)
+                .chain(&de)
+                .map(|q| (*q, f64::NAN))
+                .collect();
+        }
+    };
+    for (k, n) in natural.iter().enumerate() {
+        out.push((nf[k], n.freq_hz));
+    }
+    let damped = match m.damped_modes(4) {
+        Ok(d) => d,
+        Err(e) => {
+            println!(
+                "damped modes of {} ({}:{} {}): {e}",
+                layout.scenario().name,
+                sd.elements,
+                sd.order,
+                layout.scenario().beam.kinematics
+            );
+            // Keep the zip aligned: NaN marks the failure.
+            return out
+                .into_iter()
+                .chain(df.iter().chain(&de).map(|q| (*q, f64::NAN)))
+                .collect();
+        }
+    };
+    for (k, n) in damped.iter().enumerate() {
+        out.push((df[k], n.freq_hz));
+        out.push((de[k], n.loss_factor));
+    }
+    out
+}
+
+#[derive(Default)]
+struct Worst {
+    e: f64,
+    at: String,
+}
+
+fn keep(map: &mut BTreeMap<String, Worst>, q: &str, e: f64, at: String) {
+    let w = map.entry(q.to_string()).or_default();
+    if e > w.e || e.is_nan() {
+        *w = Worst { e, at };
+    }
+}
+
+fn main() {
+    let quick = std::env::args().any(|a| a == "--quick");
+    let nf = if quick { 12 } else { 31 };
+    // Held-out frequencies, log-spaced 1.07 Hz to 9973 Hz (none on a round grid).
+    let freqs: Vec<f64> = (0..nf)
+        .map(|i| 1.07 * (9973.0f64 / 1.07).powf(i as f64 / (nf - 1) as f64))
+        .collect();
+    let mut worst: BTreeMap<String, Worst> = BTreeMap::new();
+    let mut cross: BTreeMap<String, Worst> = BTreeMap::new();
+    // Estimate honesty per quantity: (min ratio, max ratio, points, silent misses).
+    let mut honesty: BTreeMap<&str, (f64, f64, usize, usize, String)> = BTreeMap::new();
+    let mut no_answer = Vec::new();
+    for (name, s) in layouts(quick) {
+        let d = Layout::new(s.clone()).unwrap();
+        assert_eq!(
+            (
+                d.scenario().discretization.method,
+                d.scenario().discretization.elements
+            ),
+            (Method::Elements, 10)
+        );
+        let r40 = elements(&s, 40, 8);
+        let r80 = elements(&s, 80, 8);
+        let (c160, c320) = (elements(&s, 160, 3), elements(&s, 320, 3));
+        let mr = modes(&r40);
+        for ((q, a), (_, b)) in modes(&d).into_iter().zip(&mr) {
+            keep(&mut worst, q, err(a, *b, false) / 1e-4, name.clone());
+        }
+        for ((q, a), (_, b)) in modes(&r80).into_iter().zip(&mr) {
+            keep(
+                &mut cross,
+                &format!("{q} (80:8)"),
+                err(a, *b, false),
+                name.clone(),
+            );
+        }
+        for ((q, a), (_, b)) in modes(&c320).into_iter().zip(&mr) {
+            keep(
+                &mut cross,
+                &format!("{q} (320:3)"),
+                err(a, *b, false),
+                name.clone(),
+            );
+        }
+        for &f in &freqs {
+            let at = format!("{name} {f:.1} Hz");
+            let (Some(p), Some(r)) = (point(&d, f, true), point(&r40, f, false)) else {
+                no_answer.push(at);
+                continue;
+            };
+            let rn = numbers(&r);
+            for ((q, a, db), (_, b, _)) in numbers(&p).into_iter().zip(&rn) {
+                keep(&mut worst, q, err(a, *b, db) / target(db), at.clone());
+            }
+            // The reference's own error.
+            let p80 = point(&r80, f, false);
+            if let Some(p80) = &p80 {
+                for ((q, a, db), (_, b, _)) in numbers(p80).into_iter().zip(&rn) {
+                    keep(
+                        &mut cross,
+                        &format!("{q} (80:8)"),
+                        err(a, *b, db),
+                        at.clone(),
+                    );
+                }
+            }
+            if let (Some(a), Some(b)) = (point(&c160, f, false), point(&c320, f, false)) {
+                for (((q, x1, db), (_, x2, _)), (_, y, _)) in
+                    numbers(&a).into_iter().zip(numbers(&b)).zip(&rn)
+                {
+                    keep(
+                        &mut cross,
+                        &format!("{q} (320:3)"),
+                        err(x2, *y, db),
+                        at.clone(),
+                    );
+                    let rich = x2 + (x2 - x1) / 15.0;
+                    keep(
+                        &mut cross,
+                        &format!("{q} (160/320:3 extrapolated)"),
+                        err(rich, *y, db),
+                        at.clone(),
+                    );
+                }
+            }
+            // Honesty of the estimate.
+            let Some(e) = &p.estimate else {
+                no_answer.push(format!("{at}: no estimate"));
+                continue;
+            };
+            let pm = p.max().unwrap();
+            let rm = r.max().unwrap();
+            let rel_v = |a: &[acld::evaluate::VoltageOut], b: &[acld::evaluate::VoltageOut]| {
+                let d: f64 = a
+                    .iter()
+                    .zip(b)
+                    .map(|(x, y)| (x.re - y.re).powi(2) + (x.im - y.im).powi(2))
+                    .sum();
+                let n: f64 = b.iter().map(|y| y.abs * y.abs).sum();
+                (d / n).sqrt()
+            };
+            let noise = |q: &str| -> f64 {
+                let Some(p80) = &p80 else {
+                    return f64::INFINITY;
+                };
+                let (a, b) = (p80.max().unwrap(), rm);
+                match q {
+                    "passive loss factor" => err(
+                        p80.strategies.passive().loss_factor,
+                        r.strategies.passive().loss_factor,
+                        false,
+                    ),
+                    "max loss factor" => err(a.loss_factor, b.loss_factor, false),
+                    _ => rel_v(&a.voltages, &b.voltages),
+                }
+            };
+            for (q, est, truth) in [
+                (
+                    "passive loss factor",
+                    e.passive_loss_factor,
+                    err(
+                        p.strategies.passive().loss_factor,
+                        r.strategies.passive().loss_factor,
+                        false,
+                    ),
+                ),
+                (
+                    "max loss factor",
+                    e.max_loss_factor.unwrap_or(f64::NAN),
+                    err(pm.loss_factor, rm.loss_factor, false),
+                ),
+                (
+                    "max voltages",
+                    e.max_voltages.unwrap_or(f64::NAN),
+                    rel_v(&pm.voltages, &rm.voltages),
+                ),
+            ] {
+                let h = honesty
+                    .entry(q)
+                    .or_insert((f64::INFINITY, 0.0, 0, 0, String::new()));
+                // Only where the truth is known: well above the reference's
+                // own error (40 against 80 elements of order 8) and rounding.
+                let n = noise(q);
+                if truth > 1e-10 && truth > 10.0 * n {
+                    let ratio = est / truth;
+                    if ratio < h.0 {
+                        h.0 = ratio;
+                        h.4 = format!("{at} (est {est:.1e}, true {truth:.1e})");
+                    }
+                    h.1 = f64::max(h.1, ratio);
+                    h.2 += 1;
+                    if truth > est {
+                        h.3 += 1;
+                    }
+                } else if truth > est && truth > 1e-8 {
+                    println!("unverified: {q} at {at}: est {est:.1e}, true {truth:.1e}, reference noise {n:.1e}");
+                }
+            }
+        }
+    }
+    println!("## default (10 elements of order 8) against 40 of order 8, worst / target\n");
+    println!("| quantity | worst / target | where |\n| --- | --- | --- |");
+    for (q, w) in &worst {
+        println!("| {q} | {:.2e} | {} |", w.e, w.at);
+    }
+    println!("\n## the reference's own error (relative, or dB)\n");
+    println!("| quantity | worst | where |\n| --- | --- | --- |");
+    for (q, w) in &cross {
+        println!("| {q} | {:.1e} | {} |", w.e, w.at);
+    }
+    println!(
+        "\n## estimated_error / true error (true > 1e-10 and > 10x the reference's own error)\n"
+    );
+    println!("| quantity | min ratio | max ratio | points | est < true | min at |");
+    println!("| --- | --- | --- | --- | --- | --- |");
+    for (q, h) in &honesty {
+        println!(
+            "| {q} | {:.2} | {:.2e} | {} | {} | {} |",
+            h.0, h.1, h.2, h.3, h.4
+        );
+    }
+    if !no_answer.is_empty() {
+        println!("\nno answer: {no_answer:?}");
+    }
+    // Where the default stops meeting the target on each paper beam (both
+    // kinematics), beside the warning's frequency.
+    println!("\n## resolution: first miss of the default against 40:8, and the warning\n");
+    for (name, s) in layouts(quick) {
+        {
+            let d = Layout::new(s.clone()).unwrap();
+            let r = elements(&s, 40, 8);
+            let warn = basis_limit(&d).freq_hz;
+            let mut first = None;
+            let mut f = 5000.0f64;
+            while f < 40_000.0 {
+                if let (Some(p), Some(q)) = (point(&d, f, false), point(&r, f, false)) {
+                    let w = numbers(&p)
+                        .into_iter()
+                        .zip(numbers(&q))
+                        .map(|((_, a, db), (_, b, _))| err(a, b, db) / target(db))
+                        .fold(0.0, f64::max);
+                    if w > 1.0 {
+                        let q = numbers(&p)
+                            .into_iter()
+                            .zip(numbers(&q))
+                            .find(|((_, a, db), (_, b, _))| err(*a, *b, *db) / target(*db) > 1.0)
+                            .map(|x| x.0 .0)
+                            .unwrap();
+                        first = Some((f.round(), (w * 100.0).round() / 100.0, q));
+                        break;
+                    }
+                }
+                f *= 1.01;
+            }
+            println!("{name}: first miss {first:?}; warning above {warn:.0} Hz");
+        }
+    }
+}
