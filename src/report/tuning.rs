@@ -256,7 +256,10 @@ fn assess(
 
 fn beam((name, label, xs): (&'static str, &'static str, f64)) -> Result<Beam, String> {
     let err = |e: acld_control::ControlError| e.to_string();
+    // As `acld tune` and `acld fit-controller` by default: the GHM state space on the
+    // assumed modes 12/12 (the section's text says so), not the default elements.
     let layout = Layout::new(scenarios::builtin(name).map_err(|e| e.to_string())?)
+        .and_then(|l| crate::accuracy::on_assumed_modes(&l))
         .map_err(|e| e.to_string())?;
     let np = layout.patches().len();
     let point = Sensor::Point { xi: xs };
