@@ -1,4 +1,4 @@
-//! The error of the element counts that could be the default, against a converged
+//! The error of cubic element counts (`order = 3`), against a converged
 //! reference (320 uniform elements, cross-checked by 128/128 assumed modes), on the
 //! paper's beams and layouts like them, at held-out frequencies of the default band
 //! and up to 10 kHz: every number `acld eval` and `acld modes` print.
@@ -49,6 +49,8 @@ fn with_elements(s: &Scenario, n: usize) -> Layout {
     let mut s = s.clone();
     s.discretization.method = Method::Elements;
     s.discretization.elements = n;
+    // The cubic elements this study measured (README's table); the default order is 8.
+    s.discretization.order = 3;
     Layout::new(s).unwrap()
 }
 

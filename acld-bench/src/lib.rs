@@ -18,9 +18,12 @@ use std::f64::consts::PI;
 /// The scenarios benchmarked and snapshotted.
 pub const SCENARIOS: [&str; 3] = ["paper-ss", "paper-clamped", "paper-cantilever"];
 
-/// A built-in scenario with `N5 = n5` flexural and `N3 = n3` axial modes.
+/// A built-in scenario on the assumed modes, `N5 = n5` flexural and `N3 = n3` axial
+/// (pinned: the default discretization is the elements, and the benchmarks of the
+/// modes and their baselines must not silently measure those).
 pub fn scenario(name: &str, n5: usize, n3: usize) -> Scenario {
     let mut s = acld_core::scenarios::builtin(name).expect("built-in scenario");
+    s.discretization.method = acld_core::layout::Method::Modes;
     s.modes.flexural = n5;
     s.modes.longitudinal = n3;
     s
