@@ -357,12 +357,15 @@ fn worst_over_target(a: &PointResult, b: &PointResult) -> (f64, &'static str) {
         .fold((0.0, ""), |w, e| if e.0 > w.0 { e } else { w })
 }
 
+/// A beam, its patch extents and a frequency (Hz).
+type Case = (&'static str, &'static [(f64, f64)], f64);
+
 /// Layouts like the paper's (other positions and lengths, two patches, short
 /// patches near an end, a 1 cm patch), both kinematics, held-out frequencies up to
 /// 10 kHz: the default against 40 elements of order 8, itself checked against 80.
 #[test]
 fn layouts_like_the_papers_meet_the_goal_on_both_kinematics() {
-    let cases: [(&str, &[(f64, f64)], f64); 8] = [
+    let cases: [Case; 8] = [
         ("paper-ss", &[(0.137, 0.419)], 9973.0),
         ("paper-ss", &[(0.1, 0.3), (0.55, 0.8)], 4344.8),
         ("paper-clamped", &[(0.005, 0.045)], 9973.0),
