@@ -18,6 +18,7 @@
 
 #![warn(missing_docs)]
 
+pub mod exact;
 pub mod figures;
 pub mod text;
 
