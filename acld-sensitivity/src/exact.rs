@@ -364,11 +364,8 @@ fn assemble(s: &Scenario, p: &Params) -> Matrices {
             for m in 0..n5 {
                 for j in 0..n5 {
                     *stiffness.at(m, j) += w * b * d_c / a.powi(3) * shape[m][2] * shape[j][2];
-                    *mass.at(m, j) += wx
-                        * b
-                        * (pp.rhoc * pp.hc + pp.rhov * pp.hv)
-                        * shape[m][0]
-                        * shape[j][0];
+                    *mass.at(m, j) +=
+                        wx * b * (pp.rhoc * pp.hc + pp.rhov * pp.hv) * shape[m][0] * shape[j][0];
                 }
             }
             for i in 0..=n3 {
@@ -555,7 +552,11 @@ fn frequency_log_derivative(
         .undamped_eigen(omega)
         .map_err(|e| Unreached::Scenario(e.to_string()))?;
     let j = (0..vals.len())
-        .min_by(|&a, &b| (vals[a] - omega * omega).abs().total_cmp(&(vals[b] - omega * omega).abs()))
+        .min_by(|&a, &b| {
+            (vals[a] - omega * omega)
+                .abs()
+                .total_cmp(&(vals[b] - omega * omega).abs())
+        })
         .expect("at least one mode");
     let lambda = vals[j];
     let n = mats.mass.n;
@@ -627,14 +628,10 @@ fn response(
         .ok_or_else(|| Unreached::Scenario("a modulus without a real formula".into()))?;
     // G and G' = dG/dt as model-complex numbers.
     let g0: Vec<c64> = g.iter().map(|(s, l)| c64::new(s.re, l.re)).collect();
-    let g1: Vec<c64> = g
-        .iter()
-        .map(|(s, l)| c64::new(s.im, l.im) / STEP)
-        .collect();
+    let g1: Vec<c64> = g.iter().map(|(s, l)| c64::new(s.im, l.im) / STEP).collect();
     let (eta0, eta1) = (p.etab.re, p.etab.im / STEP);
     let z0 = Mat::<c64>::from_fn(n, n, |r, c| {
-        let mut v = c64::new(mats.stiffness.val(r, c), 0.0)
-            + j * eta0 * mats.bending.val(r, c)
+        let mut v = c64::new(mats.stiffness.val(r, c), 0.0) + j * eta0 * mats.bending.val(r, c)
             - omega * omega * mats.mass.val(r, c);
         for (kg, gk) in mats.shear.iter().zip(&g0) {
             v += gk * kg.val(r, c);
@@ -704,7 +701,12 @@ fn response(
         out[i] = match *q {
             Quantity::NaturalFrequency(_) => (0.0, 0.0),
             Quantity::PassiveLossFactor => {
-                let (a, da, b, db) = (a0[(np, np)].re, a1[(np, np)].re, b0[(np, np)].re, b1[(np, np)].re);
+                let (a, da, b, db) = (
+                    a0[(np, np)].re,
+                    a1[(np, np)].re,
+                    b0[(np, np)].re,
+                    b1[(np, np)].re,
+                );
                 (a / (2.0 * PI * b), (da * b - a * db) / (2.0 * PI * b * b))
             }
             Quantity::MaxLossFactor => {
@@ -776,10 +778,16 @@ fn maximum(
     let np = a0.nrows() - 1;
     let err = |e: String| Unreached::Scenario(e);
     let mut ws = model.workspace();
-    model.respond(omega, &mut ws).map_err(|e| err(e.to_string()))?;
+    model
+        .respond(omega, &mut ws)
+        .map_err(|e| err(e.to_string()))?;
     let problem: &ControlProblem = ws.problem();
     let sol = EigenMaximizer::new()
-        .solve(problem, &SolveOptions::unlimited(), &mut SolverWorkspace::new())
+        .solve(
+            problem,
+            &SolveOptions::unlimited(),
+            &mut SolverWorkspace::new(),
+        )
         .map_err(|e| err(e.to_string()))?;
     let z = Mat::<c64>::from_fn(np + 1, 1, |r, _| {
         if r < np {
@@ -822,7 +830,12 @@ mod tests {
     /// derivatives are of the shipped model).
     #[test]
     fn assembly_copy_is_the_model() {
-        for name in ["paper-ss", "paper-clamped", "paper-cantilever", "validation"] {
+        for name in [
+            "paper-ss",
+            "paper-clamped",
+            "paper-cantilever",
+            "validation",
+        ] {
             let s = modes(name);
             let model = Model::new(&Layout::new(s.clone()).unwrap()).unwrap();
             let m = assemble(&s, &params(&s, None));
@@ -834,7 +847,10 @@ mod tests {
                 for i in 0..mine.n {
                     for j in 0..mine.n {
                         let d = (mine.val(i, j) - theirs[(i, j)]).abs();
-                        assert!(d <= 1e-12 * scale, "{name} {what}[{i},{j}]: {d:e} of {scale:e}");
+                        assert!(
+                            d <= 1e-12 * scale,
+                            "{name} {what}[{i},{j}]: {d:e} of {scale:e}"
+                        );
                     }
                 }
             };
@@ -852,7 +868,10 @@ mod tests {
             }
             for (i, f) in model.load().iter().enumerate() {
                 let mine = c64::new(m.load_re[i].re, m.load_im[i].re);
-                assert!((mine - f).norm() <= 1e-12 * f.norm().max(1e-30), "{name} load[{i}]");
+                assert!(
+                    (mine - f).norm() <= 1e-12 * f.norm().max(1e-30),
+                    "{name} load[{i}]"
+                );
             }
         }
     }

@@ -11,10 +11,13 @@
 //! [`Layout::new`], which validates it: a perturbation that leaves the valid range
 //! is reported as [`Outcome::OutOfRange`], never a panic, never an invalid model.
 //!
-//! Relative inputs are perturbed as `p exp(+-h)`, so that
-//! `d ln y / d ln p = (ln y(p e^h) - ln y(p e^-h)) / 2h` with error `O(h^2)`. Patch
-//! ends (`xi`) are positions: their sensitivity is `d ln y / dx` per millimetre,
-//! from `xi +- h`; at a bound of `[0, 1]` the one-sided second-order formula is used.
+//! Relative inputs are perturbed as `p exp(+-h)`, and `d ln y / d ln p` is the
+//! fourth-order central difference of `ln y` in `ln p`. Patch ends (`xi`) are
+//! positions: their sensitivity is `d ln y / dx` per millimetre, from `xi +- h`; at a
+//! bound of `[0, 1]` the one-sided fourth-order formula is used. Where a quantity
+//! varies on the scale of the step the step is refined (see `central`); where the
+//! model is not smooth in an input the input's notes say so. The differences are
+//! checked against exact complex-step derivatives on the assumed modes ([`exact`]).
 
 #![warn(missing_docs)]
 
@@ -856,6 +859,7 @@ fn one_input(
     let mut notes = Vec::new();
     let mut one_sided = false;
     let eval = |v: f64| outcome(&input.set(s, v), at, qs);
+    let keys: Vec<String> = qs.iter().map(|q| q.key()).collect();
     // Derivative of ln y with respect to t, where p = p(t); `scale` turns d/dt into
     // the reported unit.
     let (elasticities, range): (Vec<Option<f64>>, [f64; 2]) = match input.kind {
@@ -870,7 +874,7 @@ fn one_input(
                     |t| p0 * t.exp(),
                     h,
                     1.0,
-                    qs.len(),
+                    &keys,
                     &mut one_sided,
                     &mut notes,
                 );
@@ -887,7 +891,7 @@ fn one_input(
                 |t| p0 + t,
                 h,
                 per_mm,
-                qs.len(),
+                &keys,
                 &mut one_sided,
                 &mut notes,
             );
@@ -927,17 +931,92 @@ fn one_input(
 
 /// `d ln y / dt * scale` at `t = 0` for every quantity: the fourth-order central
 /// difference `(-l(2h) + 8 l(h) - 8 l(-h) + l(-2h)) / 12h` of `l = ln y`, or, when a
-/// point is out of range (a patch at a beam end), the one-sided third-order
-/// `(-11 l(0) + 18 l(+-h) - 9 l(+-2h) + 2 l(+-3h)) / (+-6h)`.
+/// point is out of range (a patch at a beam end), the one-sided fourth-order
+/// `(-25 l(0) + 48 l(+-h) - 36 l(+-2h) + 16 l(+-3h) - 3 l(+-4h)) / (+-12h)`.
+/// Each is checked against the second-order difference of the same points; where
+/// they differ by more than [`REFINE_TOLERANCE`] (relative to `max(1, |S|)`: a
+/// quantity that varies on the scale of the step, near a resonance or a singular
+/// maximizer) that quantity is recomputed at `h / 8`, up to [`REFINEMENTS`] times,
+/// while the gap keeps shrinking (below, round-off grows).
+/// The complex-step test (`tests/complex_step.rs`) measured why: at `h = 1e-3` alone
+/// `d ln |V| / dx` of a patch end was 22% off near 312 Hz, and `d ln KE / d ln a`
+/// 6e-5 off at 700 Hz.
 fn central(
     eval: &dyn Fn(f64) -> Outcome,
     p: impl Fn(f64) -> f64,
     h: f64,
     scale: f64,
-    n: usize,
+    keys: &[String],
     one_sided: &mut bool,
     notes: &mut Vec<String>,
 ) -> Vec<Option<f64>> {
+    let n = keys.len();
+    let mut out: Vec<Option<f64>> = vec![None; n];
+    let mut pending: Vec<bool> = vec![true; n];
+    // The smallest gap between the two orders so far, per quantity.
+    let mut best = vec![f64::INFINITY; n];
+    let mut step = h;
+    for round in 0..=REFINEMENTS {
+        let mut tried = Vec::new();
+        let Some((high, low)) = difference(eval, &p, step, n, one_sided, &mut tried) else {
+            if round == 0 {
+                notes.extend(tried);
+            }
+            break;
+        };
+        for i in 0..n {
+            if !pending[i] {
+                continue;
+            }
+            let (d, d2) = (high[i] * scale, low[i] * scale);
+            let gap = (d - d2).abs();
+            if gap.is_nan() || gap >= best[i] {
+                // Round-off (e.g. the natural frequencies' fixed-point tolerance) grows
+                // as the step shrinks, or the model is not smooth here: keep the last
+                // better estimate, and say so where it is not converged.
+                pending[i] = false;
+                if best[i] > NOT_SMOOTH * 1f64.max(out[i].map_or(0.0, f64::abs)) {
+                    notes.push(format!(
+                        "`{}`: the differences do not converge as the step shrinks \
+                         (to {step:e}); the model is not smooth in this input here",
+                        keys[i]
+                    ));
+                }
+                continue;
+            }
+            best[i] = gap;
+            out[i] = d.is_finite().then_some(d);
+            pending[i] = !(d.is_finite() && gap <= REFINE_TOLERANCE * 1f64.max(d.abs()));
+        }
+        if !pending.iter().any(|&p| p) {
+            break;
+        }
+        step /= 8.0;
+    }
+    out
+}
+
+/// How far the fourth- and second-order differences may differ before the step is
+/// refined (see [`central`]).
+pub const REFINE_TOLERANCE: f64 = 1e-5;
+
+/// How many times the step is divided by 8 at most (to `h / 512`).
+pub const REFINEMENTS: usize = 3;
+
+/// A gap between the two orders above this (relative to `max(1, |S|)`) that grows
+/// as the step shrinks is reported as a model that is not smooth in the input.
+const NOT_SMOOTH: f64 = 1e-3;
+
+/// The fourth-order and the second-order differences of `ln y` in `t` at step `h`,
+/// central if every point is in range, else one-sided; `None` if neither is.
+fn difference(
+    eval: &dyn Fn(f64) -> Outcome,
+    p: &impl Fn(f64) -> f64,
+    h: f64,
+    n: usize,
+    one_sided: &mut bool,
+    notes: &mut Vec<String>,
+) -> Option<(Vec<f64>, Vec<f64>)> {
     let logs = |t: f64, notes: &mut Vec<String>| -> Option<Vec<f64>> {
         match eval(p(t)) {
             Outcome::Ok(v) => Some(v.iter().map(|x| x.ln()).collect()),
@@ -947,50 +1026,49 @@ fn central(
             }
         }
     };
-    let combine = |terms: &[(f64, Vec<f64>)], denom: f64| -> Vec<Option<f64>> {
+    let combine = |terms: &[(f64, &Vec<f64>)], denom: f64| -> Vec<f64> {
         (0..n)
-            .map(|i| {
-                let d: f64 = terms.iter().map(|(c, l)| c * l[i]).sum::<f64>() / denom * scale;
-                d.is_finite().then_some(d)
-            })
+            .map(|i| terms.iter().map(|(c, l)| c * l[i]).sum::<f64>() / denom)
             .collect()
     };
-    let mut tried = Vec::new();
-    let points: Option<Vec<Vec<f64>>> = [2.0, 1.0, -1.0, -2.0]
+    let central: Option<Vec<Vec<f64>>> = [2.0, 1.0, -1.0, -2.0]
         .iter()
-        .map(|&k| logs(k * h, &mut tried))
+        .map(|&k| logs(k * h, notes))
         .collect();
-    if let Some(mut l) = points {
-        let (m2, m1, p1, p2) = (
-            l.pop().unwrap(),
-            l.pop().unwrap(),
-            l.pop().unwrap(),
-            l.pop().unwrap(),
-        );
-        return combine(&[(-1.0, p2), (8.0, p1), (-8.0, m1), (1.0, m2)], 12.0 * h);
+    if let Some(l) = central {
+        let (p2, p1, m1, m2) = (&l[0], &l[1], &l[2], &l[3]);
+        return Some((
+            combine(&[(-1.0, p2), (8.0, p1), (-8.0, m1), (1.0, m2)], 12.0 * h),
+            combine(&[(1.0, p1), (-1.0, m1)], 2.0 * h),
+        ));
     }
-    *one_sided = true;
     for sign in [1.0, -1.0] {
         let mut side_notes = Vec::new();
-        let l: Option<Vec<Vec<f64>>> = [0.0, 1.0, 2.0, 3.0]
+        let l: Option<Vec<Vec<f64>>> = [0.0, 1.0, 2.0, 3.0, 4.0]
             .iter()
             .map(|&k| logs(sign * k * h, &mut side_notes))
             .collect();
-        if let Some(mut l) = l {
-            let (l3, l2, l1, l0) = (
-                l.pop().unwrap(),
-                l.pop().unwrap(),
-                l.pop().unwrap(),
-                l.pop().unwrap(),
-            );
-            return combine(
-                &[(-11.0, l0), (18.0, l1), (-9.0, l2), (2.0, l3)],
-                sign * 6.0 * h,
-            );
+        if let Some(l) = l {
+            *one_sided = true;
+            return Some((
+                combine(
+                    &[
+                        (-25.0, &l[0]),
+                        (48.0, &l[1]),
+                        (-36.0, &l[2]),
+                        (16.0, &l[3]),
+                        (-3.0, &l[4]),
+                    ],
+                    sign * 12.0 * h,
+                ),
+                combine(
+                    &[(-3.0, &l[0]), (4.0, &l[1]), (-1.0, &l[2])],
+                    sign * 2.0 * h,
+                ),
+            ));
         }
     }
-    notes.extend(tried);
-    vec![None; n]
+    None
 }
 
 /// One row of the slide study: the first two natural frequencies with the patch at

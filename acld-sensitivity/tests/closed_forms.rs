@@ -213,7 +213,10 @@ fn load_and_d31_scalings() {
 /// (relative to max(1, |S|)) for every input and every smooth quantity.
 #[test]
 fn second_step_size_agrees() {
-    let s = builtin("paper-ss").unwrap();
+    // The assumed modes: with the elements, the sound power jumps where the patch
+    // end crosses an element node (paper-ss: xi 0.3, see tests/complex_step.rs).
+    let mut s = builtin("paper-ss").unwrap();
+    s.discretization.method = acld_core::layout::Method::Modes;
     let qs = acld_sensitivity::default_quantities(&s);
     let at = At::Freq { freq_hz: 100.0 };
     let a = sensitivities(

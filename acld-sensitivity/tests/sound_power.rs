@@ -107,7 +107,10 @@ fn moduli_and_densities_sum_rule() {
 /// frequency and over a band.
 #[test]
 fn sound_power_sensitivity_matches_finite_differences() {
-    let s = builtin("paper-ss").unwrap();
+    // The assumed modes: with the elements, the sound power jumps where the patch
+    // end crosses an element node (paper-ss: xi 0.3, see tests/complex_step.rs).
+    let mut s = builtin("paper-ss").unwrap();
+    s.discretization.method = acld_core::layout::Method::Modes;
     for at in [
         At::Freq { freq_hz: 140.0 },
         At::Band {
