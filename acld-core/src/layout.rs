@@ -307,8 +307,10 @@ pub const MIN_ELEMENTS_PER_WAVELENGTH: f64 = 40.0;
 /// where any quantity misses it, against 24 elements of order 8 on the paper's
 /// three beams (`cargo run --release -p acld-bench --example fe_convergence -- 24:8
 /// 3:8 4:8 5:8 6:8 10:8`, and `10:5 16:5 24:5 32:5`): order 5 misses at 3.9 to 4.7
-/// per wavelength (5 kept), order 8 at 1.2 to 1.4 (1.5 kept; 10 elements resolve
-/// about 14 kHz on the paper's beams); orders 4, 6 and 7 are interpolated
+/// per wavelength (5 kept), order 8 at 1.2 to 1.4 on the paper's own layouts; layouts
+/// like them miss from 1.7 per wavelength (two patches on the cantilever, layerwise, at
+/// 10.5 kHz: `cargo run --release --example audit_defaults`), so 1.75 is kept (10
+/// elements resolve about 10.2 kHz on the paper's beams); orders 4, 6 and 7 are interpolated
 /// geometrically between the measured ones. Higher orders need far fewer w
 /// unknowns per wavelength (40 cubic, about 9 at order 8), so the count is per order.
 pub fn min_elements_per_wavelength(order: usize) -> f64 {
@@ -316,9 +318,9 @@ pub fn min_elements_per_wavelength(order: usize) -> f64 {
         0..=3 => MIN_ELEMENTS_PER_WAVELENGTH,
         4 => 14.0,
         5 => 5.0,
-        6 => 3.4,
-        7 => 2.3,
-        _ => 1.5,
+        6 => 3.5,
+        7 => 2.5,
+        _ => 1.75,
     }
 }
 
