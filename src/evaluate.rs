@@ -26,90 +26,11 @@ pub fn bare_loss_factor(scenario: &acld_core::Scenario) -> (f64, &'static str) {
     }
 }
 
-/// The highest frequency the retained modes resolve, estimated, and from what.
-#[derive(Clone, Debug, PartialEq)]
-pub struct BasisLimit {
-    /// The estimate (Hz).
-    pub freq_hz: f64,
-    /// What sets it, in words (e.g. "the 12th flexural mode of the host beam").
-    pub what: String,
-}
+pub use acld_core::resolution::{elements_resolve_hz, BasisLimit};
 
-/// Estimates the highest frequency the layout's basis resolves: the natural
-/// frequency of the highest retained flexural mode of the host beam (Euler-Bernoulli,
-/// `f = beta^2 / (2 pi a^2) sqrt(E h^2 / 12 rho)`; the patches shift it by their mass
-/// and stiffness) or of the highest retained axial mode of a constraining layer
-/// (`f = N3 c / 2 L`, `c = sqrt(E_c / rho_c)`, free-free on the patch), whichever is
-/// lower. Beyond it the response and the loss factors are those of a truncated basis.
+/// [`acld_core::resolution::basis_limit`] of the layout's scenario.
 pub fn basis_limit(layout: &Layout) -> BasisLimit {
-    let s = layout.scenario();
-    let b = &s.beam;
-    if s.discretization.method == acld_core::layout::Method::Elements {
-        return elements_limit(s);
-    }
-    let n5 = s.modes.flexural;
-    let shapes = acld_core::modes::ModeShapes::new(b.boundary, n5);
-    let beta = shapes.beta(n5 - 1);
-    let flexural = beta * beta / (2.0 * PI * b.length * b.length)
-        * (b.youngs_modulus * b.thickness * b.thickness / (12.0 * b.density)).sqrt();
-    let mut limit = BasisLimit {
-        freq_hz: flexural,
-        what: format!(
-            "the natural frequency of the {} flexural mode (modes.flexural = {n5}) of the host beam",
-            ordinal(n5)
-        ),
-    };
-    let n3 = s.modes.longitudinal;
-    for (k, p) in s.patches.iter().enumerate() {
-        let c = (p.piezo.youngs_modulus / p.piezo.density).sqrt();
-        let f = n3 as f64 * c / (2.0 * (p.end - p.start) * b.length);
-        if f < limit.freq_hz {
-            limit = BasisLimit {
-                freq_hz: f,
-                what: format!(
-                    "the {} axial mode (modes.longitudinal = {n3}) of patch {}'s constraining layer",
-                    ordinal(n3),
-                    k + 1
-                ),
-            };
-        }
-    }
-    limit
-}
-
-/// The highest frequency `elements` per beam length resolve to the target (1e-4,
-/// 0.002 dB): where the host's bending wavelength `2 pi / k`,
-/// `k^4 = omega^2 12 rho / (E h^2)`, spans
-/// [`acld_core::layout::min_elements_per_wavelength`] elements of `a / elements` at
-/// element `order`.
-pub fn elements_resolve_hz(beam: &acld_core::layout::Beam, elements: usize, order: usize) -> f64 {
-    let k = 2.0 * PI * elements as f64
-        / (acld_core::layout::min_elements_per_wavelength(order) * beam.length);
-    k * k * (beam.youngs_modulus * beam.thickness * beam.thickness / (12.0 * beam.density)).sqrt()
-        / (2.0 * PI)
-}
-
-fn elements_limit(s: &acld_core::Scenario) -> BasisLimit {
-    let n = s.discretization.elements;
-    let p = s.discretization.order;
-    BasisLimit {
-        freq_hz: elements_resolve_hz(&s.beam, n, p),
-        what: format!(
-            "{} elements of order {p} per bending wavelength of the host beam with discretization.elements = {n}",
-            acld_core::layout::min_elements_per_wavelength(p)
-        ),
-    }
-}
-
-fn ordinal(n: usize) -> String {
-    let suffix = match (n % 10, n % 100) {
-        (_, 11..=13) => "th",
-        (1, _) => "st",
-        (2, _) => "nd",
-        (3, _) => "rd",
-        _ => "th",
-    };
-    format!("{n}{suffix}")
+    acld_core::resolution::basis_limit(layout.scenario())
 }
 
 /// The warning for frequencies up to `top_hz` when they lie beyond the basis, if they do.

@@ -68,8 +68,13 @@ pub struct Margins {
     /// to 1 in dB), in dB: positive, the gains may grow by it; negative, they must shrink
     /// by it. `None` if the loop never crosses the negative real axis.
     pub gain_margin_db: Option<f64>,
-    /// `180 + arg L` at the `|L| = 1` crossing nearest to 0 (deg). `None` if `|L|` never
-    /// crosses 1.
+    /// `180 + arg L` at the `|L| = 1` crossing nearest to 0 (deg, in (-180, 180]).
+    /// `None` if `|L|` never crosses 1. Its magnitude is the margin: the least phase
+    /// error, of either sign, that puts a unit-gain crossing on -1 (a loop with many
+    /// crossings, whose verdict is Nyquist's, is as fragile to a lead as to a lag, so
+    /// a negative value does not mean unstable). The sign is the direction: positive,
+    /// a lag of that much reaches -1; negative, a lead. [`phase_margin_text`] says so;
+    /// the tuner's `--phase-margin` bounds the magnitude.
     pub phase_margin_deg: Option<f64>,
     /// Closed-loop poles in the right half plane by the Nyquist criterion.
     pub nyquist_unstable: i64,
@@ -77,6 +82,76 @@ pub struct Margins {
     pub open_loop_unstable: usize,
     /// The frequencies (rad/s) at which the loop was evaluated.
     pub grid_points: usize,
+}
+
+/// A real part within this share of the largest `|lambda|` is zero to rounding: the
+/// eigenvalues of the state matrix carry an absolute error of about `eps |A|`, and
+/// `|A|` is about the largest `|lambda|` (its entries are frequencies).
+pub const ROUNDING_SHARE: f64 = 1e-13;
+
+/// The stability verdict of a set of poles, rounding-aware: a pole whose real part is
+/// zero to rounding (`|Re lambda| <= ROUNDING_SHARE * max |lambda|`: an undamped mode,
+/// e.g. a mesh mode the core barely shears with `eta_b = 0`) does not decide it; it is
+/// reported as undamped. Stable: no pole with `Re lambda` above the rounding.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Stability {
+    /// No pole in the right half-plane beyond rounding.
+    pub stable: bool,
+    /// The largest real part (rad/s), undamped poles included.
+    pub max_real_part: f64,
+    /// The rounding level `ROUNDING_SHARE * max |lambda|` (rad/s).
+    pub rounding: f64,
+    /// Poles beyond the rounding in the right half-plane (conjugates counted).
+    pub unstable: usize,
+    /// The undamped poles (`|Re| <= rounding`, `Im >= 0`), by `|lambda|`.
+    pub undamped: Vec<c64>,
+}
+
+impl Stability {
+    /// The verdict of `poles`.
+    pub fn of(poles: impl IntoIterator<Item = c64>) -> Stability {
+        let poles: Vec<c64> = poles.into_iter().collect();
+        let rounding = ROUNDING_SHARE * poles.iter().fold(0.0_f64, |a, l| a.max(l.norm()));
+        let max_real_part = poles.iter().fold(f64::NEG_INFINITY, |a, l| a.max(l.re));
+        let unstable = poles.iter().filter(|l| l.re > rounding).count();
+        let mut undamped: Vec<c64> = poles
+            .iter()
+            .filter(|l| l.re.abs() <= rounding && l.im >= 0.0)
+            .copied()
+            .collect();
+        undamped.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
+        Stability {
+            stable: unstable == 0,
+            max_real_part,
+            rounding,
+            unstable,
+            undamped,
+        }
+    }
+
+    /// Whether a pole of real part `re` counts as unstable under this verdict.
+    pub fn is_unstable(&self, re: f64) -> bool {
+        re > self.rounding
+    }
+
+    /// The largest real part is zero to rounding (the least damped pole is undamped).
+    pub fn marginal(&self) -> bool {
+        self.max_real_part.abs() <= self.rounding
+    }
+}
+
+/// A phase margin in words: its magnitude (the margin) and the direction of the
+/// phase error that reaches -1 ([`Margins::phase_margin_deg`]).
+pub fn phase_margin_text(pm: Option<f64>) -> String {
+    match pm {
+        None => "none (never crosses)".into(),
+        Some(p) if p == 0.0 => "0.0 deg".into(),
+        Some(p) => format!(
+            "{:.1} deg ({} reaches -1)",
+            p.abs(),
+            if p > 0.0 { "a lag" } else { "a lead" }
+        ),
+    }
 }
 
 /// A model, its GHM realization and a feedback law.
@@ -159,6 +234,16 @@ impl ClosedLoop {
             .fold(f64::NEG_INFINITY, |a, l| a.max(l.re)))
     }
 
+    /// The stability verdict of the law times `g` ([`Stability`]).
+    pub fn stability(&self, g: f64) -> Result<Stability> {
+        Ok(Stability::of(self.eigenvalues(g)?))
+    }
+
+    /// Whether the closed loop of the law times `g` is stable ([`Stability`]).
+    pub fn is_stable(&self, g: f64) -> Result<bool> {
+        Ok(self.stability(g)?.stable)
+    }
+
     /// The classified closed-loop poles of the law times `g`, sorted by `|lambda|`.
     pub fn poles(&self, g: f64) -> Result<Vec<Pole>> {
         let a = self.matrix(g);
@@ -216,10 +301,22 @@ impl ClosedLoop {
             .collect())
     }
 
-    /// The highest flexural mode the model retains (Hz, open loop): beyond it the
-    /// model does not resolve the beam, and a stability verdict that rests on higher
-    /// poles is not to be trusted.
+    /// The frequency (Hz) below which the model is converged, by the estimate the
+    /// frequency-domain warning uses ([`acld_core::resolution::basis_limit`]): with the
+    /// elements, where a host bending wavelength spans
+    /// [`acld_core::layout::min_elements_per_wavelength`] elements of the order in use
+    /// (the 1e-4 / 0.002 dB target); with the assumed modes, the highest retained
+    /// flexural (or constraining-layer axial) mode. Poles above it are the
+    /// discretization's, not the beam's (the elements' mesh reaches about 1 MHz at 10
+    /// elements of order 8): a stability verdict or margin that rests on them is not
+    /// to be trusted.
     pub fn resolves_to_hz(&self) -> Result<f64> {
+        Ok(acld_core::resolution::basis_limit(self.model.layout().scenario()).freq_hz)
+    }
+
+    /// The highest flexural pole of the open loop (Hz): the top of the mesh (or of the
+    /// retained modes), not a bound of accuracy ([`ClosedLoop::resolves_to_hz`] is).
+    pub fn highest_flexural_pole_hz(&self) -> Result<f64> {
         Ok(self
             .poles(0.0)?
             .iter()
@@ -333,9 +430,10 @@ impl ClosedLoop {
         Ok(pts)
     }
 
-    /// Open-loop right-half-plane poles.
+    /// Open-loop right-half-plane poles, by the rule of [`Stability`] (an undamped pole,
+    /// around which the Nyquist contour is indented, is not one).
     pub fn open_loop_unstable(&self) -> usize {
-        self.open_loop.iter().filter(|l| l.re > 0.0).count()
+        Stability::of(self.open_loop.iter().copied()).unstable
     }
 
     /// Margins and the Nyquist verdict (single sensor only).

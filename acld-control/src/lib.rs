@@ -23,7 +23,9 @@ pub mod simulate;
 pub mod spec;
 pub mod tuning;
 
-pub use analysis::{ClosedLoop, ClosedLoopMode, Margins, Pole, PoleKind};
+pub use analysis::{
+    phase_margin_text, ClosedLoop, ClosedLoopMode, Margins, Pole, PoleKind, Stability,
+};
 pub use error::{ControlError, Result};
 pub use feedback::{Feedback, PatchLoop, Sensor};
 pub use rational::Rational;

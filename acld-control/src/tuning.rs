@@ -18,7 +18,7 @@
 //! poles and the analysis' own margins ([`ClosedLoop::margins`]); only a result that
 //! passes is returned.
 
-use crate::analysis::{ClosedLoop, Margins};
+use crate::analysis::{ClosedLoop, Margins, Stability};
 use crate::error::{ControlError, Result};
 use crate::feedback::{Feedback, PatchLoop, Sensor};
 use crate::realization::HostDamping;
@@ -148,7 +148,21 @@ impl LoopPlant {
                 .map_init(
                     || model.workspace(),
                     |ws, &w| -> Result<Vec<c64>> {
-                        model.respond(w, ws)?;
+                        // Past an undamped open-loop pole on the axis, as the
+                        // analysis' own curve steps (ClosedLoop::loop_curve).
+                        let singular = |r: &std::result::Result<(), acld_core::AcldError>| {
+                            matches!(
+                                r,
+                                Err(acld_core::AcldError::SingularDynamicStiffness { .. })
+                            )
+                        };
+                        let mut r = model.respond(w, ws);
+                        for f in [1.0 + 1e-7, 1.0 - 1e-7] {
+                            if singular(&r) {
+                                r = model.respond(w * f, ws);
+                            }
+                        }
+                        r?;
                         let t = &ws.response().transfer;
                         Ok((0..np)
                             .map(|k| (0..c.len()).map(|i| t[(i, k)] * c[i]).sum())
@@ -893,15 +907,16 @@ impl Tuner {
     /// analysis' margins ([`ClosedLoop::margins`], crossings bisected).
     pub fn assess_exact(&self, g: &Gains, cl: &RefCell<ClosedLoop>) -> Result<Assessment> {
         let fb = self.feedback(g);
-        let (max_re, margins): (f64, Margins) = {
+        let (verdict, margins): (Stability, Margins) = {
             let mut c = cl.borrow_mut();
             c.feedback = fb.clone();
-            (c.max_real_part(1.0)?, c.margins()?)
+            (c.stability(1.0)?, c.margins()?)
         };
+        let max_re = verdict.max_real_part;
         let ctl = |k: usize, s: c64| fb.controller(k, s);
         let band = self.band.evaluate(&ctl)?;
         let (objective, eta) = self.objective_value(&band, Some(cl), &fb)?;
-        let unstable = if max_re < 0.0 {
+        let unstable = if verdict.stable {
             margins.nyquist_unstable.max(0)
         } else {
             margins.nyquist_unstable.max(1)

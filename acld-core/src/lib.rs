@@ -26,6 +26,7 @@ pub mod natural;
 pub mod objective;
 pub mod pencil;
 pub mod quadrature;
+pub mod resolution;
 pub mod response;
 pub mod scenarios;
 pub mod tabulated;

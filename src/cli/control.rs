@@ -60,13 +60,10 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
     let cl = build(args, &layout)?;
     let err = |e: acld_control::ControlError| e.to_string();
     let poles = cl.poles(1.0).map_err(err)?;
-    let max_re = poles.iter().fold(f64::NEG_INFINITY, |a, p| a.max(p.re));
-    // An undamped pole (eta_b = 0, a mode the core barely strains) has a real part
-    // of zero up to rounding, about eps |lambda| of the largest pole: call it so
-    // rather than let the sign of the rounding decide the verdict.
-    let rounding = 1e-13 * poles.iter().fold(0.0_f64, |a, p| a.max(p.re.hypot(p.im)));
-    let stable = max_re < rounding;
-    let marginal = max_re.abs() < rounding;
+    // The rounding-aware rule of acld-control: an undamped pole (eta_b = 0, a mode the
+    // core barely strains) does not decide the verdict.
+    let verdict = acld_control::Stability::of(poles.iter().map(|p| c64::new(p.re, p.im)));
+    let (max_re, stable, marginal) = (verdict.max_real_part, verdict.stable, verdict.marginal());
     let modes = cl.modes(1.0).map_err(err)?;
     let resolves = cl.resolves_to_hz().map_err(err)?;
     let margins = if cl.feedback.single_sensor() {
@@ -103,6 +100,11 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
             });
         }
         doc["resolves_to_hz"] = serde_json::json!(resolves);
+        doc["undamped_poles_hz"] = serde_json::json!(verdict
+            .undamped
+            .iter()
+            .map(|l| l.norm() / (2.0 * PI))
+            .collect::<Vec<_>>());
         println!(
             "{}",
             serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?
@@ -115,7 +117,7 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
             cl.realization.ranks
         );
         println!(
-            "stable: {stable} (largest real part {max_re:.6e} rad/s{}); the model resolves up to {resolves:.1} Hz (its highest flexural mode): a verdict that rests on higher poles is not to be trusted",
+            "stable: {stable} (largest real part {max_re:.6e} rad/s{}); the model is converged up to {resolves:.1} Hz (the frequency-domain resolution rule): a verdict that rests on higher poles is not to be trusted",
             if marginal {
                 ", zero to rounding: an undamped pole"
             } else {
@@ -126,7 +128,7 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
             Some(_) => println!(
                 "gain margin: {}; phase margin: {}",
                 gm.map_or("none (never crosses)".into(), |g| format!("{g:.2} dB")),
-                pm.map_or("none (never crosses)".into(), |p| format!("{p:.1} deg"))
+                acld_control::phase_margin_text(pm)
             ),
             None => println!("margins: not computed for one sensor per patch (several loops)"),
         }

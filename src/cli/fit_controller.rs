@@ -145,11 +145,10 @@ pub fn run(args: &FitControllerArgs) -> Result<(), String> {
     )
     .map_err(|e| e.to_string())?;
     let models: Vec<_> = fits.iter().map(|f| f.fit.model.clone()).collect();
-    let max_re = closed_loop_eigenvalues(&zero, &models)
-        .map_err(|e| e.to_string())?
-        .iter()
-        .fold(f64::NEG_INFINITY, |a, l| a.max(l.re));
-    let stable = max_re < 0.0;
+    let verdict = acld_control::Stability::of(
+        closed_loop_eigenvalues(&zero, &models).map_err(|e| e.to_string())?,
+    );
+    let (max_re, stable) = (verdict.max_real_part, verdict.stable);
     let ideal_ke = db_mean(
         &ideal
             .iter()
@@ -260,9 +259,7 @@ pub fn run(args: &FitControllerArgs) -> Result<(), String> {
             margins
                 .gain_margin_db
                 .map_or("none (never crosses)".into(), |g| format!("{g:.2} dB")),
-            margins
-                .phase_margin_deg
-                .map_or("none (never crosses)".into(), |p| format!("{p:.1} deg"))
+            acld_control::phase_margin_text(margins.phase_margin_deg)
         );
         if !stable {
             println!("  the closed loop is unstable: its frequency response below is not a steady state that can be reached");

@@ -204,13 +204,14 @@ pub fn run(args: &SimulateArgs) -> Result<(), String> {
         Destination::Replace(p) if !args.no_figure => Some(p.with_extension("svg")),
         _ => None,
     };
-    let max_re = cl.max_real_part(1.0).map_err(|e| e.to_string())?;
+    let verdict = cl.stability(1.0).map_err(|e| e.to_string())?;
+    let max_re = verdict.max_real_part;
     let quiet = super::commands::quiet();
     if !quiet {
         eprintln!("{}", describe(&cl.feedback));
     }
     // A warning, shown with --quiet too.
-    if max_re >= 0.0 {
+    if !verdict.stable {
         eprintln!("warning: the closed loop is unstable (largest real part {max_re:.6e} rad/s): the response grows");
     }
     let r = simulate(&cl, &opts).map_err(|e| e.to_string())?;

@@ -324,7 +324,7 @@ pub fn run(args: &TuneArgs) -> Result<(), String> {
             "gain margin: {} (needed {} dB); phase margin: {} (needed {} deg)",
             margin_text(best.gain_margin_db, "dB"),
             args.gain_margin,
-            margin_text(best.phase_margin_deg, "deg"),
+            acld_control::phase_margin_text(best.phase_margin_deg),
             args.phase_margin
         );
         for (k, (v, f)) in best
@@ -348,7 +348,7 @@ pub fn run(args: &TuneArgs) -> Result<(), String> {
                     if a.unstable == 0 { "yes" } else { "NO" },
                     a.objective,
                     margin_text(a.gain_margin_db, "dB"),
-                    margin_text(a.phase_margin_deg, "deg"),
+                    acld_control::phase_margin_text(a.phase_margin_deg),
                     a.band.peak_voltage.iter().cloned().fold(0.0, f64::max)
                 )
             };

@@ -36,7 +36,7 @@ fn err(e: acld_control::ControlError) -> String {
 }
 
 fn stable(cl: &ClosedLoop, g: f64) -> Result<bool, String> {
-    Ok(cl.max_real_part(g).map_err(err)? < 0.0)
+    cl.is_stable(g).map_err(err)
 }
 
 /// The first gain factor at which the loop loses stability (bisected to 1e-4), if

@@ -15,7 +15,7 @@ use acld_control::fit::FitMethod;
 use acld_control::tuning::{
     Assessment, BandResponse, Constraints, TuneObjective, TuneOptions, Tuner,
 };
-use acld_control::{ClosedLoop, Feedback, HostDamping, PoleKind, Sensor};
+use acld_control::{ClosedLoop, Feedback, HostDamping, PoleKind, Sensor, Stability};
 use acld_core::{acoustics, scenarios, Layout};
 use num_complex::Complex64 as c64;
 use rayon::prelude::*;
@@ -80,7 +80,7 @@ struct Fitted {
 }
 
 /// One variant's verdict per ideal strategy.
-type Cell = Result<(f64, f64, f64), String>;
+type Cell = Result<(f64, f64, f64, bool), String>;
 
 struct Beam {
     label: &'static str,
@@ -104,7 +104,7 @@ struct Beam {
     /// or both), and per ideal the share of the band where the collocated `Im H*` has
     /// that sign (a dissipative rate law's).
     dissipative: (f64, Vec<f64>),
-    /// Per variant of [`VARIANTS`], per ideal: rms error, largest Re, band KE (dB).
+    /// Per variant of [`VARIANTS`], per ideal: rms error, largest Re, band KE (dB), stable.
     study: Vec<Vec<Cell>>,
 }
 
@@ -164,7 +164,7 @@ fn ke_curve(cl: &ClosedLoop, freqs: &[f64]) -> Result<Vec<f64>, String> {
 }
 
 fn stable_at(cl: &ClosedLoop, g: f64) -> Result<bool, String> {
-    Ok(cl.max_real_part(g).map_err(|e| e.to_string())? < 0.0)
+    cl.is_stable(g).map_err(|e| e.to_string())
 }
 
 /// The first factor in (0, 1] on the controller at which the loop loses stability
@@ -211,14 +211,15 @@ fn assess(
 ) -> Result<Fitted, String> {
     cl.feedback = ideal_control::feedback(sensor, ctl);
     let poles = cl.poles(1.0).map_err(|e| e.to_string())?;
-    let max_re = poles.iter().fold(f64::NEG_INFINITY, |a, p| a.max(p.re));
+    let verdict = Stability::of(poles.iter().map(|p| c64::new(p.re, p.im)));
+    let max_re = verdict.max_real_part;
     let mut rhp: Vec<(PoleKind, f64, f64)> = poles
         .iter()
-        .filter(|p| p.re >= 0.0 && p.im >= 0.0)
+        .filter(|p| verdict.is_unstable(p.re) && p.im >= 0.0)
         .map(|p| (p.kind, p.re, p.im))
         .collect();
     rhp.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let unstable = poles.iter().filter(|p| p.re >= 0.0).count();
+    let unstable = verdict.unstable;
     let h = |k: usize, s: c64| ctl[k].at(s);
     let out = band.evaluate(&h).map_err(|e| e.to_string())?;
     let (mut lmin, mut lmax) = (f64::INFINITY, 0.0f64);
@@ -389,7 +390,7 @@ fn beam((name, label, xs): (&'static str, &'static str, f64)) -> Result<Beam, St
                         (&mut cl, &band)
                     };
                     let a = assess(c, sensor, &ctl, b, false)?;
-                    Ok((a.rms, a.max_re, a.ke_db))
+                    Ok((a.rms, a.max_re, a.ke_db, a.unstable == 0))
                 })
                 .collect()
         })
@@ -517,11 +518,11 @@ fn table(md: &mut String, b: &Beam) {
     let t = &b.tuned;
     let _ = writeln!(
         md,
-        "| tuned PD (`acld tune`, objective ke) | KP = {:.4e} V/m, KD = {:.4e} V s/m | stable, GM {} dB, PM {} deg | {:.2} | {} | {:.2} | |",
+        "| tuned PD (`acld tune`, objective ke) | KP = {:.4e} V/m, KD = {:.4e} V s/m | stable, GM {} dB, PM {} | {:.2} | {} | {:.2} | |",
         t.gains.kp[0],
         t.gains.kd[0],
         opt(t.gain_margin_db, 2),
-        opt(t.phase_margin_deg, 1),
+        acld_control::phase_margin_text(t.phase_margin_deg),
         t.band.kinetic_energy_db(),
         opt(b.tuned_power_db, 2),
         t.band.peak_voltage.iter().cloned().fold(0.0, f64::max)
@@ -645,10 +646,10 @@ fn study_table(md: &mut String, beams: &[Beam]) {
             let cells: Vec<String> = b.study[v]
                 .iter()
                 .map(|c| match c {
-                    Ok((rms, re, ke)) if *re < 0.0 => {
+                    Ok((rms, re, ke, true)) => {
                         format!("{rms:.2e}, {re:.2e}: **stable**, band KE {ke:.2} dB")
                     }
-                    Ok((rms, re, _)) => format!("{rms:.2e}, {re:+.2e}: unstable"),
+                    Ok((rms, re, _, _)) => format!("{rms:.2e}, {re:+.2e}: unstable"),
                     Err(e) => format!("no fit ({})", e.chars().take(60).collect::<String>()),
                 })
                 .collect();
@@ -710,7 +711,7 @@ pub fn section(ctx: &Context, out: &mut Out) -> Result<String, String> {
             .iter()
             .flat_map(|b| b.study.iter().flatten())
             .fold((0, 0), |(s, t), c| match c {
-                Ok((_, re, _)) => (s + usize::from(*re < 0.0), t + 1),
+                Ok((_, _, _, stable)) => (s + usize::from(*stable), t + 1),
                 Err(_) => (s, t + 1),
             });
     let _ = writeln!(
@@ -795,7 +796,7 @@ fn findings(beams: &[Beam]) -> String {
                 .zip(&b.study)
                 .flat_map(move |(&(e, order, roll), row)| {
                     row.iter().zip(Ideal::ALL).filter_map(move |(c, ideal)| match c {
-                        Ok((rms, re, ke)) if *re < 0.0 => Some(format!(
+                        Ok((rms, _, ke, true)) => Some(format!(
                             "{} beam, {} sensor, order {order}{}, fitted to {} (rms error {rms:.2}): band KE {ke:.2} dB against {:.2} dB passive",
                             b.label,
                             if e { "extension" } else { "point" },
