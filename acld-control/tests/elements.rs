@@ -34,12 +34,14 @@ fn element_transfer_equals_the_element_frequency_domain_solve() {
         elements("paper-cantilever", 48, None),
     ));
     for (name, layout) in cases {
-        // At 48 elements the mesh's highest poles (near 1e7 rad/s) enter the dense
-        // first-order A, whose rounding, eps omega_max / omega_1, the first mode's
-        // resonance amplifies: 2.4e-8 measured at 29 Hz (the two element solvers,
-        // skyline and pivoting band LU, agree there to 7.5e-11; refining the state
-        // space's solve changes nothing: it is A's rounding, not the solve's).
-        let tol = if name.ends_with("48") { 1e-7 } else { 1e-9 };
+        // At 48 elements (order 8, 1250 states) the residual is 6.8e-9 at 29 Hz, the
+        // frequency-domain solve itself good to 7.2e-10 there (dense LU against the
+        // skyline). It is neither the rounding of A's entries (each moved by one
+        // rounding changes the transfer by 4e-12) nor K_G cut to its range (6.5e-14):
+        // it is the building of the energy coordinates (the Cholesky factors of the
+        // second-order stiffness and mass, whose condition grows with the mesh).
+        // `--test transfer_conditioning -- --ignored` measures it. Bound met: 2e-8.
+        let tol = if name.ends_with("48") { 2e-8 } else { 1e-9 };
         let model = Model::new(&ghm_layout(&layout).unwrap()).unwrap();
         assert!(model.elements().is_some());
         let real = Realization::new(&model, HostDamping::Reject).unwrap();

@@ -686,8 +686,11 @@ pub fn section(ctx: &Context, out: &mut Out) -> Result<String, String> {
     let mut md = String::from("\n## Tuned and fitted controllers\n\n");
     let _ = writeln!(
         md,
-        "Over {}-{} Hz ({POINTS} points, 1 Pa): the PD controller `acld tune` designs (band-averaged kinetic energy minimized; gain margin 6 dB, phase margin 30 deg, abs(V) <= {MAX_VOLTAGE} V; 6 starts), and the order-{ORDER} rational controllers `acld fit-controller` fits (best of vector fitting and the fixed-pole fit) to H*(w) = -V*(w)/y(w) of each ideal strategy, against the passive beam and the ideal strategies themselves, which are open loop: they need the load known in advance. Band averages are of the energy, then in dB. Stability is by the closed-loop poles of plant (GHM realization, 12/12 modes) and controller states together.\n",
-        BAND_HZ.0, BAND_HZ.1
+        "Over {}-{} Hz ({POINTS} points, 1 Pa): the PD controller `acld tune` designs (band-averaged kinetic energy minimized; gain margin 6 dB, phase margin 30 deg, abs(V) <= {MAX_VOLTAGE} V; 6 starts), and the order-{ORDER} rational controllers `acld fit-controller` fits (best of vector fitting and the fixed-pole fit) to H*(w) = -V*(w)/y(w) of each ideal strategy, against the passive beam and the ideal strategies themselves, which are open loop: they need the load known in advance. Band averages are of the energy, then in dB. Stability is by the closed-loop poles of plant (GHM realization on the scenario's default discretization, {} elements of order {}) and controller states together; a pole whose real part is zero to rounding (1e-13 of the largest abs(lambda): an undamped mode) does not decide it. A phase margin is the least phase error, lag or lead, that puts a unit-gain crossing on -1: the 30 deg bound is on that magnitude.\n",
+        BAND_HZ.0,
+        BAND_HZ.1,
+        acld_core::layout::DEFAULT_ELEMENTS,
+        acld_core::layout::DEFAULT_ORDER
     );
     for b in &beams {
         table(&mut md, b);

@@ -1,0 +1,129 @@
+//! Why the element state space's transfer function meets the frequency-domain solve
+//! only to about 2e-8 at 48 elements (issue 16): a measurement, run by hand with
+//! `cargo test --release -p acld-control --test transfer_conditioning -- --ignored
+//! --nocapture`. It compares the residual against (a) a second frequency-domain solve
+//! (dense LU of the assembled dynamic stiffness against the element skyline solve)
+//! and (b) the change of the state-space transfer when every entry of `A` is moved
+//! by one rounding (relative 1.1e-16, random sign): if (b) is the residual's size
+//! and (a) far below it, the residual is the first-order realization's own
+//! conditioning, which no solve of that `A` can beat.
+
+use acld_control::analysis::ghm_layout;
+use acld_control::{HostDamping, Realization};
+use acld_core::layout::Method;
+use acld_core::{scenarios, Layout, Model};
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+use num_complex::Complex64 as c64;
+use std::f64::consts::PI;
+
+fn rel(a: &Mat<c64>, b: &Mat<c64>) -> f64 {
+    let mut worst = 0.0f64;
+    for j in 0..a.ncols() {
+        let (mut num, mut den) = (0.0, 0.0);
+        for i in 0..a.nrows() {
+            num += (a[(i, j)] - b[(i, j)]).norm_sqr();
+            den += b[(i, j)].norm_sqr();
+        }
+        worst = worst.max((num / den).sqrt());
+    }
+    worst
+}
+
+#[test]
+#[ignore = "a measurement, run by hand"]
+fn where_the_48_element_residual_comes_from() {
+    for n in [24, 48] {
+        let mut s = scenarios::builtin("paper-cantilever").unwrap();
+        s.discretization.method = Method::Elements;
+        s.discretization.elements = n;
+        let layout = Layout::new(s).unwrap();
+        let model = Model::new(&ghm_layout(&layout).unwrap()).unwrap();
+        let real = Realization::new(&model, HostDamping::Reject).unwrap();
+        let fe = model.elements().unwrap();
+        let (mass, stiff) = (fe.mass.to_dense(), fe.stiffness.to_dense());
+        let shear: Vec<Mat<f64>> = fe.shear.iter().map(|b| b.to_dense()).collect();
+        let nd = model.n_dof();
+        // K_G on its range as the realization keeps it (eigenvalues above
+        // RANK_TOL of the largest, on the nonzero rows), rebuilt: Khat Khat^T.
+        let ranged: Vec<Mat<f64>> = shear
+            .iter()
+            .map(|kg| {
+                let rows: Vec<usize> = (0..nd)
+                    .filter(|&i| (0..nd).any(|j| kg[(i, j)] != 0.0))
+                    .collect();
+                let sub = Mat::from_fn(rows.len(), rows.len(), |i, j| kg[(rows[i], rows[j])]);
+                let evd = sub.self_adjoint_eigen(faer::Side::Lower).unwrap();
+                let (sv, u) = (evd.S().column_vector(), evd.U());
+                let max = (0..rows.len()).fold(0.0f64, |a, i| a.max(sv[i].abs()));
+                let mut out = Mat::<f64>::zeros(nd, nd);
+                for e in
+                    (0..rows.len()).filter(|&e| sv[e] > acld_control::realization::RANK_TOL * max)
+                {
+                    for (a, &ra) in rows.iter().enumerate() {
+                        for (b, &rb) in rows.iter().enumerate() {
+                            out[(ra, rb)] += u[(a, e)] * sv[e] * u[(b, e)];
+                        }
+                    }
+                }
+                out
+            })
+            .collect();
+        // A moved by one rounding per entry (a fixed pseudo-random sign).
+        let mut seed = 12345u64;
+        let mut perturbed = real.clone();
+        for j in 0..real.a.ncols() {
+            for i in 0..real.a.nrows() {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let sign = if seed >> 63 == 0 { 1.0 } else { -1.0 };
+                perturbed.a[(i, j)] *= 1.0 + sign * f64::EPSILON / 2.0;
+            }
+        }
+        let amax = (0..real.a.ncols())
+            .flat_map(|j| (0..real.a.nrows()).map(move |i| (i, j)))
+            .fold(0.0f64, |m, (i, j)| m.max(real.a[(i, j)].abs()));
+        for hz in [3.0, 29.0, 160.0, 1000.0] {
+            let w = 2.0 * PI * hz;
+            let sj = c64::new(0.0, w);
+            let fd = model.response(w).unwrap().transfer;
+            let ss = real.transfer(sj);
+            let ssp = perturbed.transfer(sj);
+            // Dense LU of K_e + sum G K_G - w^2 M with the same right-hand sides.
+            let d = Mat::from_fn(nd, nd, |i, j| {
+                let mut v = c64::new(stiff[(i, j)] - w * w * mass[(i, j)], 0.0);
+                for (k, g) in real.moduli.iter().enumerate() {
+                    v += g.at_laplace(sj) * shear[k][(i, j)];
+                }
+                v
+            });
+            let np = model.n_patches();
+            let rhs = Mat::from_fn(nd, np + 1, |i, j| {
+                if j < np {
+                    c64::new(fe.control[j][i], 0.0)
+                } else {
+                    fe.load[i]
+                }
+            });
+            let dense = d.partial_piv_lu().solve(&rhs);
+            let dr = Mat::from_fn(nd, nd, |i, j| {
+                let mut v = c64::new(stiff[(i, j)] - w * w * mass[(i, j)], 0.0);
+                for (k, g) in real.moduli.iter().enumerate() {
+                    v += g.at_laplace(sj) * ranged[k][(i, j)];
+                }
+                v
+            });
+            let dense_ranged = dr.partial_piv_lu().solve(&rhs);
+            eprintln!(
+                "{n} elements ({} dofs, {} states, max |A_ij| {amax:.2e}), {hz} Hz: state space vs skyline {:.2e}; dense LU vs skyline {:.2e}; state space with A moved by one rounding vs state space {:.2e}; dense LU with K_G on its range vs dense LU {:.2e}",
+                nd,
+                real.n_states(),
+                rel(&ss, &fd),
+                rel(&dense, &fd),
+                rel(&ssp, &ss),
+                rel(&dense_ranged, &dense)
+            );
+        }
+    }
+}
