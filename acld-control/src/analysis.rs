@@ -145,7 +145,7 @@ impl Stability {
 pub fn phase_margin_text(pm: Option<f64>) -> String {
     match pm {
         None => "none (never crosses)".into(),
-        Some(p) if p == 0.0 => "0.0 deg".into(),
+        Some(0.0) => "0.0 deg".into(),
         Some(p) => format!(
             "{:.1} deg ({} reaches -1)",
             p.abs(),
