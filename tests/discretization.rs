@@ -556,17 +556,17 @@ fn bad_discretization_input_is_refused_clearly() {
     );
     for p in ["2", "9"] {
         bad(
-            &[&e[..], &["--order", p]].concat(),
-            &[&format!("`--order` = {p}"), "3 to 8"],
+            &[&e[..], &["--element-order", p]].concat(),
+            &[&format!("`--element-order` = {p}"), "3 to 8"],
         );
     }
     bad(
-        &[&e[..], &["--discretization", "modes", "--order", "5"]].concat(),
-        &["`--order`", "only with the elements"],
+        &[&e[..], &["--discretization", "modes", "--element-order", "5"]].concat(),
+        &["`--element-order`", "only with the elements"],
     );
     bad(
-        &[&e[..], &["--accuracy", "1e-4", "--order", "5"]].concat(),
-        &["`--accuracy` with `--order`"],
+        &[&e[..], &["--accuracy", "1e-4", "--element-order", "5"]].concat(),
+        &["`--accuracy` with `--element-order`"],
     );
     // `acld control` runs explicit elements on the element state space; at a
     // negligible gain the loop is the passive beam, stable up to the undamped

@@ -346,7 +346,7 @@ pub struct ModelArgs {
     pub elements: Option<usize>,
     /// Element order with the elements, the degree of w (overrides the scenario's
     /// discretization.order; 3 to 8) [default: 8].
-    #[arg(long, value_name = "P")]
+    #[arg(long = "element-order", id = "element_order", value_name = "P")]
     pub order: Option<usize>,
     /// Pick the sizes (mode counts or elements) so that the estimated relative error of
     /// the loss factors and voltages stays below TOL over the command's frequencies
