@@ -1,6 +1,8 @@
 //! CPU time (the process's, from /proc: a loaded machine inflates wall time but not
 //! this) of the `simulate` and `control` bench cases, on the assumed modes and on
-//! finite elements: `cargo run --release -p acld-control --example control_cost [ELEMENTS]`.
+//! finite elements:
+//! `cargo run --release -p acld-control --example control_cost [modes|ELEMENTS]` (no
+//! argument: the default discretization).
 
 use acld_control::simulate::simulate;
 use acld_control::{ClosedLoop, Feedback, HostDamping, Input, Sensor, SimulateOptions};
@@ -33,8 +35,12 @@ fn time<T>(what: &str, reps: usize, mut f: impl FnMut() -> T) {
 }
 
 fn main() {
-    let elements: Option<usize> = std::env::args().nth(1).and_then(|a| a.parse().ok());
+    let arg = std::env::args().nth(1);
+    let elements: Option<usize> = arg.as_deref().and_then(|a| a.parse().ok());
     let mut s = scenarios::builtin("paper-cantilever").unwrap();
+    if arg.as_deref() == Some("modes") {
+        s.discretization.method = Method::Modes;
+    }
     if let Some(n) = elements {
         s.discretization.method = Method::Elements;
         s.discretization.elements = n;
@@ -45,12 +51,17 @@ fn main() {
     let cl = ClosedLoop::new(&layout, fb.clone(), HostDamping::Reject).unwrap();
     println!(
         "{}: {} states, ranks {:?}; realization {:.1} ms wall",
-        elements.map_or("modes 12/12".to_string(), |n| format!("{n} elements")),
+        match (arg.as_deref(), elements) {
+            (Some("modes"), _) => "modes 12/12".to_string(),
+            (_, Some(n)) => format!("{n} elements"),
+            _ => "the default discretization".to_string(),
+        },
         cl.realization.n_states(),
         cl.realization.ranks,
         1e3 * t.elapsed().as_secs_f64()
     );
-    let reps = if elements.is_some() { 5 } else { 100 };
+    let small = arg.as_deref() == Some("modes");
+    let reps = if small { 100 } else { 5 };
     time("closed-loop poles (eigenvalues)", reps, || {
         cl.eigenvalues(1.0).unwrap()
     });
@@ -85,7 +96,7 @@ fn main() {
     };
     time(
         "simulate 1 s at 20 kHz",
-        if elements.is_some() { 1 } else { 10 },
+        if small { 10 } else { 1 },
         || simulate(&cl, &o).unwrap(),
     );
 }

@@ -162,12 +162,10 @@ impl ClosedLoop {
     /// The classified closed-loop poles of the law times `g`, sorted by `|lambda|`.
     pub fn poles(&self, g: f64) -> Result<Vec<Pole>> {
         let a = self.matrix(g);
-        let evd = a.eigen().map_err(|_| ControlError::Numerical {
-            what: "eigenvalues of the closed-loop state matrix (faer, real nonsymmetric)".into(),
-        })?;
+        let (s, u) = crate::eigen::real_eigen(&a, true)?;
+        let u = u.expect("eigenvectors were asked for");
         let ns = self.realization.n_states();
         let n = a.nrows();
-        let (s, u) = (evd.S().column_vector(), evd.U());
         let mut out: Vec<Pole> = (0..n)
             .map(|j| {
                 let lambda = s[j];
@@ -498,9 +496,7 @@ pub fn nyquist_count(curve: &[(f64, c64)], g: f64, open_loop_unstable: usize) ->
 }
 
 fn eigenvalues(a: &Mat<f64>) -> Result<Vec<c64>> {
-    a.eigenvalues().map_err(|_| ControlError::Numerical {
-        what: "eigenvalues of the closed-loop state matrix (faer, real nonsymmetric)".into(),
-    })
+    Ok(crate::eigen::real_eigen(a, false)?.0)
 }
 
 /// The root locus: the classified poles at each gain factor.

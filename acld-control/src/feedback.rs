@@ -273,7 +273,19 @@ pub struct LoopSystem {
 impl LoopSystem {
     /// `A - B_v K`.
     pub fn closed(&self) -> Mat<f64> {
-        &self.a - &self.b_v * &self.k
+        // On the calling thread: a rank-`np` update, too small for a parallel product.
+        let mut c = self.a.clone();
+        for k in 0..self.k.nrows() {
+            for j in 0..c.ncols() {
+                let kj = self.k[(k, j)];
+                if kj != 0.0 {
+                    for i in 0..c.nrows() {
+                        c[(i, j)] -= self.b_v[(i, k)] * kj;
+                    }
+                }
+            }
+        }
+        c
     }
 }
 

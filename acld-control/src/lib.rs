@@ -12,6 +12,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+mod eigen;
 pub mod error;
 pub mod feedback;
 pub mod fit;

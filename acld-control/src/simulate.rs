@@ -165,12 +165,14 @@ fn check(o: &SimulateOptions) -> Result<usize> {
 /// only `X` needs `Phi`'s rows, and each energy form `Z^T M Z` splits into its
 /// `X`-`X` block, stored as a packed upper triangle (off-diagonal entries doubled,
 /// `None` where the block is exactly zero: the load's work always, the actuators'
-/// when every patch is held) and its tail rows. Per step `2 nx^2` multiply-adds in
-/// one pass over the columns instead of the `4 nz^2` of the stacked dense product.
+/// when every patch is held) and its tail rows. Per step `2 nx^2` multiply-adds
+/// instead of the `4 nz^2` of the stacked dense product, as dot products of four
+/// rows at a time (eight independent sums in registers; no store per multiply-add).
 struct Step {
     nx: usize,
     nz: usize,
-    /// `Phi`'s first `nx` rows, column-major (`nx x nz`).
+    /// `Phi`'s first `nx` rows in panels of four rows (row-major `4 x nz` each, the
+    /// last padded with zero rows).
     phi: Vec<f64>,
     /// `Phi`'s generator block `[[p00, p01], [p10, p11]]` (rows and columns `nx, nx + 1`).
     rot: [f64; 4],
@@ -183,8 +185,9 @@ struct Step {
 
 /// `Z^T M Z` of a symmetric `M` (see [`Step`]).
 struct Form {
-    /// The `X`-`X` block's upper triangle by columns: column `j` holds rows `0..=j`,
-    /// off-diagonal entries doubled.
+    /// The `X`-`X` block's upper triangle (off-diagonal entries doubled) in panels of
+    /// four rows: panel `b` holds rows `4b..4b + 4`, columns `4b..nx` (row-major,
+    /// zero left of the diagonal and on padding rows).
     packed: Option<Vec<f64>>,
     /// The tail rows `M[nx + t, 0..nz]`, row after row.
     tail: Vec<f64>,
@@ -195,10 +198,14 @@ impl Form {
         let nz = m.nrows();
         let zero = (0..nx).all(|j| (0..nx).all(|i| m[(i, j)] == 0.0));
         let packed = (!zero).then(|| {
-            let mut p = Vec::with_capacity(nx * (nx + 1) / 2);
-            for j in 0..nx {
-                for i in 0..=j {
-                    p.push(if i == j { m[(i, j)] } else { 2.0 * m[(i, j)] });
+            let mut p = Vec::with_capacity(nx * (nx + 7) / 2);
+            for c0 in (0..nx).step_by(4) {
+                for i in c0..c0 + 4 {
+                    p.extend((c0..nx).map(|j| match () {
+                        _ if i >= nx || j < i => 0.0,
+                        _ if i == j => m[(i, j)],
+                        _ => 2.0 * m[(i, j)],
+                    }));
                 }
             }
             p
@@ -291,9 +298,9 @@ impl Plan {
         let (f, qv) = self.matrices(pattern);
         let (phi, ms) = propagators(&f, &[&self.q_d, &qv, &self.q_f], h);
         let (nx, nz) = (self.nx, self.nz);
-        let mut p = Vec::with_capacity(nx * nz);
-        for j in 0..nz {
-            p.extend((0..nx).map(|i| phi[(i, j)]));
+        let mut p = Vec::with_capacity(nx.next_multiple_of(4) * nz);
+        for i in 0..nx.next_multiple_of(4) {
+            p.extend((0..nz).map(|j| if i < nx { phi[(i, j)] } else { 0.0 }));
         }
         Step {
             nx,
@@ -328,10 +335,9 @@ impl Plan {
     }
 }
 
-/// The per-step buffers: `Phi z` and the packed forms' products.
+/// The per-step buffer: `Phi z` (and the reference stepping's stacked product).
 struct Scratch {
     y: Vec<f64>,
-    w: [Vec<f64>; 2],
     /// AVX2 and FMA present (checked once).
     simd: bool,
 }
@@ -344,55 +350,122 @@ impl Scratch {
         let simd = false;
         Scratch {
             y: vec![0.0; 4 * nz],
-            w: [vec![0.0; nz], vec![0.0; nz]],
             simd,
         }
     }
 }
 
-/// One pass over the columns `j`: `y += Phi[:, j] z_j` and, for the dissipation and
-/// actuator forms, `w_f[0..=j] += U_f[0..=j, j] z_j` (the packed triangles): plain
-/// `axpy`s, which the compiler vectorizes without reordering any sum.
+/// The dot products of four rows (row-major `4 x x.len()` in `rows`) with `x`, each in
+/// order (the portable path).
 #[inline(always)]
-fn sweep(st: &Step, z: &[f64], y: &mut [f64], w: &mut [Vec<f64>; 2]) {
-    let nx = st.nx;
-    let y = &mut y[..nx];
-    y.iter_mut().for_each(|v| *v = 0.0);
-    let [w0, w1] = w;
-    let (w0, w1) = (&mut w0[..nx], &mut w1[..nx]);
-    w0.iter_mut().for_each(|v| *v = 0.0);
-    w1.iter_mut().for_each(|v| *v = 0.0);
-    let (u0, u1) = (st.forms[0].packed.as_deref(), st.forms[1].packed.as_deref());
-    let mut off = 0;
-    for (j, &zj) in z.iter().enumerate() {
-        if zj != 0.0 {
-            let col = &st.phi[j * nx..(j + 1) * nx];
-            for (yi, ci) in y.iter_mut().zip(col) {
-                *yi += ci * zj;
+fn dot4(rows: &[f64], x: &[f64]) -> [f64; 4] {
+    let n = x.len();
+    let mut d = [0.0; 4];
+    for (r, out) in d.iter_mut().enumerate() {
+        *out = rows[r * n..(r + 1) * n]
+            .iter()
+            .zip(x)
+            .map(|(a, b)| a * b)
+            .sum();
+    }
+    d
+}
+
+/// [`dot4`] with AVX2 and fused multiply-adds: two partial sums per row (eight
+/// independent chains, enough to hide the multiply-add latency), `x` loaded once for
+/// the four rows.
+///
+/// # Safety
+/// The CPU must have AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn dot4_avx2(rows: &[f64], x: &[f64]) -> [f64; 4] {
+    use std::arch::x86_64::*;
+    let n = x.len();
+    assert!(rows.len() >= 4 * n);
+    let (pr, px) = (rows.as_ptr(), x.as_ptr());
+    let mut acc = [_mm256_setzero_pd(); 8];
+    let mut c = 0;
+    // SAFETY: every load reads entries c..c+4 <= n of x and of a row (assert above).
+    unsafe {
+        while c + 8 <= n {
+            let x0 = _mm256_loadu_pd(px.add(c));
+            let x1 = _mm256_loadu_pd(px.add(c + 4));
+            for r in 0..4 {
+                let p = pr.add(r * n + c);
+                acc[2 * r] = _mm256_fmadd_pd(_mm256_loadu_pd(p), x0, acc[2 * r]);
+                acc[2 * r + 1] = _mm256_fmadd_pd(_mm256_loadu_pd(p.add(4)), x1, acc[2 * r + 1]);
             }
-            if j < nx {
-                if let Some(u) = u0 {
-                    for (wi, ui) in w0[..=j].iter_mut().zip(&u[off..off + j + 1]) {
-                        *wi += ui * zj;
-                    }
-                }
-                if let Some(u) = u1 {
-                    for (wi, ui) in w1[..=j].iter_mut().zip(&u[off..off + j + 1]) {
-                        *wi += ui * zj;
-                    }
-                }
-            }
+            c += 8;
         }
-        if j < nx {
-            off += j + 1;
+        if c + 4 <= n {
+            let x0 = _mm256_loadu_pd(px.add(c));
+            for r in 0..4 {
+                acc[2 * r] = _mm256_fmadd_pd(_mm256_loadu_pd(pr.add(r * n + c)), x0, acc[2 * r]);
+            }
+            c += 4;
         }
     }
+    let mut d = [0.0; 4];
+    for (r, out) in d.iter_mut().enumerate() {
+        let mut l = [0.0f64; 4];
+        // SAFETY: `l` holds four f64.
+        unsafe { _mm256_storeu_pd(l.as_mut_ptr(), _mm256_add_pd(acc[2 * r], acc[2 * r + 1])) };
+        let mut t = (l[0] + l[2]) + (l[1] + l[3]);
+        for j in c..n {
+            t = rows[r * n + j].mul_add(x[j], t);
+        }
+        *out = t;
+    }
+    d
+}
+
+/// `z_x^T U z_x` of a packed upper triangle in panels (see [`Form::packed`]).
+#[inline(always)]
+fn packed_form(p: &[f64], nx: usize, z: &[f64], dot4: impl Fn(&[f64], &[f64]) -> [f64; 4]) -> f64 {
+    let mut v = 0.0;
+    let mut off = 0;
+    for c0 in (0..nx).step_by(4) {
+        let len = nx - c0;
+        let d = dot4(&p[off..off + 4 * len], &z[c0..nx]);
+        for (r, dr) in d.iter().enumerate().take(nx - c0) {
+            v += z[c0 + r] * dr;
+        }
+        off += 4 * len;
+    }
+    v
+}
+
+/// `y = Phi_x z` and the three forms' `X`-`X` parts.
+#[inline(always)]
+fn kernel(
+    st: &Step,
+    z: &[f64],
+    y: &mut [f64],
+    dot4: impl Fn(&[f64], &[f64]) -> [f64; 4] + Copy,
+) -> [f64; 3] {
+    let (nx, nz) = (st.nx, st.nz);
+    for (b, panel) in st.phi.chunks_exact(4 * nz).enumerate() {
+        let d = dot4(panel, z);
+        for (r, dr) in d.iter().enumerate().take(nx - 4 * b) {
+            y[4 * b + r] = *dr;
+        }
+    }
+    let mut out = [0.0; 3];
+    for (o, form) in out.iter_mut().zip(&st.forms) {
+        if let Some(p) = &form.packed {
+            *o = packed_form(p, nx, z, dot4);
+        }
+    }
+    out
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn sweep_avx2(st: &Step, z: &[f64], y: &mut [f64], w: &mut [Vec<f64>; 2]) {
-    sweep(st, z, y, w)
+fn kernel_avx2(st: &Step, z: &[f64], y: &mut [f64]) -> [f64; 3] {
+    // SAFETY: this function runs only where AVX2 and FMA are enabled.
+    kernel(st, z, y, |a, b| unsafe { dot4_avx2(a, b) })
 }
 
 /// Applies a step: `z <- Phi z`, returns `(dissipated, actuator work, load work)` over it.
@@ -400,37 +473,16 @@ fn apply(st: &Step, z: &mut [f64], s: &mut Scratch) -> (f64, f64, f64) {
     let (nx, nz) = (st.nx, st.nz);
     debug_assert_eq!(z.len(), nz);
     #[cfg(target_arch = "x86_64")]
-    if s.simd {
+    let xx = if s.simd {
         // SAFETY: AVX2 and FMA were detected at run time (Scratch::new).
-        unsafe { sweep_avx2(st, z, &mut s.y, &mut s.w) }
+        unsafe { kernel_avx2(st, z, &mut s.y) }
     } else {
-        sweep(st, z, &mut s.y, &mut s.w)
-    }
+        kernel(st, z, &mut s.y, dot4)
+    };
     #[cfg(not(target_arch = "x86_64"))]
-    sweep(st, z, &mut s.y, &mut s.w);
-    let packed = |w: &[f64]| -> f64 { w[..nx].iter().zip(&z[..nx]).map(|(a, b)| a * b).sum() };
+    let xx = kernel(st, z, &mut s.y, dot4);
     let mut flows = [0.0; 3];
-    for (f, (out, form)) in flows.iter_mut().zip(&st.forms).enumerate() {
-        let x = match (f, &form.packed) {
-            (0, Some(_)) => packed(&s.w[0]),
-            (1, Some(_)) => packed(&s.w[1]),
-            (_, Some(p)) => {
-                // The load's form has no X-X block; a general one is formed directly.
-                let mut v = 0.0;
-                let mut off = 0;
-                for j in 0..nx {
-                    let c: f64 = p[off..off + j + 1]
-                        .iter()
-                        .zip(&z[..=j])
-                        .map(|(a, b)| a * b)
-                        .sum();
-                    v += c * z[j];
-                    off += j + 1;
-                }
-                v
-            }
-            (_, None) => 0.0,
-        };
+    for ((out, form), x) in flows.iter_mut().zip(&st.forms).zip(xx) {
         *out = x + form.tail_part(nx, z);
     }
     z[..nx].copy_from_slice(&s.y[..nx]);
@@ -651,10 +703,11 @@ fn run(cl: &ClosedLoop, o: &SimulateOptions, dense: bool) -> Result<TimeResponse
                 flows(&plan.step(&pattern, h - h1), &mut z);
             }
             None => {
-                let st = cache
-                    .entry(pattern.clone())
-                    .or_insert_with(|| plan.step(&pattern, h));
-                flows(st, &mut z);
+                // A new pattern's step is made once (no allocation per step).
+                if !cache.contains_key(&pattern) {
+                    cache.insert(pattern.clone(), plan.step(&pattern, h));
+                }
+                flows(&cache[&pattern], &mut z);
                 if let Some(te) = burst_end {
                     if !ended && te <= t + h * (1.0 + 1e-9) {
                         z[nx] = 0.0;
