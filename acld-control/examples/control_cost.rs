@@ -94,9 +94,7 @@ fn main() {
         step_s: 5e-5,
         max_voltage: vec![],
     };
-    time(
-        "simulate 1 s at 20 kHz",
-        if small { 10 } else { 1 },
-        || simulate(&cl, &o).unwrap(),
-    );
+    time("simulate 1 s at 20 kHz", if small { 10 } else { 1 }, || {
+        simulate(&cl, &o).unwrap()
+    });
 }

@@ -66,7 +66,10 @@ pub(crate) fn real_eigen(a: &Mat<f64>, vectors: bool) -> Result<(Vec<c64>, Optio
         }
         c
     });
-    if values.iter().any(|l| !(l.re.is_finite() && l.im.is_finite())) {
+    if values
+        .iter()
+        .any(|l| !(l.re.is_finite() && l.im.is_finite()))
+    {
         return Err(failed());
     }
     Ok((values, vecs))

@@ -40,7 +40,13 @@ pub(crate) fn propagators(f: &Mat<f64>, qs: &[&Mat<f64>], h: f64) -> (Mat<f64>, 
     let mut phi = Mat::<f64>::identity(n, n);
     let mut term = Mat::<f64>::identity(n, n);
     for m in 1..40 {
-        mul(&mut tmp, Accum::Replace, f.as_ref(), term.as_ref(), tau / m as f64);
+        mul(
+            &mut tmp,
+            Accum::Replace,
+            f.as_ref(),
+            term.as_ref(),
+            tau / m as f64,
+        );
         std::mem::swap(&mut term, &mut tmp);
         phi += &term;
         if max_abs(&term) < 1e-18 {

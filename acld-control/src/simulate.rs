@@ -338,16 +338,32 @@ impl Plan {
 /// The per-step buffer: `Phi z` (and the reference stepping's stacked product).
 struct Scratch {
     y: Vec<f64>,
-    /// AVX2 and FMA present (checked once).
-    simd: bool,
+    /// The vector kernel the CPU runs (checked once).
+    simd: Simd,
+}
+
+/// Which kernel: portable, AVX2 with FMA, or AVX-512.
+#[derive(Clone, Copy, PartialEq)]
+enum Simd {
+    None,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
 }
 
 impl Scratch {
     fn new(nz: usize) -> Scratch {
         #[cfg(target_arch = "x86_64")]
-        let simd = std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma");
+        let simd = if std::is_x86_feature_detected!("avx512f") {
+            Simd::Avx512
+        } else if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            Simd::Avx2
+        } else {
+            Simd::None
+        };
         #[cfg(not(target_arch = "x86_64"))]
-        let simd = false;
+        let simd = Simd::None;
         Scratch {
             y: vec![0.0; 4 * nz],
             simd,
@@ -421,6 +437,51 @@ unsafe fn dot4_avx2(rows: &[f64], x: &[f64]) -> [f64; 4] {
     d
 }
 
+/// [`dot4_avx2`] with AVX-512: eight columns a register.
+///
+/// # Safety
+/// The CPU must have AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline]
+unsafe fn dot4_avx512(rows: &[f64], x: &[f64]) -> [f64; 4] {
+    use std::arch::x86_64::*;
+    let n = x.len();
+    assert!(rows.len() >= 4 * n);
+    let (pr, px) = (rows.as_ptr(), x.as_ptr());
+    let mut acc = [_mm512_setzero_pd(); 8];
+    let mut c = 0;
+    // SAFETY: every load reads entries c..c+8 <= n of x and of a row (assert above).
+    unsafe {
+        while c + 16 <= n {
+            let x0 = _mm512_loadu_pd(px.add(c));
+            let x1 = _mm512_loadu_pd(px.add(c + 8));
+            for r in 0..4 {
+                let p = pr.add(r * n + c);
+                acc[2 * r] = _mm512_fmadd_pd(_mm512_loadu_pd(p), x0, acc[2 * r]);
+                acc[2 * r + 1] = _mm512_fmadd_pd(_mm512_loadu_pd(p.add(8)), x1, acc[2 * r + 1]);
+            }
+            c += 16;
+        }
+        if c + 8 <= n {
+            let x0 = _mm512_loadu_pd(px.add(c));
+            for r in 0..4 {
+                acc[2 * r] = _mm512_fmadd_pd(_mm512_loadu_pd(pr.add(r * n + c)), x0, acc[2 * r]);
+            }
+            c += 8;
+        }
+    }
+    let mut d = [0.0; 4];
+    for (r, out) in d.iter_mut().enumerate() {
+        let mut t = _mm512_reduce_add_pd(_mm512_add_pd(acc[2 * r], acc[2 * r + 1]));
+        for j in c..n {
+            t = rows[r * n + j].mul_add(x[j], t);
+        }
+        *out = t;
+    }
+    d
+}
+
 /// `z_x^T U z_x` of a packed upper triangle in panels (see [`Form::packed`]).
 #[inline(always)]
 fn packed_form(p: &[f64], nx: usize, z: &[f64], dot4: impl Fn(&[f64], &[f64]) -> [f64; 4]) -> f64 {
@@ -468,16 +529,24 @@ fn kernel_avx2(st: &Step, z: &[f64], y: &mut [f64]) -> [f64; 3] {
     kernel(st, z, y, |a, b| unsafe { dot4_avx2(a, b) })
 }
 
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn kernel_avx512(st: &Step, z: &[f64], y: &mut [f64]) -> [f64; 3] {
+    // SAFETY: this function runs only where AVX-512F is enabled.
+    kernel(st, z, y, |a, b| unsafe { dot4_avx512(a, b) })
+}
+
 /// Applies a step: `z <- Phi z`, returns `(dissipated, actuator work, load work)` over it.
 fn apply(st: &Step, z: &mut [f64], s: &mut Scratch) -> (f64, f64, f64) {
     let (nx, nz) = (st.nx, st.nz);
     debug_assert_eq!(z.len(), nz);
     #[cfg(target_arch = "x86_64")]
-    let xx = if s.simd {
+    let xx = match s.simd {
+        // SAFETY: AVX-512F was detected at run time (Scratch::new).
+        Simd::Avx512 => unsafe { kernel_avx512(st, z, &mut s.y) },
         // SAFETY: AVX2 and FMA were detected at run time (Scratch::new).
-        unsafe { kernel_avx2(st, z, &mut s.y) }
-    } else {
-        kernel(st, z, &mut s.y, dot4)
+        Simd::Avx2 => unsafe { kernel_avx2(st, z, &mut s.y) },
+        Simd::None => kernel(st, z, &mut s.y, dot4),
     };
     #[cfg(not(target_arch = "x86_64"))]
     let xx = kernel(st, z, &mut s.y, dot4);
