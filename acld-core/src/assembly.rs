@@ -496,11 +496,49 @@ impl Model {
             let len = a * len_xi;
             let kmax = beta_max.max(n3 as f64 * PI / len_xi).max(k_axial);
             let (xs, ws) = composite(p.start, p.end, panels(len_xi, kmax), order);
-            let mut kg = Mat::<f64>::zeros(n_dof, n_dof);
+            // The sums over the quadrature points go into contiguous buffers (the
+            // same products, added in the same order as entry-wise `Mat` updates)
+            // and are scattered once: a layout's model is rebuilt per design cost.
+            // Rows of `sv`: the N5 W's, this patch's N3 + 1, the host axial nb.
+            let p1 = n5 + n3 + 1;
+            let ns = p1 + nb;
+            let idx = |r: usize| {
+                if r < n5 {
+                    r
+                } else if r < p1 {
+                    off + r - n5
+                } else {
+                    hb_off + r - p1
+                }
+            };
+            let mut kl = vec![0.0; ns * ns];
+            let mut stiff_ww = vec![0.0; n5 * n5];
+            let mut mass_ww = vec![0.0; n5 * n5];
+            for m in 0..n5 {
+                for n in 0..n5 {
+                    stiff_ww[m * n5 + n] = stiffness[(m, n)];
+                    mass_ww[m * n5 + n] = mass[(m, n)];
+                }
+            }
+            let mut mass_axial: Vec<f64> = (0..=n3).map(|i| mass[(off + i, off + i)]).collect();
+            let mut stiff_axial: Vec<f64> =
+                (0..=n3).map(|i| stiffness[(off + i, off + i)]).collect();
             // Patch DOFs: U_1..U_N3 then C; phi = axial shape, dphi = d/dx.
             let mut phi = vec![0.0; n3 + 1];
             let mut dphi = vec![0.0; n3 + 1];
-            let mut sv = vec![0.0; n5 + n3 + 1 + nb];
+            let mut sv = vec![0.0; ns];
+            let mut s0 = vec![0.0; n5];
+            let mut s2 = vec![0.0; n5];
+            // Paper: the host moves as -c1 u_c under the patch; layerwise: its own field.
+            let (axial_mass, axial_stiff) = if layerwise {
+                (b * pc.density * pc.thickness, b * a_c)
+            } else {
+                (
+                    b * (beam.density * beam.thickness * c.c1 * c.c1 + pc.density * pc.thickness),
+                    b * (a_b * c.c1 * c.c1 + a_c),
+                )
+            };
+            let layer_mass = pc.density * pc.thickness + pv.density * pv.thickness;
             for (&xi, &w) in xs.iter().zip(&ws) {
                 fill_shapes(&modes, xi, &mut shape);
                 let wx = w * a; // dx = a dxi
@@ -515,61 +553,71 @@ impl Model {
                 // layerwise: gamma = (u_c - u_b) / h_v + alpha w' (alpha = d / h_v).
                 for m in 0..n5 {
                     sv[m] = c.alpha * shape[m][1] / a;
+                    s0[m] = shape[m][0];
+                    s2[m] = shape[m][2];
                 }
                 let uc_share = if layerwise { 1.0 } else { 1.0 + c.c1 };
                 for i in 0..=n3 {
                     sv[n5 + i] = uc_share * phi[i] / pv.thickness;
                 }
                 for j in 0..nb {
-                    sv[n5 + n3 + 1 + j] = -axial.eval(j, xi)[0] / pv.thickness;
+                    sv[p1 + j] = -axial.eval(j, xi)[0] / pv.thickness;
                 }
+                let cs = w * b * d_c / a.powi(3);
+                let cm = wx * b * layer_mass;
                 for m in 0..n5 {
-                    for n in 0..n5 {
-                        stiffness[(m, n)] += w * b * d_c / a.powi(3) * shape[m][2] * shape[n][2];
-                        mass[(m, n)] += wx
-                            * b
-                            * (pc.density * pc.thickness + pv.density * pv.thickness)
-                            * shape[m][0]
-                            * shape[n][0];
+                    let (ks, km) = (cs * s2[m], cm * s0[m]);
+                    let row_s = &mut stiff_ww[m * n5..(m + 1) * n5];
+                    for (e, &sn) in row_s.iter_mut().zip(&s2) {
+                        *e += ks * sn;
+                    }
+                    let row_m = &mut mass_ww[m * n5..(m + 1) * n5];
+                    for (e, &sn) in row_m.iter_mut().zip(&s0) {
+                        *e += km * sn;
                     }
                 }
-                // Paper: the host moves as -c1 u_c under the patch; layerwise: its own field.
-                let (axial_mass, axial_stiff) = if layerwise {
-                    (b * pc.density * pc.thickness, b * a_c)
-                } else {
-                    (
-                        b * (beam.density * beam.thickness * c.c1 * c.c1
-                            + pc.density * pc.thickness),
-                        b * (a_b * c.c1 * c.c1 + a_c),
-                    )
-                };
                 // The cosines and the constant are orthogonal on the patch: the axial
                 // blocks are diagonal, exactly (quadrature would leave 1e-15 noise),
                 // which the response's patch-first elimination relies on.
                 for i in 0..=n3 {
-                    mass[(off + i, off + i)] += wx * axial_mass * phi[i] * phi[i];
-                    stiffness[(off + i, off + i)] += wx * axial_stiff * dphi[i] * dphi[i];
+                    mass_axial[i] += wx * axial_mass * phi[i] * phi[i];
+                    stiff_axial[i] += wx * axial_stiff * dphi[i] * dphi[i];
                 }
                 // K_G^k = int b h_v s s^T dx over the W rows and this patch's rows
                 // (diagonal on the patch's rows, by the same orthogonality).
-                let p1 = n5 + n3 + 1;
-                let idx = |r: usize| {
-                    if r < n5 {
-                        r
-                    } else if r < p1 {
-                        off + r - n5
-                    } else {
-                        hb_off + r - p1
-                    }
-                };
-                let in_patch = |r: usize| (n5..p1).contains(&r);
-                for r in 0..sv.len() {
-                    for q in 0..sv.len() {
-                        if in_patch(r) && in_patch(q) && r != q {
-                            continue;
+                let ck = wx * b * pv.thickness;
+                for r in 0..ns {
+                    let kr = ck * sv[r];
+                    let row = &mut kl[r * ns..(r + 1) * ns];
+                    if (n5..p1).contains(&r) {
+                        for (e, &sq) in row[..n5].iter_mut().zip(&sv[..n5]) {
+                            *e += kr * sq;
                         }
-                        kg[(idx(r), idx(q))] += wx * b * pv.thickness * sv[r] * sv[q];
+                        row[r] += kr * sv[r];
+                        for (e, &sq) in row[p1..].iter_mut().zip(&sv[p1..]) {
+                            *e += kr * sq;
+                        }
+                    } else {
+                        for (e, &sq) in row.iter_mut().zip(&sv) {
+                            *e += kr * sq;
+                        }
                     }
+                }
+            }
+            for m in 0..n5 {
+                for n in 0..n5 {
+                    stiffness[(m, n)] = stiff_ww[m * n5 + n];
+                    mass[(m, n)] = mass_ww[m * n5 + n];
+                }
+            }
+            for i in 0..=n3 {
+                mass[(off + i, off + i)] = mass_axial[i];
+                stiffness[(off + i, off + i)] = stiff_axial[i];
+            }
+            let mut kg = Mat::<f64>::zeros(n_dof, n_dof);
+            for r in 0..ns {
+                for q in 0..ns {
+                    kg[(idx(r), idx(q))] = kl[r * ns + q];
                 }
             }
             // g_k: b A_c (d31/h_c) int Q_i' dx = b A_c (d31/h_c) (cos(i pi) - 1) (Eq. 14).

@@ -28,7 +28,7 @@
 //! by default, [`DualSettings::one_patch_closed_form`]): the same dual, its
 //! minimizer `mu*` from the maximum on `|V| = Vmax`, and the same certificate.
 
-use crate::linalg::{col, congruence, heig_desc, Whitener};
+use crate::linalg::{col, congruence, heig_desc, jacobi_eig_desc, Whitener};
 use crate::prep::Prepared;
 use acld_core::control::{
     Capabilities, ControlProblem, ControlSolution, Diagnostics, SolveError, SolveOptions,
@@ -292,13 +292,14 @@ impl<'a> DualFn<'a> {
         let c0 = wh.whiten(&prep.a);
         let m = prep.m();
         let lim = prep.limited_indices();
+        // W^H D_k W = w_k^H w_k - w_m^H w_m for the rows w_k, w_m of W (D_k has two entries).
+        let w = &wh.w;
         let g = lim
             .iter()
             .map(|&k| {
-                let mut d = Mat::<c64>::zeros(m + 1, m + 1);
-                d[(k, k)] = c64::new(1.0, 0.0);
-                d[(m, m)] = c64::new(-1.0, 0.0);
-                wh.whiten(&d)
+                Mat::from_fn(m + 1, m + 1, |i, j| {
+                    w[(k, i)].conj() * w[(k, j)] - w[(m, i)].conj() * w[(m, j)]
+                })
             })
             .collect();
         scratch.resize_with(m + 1, m + 1, |_, _| c64::new(0.0, 0.0));
@@ -337,7 +338,10 @@ impl<'a> DualFn<'a> {
                 }
             }
         }
-        let (lam, u) = heig_desc(&c)?;
+        let (lam, u) = match jacobi_eig_desc(&c) {
+            Some(e) => e,
+            None => heig_desc(&c)?,
+        };
         Ok(Eval { lam, u })
     }
 
