@@ -3,7 +3,8 @@
 //!
 //! A [`Figure`] is data (curves, shaded bands, axis titles with units); [`render`]
 //! turns it into SVG text. The builders ([`voltage`], [`loss_factor`], ...) make the
-//! figures of one scenario's sweep.
+//! figures of one scenario's sweep. A figure with [`Figure::hbars`] is a horizontal
+//! bar chart instead (a tornado of sensitivities), in the same style.
 
 use crate::data::{FrfSample, Measures, Sample};
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
@@ -111,6 +112,46 @@ pub enum YScale {
 /// Where the legend goes.
 pub use plotters::chart::SeriesLabelPosition as LegendPosition;
 
+/// A horizontal bar chart: one row per category, the first on top; in each row
+/// every series draws a bar from `base` to its value (a tornado: the low and the
+/// high end of an input's range on either side of the nominal answer).
+#[derive(Clone, Debug)]
+pub struct HBars {
+    /// Row labels, top to bottom.
+    pub categories: Vec<String>,
+    /// Where every bar starts (x).
+    pub base: f64,
+    /// The bars, drawn in order over each other in the rows' bands.
+    pub series: Vec<BarSeries>,
+}
+
+/// One series of bars: a value (or none: no bar) per category.
+#[derive(Clone, Debug)]
+pub struct BarSeries {
+    /// Legend text.
+    pub label: String,
+    /// The bar ends, one per category.
+    pub values: Vec<Option<f64>>,
+    /// Colour.
+    pub color: RGBColor,
+}
+
+impl HBars {
+    /// The x range that shows every bar with 10% to spare, symmetric about `base`
+    /// (`base +- 1` when there is no bar).
+    pub fn x_range(&self) -> (f64, f64) {
+        let m = self
+            .series
+            .iter()
+            .flat_map(|s| s.values.iter().flatten())
+            .filter(|v| v.is_finite())
+            .map(|v| (v - self.base).abs())
+            .fold(0.0, f64::max);
+        let m = if m > 0.0 { 1.1 * m } else { 1.0 };
+        (self.base - m, self.base + m)
+    }
+}
+
 /// A figure: title, axis titles with units, curves, bands, markers.
 #[derive(Clone, Debug)]
 pub struct Figure {
@@ -140,6 +181,10 @@ pub struct Figure {
     pub points: Vec<Points>,
     /// Legend position.
     pub legend: LegendPosition,
+    /// A horizontal bar chart instead of curves (`x_label` titles the bars' axis,
+    /// `y_label`, if not empty, the categories; `x_range` as for curves; the y scale,
+    /// lines, bands, markers and points are not drawn).
+    pub hbars: Option<HBars>,
 }
 
 impl Figure {
@@ -159,6 +204,7 @@ impl Figure {
             markers: Vec::new(),
             points: Vec::new(),
             legend: LegendPosition::UpperRight,
+            hbars: None,
         }
     }
 }
@@ -376,6 +422,9 @@ pub fn render_stack(title: &str, size: (u32, u32), panels: &[Figure]) -> Result<
 
 /// Draws a figure on a drawing area: the x scale, then the y scale.
 fn render_on(root: &Area<'_>, fig: &Figure) -> Result<(), String> {
+    if let Some(bars) = &fig.hbars {
+        return draw_hbars(root, fig, bars);
+    }
     if fig.lines.iter().any(|l| l.points.len() > MAX_DRAWN) {
         let mut small = fig.clone();
         for l in &mut small.lines {
@@ -484,6 +533,119 @@ impl Ranged for SymLogCoord {
     fn range(&self) -> std::ops::Range<f64> {
         self.lo..self.hi
     }
+}
+
+/// The rows of a bar chart: `0..n` from the bottom, ticks at the row centres.
+#[derive(Clone, Copy, Debug)]
+struct RowsCoord {
+    n: usize,
+}
+
+impl Ranged for RowsCoord {
+    type FormatOption = plotters::coord::ranged1d::DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        let frac = v / self.n as f64;
+        limit.0 + (f64::from(limit.1 - limit.0) * frac + 1e-3).floor() as i32
+    }
+
+    fn key_points<H: plotters::coord::ranged1d::KeyPointHint>(&self, _hint: H) -> Vec<f64> {
+        (0..self.n).map(|r| r as f64 + 0.5).collect()
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        0.0..self.n as f64
+    }
+}
+
+/// Width (px) of the label area left of a bar chart: room for the longest
+/// category at 14 px (about 7.5 px a character) and the axis title.
+fn category_area(bars: &HBars, y_label: &str) -> u32 {
+    let longest = bars
+        .categories
+        .iter()
+        .map(|c| c.chars().count())
+        .max()
+        .unwrap_or(0);
+    let title = if y_label.is_empty() { 0 } else { 30 };
+    ((longest as f64 * 7.5) as u32 + 24 + title).clamp(78, SIZE.0 / 2)
+}
+
+fn draw_hbars(root: &Area<'_>, fig: &Figure, bars: &HBars) -> Result<(), String> {
+    let n = bars.categories.len().max(1);
+    let (x0, x1) = fig.x_range.unwrap_or_else(|| bars.x_range());
+    if !(x0.is_finite() && x1.is_finite() && x1 > x0 && bars.base.is_finite()) {
+        return Err(format!("figure `{}`: empty x range", fig.title));
+    }
+    let mut builder = ChartBuilder::on(root);
+    if !fig.title.is_empty() {
+        builder.caption(&fig.title, ("sans-serif", 20));
+    }
+    builder
+        .margin(14)
+        .x_label_area_size(50)
+        .y_label_area_size(category_area(bars, &fig.y_label));
+    let mut chart = builder
+        .build_cartesian_2d(x0..x1, RowsCoord { n })
+        .map_err(err)?;
+    let x_tiny = 1e-9 * x0.abs().max(x1.abs());
+    let x_fmt = |v: &f64| tick(if v.abs() < x_tiny { 0.0 } else { *v });
+    // Row r from the top is centred at y = n - r - 0.5.
+    let row_name = |y: &f64| {
+        let r = n as f64 - y - 0.5;
+        bars.categories
+            .get(r.round().max(0.0) as usize)
+            .cloned()
+            .unwrap_or_default()
+    };
+    let mut mesh = chart.configure_mesh();
+    mesh.disable_y_mesh()
+        .x_desc(&fig.x_label)
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&row_name)
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(205, 205, 205));
+    if !fig.y_label.is_empty() {
+        mesh.y_desc(&fig.y_label);
+    }
+    mesh.draw().map_err(err)?;
+    let base = bars.base;
+    for s in &bars.series {
+        let fill = s.color.mix(0.8).filled();
+        let rects = s
+            .values
+            .iter()
+            .take(bars.categories.len())
+            .enumerate()
+            .filter_map(|(r, v)| v.filter(|v| v.is_finite()).map(|v| (r, v)))
+            .map(|(r, v)| {
+                let top = (n - r) as f64 - 0.15;
+                Rectangle::new([(base.min(v), top - 0.7), (base.max(v), top)], fill)
+            });
+        chart
+            .draw_series(rects)
+            .map_err(err)?
+            .label(&s.label)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 22, y + 6)], fill));
+    }
+    chart
+        .draw_series(LineSeries::new([(base, 0.0), (base, n as f64)], BLACK))
+        .map_err(err)?;
+    if bars.series.is_empty() {
+        return Ok(());
+    }
+    chart
+        .configure_series_labels()
+        .position(fig.legend.clone())
+        .background_style(WHITE.mix(0.88))
+        .border_style(RGBColor(160, 160, 160))
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(err)?;
+    Ok(())
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -1090,6 +1252,81 @@ mod tests {
         // Per panel: the dot at x = 10 and its legend entry.
         assert_eq!(svg.matches("<circle").count(), 4);
         assert!(render_stack("none", (100, 100), &[]).is_err());
+    }
+
+    /// The `(x, width)` of every filled `<rect>` of colour `hex` in `svg`.
+    fn rects(svg: &str, hex: &str) -> Vec<(f64, f64)> {
+        let attr = |el: &str, name: &str| -> f64 {
+            let key = format!(" {name}=\"");
+            let at = el.find(&key).unwrap() + key.len();
+            el[at..].split('"').next().unwrap().parse().unwrap()
+        };
+        svg.split("<rect")
+            .skip(1)
+            .map(|el| el.split("/>").next().unwrap())
+            .filter(|el| el.contains(&format!("fill=\"{hex}\"")))
+            .map(|el| (attr(el, "x"), attr(el, "width")))
+            .collect()
+    }
+
+    /// A horizontal bar chart: the bars' pixel extents in the SVG are the numbers
+    /// given, on one linear scale (a bar of value v spans |v - base| * px per unit
+    /// from the base's pixel, left or right by the sign), a missing value draws no
+    /// bar, and every category label reaches the SVG.
+    #[test]
+    fn hbars_extents_match_the_values() {
+        let mut f = Figure::new("bars", "change (%)", "", YScale::Linear);
+        f.x_range = Some((-5.0, 5.0));
+        let (low, high) = (RGBColor(31, 119, 180), RGBColor(214, 39, 40));
+        f.hbars = Some(HBars {
+            categories: vec!["first.input".into(), "second".into(), "third_one".into()],
+            base: 1.0,
+            series: vec![
+                BarSeries {
+                    label: "low".into(),
+                    values: vec![Some(-3.0), Some(0.0), None],
+                    color: low,
+                },
+                BarSeries {
+                    label: "high".into(),
+                    values: vec![Some(4.5), Some(2.0), Some(1.5)],
+                    color: high,
+                },
+            ],
+        });
+        let svg = render(&f).unwrap();
+        for text in [
+            "first.input",
+            "second",
+            "third_one",
+            "change (%)",
+            "low",
+            "high",
+        ] {
+            assert!(svg.contains(text), "{text}");
+        }
+        // The last rect of each colour is its legend swatch (22 px wide).
+        let (mut l, mut h) = (rects(&svg, "#1F77B4"), rects(&svg, "#D62728"));
+        assert_eq!((l.len(), h.len()), (2 + 1, 3 + 1), "{l:?} {h:?}");
+        assert_eq!((l.pop().unwrap().1, h.pop().unwrap().1), (22.0, 22.0));
+        // The high bars all start at the base's pixel; px per unit from the widest.
+        let base_px = h[0].0;
+        assert!(h.iter().all(|r| (r.0 - base_px).abs() <= 1.0), "{h:?}");
+        let per_unit = h[0].1 / 3.5;
+        for (r, v) in h.iter().zip([4.5, 2.0, 1.5]) {
+            assert!((r.1 - (v - 1.0) * per_unit).abs() <= 1.5, "{r:?} vs {v}");
+        }
+        // The low bar of -3 ends at the base, 4 units wide to the left; the low bar
+        // of 0 ends at the base, 1 unit wide.
+        for (r, v) in l.iter().zip([-3.0, 0.0]) {
+            assert!((r.0 + r.1 - base_px).abs() <= 1.0, "{l:?}");
+            assert!((r.1 - (1.0 - v) * per_unit).abs() <= 1.5, "{r:?} vs {v}");
+        }
+        // The x range is 10 units over the plot's width (well inside the 960 px).
+        assert!(per_unit * 10.0 > 500.0 && per_unit * 10.0 < SIZE.0 as f64);
+        // The range without x_range: symmetric about the base, 10% to spare.
+        let bars = f.hbars.as_ref().unwrap();
+        assert_eq!(bars.x_range(), (1.0 - 1.1 * 4.0, 1.0 + 1.1 * 4.0));
     }
 
     #[test]

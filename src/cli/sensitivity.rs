@@ -123,8 +123,9 @@ pub fn run(a: &SensitivityArgs) -> Result<(), String> {
                 write(&dir.join("slide.csv"), &csv)?;
                 let paper = (scenario.name == "validation").then_some((25.25, 151.0));
                 let title = format!(
-                    "{}: f1, f2 as the patch (length {length}) slides along the beam",
-                    scenario.name
+                    "{}: f1, f2 as the patch (length {}) slides along the beam",
+                    scenario.name,
+                    acld_report::plots::tick(length)
                 );
                 let svg = sens::figures::slide(&rows, &title, paper)?;
                 write(&dir.join("slide.svg"), &svg)?;
