@@ -6,8 +6,9 @@
 //! Run with `--nocapture` to see the agreement numbers.
 
 use acld_core::layout::{Method, PointForce};
-use acld_core::viscoelastic::{ConstantModulus, ModulusModel, PaperEq24, ShearModulus};
+use acld_core::viscoelastic::{ConstantModulus, ModulusModel, PaperEq24};
 use acld_core::{c64, scenarios, Boundary, DampedMode, Layout, Model, Patch, Scenario};
+use acld_testkit::fe::{fixed_point, rel, Sandwich};
 use faer::Mat;
 use std::f64::consts::PI;
 
@@ -31,10 +32,6 @@ fn constant(storage: f64, loss_factor: f64) -> ModulusModel {
         storage,
         loss_factor,
     })
-}
-
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / b.abs()
 }
 
 /// `K_e + sum_k G_k K_G^k + j eta_b K_b - lambda M`, assembled from the public matrices.
@@ -281,37 +278,13 @@ fn bare_beam_structural_damping() {
     }
 }
 
-/// The layers of the paper's scenarios (Table 1), as plain numbers for the closed forms.
-struct Sandwich {
-    a: f64,
-    h_b: f64,
-    e_b: f64,
-    rho_b: f64,
-    eta_b: f64,
-    h_v: f64,
-    rho_v: f64,
-    h_c: f64,
-    e_c: f64,
-    rho_c: f64,
+/// The closed forms of the fully covered simply supported sandwich beam.
+trait ClosedForms {
+    fn exact(&self, n: usize, g: c64, axial_inertia: bool) -> c64;
+    fn rku(&self, n: usize, g2: c64) -> c64;
 }
 
-impl Sandwich {
-    fn of(s: &Scenario) -> Sandwich {
-        let (b, p) = (&s.beam, &s.patches[0]);
-        Sandwich {
-            a: b.length,
-            h_b: b.thickness,
-            e_b: b.youngs_modulus,
-            rho_b: b.density,
-            eta_b: b.loss_factor,
-            h_v: p.viscoelastic.thickness,
-            rho_v: p.viscoelastic.density,
-            h_c: p.piezo.thickness,
-            e_c: p.piezo.youngs_modulus,
-            rho_c: p.piezo.density,
-        }
-    }
-
+impl ClosedForms for Sandwich {
     /// Mode n of the fully covered, simply supported beam, `w = W sin(k x)`,
     /// `u_c = U cos(k x)`, `k = n pi / a`: with `docs/model.md` section 4's energies (per
     /// unit width, common factor a/2 dropped) the rigid `C` decouples (`int cos = 0`)
@@ -376,20 +349,6 @@ impl Sandwich {
         let m = self.rho_b * h1 + self.rho_v * h2 + self.rho_c * h3;
         ei * k.powi(4) / m
     }
-}
-
-/// `omega = sqrt(Re lambda(G(omega)))` by plain iteration, for a closed form.
-fn fixed_point(g: &dyn ShearModulus, f: impl Fn(c64) -> c64) -> c64 {
-    let mut w = 2.0 * PI * 10.0;
-    for _ in 0..500 {
-        let lam = f(g.modulus(w));
-        let next = lam.re.sqrt();
-        if (next - w).abs() < 1e-14 * next {
-            return lam;
-        }
-        w = next;
-    }
-    panic!("closed-form fixed point did not converge");
 }
 
 fn full_coverage(eta_b: f64, modulus: ModulusModel) -> Scenario {

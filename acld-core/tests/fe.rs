@@ -2,109 +2,38 @@
 //! energy balance, its own mesh refinement, and the assumed modes refined.
 
 use acld_core::fe::{band_solve, FiniteElements};
-use acld_core::layout::{ModeCounts, PointForce};
-use acld_core::{c64, scenarios, Beam, Boundary, ControlProblem, Layout, Model};
+use acld_core::layout::PointForce;
+use acld_core::{c64, Beam, Boundary, Layout, Model};
+use acld_testkit::fe::{
+    balance_loads, balance_voltage, elements, modes, power_balance, pre15, rel, scenario,
+    with_modes, Measures, Power, FREQS, PAPER,
+};
 use faer::prelude::Solve;
 use faer::Mat;
 use std::f64::consts::PI;
 
-/// The scenario as these tests were written for it: the assumed modes, and cubic
-/// elements where `FiniteElements` is built on it (the defaults before issue 15).
-fn pre15(mut s: acld_core::Scenario) -> acld_core::Scenario {
-    s.discretization.method = acld_core::layout::Method::Modes;
-    s.discretization.order = 3;
-    s
+/// Cubic elements on the paper scenario `name` (as before issue 15).
+fn fe(name: &str, count: usize) -> FiniteElements {
+    elements(pre15(scenario(name)), count)
 }
 
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)
-}
-
-fn fe(name: &str, elements: usize) -> FiniteElements {
-    FiniteElements::new(
-        &Layout::new(pre15(scenarios::builtin(name).unwrap())).unwrap(),
-        elements,
-    )
-    .unwrap()
-}
-
+/// The assumed modes at `n`/`n` on the paper scenario `name`.
 fn am(name: &str, n: usize) -> Model {
-    let mut s = pre15(scenarios::builtin(name).unwrap());
-    s.modes = ModeCounts {
-        flexural: n,
-        longitudinal: n,
-    };
-    Model::new(&Layout::new(s).unwrap()).unwrap()
-}
-
-/// The largest critical loss factor of a one-patch pencil and its voltage: the
-/// 2 x 2 generalized eigenproblem `A z = l B z` in closed form (MODEL.md section 5).
-fn max_loss(p: &ControlProblem) -> (f64, c64) {
-    let (a, b) = (&p.dissipation, &p.reference);
-    let (a00, a11, a01) = (a[(0, 0)].re, a[(1, 1)].re, a[(0, 1)]);
-    let (b00, b11, b01) = (b[(0, 0)].re, b[(1, 1)].re, b[(0, 1)]);
-    let c2 = b00 * b11 - b01.norm_sqr();
-    let c1 = -(a00 * b11 + a11 * b00) + 2.0 * (a01.conj() * b01).re;
-    let c0 = a00 * a11 - a01.norm_sqr();
-    let l = (-c1 + (c1 * c1 - 4.0 * c2 * c0).max(0.0).sqrt()) / (2.0 * c2);
-    (l / (2.0 * PI), -(a01 - b01 * l) / (a00 - b00 * l))
-}
-
-/// Passive loss factor, max loss factor, its voltage, passive host KE (J), sound power (W).
-#[derive(Debug, Clone, Copy)]
-struct Measures {
-    passive: f64,
-    max: f64,
-    v_max: c64,
-    ke: f64,
-    power: f64,
+    modes(with_modes(pre15(scenario(name)), n, n))
 }
 
 fn fe_measures(m: &FiniteElements, f: f64) -> Measures {
-    let w = 2.0 * PI * f;
-    let mut ws = m.workspace();
-    m.respond(w, &mut ws).unwrap();
-    let p = m.pencil(w, &mut ws);
-    let (max, v_max) = max_loss(&p);
-    let q = m.amplitudes(&ws, &[c64::new(0.0, 0.0)]);
-    Measures {
-        passive: p.loss_factor(&[c64::new(0.0, 0.0)]),
-        max,
-        v_max,
-        ke: m.kinetic_energy(w, &q),
-        power: m.sound_power(w, &q),
-    }
+    Measures::elements(m, f, Power::With)
 }
 
 fn am_measures(m: &Model, f: f64) -> Measures {
-    let w = 2.0 * PI * f;
-    let p = m.control_problem(w).unwrap();
-    let r = m.response(w).unwrap();
-    let (max, v_max) = max_loss(&p);
-    let q = r.amplitudes(&[c64::new(0.0, 0.0)]);
-    Measures {
-        passive: p.loss_factor(&[c64::new(0.0, 0.0)]),
-        max,
-        v_max,
-        ke: m.kinetic_energy(w, &q),
-        power: m.radiator().sound_power_at(w, &q[..m.n_flexural()]),
-    }
+    Measures::modes(m, f, Power::With)
 }
 
 /// Relative errors (loss factors, voltage) and dB errors (KE, sound power) of `x` against `r`.
 fn errors(x: &Measures, r: &Measures) -> [f64; 5] {
-    let db = |a: f64, b: f64| 10.0 * (a / b).log10().abs();
-    [
-        rel(x.passive, r.passive),
-        rel(x.max, r.max),
-        (x.v_max - r.v_max).norm() / r.v_max.norm(),
-        db(x.ke, r.ke),
-        db(x.power, r.power),
-    ]
+    x.errors_with_power(r)
 }
-
-const PAPER: [&str; 3] = ["paper-ss", "paper-clamped", "paper-cantilever"];
-const FREQS: [f64; 4] = [60.0, 250.0, 640.0, 2000.0];
 
 /// The bare beam's natural frequencies by finite elements converge onto
 /// Euler-Bernoulli's closed form `beta_m^2 / (2 pi a^2) sqrt(EI / rho A)` as h^4:
@@ -117,7 +46,7 @@ fn bare_beam_natural_frequencies_are_euler_bernoulli() {
         Boundary::Clamped,
         Boundary::Cantilever,
     ] {
-        let mut s = pre15(scenarios::builtin("paper-ss").unwrap());
+        let mut s = pre15(scenario("paper-ss"));
         s.beam = Beam::paper(boundary);
         s.patches.clear();
         let layout = Layout::new(s.clone()).unwrap();
@@ -156,22 +85,10 @@ fn bare_beam_natural_frequencies_are_euler_bernoulli() {
 #[test]
 fn energy_balance_any_frequency_and_voltage() {
     for name in PAPER {
-        let mut s = pre15(scenarios::builtin(name).unwrap());
-        s.beam.loss_factor = 0.02;
-        s.excitation.point_forces.push(PointForce {
-            at: 0.83,
-            force: 0.01,
-            phase_deg: 30.0,
-        });
-        let m = FiniteElements::new(&Layout::new(s).unwrap(), 24).unwrap();
+        let m = elements(balance_loads(pre15(scenario(name))), 24);
         let mut ws = m.workspace();
         for (i, f) in [3.0, 79.0, 420.0, 999.5, 5000.0].into_iter().enumerate() {
-            let w = 2.0 * PI * f;
-            m.respond(w, &mut ws).unwrap();
-            let v = [c64::from_polar(0.5 + i as f64, 0.7 * i as f64)];
-            let q = m.amplitudes(&ws, &v);
-            let pin = m.input_power(w, &v, &q);
-            let pd = m.dissipated_power(w, &ws, &q);
+            let (pin, pd) = power_balance(&m, &mut ws, f, &balance_voltage(i));
             assert!(
                 pd > 0.0 && rel(pin, pd) < 1e-9,
                 "{name} {f} Hz: in {pin} out {pd}"
@@ -260,14 +177,14 @@ fn band_solve_pivots() {
 /// opposite at the patch's two ends (`int u' dx` of each shape function).
 #[test]
 fn mesh_puts_patch_ends_and_forces_at_nodes() {
-    let mut s = pre15(scenarios::builtin("paper-clamped").unwrap());
+    let mut s = pre15(scenario("paper-clamped"));
     s.excitation.point_forces.push(PointForce {
         at: 0.4137,
         force: 1.0,
         phase_deg: 0.0,
     });
     let p = s.patches[0].clone();
-    let m = FiniteElements::new(&Layout::new(s.clone()).unwrap(), 17).unwrap();
+    let m = elements(s, 17);
     for x in [p.start, p.end, 0.4137] {
         assert!(
             m.nodes().iter().any(|n| (n - x).abs() < 1e-12),

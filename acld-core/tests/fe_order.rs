@@ -5,64 +5,25 @@
 //! transform and natural frequencies agree with independent computations.
 
 use acld_core::fe::{FiniteElements, MAX_ORDER};
-use acld_core::layout::{ModeCounts, PointForce};
-use acld_core::{c64, scenarios, AcldError, ControlProblem, Layout, Model};
+use acld_core::layout::Kinematics;
+use acld_core::{c64, AcldError, Layout};
+use acld_testkit::fe::{
+    balance_loads, balance_voltage, elements, modes, power_balance, rel, scenario, with_modes,
+    with_order, Measures, Power, PAPER,
+};
 use std::f64::consts::PI;
 
-const PAPER: [&str; 3] = ["paper-ss", "paper-clamped", "paper-cantilever"];
-
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)
+fn fe(name: &str, count: usize, order: usize) -> FiniteElements {
+    elements(with_order(scenario(name), order), count)
 }
 
-fn layout(name: &str, order: usize) -> Layout {
-    let mut s = scenarios::builtin(name).unwrap();
-    s.discretization.order = order;
-    Layout::new(s).unwrap()
-}
-
-fn fe(name: &str, elements: usize, order: usize) -> FiniteElements {
-    FiniteElements::new(&layout(name, order), elements).unwrap()
-}
-
-/// The largest critical loss factor of a one-patch pencil and its voltage (the
-/// 2 x 2 generalized eigenproblem in closed form, MODEL.md section 5).
-fn max_loss(p: &ControlProblem) -> (f64, c64) {
-    let (a, b) = (&p.dissipation, &p.reference);
-    let (a00, a11, a01) = (a[(0, 0)].re, a[(1, 1)].re, a[(0, 1)]);
-    let (b00, b11, b01) = (b[(0, 0)].re, b[(1, 1)].re, b[(0, 1)]);
-    let c2 = b00 * b11 - b01.norm_sqr();
-    let c1 = -(a00 * b11 + a11 * b00) + 2.0 * (a01.conj() * b01).re;
-    let c0 = a00 * a11 - a01.norm_sqr();
-    let l = (-c1 + (c1 * c1 - 4.0 * c2 * c0).max(0.0).sqrt()) / (2.0 * c2);
-    (l / (2.0 * PI), -(a01 - b01 * l) / (a00 - b00 * l))
-}
-
-/// Passive loss factor, max loss factor, the voltage there, passive host KE (J).
-fn measures(m: &FiniteElements, f: f64) -> (f64, f64, c64, f64) {
-    let w = 2.0 * PI * f;
-    let mut ws = m.workspace();
-    m.respond(w, &mut ws).unwrap();
-    let p = m.pencil(w, &mut ws);
-    let (max, v) = max_loss(&p);
-    let q = m.amplitudes(&ws, &[c64::new(0.0, 0.0)]);
-    (
-        p.loss_factor(&[c64::new(0.0, 0.0)]),
-        max,
-        v,
-        m.kinetic_energy(w, &q),
-    )
+fn measures(m: &FiniteElements, f: f64) -> Measures {
+    Measures::elements(m, f, Power::Without)
 }
 
 /// Relative errors of the passive and max loss factors, the complex voltage and the KE.
 fn errors(m: &FiniteElements, r: &FiniteElements, f: f64) -> [f64; 4] {
-    let (a, b) = (measures(m, f), measures(r, f));
-    [
-        rel(a.0, b.0),
-        rel(a.1, b.1),
-        (a.2 - b.2).norm() / b.2.norm(),
-        rel(a.3, b.3),
-    ]
+    measures(m, f).relative_errors(&measures(r, f))
 }
 
 /// Energies converge as h^(2(p-1)) for w of degree p (its curvature and the axial
@@ -110,12 +71,7 @@ fn higher_orders_agree_with_refined_cubic_and_assumed_modes() {
     let am_limits = [1.5e-5, 6e-5, 1e-5, 6e-5];
     for name in PAPER {
         let cubic = fe(name, 160, 3);
-        let mut s = scenarios::builtin(name).unwrap();
-        s.modes = ModeCounts {
-            flexural: 128,
-            longitudinal: 128,
-        };
-        let am = Model::new(&Layout::new(s).unwrap()).unwrap();
+        let am = modes(with_modes(scenario(name), 128, 128));
         for (n, p) in [(10, 8), (10, 7), (20, 6)] {
             let m = fe(name, n, p);
             for f in [60.0, 250.0, 640.0] {
@@ -124,17 +80,8 @@ fn higher_orders_agree_with_refined_cubic_and_assumed_modes() {
                     e.iter().all(|x| *x < 1e-6),
                     "{name} {n}:{p} {f} Hz vs 160 cubic: {e:?}"
                 );
-                let w = 2.0 * PI * f;
-                let pa = am.control_problem(w).unwrap();
-                let (max, v) = max_loss(&pa);
-                let q = am.response(w).unwrap().amplitudes(&[c64::new(0.0, 0.0)]);
                 let x = measures(&m, f);
-                let ea = [
-                    rel(pa.loss_factor(&[c64::new(0.0, 0.0)]), x.0),
-                    rel(max, x.1),
-                    (v - x.2).norm() / x.2.norm(),
-                    rel(am.kinetic_energy(w, &q), x.3),
-                ];
+                let ea = Measures::modes(&am, f, Power::Without).relative_errors(&x);
                 for (k, (e, lim)) in ea.iter().zip(am_limits).enumerate() {
                     assert!(
                         *e < lim,
@@ -154,26 +101,14 @@ fn energy_balance_at_every_order() {
     for name in PAPER {
         for layerwise in [false, true] {
             for p in [4, 6, MAX_ORDER] {
-                let mut s = scenarios::builtin(name).unwrap();
-                s.beam.loss_factor = 0.02;
+                let mut s = balance_loads(with_order(scenario(name), p));
                 if layerwise {
-                    s.beam.kinematics = acld_core::layout::Kinematics::Layerwise;
+                    s.beam.kinematics = Kinematics::Layerwise;
                 }
-                s.discretization.order = p;
-                s.excitation.point_forces.push(PointForce {
-                    at: 0.83,
-                    force: 0.01,
-                    phase_deg: 30.0,
-                });
-                let m = FiniteElements::new(&Layout::new(s).unwrap(), 8).unwrap();
+                let m = elements(s, 8);
                 let mut ws = m.workspace();
                 for (i, f) in [3.0, 420.0, 5000.0].into_iter().enumerate() {
-                    let w = 2.0 * PI * f;
-                    m.respond(w, &mut ws).unwrap();
-                    let v = [c64::from_polar(0.5 + i as f64, 0.7 * i as f64)];
-                    let q = m.amplitudes(&ws, &v);
-                    let pin = m.input_power(w, &v, &q);
-                    let pd = m.dissipated_power(w, &ws, &q);
+                    let (pin, pd) = power_balance(&m, &mut ws, f, &balance_voltage(i));
                     assert!(
                         pd > 0.0 && rel(pin, pd) < 1e-9,
                         "{name} order {p} layerwise {layerwise} {f} Hz: in {pin} out {pd}"
@@ -225,9 +160,7 @@ fn higher_order_natural_frequencies_match_refined_cubic() {
 #[test]
 fn order_out_of_range_is_refused() {
     for p in [0, 2, MAX_ORDER + 1] {
-        let mut s = scenarios::builtin("paper-ss").unwrap();
-        s.discretization.order = p;
-        match Layout::new(s) {
+        match Layout::new(with_order(scenario("paper-ss"), p)) {
             Err(AcldError::InvalidInput { field, .. }) => {
                 assert_eq!(field, "discretization.order")
             }

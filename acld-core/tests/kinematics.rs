@@ -7,26 +7,18 @@
 
 use acld_core::fe::FiniteElements;
 use acld_core::layout::{AxialEnds, Kinematics};
-use acld_core::viscoelastic::{ConstantModulus, ModulusModel, PaperEq24, ShearModulus};
-use acld_core::{c64, scenarios, Boundary, ControlProblem, Layout, Model, Patch, Scenario};
+use acld_core::viscoelastic::{ConstantModulus, ModulusModel, PaperEq24};
+use acld_core::{c64, scenarios, Boundary, Layout, Model, Patch, Scenario};
+use acld_testkit::fe::{
+    elements, fixed_point, modes, pre15, rel, scenario as builtin, Measures, Power, Sandwich,
+    FREQS, PAPER,
+};
 use std::f64::consts::PI;
-
-/// The scenario as these tests were written for it: the assumed modes, and cubic
-/// elements where `FiniteElements` is built on it (the defaults before issue 15).
-fn pre15(mut s: acld_core::Scenario) -> acld_core::Scenario {
-    s.discretization.method = acld_core::layout::Method::Modes;
-    s.discretization.order = 3;
-    s
-}
-
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)
-}
 
 /// A paper scenario with the given kinematics (and, for the simply supported beam,
 /// axial ends), `n` flexural and longitudinal modes.
 fn scenario(name: &str, kin: Kinematics, both_fixed: bool, n: usize) -> Scenario {
-    let mut s = pre15(scenarios::builtin(name).unwrap());
+    let mut s = pre15(builtin(name));
     s.beam.kinematics = kin;
     if both_fixed {
         s.beam.axial_ends = Some(AxialEnds::PinnedPinned);
@@ -36,65 +28,17 @@ fn scenario(name: &str, kin: Kinematics, both_fixed: bool, n: usize) -> Scenario
     s
 }
 
-/// The largest critical loss factor of a one-patch pencil and its voltage: the
-/// 2 x 2 generalized eigenproblem `A z = l B z` in closed form (MODEL.md section 5).
-fn max_loss(p: &ControlProblem) -> (f64, c64) {
-    let (a, b) = (&p.dissipation, &p.reference);
-    let (a00, a11, a01) = (a[(0, 0)].re, a[(1, 1)].re, a[(0, 1)]);
-    let (b00, b11, b01) = (b[(0, 0)].re, b[(1, 1)].re, b[(0, 1)]);
-    let c2 = b00 * b11 - b01.norm_sqr();
-    let c1 = -(a00 * b11 + a11 * b00) + 2.0 * (a01.conj() * b01).re;
-    let c0 = a00 * a11 - a01.norm_sqr();
-    let l = (-c1 + (c1 * c1 - 4.0 * c2 * c0).max(0.0).sqrt()) / (2.0 * c2);
-    (l / (2.0 * PI), -(a01 - b01 * l) / (a00 - b00 * l))
-}
-
-/// Passive loss factor, max loss factor, its voltage, passive host KE (J).
-#[derive(Debug, Clone, Copy)]
-struct Measures {
-    passive: f64,
-    max: f64,
-    v_max: c64,
-    ke: f64,
-}
-
 fn fe_measures(m: &FiniteElements, f: f64) -> Measures {
-    let w = 2.0 * PI * f;
-    let mut ws = m.workspace();
-    m.respond(w, &mut ws).unwrap();
-    let p = m.pencil(w, &mut ws);
-    let (max, v_max) = max_loss(&p);
-    let q = m.amplitudes(&ws, &[c64::new(0.0, 0.0)]);
-    Measures {
-        passive: p.loss_factor(&[c64::new(0.0, 0.0)]),
-        max,
-        v_max,
-        ke: m.kinetic_energy(w, &q),
-    }
+    Measures::elements(m, f, Power::Without)
 }
 
 fn am_measures(m: &Model, f: f64) -> Measures {
-    let w = 2.0 * PI * f;
-    let p = m.control_problem(w).unwrap();
-    let r = m.response(w).unwrap();
-    let (max, v_max) = max_loss(&p);
-    let q = r.amplitudes(&[c64::new(0.0, 0.0)]);
-    Measures {
-        passive: p.loss_factor(&[c64::new(0.0, 0.0)]),
-        max,
-        v_max,
-        ke: m.kinetic_energy(w, &q),
-    }
+    Measures::modes(m, f, Power::Without)
 }
 
 /// Relative errors (loss factors, voltage) and the dB error (KE) of `x` against `r`.
 fn errors(x: &Measures, r: &Measures) -> [f64; 4] {
-    [
-        rel(x.passive, r.passive),
-        rel(x.max, r.max),
-        (x.v_max - r.v_max).norm() / r.v_max.norm(),
-        10.0 * (x.ke / r.ke).log10().abs(),
-    ]
+    x.errors(r)
 }
 
 fn fmt(e: &[f64]) -> String {
@@ -103,9 +47,6 @@ fn fmt(e: &[f64]) -> String {
         .collect::<Vec<_>>()
         .join(" ")
 }
-
-const PAPER: [&str; 3] = ["paper-ss", "paper-clamped", "paper-cantilever"];
-const FREQS: [f64; 4] = [60.0, 250.0, 640.0, 2000.0];
 
 /// The cases: each paper beam with its own axial ends, and the simply supported one
 /// with both ends fixed too.
@@ -132,10 +73,7 @@ fn layerwise_fe_and_assumed_modes_agree_when_refined() {
         let layout = Layout::new(s.clone()).unwrap();
         let am = Model::new(&layout).unwrap();
         assert_eq!(am.n_host_axial(), 128);
-        let coarse = [32, 64].map(|n| {
-            Model::new(&Layout::new(scenario(name, Kinematics::Layerwise, both, n)).unwrap())
-                .unwrap()
-        });
+        let coarse = [32, 64].map(|n| modes(scenario(name, Kinematics::Layerwise, both, n)));
         let fe = FiniteElements::new(&layout, 160).unwrap();
         for f in FREQS {
             let (a, e) = (am_measures(&am, f), fe_measures(&fe, f));
@@ -211,73 +149,29 @@ fn layerwise_energy_balance() {
     println!("worst power imbalance {worst:.1e}");
 }
 
-/// The layers of a scenario's first patch and its beam, as plain numbers.
-struct Sandwich {
-    a: f64,
-    h_b: f64,
-    e_b: f64,
-    rho_b: f64,
-    h_v: f64,
-    rho_v: f64,
-    h_c: f64,
-    e_c: f64,
-    rho_c: f64,
-}
-
-impl Sandwich {
-    fn of(s: &Scenario) -> Sandwich {
-        let (b, p) = (&s.beam, &s.patches[0]);
-        Sandwich {
-            a: b.length,
-            h_b: b.thickness,
-            e_b: b.youngs_modulus,
-            rho_b: b.density,
-            h_v: p.viscoelastic.thickness,
-            rho_v: p.viscoelastic.density,
-            h_c: p.piezo.thickness,
-            e_c: p.piezo.youngs_modulus,
-            rho_c: p.piezo.density,
-        }
-    }
-
-    /// RKU (Ross, Kerwin & Ungar 1959; Nashif, Jones & Henderson 1985) for mode `n`
-    /// of the simply supported beam, `lambda = k^4 EI* / m`, `k = n pi / a`, with
-    /// the textbook flexural stiffness of a three-layer beam under no net axial
-    /// force, the core's extensional modulus 0, shear parameter
-    /// `g = G / (E3 h3 h2 k^2)`, and no axial inertia.
-    fn rku(&self, n: usize, g2: c64) -> c64 {
-        let k = n as f64 * PI / self.a;
-        let (h1, h2, h3) = (self.h_b, self.h_v, self.h_c);
-        let (e1, e3) = (self.e_b, self.e_c);
-        let g = g2 / (e3 * h3 * h2 * k * k);
-        let h31 = (h1 + h3) / 2.0 + h2;
-        let d = g * e3 * h3 * h31 / (e1 * h1 + g * (e1 * h1 + e3 * h3));
-        let ei = e1 * h1.powi(3) / 12.0
-            + e3 * h3.powi(3) / 12.0
-            + e1 * h1 * d * d
-            + e3 * h3 * (h31 - d) * (h31 - d)
-            - e3 * h3 * (h31 - d) * (h31 - d) / (1.0 + g);
-        let m = self.rho_b * h1 + self.rho_v * h2 + self.rho_c * h3;
-        ei * k.powi(4) / m
-    }
-}
-
-/// `omega = sqrt(Re lambda(G(omega)))` by plain iteration, for a closed form.
-fn fixed_point(g: &dyn ShearModulus, f: impl Fn(c64) -> c64) -> c64 {
-    let mut w = 2.0 * PI * 10.0;
-    for _ in 0..500 {
-        let lam = f(g.modulus(w));
-        let next = lam.re.sqrt();
-        if (next - w).abs() < 1e-14 * next {
-            return lam;
-        }
-        w = next;
-    }
-    panic!("closed-form fixed point did not converge");
+/// RKU (Ross, Kerwin & Ungar 1959; Nashif, Jones & Henderson 1985) for mode `n`
+/// of the simply supported beam, `lambda = k^4 EI* / m`, `k = n pi / a`, with
+/// the textbook flexural stiffness of a three-layer beam under no net axial
+/// force, the core's extensional modulus 0, shear parameter
+/// `g = G / (E3 h3 h2 k^2)`, and no axial inertia (the host's loss factor left out).
+fn rku(sw: &Sandwich, n: usize, g2: c64) -> c64 {
+    let k = n as f64 * PI / sw.a;
+    let (h1, h2, h3) = (sw.h_b, sw.h_v, sw.h_c);
+    let (e1, e3) = (sw.e_b, sw.e_c);
+    let g = g2 / (e3 * h3 * h2 * k * k);
+    let h31 = (h1 + h3) / 2.0 + h2;
+    let d = g * e3 * h3 * h31 / (e1 * h1 + g * (e1 * h1 + e3 * h3));
+    let ei = e1 * h1.powi(3) / 12.0
+        + e3 * h3.powi(3) / 12.0
+        + e1 * h1 * d * d
+        + e3 * h3 * (h31 - d) * (h31 - d)
+        - e3 * h3 * (h31 - d) * (h31 - d) / (1.0 + g);
+    let m = sw.rho_b * h1 + sw.rho_v * h2 + sw.rho_c * h3;
+    ei * k.powi(4) / m
 }
 
 fn full_coverage(kin: Kinematics, ends: Option<AxialEnds>, modulus: &ModulusModel) -> Scenario {
-    let mut s = pre15(scenarios::builtin("paper-ss").unwrap());
+    let mut s = pre15(builtin("paper-ss"));
     assert_eq!(s.beam.boundary, Boundary::SimplySupported);
     let mut p = Patch::paper(0.0, 1.0);
     p.viscoelastic.modulus = modulus.clone();
@@ -293,12 +187,12 @@ fn full_coverage(kin: Kinematics, ends: Option<AxialEnds>, modulus: &ModulusMode
 /// modes from RKU, and the signed relative loss-factor difference of each mode.
 fn against_rku(s: &Scenario, g: &ModulusModel) -> (f64, f64, Vec<f64>) {
     let sw = Sandwich::of(s);
-    let m = Model::new(&Layout::new(s.clone()).unwrap()).unwrap();
+    let m = modes(s.clone());
     let modes = m.damped_modes(5).unwrap();
     assert_eq!(modes.len(), 5);
     let (mut wf, mut we) = (0.0f64, 0.0f64);
     for (r, d) in modes.iter().enumerate() {
-        let lam = fixed_point(g, |gk| sw.rku(r + 1, gk));
+        let lam = fixed_point(g, |gk| rku(&sw, r + 1, gk));
         let (f, eta) = (lam.re.sqrt() / (2.0 * PI), lam.im / lam.re);
         println!(
             "  {} {:?} mode {}: f = {:.6} Hz eta = {:.6} | RKU f = {f:.6} eta = {eta:.6} (rel {:.1e}, {:.1e})",
@@ -317,7 +211,7 @@ fn against_rku(s: &Scenario, g: &ModulusModel) -> (f64, f64, Vec<f64>) {
         .iter()
         .enumerate()
         .map(|(r, d)| {
-            let lam = fixed_point(g, |gk| sw.rku(r + 1, gk));
+            let lam = fixed_point(g, |gk| rku(&sw, r + 1, gk));
             d.loss_factor / (lam.im / lam.re) - 1.0
         })
         .collect();
@@ -365,8 +259,7 @@ fn full_coverage_against_ross_kerwin_ungar() {
 /// passive loss factor (signed relative, largest magnitude), max loss factor
 /// (relative), abs(V) at the maximum (signed relative), passive KE (dB, signed).
 fn kinematics_change(name: &str, both: bool, freqs: &[f64]) -> [f64; 4] {
-    let fe =
-        |k| FiniteElements::new(&Layout::new(scenario(name, k, both, 12)).unwrap(), 80).unwrap();
+    let fe = |k| elements(scenario(name, k, both, 12), 80);
     let (p, l) = (fe(Kinematics::Paper), fe(Kinematics::Layerwise));
     let mut out = [0.0f64; 4];
     let keep = |o: &mut f64, v: f64| {
@@ -435,13 +328,13 @@ fn scenario_keys() {
     assert_eq!(s.beam.axial_fixed_ends(), (true, true));
     let back = Scenario::from_toml_str(&s.to_toml_string().unwrap()).unwrap();
     assert_eq!(back, s);
-    let paper = pre15(scenarios::builtin("paper-ss").unwrap());
+    let paper = pre15(builtin("paper-ss"));
     assert_eq!(paper.beam.kinematics, Kinematics::Paper);
     assert_eq!(paper.beam.axial_fixed_ends(), (true, false));
     assert!(!paper.to_toml_string().unwrap().contains("kinematics"));
     let bad = Scenario::from_toml_str(&with("kinematics = \"sandwich\"")).unwrap_err();
     assert!(bad.to_string().contains("kinematics"), "{bad}");
-    let mut clamped = pre15(scenarios::builtin("paper-clamped").unwrap());
+    let mut clamped = pre15(builtin("paper-clamped"));
     clamped.beam.axial_ends = Some(AxialEnds::PinnedRoller);
     let e = Layout::new(clamped).unwrap_err().to_string();
     assert!(
@@ -451,7 +344,7 @@ fn scenario_keys() {
     // The layerwise field is left out without patches (it would carry nothing).
     let mut bare = scenario("paper-ss", Kinematics::Layerwise, false, 12);
     bare.patches.clear();
-    let m = Model::new(&Layout::new(bare).unwrap()).unwrap();
+    let m = modes(bare);
     assert_eq!((m.n_host_axial(), m.n_dof()), (0, 12));
 }
 
