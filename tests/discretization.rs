@@ -299,28 +299,13 @@ fn same_shape(a: &serde_json::Value, b: &serde_json::Value, path: &str) {
 /// through the library; here the CLI's own path).
 #[test]
 fn every_command_runs_on_elements_with_the_same_shape() {
-    let fe = json(&[
-        "eval",
-        "paper-ss",
-        "--freq",
-        "250",
-        "--json",
-        "--discretization",
-        "elements",
-        "--elements",
-        "80",
-    ]);
-    let am = json(&[
-        "eval",
-        "paper-ss",
-        "--freq",
-        "250",
-        "--json",
-        "--modes-flexural",
-        "128",
-        "--modes-longitudinal",
-        "128",
-    ]);
+    let eval = |extra: &[&str]| {
+        let mut args = vec!["eval", "paper-ss", "--freq", "250", "--json"];
+        args.extend_from_slice(extra);
+        json(&args)
+    };
+    let fe = eval(&["--discretization", "elements", "--elements", "80"]);
+    let am = eval(&["--modes-flexural", "128", "--modes-longitudinal", "128"]);
     same_shape(&fe, &am, "eval");
     assert_eq!(fe["discretization"]["method"], "finite-elements");
     assert_eq!(fe["discretization"]["elements"], 80);
@@ -328,24 +313,13 @@ fn every_command_runs_on_elements_with_the_same_shape() {
     let lf = |v: &serde_json::Value| v["strategies"]["max"]["loss_factor"].as_f64().unwrap();
     assert!(rel(lf(&fe), lf(&am)) < 2e-4, "{} vs {}", lf(&fe), lf(&am));
 
-    let fe = json(&[
-        "modes",
-        "paper-clamped",
-        "--count",
-        "4",
-        "--json",
-        "--discretization",
-        "elements",
-    ]);
-    let am = json(&[
-        "modes",
-        "paper-clamped",
-        "--count",
-        "4",
-        "--json",
-        "--modes-flexural",
-        "48",
-    ]);
+    let natural = |extra: &[&str]| {
+        let mut args = vec!["modes", "paper-clamped", "--count", "4", "--json"];
+        args.extend_from_slice(extra);
+        json(&args)
+    };
+    let fe = natural(&["--discretization", "elements"]);
+    let am = natural(&["--modes-flexural", "48"]);
     same_shape(&fe, &am, "modes");
     for (a, b) in fe["natural_frequencies_hz"]
         .as_array()
@@ -484,41 +458,31 @@ fn accuracy_picks_sizes_and_misses_are_warned() {
     );
     assert!(e < 1e-5, "{n} elements: {e:e}");
 
-    let (code, _, err) = acld(&[
-        "sweep",
-        "paper-ss",
-        "--from",
-        "600",
-        "--to",
-        "700",
-        "--step",
-        "50",
-        "--out",
-        "/dev/null",
-        "--no-sound-power",
-        "--discretization",
-        "modes",
-    ]);
+    // The paper-ss sweep 600-700 Hz on the default sizes of a method.
+    let sweep = |method: &str| {
+        acld(&[
+            "sweep",
+            "paper-ss",
+            "--from",
+            "600",
+            "--to",
+            "700",
+            "--step",
+            "50",
+            "--out",
+            "/dev/null",
+            "--no-sound-power",
+            "--discretization",
+            method,
+        ])
+    };
+    let (code, _, err) = sweep("modes");
     assert_eq!(code, 0);
     assert!(
         err.contains("warning: the modes 12/12 miss the 0.0001 target"),
         "{err}"
     );
-    let (code, _, err) = acld(&[
-        "sweep",
-        "paper-ss",
-        "--from",
-        "600",
-        "--to",
-        "700",
-        "--step",
-        "50",
-        "--out",
-        "/dev/null",
-        "--no-sound-power",
-        "--discretization",
-        "elements",
-    ]);
+    let (code, _, err) = sweep("elements");
     assert_eq!(code, 0);
     assert!(!err.contains("warning"), "{err}");
 }

@@ -18,23 +18,60 @@ fn tmp(name: &str) -> PathBuf {
     ACLD.temp_file(name)
 }
 
+fn path(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// `material show FILE --freq FREQ --json`.
+fn show_json(file: &Path, freq: &str) -> (i32, String, String) {
+    acld(&["material", "show", path(file), "--freq", freq, "--json"])
+}
+
+/// `(storage_pa, loss_factor)` of `material show --json`'s output.
+fn modulus(json: &str) -> (f64, f64) {
+    let v: serde_json::Value = serde_json::from_str(json).unwrap();
+    (
+        v["storage_pa"].as_f64().unwrap(),
+        v["loss_factor"].as_f64().unwrap(),
+    )
+}
+
+/// `material fit DATA --model MODEL [EXTRA...] --out OUT`.
+fn fit(data: &str, model: &str, extra: &[&str], out: &str) -> (i32, String, String) {
+    let mut args = vec!["material", "fit", data, "--model", model];
+    args.extend(extra);
+    args.extend(["--out", out]);
+    acld(&args)
+}
+
+/// `sweep SCENARIO --temperature T` over 100-110 Hz in steps of 5, no sound power,
+/// to `out`.
+fn sweep_100_110(scenario: &Path, temperature: &str, out: &Path) -> (i32, String, String) {
+    acld(&[
+        "sweep",
+        path(scenario),
+        "--temperature",
+        temperature,
+        "--from",
+        "100",
+        "--to",
+        "110",
+        "--step",
+        "5",
+        "--no-sound-power",
+        "--out",
+        path(out),
+    ])
+}
+
 /// `material show --json` at a point equals Eq. 24 as printed (independent
 /// evaluation, Python double precision, as in acld-core's reference test).
 #[test]
 fn show_json_at_a_point() {
     let f = examples().join("isd112-eq24.toml");
-    let (rc, out, err) = acld(&[
-        "material",
-        "show",
-        f.to_str().unwrap(),
-        "--freq",
-        "150",
-        "--json",
-    ]);
+    let (rc, out, err) = show_json(&f, "150");
     assert_eq!(rc, 0, "{err}");
-    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    let g1 = v["storage_pa"].as_f64().unwrap();
-    let eta = v["loss_factor"].as_f64().unwrap();
+    let (g1, eta) = modulus(&out);
     assert!((g1 / 1582701.413450916 - 1.0).abs() < 1e-13);
     assert!((eta / (1440321.2414378347 / 1582701.413450916) - 1.0).abs() < 1e-12);
 }
@@ -51,48 +88,17 @@ fn fit_writes_atomically_and_never_on_failure() {
         "freq_hz,storage_pa,loss_factor\n1,1e5,0.1\n2,-3,0.1\n",
     )
     .unwrap();
-    let (rc, _, err) = acld(&[
-        "material",
-        "fit",
-        bad.to_str().unwrap(),
-        "--model",
-        "ghm:1",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let (rc, _, err) = fit(path(&bad), "ghm:1", &[], path(&out));
     assert_ne!(rc, 0);
     assert!(err.contains("row 2") && err.contains("storage_pa"), "{err}");
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "keep me");
     let data = examples().join("isd112-eq24-table.csv");
-    let (rc, stdout, err) = acld(&[
-        "material",
-        "fit",
-        data.to_str().unwrap(),
-        "--model",
-        "ghm:2",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let (rc, stdout, err) = fit(path(&data), "ghm:2", &[], path(&out));
     assert_eq!(rc, 0, "{err}");
     assert!(stdout.contains("rms log residual"), "{stdout}");
-    let (rc, _, err) = acld(&[
-        "material",
-        "show",
-        out.to_str().unwrap(),
-        "--freq",
-        "100",
-        "--json",
-    ]);
+    let (rc, _, err) = show_json(&out, "100");
     assert_eq!(rc, 0, "{err}");
-    let (rc, _, err) = acld(&[
-        "material",
-        "fit",
-        data.to_str().unwrap(),
-        "--model",
-        "ghm:0",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let (rc, _, err) = fit(path(&data), "ghm:0", &[], path(&out));
     assert_ne!(rc, 0);
     assert!(err.contains("--model"), "{err}");
 }
@@ -103,21 +109,7 @@ fn fit_writes_atomically_and_never_on_failure() {
 fn temperature_map_csv() {
     let s = examples().join("paper-ss-wlf.toml");
     let map = tmp("map.csv");
-    let (rc, stdout, err) = acld(&[
-        "sweep",
-        s.to_str().unwrap(),
-        "--temperature",
-        "10:30:10",
-        "--from",
-        "100",
-        "--to",
-        "110",
-        "--step",
-        "5",
-        "--no-sound-power",
-        "--out",
-        map.to_str().unwrap(),
-    ]);
+    let (rc, stdout, err) = sweep_100_110(&s, "10:30:10", &map);
     assert_eq!(rc, 0, "{err}");
     assert!(stdout.contains("max mean"), "{stdout}");
     let text = std::fs::read_to_string(&map).unwrap();
@@ -126,21 +118,7 @@ fn temperature_map_csv() {
     assert_eq!(lines.len(), 1 + 3 * 3);
     assert!(map.with_extension("svg").exists());
     let plain = tmp("plain.csv");
-    let (rc, _, err) = acld(&[
-        "sweep",
-        s.to_str().unwrap(),
-        "--temperature",
-        "20",
-        "--from",
-        "100",
-        "--to",
-        "110",
-        "--step",
-        "5",
-        "--no-sound-power",
-        "--out",
-        plain.to_str().unwrap(),
-    ]);
+    let (rc, _, err) = sweep_100_110(&s, "20", &plain);
     assert_eq!(rc, 0, "{err}");
     let plain = std::fs::read_to_string(&plain).unwrap();
     for (a, b) in plain.lines().skip(1).zip(&lines[4..7]) {
@@ -197,18 +175,9 @@ fn cited_fractional_set_reproduces_its_modulus() {
         (23272.031960598808, f64::NAN, 1.7103391951206286),
     ];
     for (freq, g1, eta) in want {
-        let (rc, out, err) = acld(&[
-            "material",
-            "show",
-            f.to_str().unwrap(),
-            "--freq",
-            &format!("{freq}"),
-            "--json",
-        ]);
+        let (rc, out, err) = show_json(&f, &format!("{freq}"));
         assert_eq!(rc, 0, "{err}");
-        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-        let got_g1 = v["storage_pa"].as_f64().unwrap();
-        let got_eta = v["loss_factor"].as_f64().unwrap();
+        let (got_g1, got_eta) = modulus(&out);
         if g1.is_finite() {
             assert!(
                 (got_g1 / g1 - 1.0).abs() < 1e-12,
@@ -251,34 +220,19 @@ fn fit_temperature_column_cli() {
     let out = tmp("multi.toml");
     let d = data.to_str().unwrap();
     let o = out.to_str().unwrap();
-    let (rc, _, err) = acld(&["material", "fit", d, "--model", "fractional", "--out", o]);
+    let (rc, _, err) = fit(d, "fractional", &[], o);
     assert_ne!(rc, 0);
     assert!(err.contains("--temperature-column"), "{err}");
-    let (rc, _, err) = acld(&[
-        "material",
-        "fit",
-        d,
-        "--model",
-        "fractional",
-        "--temperature-column",
-        "--out",
-        o,
-    ]);
+    let (rc, _, err) = fit(d, "fractional", &["--temperature-column"], o);
     assert_ne!(rc, 0);
     assert!(err.contains("--wlf"), "{err}");
     assert!(!out.exists());
-    let (rc, _, err) = acld(&[
-        "material",
-        "fit",
+    let (rc, _, err) = fit(
         d,
-        "--model",
         "fractional",
-        "--temperature-column",
-        "--wlf",
-        "8.86,101.6,20",
-        "--out",
+        &["--temperature-column", "--wlf", "8.86,101.6,20"],
         o,
-    ]);
+    );
     assert_eq!(rc, 0, "{err}");
     let v: toml::Value = toml::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     let m = &v["modulus"];

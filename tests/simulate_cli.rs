@@ -26,6 +26,37 @@ fn scenario(d: &Path, control: &str) -> String {
     p.to_str().unwrap().to_string()
 }
 
+/// The loop the tests run: the cantilever's tip sensor under a proportional gain.
+const LOOP: [&str; 5] = ["paper-cantilever", "--sensor", "1", "--kp", "3e5"];
+
+/// `COMMAND` on [`LOOP`] with `extra` flags.
+fn on_loop(command: &str, extra: &[&str]) -> (bool, String, String) {
+    let mut args = vec![command];
+    args.extend(LOOP);
+    args.extend(extra);
+    acld(&args)
+}
+
+/// `simulate` of [`LOOP`]: a 3-cycle 30 Hz burst for 0.2 s in steps of 1 ms,
+/// under 0.05 V, to `out`.
+fn simulate_burst(out: &str) -> (bool, String, String) {
+    on_loop(
+        "simulate",
+        &[
+            "--input",
+            "burst:30,3",
+            "--duration",
+            "0.2",
+            "--step",
+            "1e-3",
+            "--max-voltage",
+            "0.05",
+            "--out",
+            out,
+        ],
+    )
+}
+
 fn modes(json: &str) -> Vec<(f64, f64)> {
     let v: serde_json::Value = serde_json::from_str(json).unwrap();
     v["closed_loop_modes"]
@@ -44,15 +75,7 @@ fn modes(json: &str) -> Vec<(f64, f64)> {
 #[test]
 fn control_reads_the_table_and_flags_override_it() {
     let d = dir("table");
-    let (ok, flags, err) = acld(&[
-        "control",
-        "paper-cantilever",
-        "--sensor",
-        "1",
-        "--kp",
-        "3e5",
-        "--json",
-    ]);
+    let (ok, flags, err) = on_loop("control", &["--json"]);
     assert!(ok, "{err}");
     let f = scenario(&d, "[control]\nsensor = 1.0\nkp = [3.0e5]\n");
     let (ok, table, err) = acld(&["control", &f, "--json"]);
@@ -119,24 +142,7 @@ fn bad_tables_name_the_field() {
 fn simulate_writes_the_documented_columns_and_a_figure() {
     let d = dir("csv");
     let out = d.join("step.csv");
-    let (ok, _, err) = acld(&[
-        "simulate",
-        "paper-cantilever",
-        "--sensor",
-        "1",
-        "--kp",
-        "3e5",
-        "--input",
-        "burst:30,3",
-        "--duration",
-        "0.2",
-        "--step",
-        "1e-3",
-        "--max-voltage",
-        "0.05",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let (ok, _, err) = simulate_burst(out.to_str().unwrap());
     assert!(ok, "{err}");
     let text = std::fs::read_to_string(&out).unwrap();
     let mut lines = text.lines();
@@ -158,24 +164,7 @@ fn simulate_writes_the_documented_columns_and_a_figure() {
     assert!(rows[150][1] == 0.0);
     assert!(d.join("step.svg").exists());
     // --out - prints the same CSV on standard output and no figure.
-    let (ok, stdout, err) = acld(&[
-        "simulate",
-        "paper-cantilever",
-        "--sensor",
-        "1",
-        "--kp",
-        "3e5",
-        "--input",
-        "burst:30,3",
-        "--duration",
-        "0.2",
-        "--step",
-        "1e-3",
-        "--max-voltage",
-        "0.05",
-        "--out",
-        "-",
-    ]);
+    let (ok, stdout, err) = simulate_burst("-");
     assert!(ok, "{err}");
     assert_eq!(stdout, text);
     let _ = std::fs::remove_dir_all(&d);
@@ -187,14 +176,6 @@ fn bad_flags_name_the_flag_and_keep_the_old_file() {
     let out = d.join("old.csv");
     std::fs::write(&out, "old\n").unwrap();
     let o = out.to_str().unwrap();
-    let base = [
-        "simulate",
-        "paper-cantilever",
-        "--sensor",
-        "1",
-        "--kp",
-        "3e5",
-    ];
     for (extra, want) in [
         (vec!["--input", "ramp", "--duration", "0.1"], "--input"),
         (vec!["--input", "burst:30", "--duration", "0.1"], "--input"),
@@ -231,10 +212,9 @@ fn bad_flags_name_the_flag_and_keep_the_old_file() {
             "--sensor",
         ),
     ] {
-        let mut args: Vec<&str> = base.to_vec();
-        args.extend(extra.iter());
+        let mut args = extra.clone();
         args.extend(["--out", o]);
-        let (ok, _, err) = acld(&args);
+        let (ok, _, err) = on_loop("simulate", &args);
         assert!(!ok, "{extra:?}");
         assert!(err.contains(want), "{extra:?}: {err}");
         assert!(!err.contains("panicked"), "{err}");

@@ -32,17 +32,28 @@ fn constraints() -> Constraints {
     }
 }
 
-fn tuner(objective: TuneObjective) -> Tuner {
+/// A tuner of the tip sensor (no low-pass) on `l`, or the error message.
+fn tip_tuner(
+    l: &Layout,
+    objective: TuneObjective,
+    c: Constraints,
+    band: (f64, f64),
+    points: usize,
+) -> Result<Tuner, String> {
     Tuner::new(
-        &layout(),
+        l,
         Sensor::Point { xi: 1.0 },
         None,
         objective,
-        constraints(),
-        BAND,
-        POINTS,
+        c,
+        band,
+        points,
     )
-    .unwrap()
+    .map_err(|e| e.to_string())
+}
+
+fn tuner(objective: TuneObjective) -> Tuner {
+    tip_tuner(&layout(), objective, constraints(), BAND, POINTS).unwrap()
 }
 
 fn mean_ke_db_by_full_solve(layout: &Layout, g: &Gains, freqs: &[f64]) -> (f64, f64) {
@@ -166,42 +177,31 @@ fn robustness_at_zero_range_is_the_nominal_result() {
     };
     let cl = RefCell::new(t.closed_loop().unwrap());
     let direct = t.assess_exact(&g, &cl).unwrap();
-    let zero = robust::sweep(
-        &layout(),
-        Sensor::Point { xi: 1.0 },
-        None,
-        TuneObjective::KineticEnergy,
-        &constraints(),
-        BAND,
-        POINTS,
-        &g,
-        RobustRange {
-            modulus: 0.0,
-            host_stiffness: 0.0,
-            points: 3,
-        },
-    )
-    .unwrap();
+    // The robustness sweep of `g` over +-modulus, +-host_stiffness, 3 points each.
+    let robust_over = |modulus: f64, host_stiffness: f64| {
+        robust::sweep(
+            &layout(),
+            Sensor::Point { xi: 1.0 },
+            None,
+            TuneObjective::KineticEnergy,
+            &constraints(),
+            BAND,
+            POINTS,
+            &g,
+            RobustRange {
+                modulus,
+                host_stiffness,
+                points: 3,
+            },
+        )
+        .unwrap()
+    };
+    let zero = robust_over(0.0, 0.0);
     assert_eq!(zero.points.len(), 1);
     assert_eq!(zero.points[0].assessment, direct);
     assert_eq!(zero.nominal.assessment, direct);
     // A range moves the result, and its centre is the nominal again.
-    let wide = robust::sweep(
-        &layout(),
-        Sensor::Point { xi: 1.0 },
-        None,
-        TuneObjective::KineticEnergy,
-        &constraints(),
-        BAND,
-        POINTS,
-        &g,
-        RobustRange {
-            modulus: 0.3,
-            host_stiffness: 0.1,
-            points: 3,
-        },
-    )
-    .unwrap();
+    let wide = robust_over(0.3, 0.1);
     assert_eq!(wide.points.len(), 9);
     assert_eq!(wide.points[4].assessment, direct);
     assert!(wide
@@ -216,18 +216,9 @@ fn robustness_at_zero_range_is_the_nominal_result() {
 fn bad_inputs_are_named() {
     let l = layout();
     let mk = |band: (f64, f64), c: Constraints| {
-        Tuner::new(
-            &l,
-            Sensor::Point { xi: 1.0 },
-            None,
-            TuneObjective::KineticEnergy,
-            c,
-            band,
-            50,
-        )
-        .err()
-        .map(|e| e.to_string())
-        .unwrap_or_default()
+        tip_tuner(&l, TuneObjective::KineticEnergy, c, band, 50)
+            .err()
+            .unwrap_or_default()
     };
     assert!(mk((500.0, 10.0), constraints()).contains("--band"));
     let mut c = constraints();
@@ -237,17 +228,8 @@ fn bad_inputs_are_named() {
     c.phase_margin_deg = f64::NAN;
     assert!(mk(BAND, c).contains("--phase-margin"));
     // A band with no flexural mode for the damping objective.
-    let e = Tuner::new(
-        &l,
-        Sensor::Point { xi: 1.0 },
-        None,
-        TuneObjective::Damping,
-        constraints(),
-        (1.0, 5.0),
-        20,
-    )
-    .err()
-    .unwrap()
-    .to_string();
+    let e = tip_tuner(&l, TuneObjective::Damping, constraints(), (1.0, 5.0), 20)
+        .err()
+        .unwrap();
     assert!(e.contains("--band"), "{e}");
 }
