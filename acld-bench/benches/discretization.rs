@@ -24,7 +24,9 @@ fn discretization(c: &mut Criterion) {
     let w = omega(FREQ_HZ);
     let mut g = c.benchmark_group("discretization");
     for n in [12, 24, 48] {
-        let m = model(scenario(SCENARIO, n, n));
+        let mut s = scenario(SCENARIO, n, n);
+        s.discretization.method = acld_core::layout::Method::Modes;
+        let m = model(s);
         let mut ws = m.workspace();
         g.bench_function(BenchmarkId::new("assumed-modes", n), |b| {
             b.iter(|| m.respond(black_box(w), &mut ws).expect("respond"))
@@ -34,6 +36,22 @@ fn discretization(c: &mut Criterion) {
         let m = FiniteElements::new(&layout(scenario(SCENARIO, 12, 12)), n).expect("fe");
         let mut ws = m.workspace();
         g.bench_function(BenchmarkId::new("finite-elements", n), |b| {
+            b.iter(|| {
+                m.respond(black_box(w), &mut ws).expect("respond");
+                m.pencil_into(w, &mut ws);
+            })
+        });
+    }
+    // The default discretization (order 8 at 10 elements): the treated beam and the bare one.
+    for (tag, bare) in [("default", false), ("default-bare", true)] {
+        let mut s = scenario(SCENARIO, 12, 12);
+        s.discretization = acld_core::layout::Discretization::default();
+        if bare {
+            s = s.bare(1e-3);
+        }
+        let m = FiniteElements::new(&layout(s), 10).expect("fe");
+        let mut ws = m.workspace();
+        g.bench_function(BenchmarkId::new("finite-elements", tag), |b| {
             b.iter(|| {
                 m.respond(black_box(w), &mut ws).expect("respond");
                 m.pencil_into(w, &mut ws);
@@ -59,7 +77,11 @@ fn discretization(c: &mut Criterion) {
             (m.kinetic_energy(w, &q), m.sound_power(black_box(w), &q))
         })
     });
-    let am = model(scenario(SCENARIO, 12, 12));
+    let am = model({
+        let mut s = scenario(SCENARIO, 12, 12);
+        s.discretization.method = acld_core::layout::Method::Modes;
+        s
+    });
     let mut aws = am.workspace();
     am.respond(w, &mut aws).expect("respond");
     let rad = am.radiator();

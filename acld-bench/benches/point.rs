@@ -1,4 +1,4 @@
-//! One full frequency point of the one-patch model at N5 = N3 = 12 (group `point`):
+//! One full frequency point of the one-patch model at N5 = N3 = 12 assumed modes (group `point`):
 //! through `acld::evaluate::Evaluator` (passive, paper rule, eigen maximum, bare beam,
 //! second variations, loss factors, KE, optionally sound power), and the core-only
 //! path (`Model::respond`, eigen maximizer, passive and maximum loss factors and KE,
@@ -16,15 +16,23 @@ use std::hint::black_box;
 
 const SCENARIO: &str = "paper-ss";
 
+/// The assumed modes at 12/12 (the reference every other entry is compared with;
+/// the scenarios' default is now the finite elements).
+fn modes12() -> acld_core::Scenario {
+    let mut s = scenario(SCENARIO, 12, 12);
+    s.discretization.method = acld_core::layout::Method::Modes;
+    s
+}
+
 fn point(c: &mut Criterion) {
-    let m = model(scenario(SCENARIO, 12, 12));
+    let m = model(modes12());
     let f = resonance_hz(&m);
     let w = omega(f);
     let mut g = c.benchmark_group("point");
     for sound in [false, true] {
         let tag = if sound { "sound" } else { "no-sound" };
         let ev = Evaluator::new(
-            &layout(scenario(SCENARIO, 12, 12)),
+            &layout(modes12()),
             EvaluatorOptions {
                 solver: None,
                 sound_power: sound,
@@ -43,7 +51,7 @@ fn point(c: &mut Criterion) {
     }
     // The same evaluator with the per-point estimate (what `acld sweep` runs), and
     // on finite elements (`[discretization] method = "elements"`).
-    let ev = Evaluator::new(&layout(scenario(SCENARIO, 12, 12)), no_sound())
+    let ev = Evaluator::new(&layout(modes12()), no_sound())
         .expect("evaluator")
         .with_estimate()
         .expect("estimate");
@@ -52,7 +60,7 @@ fn point(c: &mut Criterion) {
         b.iter(|| ev.evaluate_with(black_box(f), &mut ws).expect("point"))
     });
     for n in [20, 30, 40] {
-        let mut s = scenario(SCENARIO, 12, 12);
+        let mut s = modes12();
         s.discretization.method = acld_core::layout::Method::Elements;
         s.discretization.elements = n;
         let ev = Evaluator::new(&layout(s), no_sound()).expect("evaluator");
@@ -64,7 +72,7 @@ fn point(c: &mut Criterion) {
     // Higher element orders (`[discretization] order`), `ELEMENTS:ORDER`: 10:8 is
     // the cheapest measured to meet issue 15's goal to 10 kHz on the paper's beams.
     for (n, order) in [(10, 8), (10, 7), (20, 6)] {
-        let mut s = scenario(SCENARIO, 12, 12);
+        let mut s = modes12();
         s.discretization.method = acld_core::layout::Method::Elements;
         s.discretization.elements = n;
         s.discretization.order = order;
@@ -75,6 +83,27 @@ fn point(c: &mut Criterion) {
             |b| b.iter(|| ev.evaluate_with(black_box(f), &mut ws).expect("point")),
         );
     }
+    // The default discretization (`acld_core::layout::Discretization::default()`,
+    // order 8 at 10 elements), without and with the per-point estimate.
+    let default = || {
+        let mut s = scenario(SCENARIO, 12, 12);
+        s.discretization = acld_core::layout::Discretization::default();
+        layout(s)
+    };
+    let ev = Evaluator::new(&default(), no_sound()).expect("evaluator");
+    let mut ws = ev.workspace();
+    g.bench_function(BenchmarkId::new("evaluator-default", "no-sound"), |b| {
+        b.iter(|| ev.evaluate_with(black_box(f), &mut ws).expect("point"))
+    });
+    let ev = Evaluator::new(&default(), no_sound())
+        .expect("evaluator")
+        .with_estimate()
+        .expect("estimate");
+    let mut ws = ev.workspace();
+    g.bench_function(
+        BenchmarkId::new("evaluator-default-estimate", "no-sound"),
+        |b| b.iter(|| ev.evaluate_with(black_box(f), &mut ws).expect("point")),
+    );
     let mut ws = m.workspace();
     g.bench_function("respond", |b| {
         b.iter(|| m.respond(black_box(w), &mut ws).expect("respond"))

@@ -33,7 +33,11 @@ fn main() {
             (n, p.next().map_or(3, |o| o.parse().unwrap()))
         })
         .collect();
-    let base = scenario("paper-ss", 12, 12);
+    let base = {
+        let mut s = scenario("paper-ss", 12, 12);
+        s.discretization.method = Method::Modes;
+        s
+    };
     let f = resonance_hz(&model(base.clone()));
     let w = omega(f);
     let opts = || EvaluatorOptions {
@@ -48,7 +52,17 @@ fn main() {
     let m = model(base.clone());
     let mut mws = m.workspace();
     let modes_respond = time(|| m.respond(black_box(w), &mut mws).unwrap());
-    println!("modes 12/12: point {modes:.2} us, respond {modes_respond:.2} us");
+    let ev = Evaluator::new(&layout(base.clone()), opts())
+        .unwrap()
+        .with_estimate()
+        .unwrap();
+    let mut ws = ev.workspace();
+    let modes_est = time(|| {
+        black_box(ev.evaluate_with(black_box(f), &mut ws).unwrap());
+    });
+    println!(
+        "modes 12/12: point {modes:.2} us (with estimate {modes_est:.2}), respond {modes_respond:.2} us"
+    );
     for (n, order) in sizes {
         let mut s = base.clone();
         s.discretization.method = Method::Elements;
@@ -57,6 +71,14 @@ fn main() {
         let ev = Evaluator::new(&layout(s.clone()), opts()).unwrap();
         let mut ws = ev.workspace();
         let point = time(|| {
+            black_box(ev.evaluate_with(black_box(f), &mut ws).unwrap());
+        });
+        let ev = Evaluator::new(&layout(s.clone()), opts())
+            .unwrap()
+            .with_estimate()
+            .unwrap();
+        let mut ws = ev.workspace();
+        let estimated = time(|| {
             black_box(ev.evaluate_with(black_box(f), &mut ws).unwrap());
         });
         let m = model(s.clone());
@@ -76,9 +98,10 @@ fn main() {
             black_box(m.kinetic_energy(w, black_box(&q)));
         });
         println!(
-            "elements {n}:{order}: n_dof {} point {point:.2} us = {:.2}x; Model::respond {respond:.2} (fe.respond {fe_respond:.2}, pencil {pencil:.2}, moduli {moduli:.3}); bare respond {bare_t:.2} (n {}); KE form {ke:.3}",
+            "elements {n}:{order}: n_dof {} point {point:.2} us = {:.2}x, with estimate {estimated:.2} us = {:.2}x (of the modes' without); Model::respond {respond:.2} (fe.respond {fe_respond:.2}, pencil {pencil:.2}, moduli {moduli:.3}); bare respond {bare_t:.2} (n {}); KE form {ke:.3}",
             fe.n_dof(),
             point / modes,
+            estimated / modes,
             bare.n_dof()
         );
     }

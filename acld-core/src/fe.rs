@@ -296,6 +296,73 @@ pub struct FiniteElements {
     radiator: Radiator,
     /// The same matrices in the skyline profile of the per-frequency path.
     skyline: Skyline,
+    /// A bare beam's undamped modes ([`BareModes`]), where they diagonalize `Z`.
+    bare_modes: Option<BareModes>,
+}
+
+/// Largest dof count of a bare beam solved through its modes: their dense
+/// eigen-decomposition is `O(n^3)` once and the solve `O(n^2)` per point, against
+/// the profile factor's `O(n b^2)` (measured faster at 70 dofs, order 8 at 10
+/// elements; the flop counts cross near 160).
+const BARE_MODES_MAX_DOF: usize = 160;
+
+/// `K Phi = M Phi Lambda`, `Phi^T M Phi = I` of a beam without patches, whose
+/// dynamic stiffness `Z = (1 + j eta_b) K_b - omega^2 M` (`K_e = K_b`) is then
+/// diagonal, `Phi^T Z Phi = (1 + j eta_b) Lambda - omega^2`, at every frequency:
+/// `T = Phi D^-1 Phi^T f_ext` is exact (to the rounding of the decomposition),
+/// not a modal truncation.
+#[derive(Clone, Debug)]
+struct BareModes {
+    /// `lambda_i` (rad^2/s^2).
+    eigenvalues: Vec<f64>,
+    /// `Phi`, row-major `n x n`.
+    shapes: Vec<f64>,
+    /// `Phi^T f_ext`.
+    load: Vec<c64>,
+}
+
+impl BareModes {
+    fn new(stiffness: &Band, mass: &Band, load: &[c64]) -> Option<BareModes> {
+        let n = stiffness.n();
+        let (eigenvalues, phi) = generalized_eigen(&stiffness.to_dense(), &mass.to_dense()).ok()?;
+        let shapes = (0..n)
+            .flat_map(|i| (0..n).map(move |j| (i, j)))
+            .map(|(i, j)| phi[(i, j)])
+            .collect();
+        let load = (0..n)
+            .map(|j| (0..n).map(|i| load[i] * phi[(i, j)]).sum())
+            .collect();
+        Some(BareModes {
+            eigenvalues,
+            shapes,
+            load,
+        })
+    }
+}
+
+/// `(sum_k a_k x_k, sum_k a_k y_k)` with four partial sums each (vectorizes).
+#[inline(always)]
+fn dot_pair(a: &[f64], x: &[f64], y: &[f64]) -> (f64, f64) {
+    let n = a.len().min(x.len()).min(y.len());
+    let (ac, ar) = a[..n].as_chunks::<4>();
+    let (xc, xr) = x[..n].as_chunks::<4>();
+    let (yc, yr) = y[..n].as_chunks::<4>();
+    let (mut sx, mut sy) = ([0.0; 4], [0.0; 4]);
+    for ((a, x), y) in ac.iter().zip(xc).zip(yc) {
+        for t in 0..4 {
+            sx[t] += a[t] * x[t];
+            sy[t] += a[t] * y[t];
+        }
+    }
+    let (mut rx, mut ry) = (
+        (sx[0] + sx[1]) + (sx[2] + sx[3]),
+        (sy[0] + sy[1]) + (sy[2] + sy[3]),
+    );
+    for ((a, x), y) in ar.iter().zip(xr).zip(yr) {
+        rx += a * x;
+        ry += a * y;
+    }
+    (rx, ry)
 }
 
 /// Hermite cubic shape functions on `s in [0, 1]` for an element of length `h`
@@ -746,7 +813,11 @@ impl FiniteElements {
         }
         let radiator = Radiator::new(a, b, &ModeShapes::new(beam.boundary, 1), s.air);
         let skyline = Skyline::new(&stiffness, &mass, &bending, &shear, &host_mass);
+        let bare_modes = (np == 0 && n_dof <= BARE_MODES_MAX_DOF && stiffness == bending)
+            .then(|| BareModes::new(&stiffness, &mass, &load))
+            .flatten();
         Ok(FiniteElements {
+            bare_modes,
             layout: layout.clone(),
             n_dof,
             elements: elems,
@@ -830,6 +901,13 @@ impl FiniteElements {
             kt: vec![c64::new(0.0, 0.0); n * m],
             reach: vec![0; n],
             moduli: vec![c64::new(0.0, 0.0); m - 1],
+            modal: self.bare_modes.as_ref().map(|b| {
+                (
+                    vec![0.0; b.eigenvalues.len()],
+                    vec![0.0; b.eigenvalues.len()],
+                )
+            }),
+            modal_valid: false,
             factored: None,
             problem: ControlProblem {
                 omega: 0.0,
@@ -865,6 +943,10 @@ impl FiniteElements {
 
     /// `T` at `omega` with the moduli in `ws.moduli`.
     fn solve_at(&self, omega: f64, ws: &mut FeWorkspace) -> Result<()> {
+        if let Some(modes) = &self.bare_modes {
+            return self.solve_modal(modes, omega, ws);
+        }
+        ws.modal_valid = false;
         let (n, m) = (self.n_dof, self.n_patches() + 1);
         let eta_b = self.layout.beam().loss_factor;
         let z_max = self
@@ -880,6 +962,45 @@ impl FiniteElements {
         self.load_rhs(ws);
         self.skyline
             .solve(&ws.profile, &ws.inv_pivots, &mut ws.rhs[..n * m], m);
+        Ok(())
+    }
+
+    /// `T = Phi D^-1 Phi^T f_ext`, `D = (1 + j eta_b) Lambda - omega^2` (a bare
+    /// beam), with the verdicts of the assumed modes' modal path: the modal
+    /// stiffnesses are the eigenvalues of `Z` in the M-metric (the pivot test), and
+    /// an undamped beam's distance to its eigenvalues.
+    fn solve_modal(&self, modes: &BareModes, omega: f64, ws: &mut FeWorkspace) -> Result<()> {
+        let w2 = omega * omega;
+        let eta_b = self.layout.beam().loss_factor;
+        let d = |l: f64| c64::new(l - w2, eta_b * l);
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        for &l in &modes.eigenvalues {
+            let m = d(l).norm();
+            lo = lo.min(m);
+            hi = hi.max(m);
+        }
+        ws.factored = None;
+        ws.modal_valid = false;
+        if lo.is_nan() || lo <= crate::response::SINGULAR_PIVOT * hi {
+            return Err(AcldError::SingularDynamicStiffness {
+                freq_hz: omega / (2.0 * PI),
+                pivot: lo / hi,
+            });
+        }
+        if eta_b == 0.0 {
+            crate::response::check_undamped_gap(omega, &modes.eigenvalues)?;
+        }
+        let (yr, yi) = ws.modal.as_mut().expect("a bare beam's workspace");
+        for (j, (&l, f)) in modes.eigenvalues.iter().zip(&modes.load).enumerate() {
+            let y = f / d(l);
+            (yr[j], yi[j]) = (y.re, y.im);
+        }
+        let n = self.n_dof;
+        for (t, phi) in ws.rhs[..n].iter_mut().zip(modes.shapes.chunks_exact(n)) {
+            let (re, im) = dot_pair(phi, yr, yi);
+            *t = c64::new(re, im);
+        }
+        ws.modal_valid = true;
         Ok(())
     }
 
@@ -920,6 +1041,7 @@ impl FiniteElements {
 
     /// [`FiniteElements::respond_pivoting`] with the moduli in `ws.moduli`.
     fn solve_pivoting(&self, omega: f64, ws: &mut FeWorkspace) -> Result<()> {
+        ws.modal_valid = false;
         let (n, half) = (self.n_dof, self.mass.half);
         let w = 3 * half + 1;
         let eta_b = self.layout.beam().loss_factor;
@@ -967,13 +1089,27 @@ impl FiniteElements {
             kt,
             moduli,
             problem,
+            modal,
+            modal_valid,
             ..
         } = ws;
         problem.omega = omega;
         const MAX_M: usize = crate::layout::MAX_PATCHES + 1;
         let mut acc = [c64::new(0.0, 0.0); MAX_M * MAX_M];
         let acc = &mut acc[..m * m];
-        self.skyline.bending_form.congruence(rhs, m, kt, acc);
+        match (&self.bare_modes, modal, *modal_valid) {
+            // A bare beam: T^H K_b T = y^H Lambda y (K_b = K_e, Phi^T K_e Phi = Lambda).
+            (Some(modes), Some((yr, yi)), true) => {
+                let s: f64 = modes
+                    .eigenvalues
+                    .iter()
+                    .zip(yr.iter().zip(yi.iter()))
+                    .map(|(l, (a, b))| l * (a * a + b * b))
+                    .sum();
+                acc[0] = c64::new(s, 0.0);
+            }
+            _ => self.skyline.bending_form.congruence(rhs, m, kt, acc),
+        }
         for r in 0..m {
             for c in 0..m {
                 problem.reference[(r, c)] = 0.5 * acc[r * m + c];
@@ -1409,6 +1545,10 @@ pub struct FeWorkspace {
     kt: Vec<c64>,
     reach: Vec<usize>,
     moduli: Vec<c64>,
+    /// A bare beam's modal amplitudes `y = D^-1 Phi^T f_ext`, real and imaginary parts.
+    modal: Option<(Vec<f64>, Vec<f64>)>,
+    /// Whether `modal` holds the last response's (else the profile or band LU gave it).
+    modal_valid: bool,
     problem: ControlProblem,
 }
 
@@ -1421,5 +1561,62 @@ impl FeWorkspace {
     /// The control problem of the last [`FiniteElements::pencil_into`].
     pub fn problem(&self) -> &ControlProblem {
         &self.problem
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::layout::Method;
+
+    /// A bare beam's modal solve equals the profile `L D L^T` (the path it
+    /// replaces) and the pivoting band LU to rounding (2e-11 of the largest
+    /// entry of `T`), and its `T^H K_b T` the
+    /// congruence (2e-11), on the default discretization (order 8, 10 elements) of the
+    /// paper's beams, damped (the evaluator's 1e-3) and undamped, 1 Hz - 10 kHz.
+    #[test]
+    fn bare_modes_equal_profile_factor() {
+        for name in ["paper-ss", "paper-clamped", "paper-cantilever"] {
+            for eta in [1e-3, 0.0] {
+                let mut s = crate::scenarios::builtin(name).unwrap().bare(eta);
+                s.discretization.method = Method::Elements;
+                s.discretization.order = 8;
+                let fast = FiniteElements::new(&Layout::new(s).unwrap(), 10).unwrap();
+                assert!(fast.bare_modes.is_some(), "{name}: no modes");
+                let mut slow = fast.clone();
+                slow.bare_modes = None;
+                let (mut a, mut b, mut c) = (fast.workspace(), slow.workspace(), slow.workspace());
+                for f in [1.0, 37.0, 250.0, 1234.5, 10_000.0] {
+                    let w = 2.0 * PI * f;
+                    fast.respond(w, &mut a).unwrap();
+                    fast.pencil_into(w, &mut a);
+                    slow.respond(w, &mut b).unwrap();
+                    slow.pencil_into(w, &mut b);
+                    slow.respond_pivoting(w, &mut c).unwrap();
+                    let (ta, tb, tc) = (fast.column(&a, 0), slow.column(&b, 0), slow.column(&c, 0));
+                    let scale = tb.iter().map(|v| v.norm()).fold(0.0, f64::max);
+                    for (other, how) in [(&tb, "profile"), (&tc, "band LU")] {
+                        let e = ta
+                            .iter()
+                            .zip(other)
+                            .map(|(x, y)| (x - y).norm())
+                            .fold(0.0, f64::max);
+                        // Measured at most 6.5e-12 (cantilever, 10 kHz, against
+                        // the profile); the profile and the band LU differ by 1e-12.
+                        assert!(
+                            e <= 2e-11 * scale,
+                            "{name} eta {eta} {f} Hz vs {how}: {:e}",
+                            e / scale
+                        );
+                    }
+                    let (ra, rb) = (a.problem.reference[(0, 0)], b.problem.reference[(0, 0)]);
+                    assert!(
+                        // Measured 3.4e-12 (cantilever, 37 Hz).
+                        (ra - rb).norm() <= 2e-11 * rb.norm(),
+                        "{name} eta {eta} {f} Hz: B {ra} vs {rb}"
+                    );
+                }
+            }
+        }
     }
 }

@@ -42,10 +42,12 @@ pub struct Skyline {
     pub(crate) host_mass_form: Form,
 }
 
-/// A real symmetric matrix by its nonzero lower-triangle entries `(i, j, v)`,
-/// `i >= j`, and the rows `rows` it touches.
+/// A real symmetric matrix by its nonzero lower-triangle entries: the diagonal
+/// `(i, v)` and the strict lower triangle `(i, j, v)`, `i > j` (split so that the
+/// loops carry no branch), and the rows `rows` it touches.
 #[derive(Clone, Debug, Default)]
 pub struct Form {
+    diagonal: Vec<(u32, f64)>,
     entries: Vec<(u32, u32, f64)>,
     rows: std::ops::Range<usize>,
 }
@@ -53,19 +55,24 @@ pub struct Form {
 impl Form {
     fn new(band: &Band) -> Form {
         let n = band.n();
-        let mut entries = Vec::new();
+        let (mut diagonal, mut entries) = (Vec::new(), Vec::new());
         let (mut lo, mut hi) = (n, 0);
         for i in 0..n {
             for j in i.saturating_sub(band.half())..=i {
                 let v = band.get(i, j);
                 if v != 0.0 {
-                    entries.push((i as u32, j as u32, v));
+                    if i == j {
+                        diagonal.push((i as u32, v));
+                    } else {
+                        entries.push((i as u32, j as u32, v));
+                    }
                     lo = lo.min(j);
                     hi = hi.max(i + 1);
                 }
             }
         }
         Form {
+            diagonal,
             entries,
             rows: lo.min(hi)..hi,
         }
@@ -73,13 +80,15 @@ impl Form {
 
     /// `x^H K x` for real symmetric `K`.
     pub fn quadratic(&self, x: &[c64]) -> f64 {
-        let mut s = 0.0;
-        for &(i, j, v) in &self.entries {
-            let (i, j) = (i as usize, j as usize);
-            let p = (x[i].conj() * x[j]).re;
-            s += if i == j { v * p } else { 2.0 * v * p };
+        let (mut d, mut o) = (0.0, 0.0);
+        for &(i, v) in &self.diagonal {
+            d += v * x[i as usize].norm_sqr();
         }
-        s
+        for &(i, j, v) in &self.entries {
+            let (a, b) = (x[i as usize], x[j as usize]);
+            o += v * (a.re * b.re + a.im * b.im);
+        }
+        d + 2.0 * o
     }
 
     /// `T^H K T` (`m x m`, row-major into `out`) for `T` row-major `n x m`, with
@@ -99,16 +108,19 @@ impl Form {
         let (y, _) = y.as_chunks_mut::<M>();
         let rows = self.rows.clone();
         y[rows.clone()].fill([c64::new(0.0, 0.0); M]);
+        for &(i, v) in &self.diagonal {
+            let i = i as usize;
+            let ti = t[i];
+            for c in 0..M {
+                y[i][c] += v * ti[c];
+            }
+        }
         for &(i, j, v) in &self.entries {
             let (i, j) = (i as usize, j as usize);
             let (ti, tj) = (t[i], t[j]);
             for c in 0..M {
                 y[i][c] += v * tj[c];
-            }
-            if i != j {
-                for c in 0..M {
-                    y[j][c] += v * ti[c];
-                }
+                y[j][c] += v * ti[c];
             }
         }
         let mut acc = [[c64::new(0.0, 0.0); M]; M];
@@ -128,15 +140,17 @@ impl Form {
     fn congruence_any(&self, t: &[c64], m: usize, y: &mut [c64], out: &mut [c64]) {
         let rows = self.rows.clone();
         y[rows.start * m..rows.end * m].fill(c64::new(0.0, 0.0));
+        for &(i, v) in &self.diagonal {
+            let i = i as usize;
+            for c in 0..m {
+                y[i * m + c] += v * t[i * m + c];
+            }
+        }
         for &(i, j, v) in &self.entries {
             let (i, j) = (i as usize, j as usize);
             for c in 0..m {
                 y[i * m + c] += v * t[j * m + c];
-            }
-            if i != j {
-                for c in 0..m {
-                    y[j * m + c] += v * t[i * m + c];
-                }
+                y[j * m + c] += v * t[i * m + c];
             }
         }
         out[..m * m].fill(c64::new(0.0, 0.0));
@@ -150,6 +164,27 @@ impl Form {
             }
         }
     }
+}
+
+/// `sum_k a_k b_k` with four independent partial sums (the profile's rows are
+/// short; one running sum would make each product wait on the last addition).
+#[inline(always)]
+fn dot(a: &[c64], b: &[c64]) -> c64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let (ac, ar) = a.as_chunks::<4>();
+    let (bc, br) = b.as_chunks::<4>();
+    let mut acc = [c64::new(0.0, 0.0); 4];
+    for (x, y) in ac.iter().zip(bc) {
+        for t in 0..4 {
+            acc[t] += x[t] * y[t];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ar.iter().zip(br) {
+        s += x * y;
+    }
+    s
 }
 
 /// The outcome of [`Skyline::factor`].
@@ -293,11 +328,7 @@ impl Skyline {
                 }
                 let lj = &done[sj + k0 - fj..sj + j - fj];
                 let (gi, rest) = row.split_at_mut(j - fi);
-                let mut s = rest[0];
-                for (g, l) in gi[k0 - fi..].iter().zip(lj) {
-                    s -= g * l;
-                }
-                rest[0] = s;
+                rest[0] -= dot(&gi[k0 - fi..], lj);
             }
             // l_ij = g_ij / d_j; d_i = z_ii - sum_j g_ij l_ij.
             let (lrow, diag) = row.split_at_mut(i - fi);
@@ -354,13 +385,25 @@ impl Skyline {
         for i in 0..n {
             let (fi, si) = (self.first[i], self.start[i]);
             let (head, tail) = rows.split_at_mut(i);
-            let mut acc = tail[0];
-            for (l, b) in z[si..si + i - fi].iter().zip(&head[fi..i]) {
+            // Two partial sums per column (even and odd k), as in `dot`.
+            let zero = [c64::new(0.0, 0.0); M];
+            let (mut a0, mut a1) = (zero, zero);
+            let (lc, lr) = z[si..si + i - fi].as_chunks::<2>();
+            let (bc, br) = head[fi..i].as_chunks::<2>();
+            for (l, b) in lc.iter().zip(bc) {
                 for c in 0..M {
-                    acc[c] -= l * b[c];
+                    a0[c] += l[0] * b[0][c];
+                    a1[c] += l[1] * b[1][c];
                 }
             }
-            tail[0] = acc;
+            for (l, b) in lr.iter().zip(br) {
+                for c in 0..M {
+                    a0[c] += l * b[c];
+                }
+            }
+            for c in 0..M {
+                tail[0][c] -= a0[c] + a1[c];
+            }
         }
         for (row, d) in rows.iter_mut().zip(inv) {
             for v in row.iter_mut() {
@@ -403,6 +446,166 @@ impl Skyline {
             for (k, l) in (fi..i).zip(&z[si..si + i - fi]) {
                 for (a, b) in head[k * m..(k + 1) * m].iter_mut().zip(ri.iter()) {
                     *a -= l * b;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fe::FiniteElements;
+    use crate::layout::{Layout, Method};
+
+    /// The kernels before the partial sums (one running sum per entry), kept as
+    /// the reference of the faster ones.
+    impl Skyline {
+        fn factor_sequential(&self, z: &mut [c64], z_max: f64, inv: &mut [c64]) -> Factored {
+            let l1 = |v: c64| v.re.abs() + v.im.abs();
+            let (mut lo, mut hi, mut grow) = (f64::INFINITY, 0.0f64, 0.0f64);
+            for i in 0..self.n {
+                let (fi, si) = (self.first[i], self.start[i]);
+                let (done, row) = z.split_at_mut(si);
+                let row = &mut row[..i + 1 - fi];
+                // g_ij = z_ij - sum_k g_ik l_jk (g_ik = l_ik d_k, still in the row).
+                for j in fi + 1..i {
+                    let (fj, sj) = (self.first[j], self.start[j]);
+                    let k0 = fi.max(fj);
+                    if k0 >= j {
+                        continue;
+                    }
+                    let lj = &done[sj + k0 - fj..sj + j - fj];
+                    let (gi, rest) = row.split_at_mut(j - fi);
+                    let mut s = rest[0];
+                    for (g, l) in gi[k0 - fi..].iter().zip(lj) {
+                        s -= g * l;
+                    }
+                    rest[0] = s;
+                }
+                // l_ij = g_ij / d_j; d_i = z_ii - sum_j g_ij l_ij.
+                let (lrow, diag) = row.split_at_mut(i - fi);
+                let mut d = diag[0];
+                let mut sum = 0.0;
+                for (g, dinv) in lrow.iter_mut().zip(&inv[fi..i]) {
+                    let l = *g * dinv;
+                    d -= *g * l;
+                    sum += l1(*g) * l1(l);
+                    *g = l;
+                }
+                diag[0] = d;
+                let mag = l1(d);
+                inv[i] = if mag > 0.0 {
+                    d.inv()
+                } else {
+                    c64::new(0.0, 0.0)
+                };
+                lo = lo.min(mag);
+                hi = hi.max(mag);
+                grow = grow.max(sum + mag);
+            }
+            Factored {
+                growth: if z_max > 0.0 {
+                    grow / z_max
+                } else {
+                    f64::INFINITY
+                },
+                pivots: (if lo.is_nan() { 0.0 } else { lo }, hi),
+            }
+        }
+
+        fn solve_sequential<const M: usize>(&self, z: &[c64], inv: &[c64], r: &mut [c64]) {
+            let n = self.n;
+            let (rows, _) = r.as_chunks_mut::<M>();
+            let rows = &mut rows[..n];
+            for i in 0..n {
+                let (fi, si) = (self.first[i], self.start[i]);
+                let (head, tail) = rows.split_at_mut(i);
+                let mut acc = tail[0];
+                for (l, b) in z[si..si + i - fi].iter().zip(&head[fi..i]) {
+                    for c in 0..M {
+                        acc[c] -= l * b[c];
+                    }
+                }
+                tail[0] = acc;
+            }
+            for (row, d) in rows.iter_mut().zip(inv) {
+                for v in row.iter_mut() {
+                    *v *= d;
+                }
+            }
+            for i in (0..n).rev() {
+                let (fi, si) = (self.first[i], self.start[i]);
+                let (head, tail) = rows.split_at_mut(i);
+                let x = tail[0];
+                for (l, b) in z[si..si + i - fi].iter().zip(&mut head[fi..i]) {
+                    for c in 0..M {
+                        b[c] -= l * x[c];
+                    }
+                }
+            }
+        }
+    }
+
+    /// The factor and solve with partial sums equal the sequential ones to
+    /// rounding, on the default discretization (order 8, 10 elements) of the
+    /// paper's beams, with one and two patches, over 1 Hz - 10 kHz.
+    #[test]
+    fn partial_sums_equal_sequential_kernels() {
+        for name in ["paper-ss", "paper-clamped", "paper-cantilever"] {
+            for two in [false, true] {
+                let mut s = crate::scenarios::builtin(name).unwrap();
+                s.discretization.method = Method::Elements;
+                s.discretization.elements = 10;
+                s.discretization.order = 8;
+                if two {
+                    let mut p = s.patches[0].clone();
+                    p.start = 0.7;
+                    p.end = 0.9;
+                    s.patches[0].end = s.patches[0].end.min(0.65);
+                    s.patches.push(p);
+                }
+                let layout = Layout::new(s).unwrap();
+                let fe = FiniteElements::new(&layout, 10).unwrap();
+                let sky = fe.skyline();
+                let n = fe.n_dof();
+                let m = fe.n_patches() + 1;
+                let eta_b = layout.beam().loss_factor;
+                for f in [1.0, 37.0, 250.0, 1234.5, 10_000.0] {
+                    let w = 2.0 * std::f64::consts::PI * f;
+                    let g = fe.moduli_at(w);
+                    let mut a = vec![c64::new(0.0, 0.0); sky.len()];
+                    let z_max = sky.assemble(w, eta_b, &g, &mut a);
+                    let mut b = a.clone();
+                    let (mut ia, mut ib) =
+                        (vec![c64::new(0.0, 0.0); n], vec![c64::new(0.0, 0.0); n]);
+                    let fa = sky.factor(&mut a, z_max, &mut ia);
+                    let fb = sky.factor_sequential(&mut b, z_max, &mut ib);
+                    assert!(fa.usable() && fb.usable(), "{name} {f} Hz");
+                    let scale = b.iter().map(|v| v.norm()).fold(0.0, f64::max);
+                    let e = a
+                        .iter()
+                        .zip(&b)
+                        .map(|(x, y)| (x - y).norm())
+                        .fold(0.0, f64::max);
+                    assert!(e <= 1e-12 * scale, "{name} two={two} {f} Hz: factors {e:e}");
+                    let rhs: Vec<c64> = (0..n * m)
+                        .map(|k| c64::new((k as f64 * 0.37).sin(), (k as f64 * 0.11).cos()))
+                        .collect();
+                    let (mut xa, mut xb) = (rhs.clone(), rhs.clone());
+                    sky.solve(&a, &ia, &mut xa, m);
+                    match m {
+                        2 => sky.solve_sequential::<2>(&b, &ib, &mut xb),
+                        3 => sky.solve_sequential::<3>(&b, &ib, &mut xb),
+                        _ => unreachable!(),
+                    }
+                    let scale = xb.iter().map(|v| v.norm()).fold(0.0, f64::max);
+                    let e = xa
+                        .iter()
+                        .zip(&xb)
+                        .map(|(x, y)| (x - y).norm())
+                        .fold(0.0, f64::max);
+                    assert!(e <= 1e-12 * scale, "{name} two={two} {f} Hz: solve {e:e}");
                 }
             }
         }

@@ -509,7 +509,7 @@ fn respond_elements(fe: &crate::fe::FiniteElements, omega: f64, ws: &mut Workspa
 
 /// An undamped system is singular at `omega` when `omega^2` is within
 /// [`UNDAMPED_RESONANCE_GAP`] (relative) of one of its eigenvalues `lambda`.
-fn check_undamped_gap(omega: f64, eigenvalues: &[f64]) -> Result<()> {
+pub(crate) fn check_undamped_gap(omega: f64, eigenvalues: &[f64]) -> Result<()> {
     let w2 = omega * omega;
     let gap = eigenvalues
         .iter()
