@@ -6,7 +6,9 @@
 //!   midpoint node per element), free at the patch ends (the natural condition);
 //! - under the layerwise kinematics (`docs/model.md` section 14), `u_b`: quadratic
 //!   Lagrange elements over the whole beam, removed where the host is axially fixed;
-//! - patch ends and point-force positions are nodes; the essential conditions of
+//! - patch ends and point-force positions are nodes (a point force within a
+//!   twentieth of an element of another node is not: its load is the shape
+//!   functions at its position); the essential conditions of
 //!   the boundary (`w = 0` at a support, `w = w' = 0` at a clamp) remove dofs;
 //! - integrals by 4-point Gauss-Legendre per element, exact for every product of
 //!   these polynomials.
@@ -233,8 +235,38 @@ impl Element {
     }
 }
 
-/// The mesh: breakpoints (beam ends, patch ends, point forces) are nodes, and each
-/// segment between them is split uniformly into elements of at most `1 / elements`.
+/// A point force closer than this fraction of `1 / elements` to a beam end, a patch
+/// end or an earlier point force is not made a node (it would leave a sliver
+/// element, whose stiffness `~ 1 / h^3` swamps the rest of the matrix); its load
+/// is the shape functions at its position instead, which tends to the nodal load
+/// as it nears the node, so the answer stays continuous in its position.
+const FORCE_NODE_GAP: f64 = 0.05;
+
+/// The point forces' positions that are nodes ([`FORCE_NODE_GAP`]).
+fn force_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
+    let s = layout.scenario();
+    let mut fixed = vec![0.0, 1.0];
+    for p in &s.patches {
+        fixed.push(p.start);
+        fixed.push(p.end);
+    }
+    let gap = FORCE_NODE_GAP / elements as f64;
+    let mut out = Vec::new();
+    for pf in &s.excitation.point_forces {
+        let near = |x: &f64| (x - pf.at).abs() < gap;
+        // A force on a node already there (within round-off) is on it.
+        let on = |x: &f64| (x - pf.at).abs() < NODE_MERGE;
+        let clash = fixed.iter().chain(&out).any(|x| near(x) && !on(x));
+        if !clash && !fixed.iter().chain(&out).any(on) {
+            out.push(pf.at);
+        }
+    }
+    out
+}
+
+/// The mesh: breakpoints (beam ends, patch ends, point forces not within
+/// [`FORCE_NODE_GAP`] of another) are nodes, and each segment between them is
+/// split uniformly into elements of at most `1 / elements`.
 pub fn mesh_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
     let s = layout.scenario();
     let mut brk = vec![0.0, 1.0];
@@ -242,9 +274,7 @@ pub fn mesh_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
         brk.push(p.start);
         brk.push(p.end);
     }
-    for pf in &s.excitation.point_forces {
-        brk.push(pf.at);
-    }
+    brk.extend(force_nodes(layout, elements));
     brk.sort_by(f64::total_cmp);
     brk.dedup_by(|a, b| (*a - *b).abs() < NODE_MERGE);
     let mut nodes = vec![0.0];
@@ -735,13 +765,24 @@ impl FiniteElements {
             control[k][first] -= fpv;
             control[k][last] += fpv;
         }
+        // f_ext of a point force: the w shape functions at its position (on a node,
+        // the nodal w alone; inside an element near a node, see FORCE_NODE_GAP).
         for pf in &s.excitation.point_forces {
-            let i = nodes
+            let f = c64::from_polar(pf.force, pf.phase_deg.to_radians());
+            let e = elems
                 .iter()
-                .position(|x| (x - pf.at).abs() < NODE_MERGE)
-                .expect("point forces are nodes");
-            if let Some(d) = w_dof[i][0] {
-                load[d] += c64::from_polar(pf.force, pf.phase_deg.to_radians());
+                .position(|el| pf.at <= el.xi1)
+                .unwrap_or(elems.len() - 1);
+            let el = &elems[e];
+            let sg = ((pf.at - el.xi0) / (el.xi1 - el.xi0)).clamp(0.0, 1.0);
+            let n = shapes(order, sg, a * (el.xi1 - el.xi0), h_ref).w[0];
+            for (d, v) in el.w.iter().zip(n) {
+                if let Some(d) = *d {
+                    load[d] += f * v;
+                }
+            }
+            for (d, v) in el.w_bubbles.iter().zip(&n[4..]) {
+                load[*d] += f * v;
             }
         }
         let radiator = Radiator::new(a, b, &ModeShapes::new(beam.boundary, 1), s.air);

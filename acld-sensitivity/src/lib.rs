@@ -584,16 +584,16 @@ pub fn evaluate(s: &Scenario, at: &At, quantities: &[Quantity]) -> Result<Vec<f6
         // The unconstrained maximum (voltage limits are not part of this study).
         let unlimited = acld_core::SolveOptions::unlimited();
         let mut solver_ws = acld_core::SolverWorkspace::new();
-        let mut radiation = model.radiator().workspace();
-        let nf = model.n_flexural();
+        // The discretization's own far field: the element dofs are not modal amplitudes.
+        let mut radiation = model.radiation_workspace();
         for &f in &freqs {
             let omega = 2.0 * PI * f;
             model.respond(omega, &mut ws)?;
             ws.response().amplitudes_into(&zeros, &mut q);
             sums[2 + n] += model.kinetic_energy(omega, &q);
             if needs_power {
-                model.radiator().prepare(omega, &mut radiation);
-                sums[3 + n] += model.radiator().sound_power(&radiation, &q[..nf]);
+                model.prepare_radiation(omega, &mut radiation);
+                sums[3 + n] += model.sound_power(&radiation, &q);
             }
             if n > 0 {
                 sums[0] += ws.problem().loss_factor(&zeros);
