@@ -234,12 +234,12 @@ fn complex_steps_match_the_closed_forms() {
     }
 }
 
-/// With the finite elements (the default), paper-ss's sound power jumps by 0.07 in
-/// `ln W` where the patch start crosses the element node at xi 0.3 (its nominal
-/// value): the differences do not converge as the step shrinks, and the study says so
-/// in the input's notes instead of passing a jump off as a derivative.
+/// With the finite elements (the default), paper-ss's sound power is smooth where
+/// the patch start crosses the element node at xi 0.3 (its nominal value; the jump
+/// once seen there was `evaluate` applying the assumed-mode radiator to the element
+/// dofs): the differences converge and the study adds no note about it.
 #[test]
-fn a_jump_in_the_model_is_reported_not_differenced() {
+fn the_patch_start_crossing_a_node_is_smooth() {
     let s = builtin("paper-ss").unwrap();
     assert_eq!(s.discretization.method, Method::Elements);
     let at = At::Freq { freq_hz: 140.0 };
@@ -250,7 +250,7 @@ fn a_jump_in_the_model_is_reported_not_differenced() {
         evaluate(&u, &at, &q).unwrap()
     };
     let (lo, hi) = (l(-1e-6), l(1e-6));
-    assert!((hi[0] / lo[0]).ln().abs() > 0.03, "no jump: {lo:?} {hi:?}");
+    assert!((hi[0] / lo[0]).ln().abs() < 1e-4, "a jump: {lo:?} {hi:?}");
     let st = sensitivities(&s, &at, &q, &Options::default()).unwrap();
     let row = st
         .inputs
@@ -258,15 +258,7 @@ fn a_jump_in_the_model_is_reported_not_differenced() {
         .find(|i| i.key == "patch[1].start")
         .unwrap();
     assert!(
-        row.notes
-            .iter()
-            .any(|n| n.contains("sound_power_passive_db") && n.contains("not smooth")),
-        "{:?}",
-        row.notes
-    );
-    // The frequency is smooth there: no note about it.
-    assert!(
-        !row.notes.iter().any(|n| n.contains("f1_hz")),
+        !row.notes.iter().any(|n| n.contains("not smooth")),
         "{:?}",
         row.notes
     );
