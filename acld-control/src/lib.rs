@@ -12,6 +12,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+mod eigen;
 pub mod error;
 pub mod feedback;
 pub mod fit;
@@ -23,7 +24,9 @@ pub mod simulate;
 pub mod spec;
 pub mod tuning;
 
-pub use analysis::{ClosedLoop, ClosedLoopMode, Margins, Pole, PoleKind};
+pub use analysis::{
+    phase_margin_text, ClosedLoop, ClosedLoopMode, Margins, Pole, PoleKind, Stability,
+};
 pub use error::{ControlError, Result};
 pub use feedback::{Feedback, PatchLoop, Sensor};
 pub use rational::Rational;
