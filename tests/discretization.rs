@@ -525,7 +525,11 @@ fn bad_discretization_input_is_refused_clearly() {
         );
     }
     bad(
-        &[&e[..], &["--discretization", "modes", "--element-order", "5"]].concat(),
+        &[
+            &e[..],
+            &["--discretization", "modes", "--element-order", "5"],
+        ]
+        .concat(),
         &["`--element-order`", "only with the elements"],
     );
     bad(

@@ -63,7 +63,15 @@ fn negligible_voltage(problem: &ControlProblem, k: usize, vmax: f64) -> Option<c
     } else {
         c64::new(1.0, 0.0)
     };
-    Some(phase * vmax)
+    // u / |u| may be an ulp longer than 1: keep |V| <= Vmax exactly.
+    let mut v = phase * vmax;
+    for _ in 0..4 {
+        if v.norm() <= vmax {
+            break;
+        }
+        v *= 1.0 - f64::EPSILON;
+    }
+    Some(v)
 }
 
 /// The scale `s_k` of patch `k` (`V_k = s_k w_k`): `Vmax_k` when limited, else
