@@ -637,15 +637,7 @@ fn draw_hbars(root: &Area<'_>, fig: &Figure, bars: &HBars) -> Result<(), String>
     if bars.series.is_empty() {
         return Ok(());
     }
-    chart
-        .configure_series_labels()
-        .position(fig.legend.clone())
-        .background_style(WHITE.mix(0.88))
-        .border_style(RGBColor(160, 160, 160))
-        .label_font(("sans-serif", 14))
-        .draw()
-        .map_err(err)?;
-    Ok(())
+    legend(&mut chart, fig)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -823,15 +815,7 @@ where
     if !labelled {
         return Ok(());
     }
-    chart
-        .configure_series_labels()
-        .position(fig.legend.clone())
-        .background_style(WHITE.mix(0.88))
-        .border_style(RGBColor(160, 160, 160))
-        .label_font(("sans-serif", 14))
-        .draw()
-        .map_err(err)?;
-    Ok(())
+    legend(chart, fig)
 }
 
 // ---------------------------------------------------------------------------
@@ -840,6 +824,21 @@ where
 
 /// Frequency axis title.
 pub const FREQ: &str = "Frequency (Hz)";
+
+/// The legend box every figure draws (one style for the line charts and the bars).
+fn legend<'a, XC: Ranged, YC: Ranged>(
+    chart: &mut ChartContext<'a, SVGBackend<'a>, Cartesian2d<XC, YC>>,
+    fig: &Figure,
+) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .position(fig.legend.clone())
+        .background_style(WHITE.mix(0.88))
+        .border_style(RGBColor(160, 160, 160))
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(err)
+}
 
 fn line(label: &str, points: Vec<(f64, Option<f64>)>, color: RGBColor, dash: Dash) -> Line {
     Line {
