@@ -14,7 +14,10 @@
 use acld::core::layout::{Kinematics, Layout, Method};
 use acld::core::{scenarios, Model, Scenario};
 use acld::evaluate::{basis_limit, Evaluator, EvaluatorOptions, PointResult};
+use common::numbers;
 use std::collections::BTreeMap;
+
+mod common;
 
 const BEAMS: [&str; 3] = ["paper-ss", "paper-clamped", "paper-cantilever"];
 
@@ -69,37 +72,6 @@ fn elements(s: &Scenario, n: usize, order: usize) -> Layout {
     s.discretization.elements = n;
     s.discretization.order = order;
     Layout::new(s).unwrap()
-}
-
-fn numbers(p: &PointResult) -> Vec<(&'static str, f64, bool)> {
-    let st = &p.strategies;
-    let passive = st.passive();
-    let mut v = vec![
-        ("passive loss factor", passive.loss_factor, false),
-        ("passive KE", passive.kinetic_energy_db, true),
-        (
-            "passive sound power",
-            passive.sound_power_db.unwrap_or(f64::NAN),
-            true,
-        ),
-        ("bare KE", p.bare.kinetic_energy_db, true),
-    ];
-    if let Some(m) = p.max() {
-        v.push(("max loss factor", m.loss_factor, false));
-        let vn = m.voltages.iter().map(|z| z.abs * z.abs).sum::<f64>().sqrt();
-        v.push(("abs(V) at the max", vn, false));
-        v.push(("max KE", m.kinetic_energy_db, true));
-        v.push((
-            "max sound power",
-            m.sound_power_db.unwrap_or(f64::NAN),
-            true,
-        ));
-    }
-    if let Some(r) = st.result("paper") {
-        v.push(("paper-rule abs(V)", r.voltages[0].abs, false));
-        v.push(("paper-rule loss factor", r.loss_factor, false));
-    }
-    v
 }
 
 fn err(a: f64, b: f64, db: bool) -> f64 {

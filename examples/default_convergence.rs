@@ -12,6 +12,9 @@
 use acld::core::layout::{Layout, Method, ModeCounts};
 use acld::core::{scenarios, Model, Scenario};
 use acld::evaluate::{Evaluator, EvaluatorOptions, PointResult};
+use common::numbers;
+
+mod common;
 
 const REFERENCE_ELEMENTS: usize = 320;
 
@@ -62,38 +65,6 @@ fn with_modes(s: &Scenario, n: usize) -> Layout {
         longitudinal: n,
     };
     Layout::new(s).unwrap()
-}
-
-/// The numbers of one point: (name, value, is_db).
-fn numbers(p: &PointResult) -> Vec<(&'static str, f64, bool)> {
-    let st = &p.strategies;
-    let passive = st.passive();
-    let mut v = vec![
-        ("passive loss factor", passive.loss_factor, false),
-        ("passive KE (dB)", passive.kinetic_energy_db, true),
-        (
-            "passive sound power (dB)",
-            passive.sound_power_db.unwrap_or(f64::NAN),
-            true,
-        ),
-        ("bare KE (dB)", p.bare.kinetic_energy_db, true),
-    ];
-    if let Some(m) = p.max() {
-        v.push(("max loss factor", m.loss_factor, false));
-        let vn = m.voltages.iter().map(|z| z.abs * z.abs).sum::<f64>().sqrt();
-        v.push(("abs(V) at the max", vn, false));
-        v.push(("max KE (dB)", m.kinetic_energy_db, true));
-        v.push((
-            "max sound power (dB)",
-            m.sound_power_db.unwrap_or(f64::NAN),
-            true,
-        ));
-    }
-    if let Some(r) = st.result("paper") {
-        v.push(("paper-rule abs(V)", r.voltages[0].abs, false));
-        v.push(("paper-rule loss factor", r.loss_factor, false));
-    }
-    v
 }
 
 fn modes(layout: &Layout) -> Vec<(&'static str, f64)> {
