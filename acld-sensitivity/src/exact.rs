@@ -493,14 +493,7 @@ impl Point {
         let mut derivative = vec![0.0; qs.len()];
         let err = |e: AcldError| Unreached::Scenario(e.to_string());
         // Natural frequencies.
-        let n_freq = qs
-            .iter()
-            .filter_map(|q| match q {
-                Quantity::NaturalFrequency(n) => Some(*n),
-                _ => None,
-            })
-            .max()
-            .unwrap_or(0);
+        let n_freq = Quantity::natural_frequencies_needed(qs);
         if n_freq > 0 {
             let modes = model.natural_frequencies(n_freq).map_err(err)?;
             for (i, q) in qs.iter().enumerate() {

@@ -123,6 +123,19 @@ impl Quantity {
         }
     }
 
+    /// How many natural frequencies `quantities` ask for: the highest mode
+    /// number among them (0 for none).
+    pub(crate) fn natural_frequencies_needed(quantities: &[Quantity]) -> usize {
+        quantities
+            .iter()
+            .filter_map(|q| match q {
+                Quantity::NaturalFrequency(n) => Some(*n),
+                _ => None,
+            })
+            .max()
+            .unwrap_or(0)
+    }
+
     /// Whether it is reported in dB (its changes then in dB, not %).
     pub fn is_db(&self) -> bool {
         matches!(
@@ -557,14 +570,7 @@ pub fn inputs(s: &Scenario) -> Vec<Input> {
 pub fn evaluate(s: &Scenario, at: &At, quantities: &[Quantity]) -> Result<Vec<f64>, AcldError> {
     let layout = Layout::new(s.clone())?;
     let model = Model::new(&layout)?;
-    let n_freq = quantities
-        .iter()
-        .filter_map(|q| match q {
-            Quantity::NaturalFrequency(n) => Some(*n),
-            _ => None,
-        })
-        .max()
-        .unwrap_or(0);
+    let n_freq = Quantity::natural_frequencies_needed(quantities);
     let modes = if n_freq > 0 {
         model.natural_frequencies(n_freq)?
     } else {

@@ -4,17 +4,9 @@
 use acld_core::scenarios::builtin;
 use acld_core::Scenario;
 use acld_sensitivity::{evaluate, sensitivities, slide, At, InputKind, Options, Quantity, Study};
+use common::el;
 
-fn el(study: &Study, key: &str, q: usize) -> f64 {
-    study
-        .inputs
-        .iter()
-        .find(|i| i.key == key)
-        .unwrap_or_else(|| panic!("no input {key}"))
-        .effects[q]
-        .elasticity
-        .unwrap_or_else(|| panic!("no elasticity of {key}"))
-}
+mod common;
 
 const FREQS: [Quantity; 3] = [
     Quantity::NaturalFrequency(1),

@@ -11,7 +11,10 @@ use acld_core::viscoelastic::{
 };
 use acld_core::Scenario;
 use acld_sensitivity::{inputs, sensitivities, At, InputKind, Options, Quantity, Study};
+use common::el;
 use std::f64::consts::PI;
+
+mod common;
 
 const F_HZ: f64 = 120.0;
 
@@ -22,17 +25,6 @@ fn qs() -> [Quantity; 4] {
         Quantity::MaxVoltage(1),
         Quantity::PassiveKineticEnergy,
     ]
-}
-
-fn el(study: &Study, key: &str, q: usize) -> f64 {
-    study
-        .inputs
-        .iter()
-        .find(|i| i.key == key)
-        .unwrap_or_else(|| panic!("no input {key}"))
-        .effects[q]
-        .elasticity
-        .unwrap_or_else(|| panic!("no elasticity of {key}"))
 }
 
 fn with_modulus(m: ModulusModel) -> Scenario {

@@ -4,20 +4,12 @@
 
 use acld_core::scenarios::builtin;
 use acld_core::Scenario;
-use acld_sensitivity::{evaluate, inputs, sensitivities, At, InputKind, Options, Quantity, Study};
+use acld_sensitivity::{evaluate, inputs, sensitivities, At, InputKind, Options, Quantity};
+use common::el;
+
+mod common;
 
 const QS: [Quantity; 2] = [Quantity::PassiveKineticEnergy, Quantity::PassiveSoundPower];
-
-fn el(study: &Study, key: &str, q: usize) -> f64 {
-    study
-        .inputs
-        .iter()
-        .find(|i| i.key == key)
-        .unwrap_or_else(|| panic!("no input {key}"))
-        .effects[q]
-        .elasticity
-        .unwrap_or_else(|| panic!("no elasticity of {key}"))
-}
 
 /// The paper's beams treated, and bare.
 fn cases() -> Vec<(String, Scenario)> {
