@@ -21,6 +21,19 @@ fn acld(args: &[&str]) -> (i32, String, String) {
     ACLD.run(args).parts()
 }
 
+/// `acld ARGS`, which must not panic: `None` where it succeeds (its JSON checked
+/// finite by [`finite_json`]), else its stderr.
+fn finite_or_error(args: &[&str]) -> Option<String> {
+    let (code, out, err) = acld(args);
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    if code == 0 {
+        finite_json(&out);
+        None
+    } else {
+        Some(err)
+    }
+}
+
 /// Walks a JSON value: no null anywhere (serde_json writes NaN and infinity as null).
 fn null_path(v: &serde_json::Value, path: &str) -> Option<String> {
     match v {
@@ -326,11 +339,7 @@ fn exactly_at_an_undamped_natural_frequency_through_the_cli() {
     let (vals, _) = model(s).undamped_eigen(1.0).unwrap();
     for lambda in vals.iter().take(3) {
         let f = format!("{}", lambda.sqrt() / (2.0 * PI));
-        let (code, out, err) = acld(&["eval", &path, "--freq", &f, "--json"]);
-        assert!(!err.contains("panicked"), "{err}");
-        if code == 0 {
-            finite_json(&out);
-        } else {
+        if let Some(err) = finite_or_error(&["eval", &path, "--freq", &f, "--json"]) {
             assert!(err.contains("singular dynamic stiffness"), "{err}");
         }
     }
@@ -350,7 +359,7 @@ fn eval_json_is_finite_at_extreme_frequencies() {
         "paper-cantilever",
     ] {
         for f in ["1e-6", "0.01", "1", "999.9", "20000", "1e7"] {
-            let (code, out, err) = acld(&[
+            if let Some(err) = finite_or_error(&[
                 "eval",
                 name,
                 "--freq",
@@ -360,11 +369,7 @@ fn eval_json_is_finite_at_extreme_frequencies() {
                 "6",
                 "--modes-longitudinal",
                 "4",
-            ]);
-            assert!(!err.contains("panicked"), "{name} {f}: {err}");
-            if code == 0 {
-                finite_json(&out);
-            } else {
+            ]) {
                 assert!(err.starts_with("error: "), "{name} {f}: {err}");
             }
         }
@@ -378,18 +383,14 @@ fn eval_json_is_finite_at_extreme_frequencies() {
 #[test]
 fn absurd_frequencies_are_refused() {
     for f in ["1e100", "1e300", "1e9"] {
-        let (code, out, err) = acld(&[
+        if let Some(err) = finite_or_error(&[
             "eval",
             "paper-ss",
             "--freq",
             f,
             "--json",
             "--no-sound-power",
-        ]);
-        assert!(!err.contains("panicked"), "{f}: {err}");
-        if code == 0 {
-            finite_json(&out);
-        } else {
+        ]) {
             assert!(err.contains("--freq") || err.contains("freq"), "{f}: {err}");
             assert!(err.contains("allowed"), "{f}: {err}");
         }
@@ -728,22 +729,27 @@ fn the_issue_14_scenario_does_not_panic() {
 /// change a 1e-300 V voltage makes is below double precision), as 1e-30 and 0 give.
 #[test]
 fn a_tiny_voltage_limit_gives_a_tiny_voltage() {
+    // paper-ss at 100 Hz under the limit `lim`, with `extra` flags: the JSON and
+    // stderr of a run that must succeed.
+    let eval = |lim: &str, extra: &[&str]| {
+        let mut args = vec![
+            "eval",
+            "paper-ss",
+            "--freq",
+            "100",
+            "--max-voltage",
+            lim,
+            "--json",
+            "--no-sound-power",
+        ];
+        args.extend_from_slice(extra);
+        let (code, out, err) = acld(&args);
+        assert_eq!(code, 0, "{lim} {extra:?}: {err}");
+        (finite_json(&out), err)
+    };
     for lim in ["1e-300", "1e-30", "0"] {
         for solver in ["dual", "clarabel"] {
-            let (code, out, err) = acld(&[
-                "eval",
-                "paper-ss",
-                "--freq",
-                "100",
-                "--max-voltage",
-                lim,
-                "--solver",
-                solver,
-                "--json",
-                "--no-sound-power",
-            ]);
-            assert_eq!(code, 0, "{lim} {solver}: {err}");
-            let v = finite_json(&out);
+            let (v, _) = eval(lim, &["--solver", solver]);
             let max = &v["strategies"]["max"];
             assert!(max["error"].is_null(), "{lim} {solver}: {max}");
             let a = max["voltages"][0]["abs"].as_f64().unwrap();
@@ -766,18 +772,7 @@ fn a_tiny_voltage_limit_gives_a_tiny_voltage() {
     // the unlimited maximum it read as 98%). The limited maximum's error is then of
     // the order of the passive one's, and no warning blames it.
     for lim in ["1e-300", "0.5"] {
-        let (code, out, err) = acld(&[
-            "eval",
-            "paper-ss",
-            "--freq",
-            "100",
-            "--max-voltage",
-            lim,
-            "--json",
-            "--no-sound-power",
-        ]);
-        assert_eq!(code, 0, "{err}");
-        let v = finite_json(&out);
+        let (v, err) = eval(lim, &[]);
         let e = &v["error_estimate"];
         let (max, passive) = (
             e["max_loss_factor"].as_f64().unwrap(),
