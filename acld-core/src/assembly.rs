@@ -906,7 +906,8 @@ fn fill_shapes(modes: &ModeShapes, xi: f64, out: &mut [[f64; 3]]) {
     }
 }
 
-fn symmetrize(m: &mut Mat<f64>) {
+/// Makes `m` exactly symmetric: each off-diagonal pair becomes its mean.
+pub(crate) fn symmetrize(m: &mut Mat<f64>) {
     let n = m.nrows();
     for i in 0..n {
         for j in 0..i {

@@ -34,7 +34,7 @@
 //! undamped mode's kinetic energy (`>= 1/2`). The modes returned are sorted by
 //! damped frequency.
 
-use crate::assembly::Model;
+use crate::assembly::{symmetrize, Model};
 use crate::error::{AcldError, Result};
 use crate::natural::{quad, FIXED_POINT_TOL};
 use faer::linalg::solvers::Solve;
@@ -114,14 +114,7 @@ impl<'a> Pencil<'a> {
         solve_lower_triangular_in_place(l, a.as_mut(), Par::Seq);
         let mut c = a.transpose().to_owned();
         solve_lower_triangular_in_place(l, c.as_mut(), Par::Seq);
-        let n = c.nrows();
-        for i in 0..n {
-            for j in 0..i {
-                let v = 0.5 * (c[(i, j)] + c[(j, i)]);
-                c[(i, j)] = v;
-                c[(j, i)] = v;
-            }
-        }
+        symmetrize(&mut c);
         c
     }
 

@@ -508,31 +508,46 @@ mod tests {
         composite(0.0, 1.0, 80, 24)
     }
 
+    /// The largest departures from `int phi_i phi_j = norm_i delta_ij` (mass) and
+    /// `int phi_i'' phi_j'' = norm_i beta_i^4 delta_ij` (stiffness), relative, over
+    /// the rows `rows` of the first `n` modes of `bc` and every column `j <= i`, by
+    /// the rule `(x, w)`.
+    fn worst_orthogonality(
+        bc: Boundary,
+        n: usize,
+        rows: impl Iterator<Item = usize>,
+        x: &[f64],
+        w: &[f64],
+    ) -> (f64, f64) {
+        let ms = ModeShapes::new(bc, n);
+        let vals: Vec<Vec<[f64; 3]>> = (0..n)
+            .map(|m| x.iter().map(|&t| ms.eval(m, t)).collect())
+            .collect();
+        let (mut worst_m, mut worst_k): (f64, f64) = (0.0, 0.0);
+        for i in rows {
+            for j in 0..=i {
+                let (mut mass, mut stiff) = (0.0, 0.0);
+                for (q, wq) in w.iter().enumerate() {
+                    mass += wq * vals[i][q][0] * vals[j][q][0];
+                    stiff += wq * vals[i][q][2] * vals[j][q][2];
+                }
+                let nrm = ms.norm_sq(i);
+                let (bi, bj) = (ms.beta(i), ms.beta(j));
+                let em = mass / nrm - if i == j { 1.0 } else { 0.0 };
+                let ek = stiff / (nrm * bi * bi * bj * bj) - if i == j { 1.0 } else { 0.0 };
+                worst_m = worst_m.max(em.abs());
+                worst_k = worst_k.max(ek.abs());
+            }
+        }
+        (worst_m, worst_k)
+    }
+
     #[test]
     fn orthogonality_mass_and_stiffness_to_mode_40() {
         let (x, w) = rule();
         let n = 40;
         for bc in Boundary::ALL {
-            let ms = ModeShapes::new(bc, n);
-            let vals: Vec<Vec<[f64; 3]>> = (0..n)
-                .map(|m| x.iter().map(|&t| ms.eval(m, t)).collect())
-                .collect();
-            let (mut worst_m, mut worst_k): (f64, f64) = (0.0, 0.0);
-            for i in 0..n {
-                for j in 0..=i {
-                    let (mut mass, mut stiff) = (0.0, 0.0);
-                    for (q, wq) in w.iter().enumerate() {
-                        mass += wq * vals[i][q][0] * vals[j][q][0];
-                        stiff += wq * vals[i][q][2] * vals[j][q][2];
-                    }
-                    let nrm = ms.norm_sq(i);
-                    let (bi, bj) = (ms.beta(i), ms.beta(j));
-                    let em = mass / nrm - if i == j { 1.0 } else { 0.0 };
-                    let ek = stiff / (nrm * bi * bi * bj * bj) - if i == j { 1.0 } else { 0.0 };
-                    worst_m = worst_m.max(em.abs());
-                    worst_k = worst_k.max(ek.abs());
-                }
-            }
+            let (worst_m, worst_k) = worst_orthogonality(bc, n, 0..n, &x, &w);
             eprintln!("{bc}: worst mass {worst_m:e}, stiffness {worst_k:e}");
             assert!(worst_m < 1e-10, "{bc}: mass orthogonality {worst_m:e}");
             assert!(worst_k < 1e-10, "{bc}: stiffness orthogonality {worst_k:e}");
@@ -546,26 +561,8 @@ mod tests {
         let (x, w) = composite(0.0, 1.0, 320, 24);
         let n = 128;
         for bc in Boundary::ALL {
-            let ms = ModeShapes::new(bc, n);
-            let vals: Vec<Vec<[f64; 3]>> = (0..n)
-                .map(|m| x.iter().map(|&t| ms.eval(m, t)).collect())
-                .collect();
-            let (mut worst_m, mut worst_k): (f64, f64) = (0.0, 0.0);
-            for i in (0..n).step_by(3).chain([n - 1]) {
-                for j in 0..=i {
-                    let (mut mass, mut stiff) = (0.0, 0.0);
-                    for (q, wq) in w.iter().enumerate() {
-                        mass += wq * vals[i][q][0] * vals[j][q][0];
-                        stiff += wq * vals[i][q][2] * vals[j][q][2];
-                    }
-                    let nrm = ms.norm_sq(i);
-                    let (bi, bj) = (ms.beta(i), ms.beta(j));
-                    let em = mass / nrm - if i == j { 1.0 } else { 0.0 };
-                    let ek = stiff / (nrm * bi * bi * bj * bj) - if i == j { 1.0 } else { 0.0 };
-                    worst_m = worst_m.max(em.abs());
-                    worst_k = worst_k.max(ek.abs());
-                }
-            }
+            let rows = (0..n).step_by(3).chain([n - 1]);
+            let (worst_m, worst_k) = worst_orthogonality(bc, n, rows, &x, &w);
             eprintln!("{bc}: worst mass {worst_m:e}, stiffness {worst_k:e} to mode {n}");
             assert!(worst_m < 1e-10, "{bc}: mass orthogonality {worst_m:e}");
             assert!(worst_k < 1e-10, "{bc}: stiffness orthogonality {worst_k:e}");

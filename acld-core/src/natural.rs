@@ -1,7 +1,7 @@
 //! Natural frequencies: the self-consistent fixed point of `docs/model.md` section 12,
 //! `omega^2 = lambda_i(K_e + sum_k G_k'(omega) K_G^k, M)`.
 
-use crate::assembly::Model;
+use crate::assembly::{symmetrize, Model};
 use crate::error::{AcldError, Result};
 use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
 use faer::{Mat, Par, Side};
@@ -257,17 +257,6 @@ pub(crate) fn symmetric_eigen(c: &Mat<f64>) -> Option<(Vec<f64>, Mat<f64>)> {
         }
     }
     Some((vals, vecs))
-}
-
-fn symmetrize(c: &mut Mat<f64>) {
-    let n = c.nrows();
-    for i in 0..n {
-        for j in 0..i {
-            let v = 0.5 * (c[(i, j)] + c[(j, i)]);
-            c[(i, j)] = v;
-            c[(j, i)] = v;
-        }
-    }
 }
 
 /// `x[..n]^T M[..n, ..n] x[..n]`.

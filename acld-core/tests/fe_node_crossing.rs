@@ -5,21 +5,11 @@
 
 use acld_core::fe::FiniteElements;
 use acld_core::layout::{Layout, PointForce, Scenario};
-use acld_core::{c64, scenarios, ControlProblem};
+use acld_core::{c64, scenarios};
+use acld_testkit::fe::max_loss;
 use std::f64::consts::PI;
 
 const FREQ_HZ: f64 = 140.0;
-
-fn max_loss(p: &ControlProblem) -> (f64, c64) {
-    let (a, b) = (&p.dissipation, &p.reference);
-    let (a00, a11, a01) = (a[(0, 0)].re, a[(1, 1)].re, a[(0, 1)]);
-    let (b00, b11, b01) = (b[(0, 0)].re, b[(1, 1)].re, b[(0, 1)]);
-    let c2 = b00 * b11 - b01.norm_sqr();
-    let c1 = -(a00 * b11 + a11 * b00) + 2.0 * (a01.conj() * b01).re;
-    let c0 = a00 * a11 - a01.norm_sqr();
-    let l = (-c1 + (c1 * c1 - 4.0 * c2 * c0).max(0.0).sqrt()) / (2.0 * c2);
-    (l / (2.0 * PI), -(a01 - b01 * l) / (a00 - b00 * l))
-}
 
 /// Passive loss factor, max loss factor, |V| at the maximum, passive KE (J),
 /// passive sound power (W).
