@@ -44,15 +44,7 @@ fn congruence(t: &[Vec<c64>], p: &[Vec<c64>]) -> Mat<c64> {
 }
 
 fn problem(a: Mat<c64>, b: Mat<c64>) -> Problem {
-    Problem {
-        pencil: ControlProblem {
-            omega: 1.0,
-            dissipation: a,
-            reference: b,
-        },
-        max_voltage: None,
-        start: None,
-    }
+    Problem::pencil(a, b)
 }
 
 /// `A = T^H P T`, `B = T^H Q T` with complex `T` (m x (n+1)), `P` PSD of rank `rank_p`,

@@ -12,6 +12,7 @@ pub mod fe;
 use acld_core::control::{
     ControlProblem, ControlSolution, SolveError, SolveOptions, VoltageSolver,
 };
+use faer::Mat;
 use num_complex::Complex64 as c64;
 use std::f64::consts::PI;
 
@@ -95,6 +96,17 @@ pub struct Problem {
 }
 
 impl Problem {
+    /// The pencil `(dissipation, reference)` at `omega = 1`, with no limits and
+    /// no start.
+    pub fn pencil(dissipation: Mat<c64>, reference: Mat<c64>) -> Self {
+        ControlProblem {
+            omega: 1.0,
+            dissipation,
+            reference,
+        }
+        .into()
+    }
+
     /// The options of this problem.
     pub fn options(&self) -> SolveOptions {
         SolveOptions {

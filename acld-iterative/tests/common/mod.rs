@@ -2,7 +2,6 @@
 //! (largest generalized eigenvalue of (A, B) via Cholesky of B).
 #![allow(dead_code)]
 
-use acld_core::control::ControlProblem;
 use faer::{Mat, Side};
 use num_complex::Complex64 as c64;
 
@@ -44,15 +43,7 @@ pub fn random_pencil(
 }
 
 pub fn problem(a: Mat<c64>, b: Mat<c64>) -> Problem {
-    Problem {
-        pencil: ControlProblem {
-            omega: 1.0,
-            dissipation: a,
-            reference: b,
-        },
-        max_voltage: None,
-        start: None,
-    }
+    Problem::pencil(a, b)
 }
 
 /// All generalized eigenpairs (ascending): loss factors lambda / (2 pi) and V = z[..n] / z[n].

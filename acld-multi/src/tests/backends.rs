@@ -2,7 +2,7 @@
 
 use super::support::*;
 use crate::{Clarabel, Dual, DualSettings, SettingsError};
-use acld_core::control::{ControlProblem, SolveError, SolveStatus, VoltageSolver};
+use acld_core::control::{SolveError, SolveStatus, VoltageSolver};
 use faer::Mat;
 use num_complex::Complex64 as c64;
 use std::f64::consts::PI;
@@ -319,18 +319,14 @@ fn clarabel_without_sdp_rejects_two_patches() {
 /// eigenvalue of the dual is then repeated at its optimum (the nonsmooth case).
 fn diagonal_problem(a: &[f64], b: &[f64], vmax: &[f64]) -> Problem {
     let n1 = a.len();
+    let diagonal = |d: &[f64]| {
+        Mat::from_fn(n1, n1, |i, j| {
+            c64::new(if i == j { d[i] * 1e-12 } else { 0.0 }, 0.0)
+        })
+    };
     Problem {
-        pencil: ControlProblem {
-            omega: 1.0,
-            dissipation: Mat::from_fn(n1, n1, |i, j| {
-                c64::new(if i == j { a[i] * 1e-12 } else { 0.0 }, 0.0)
-            }),
-            reference: Mat::from_fn(n1, n1, |i, j| {
-                c64::new(if i == j { b[i] * 1e-12 } else { 0.0 }, 0.0)
-            }),
-        },
         max_voltage: Some(vmax.to_vec()),
-        start: None,
+        ..Problem::pencil(diagonal(a), diagonal(b))
     }
 }
 

@@ -6,7 +6,7 @@
 use super::support::*;
 use crate::one::{circle_max, geig2, M2};
 use crate::{Clarabel, Dual, DualSettings};
-use acld_core::control::{ControlProblem, ControlSolution, SolveError, SolveStatus};
+use acld_core::control::{ControlSolution, SolveError, SolveStatus};
 use acld_core::{Layout, Model};
 use faer::Mat;
 use num_complex::Complex64 as c64;
@@ -49,15 +49,7 @@ fn random_pencil(rng: &mut Rng, sv: f64, definite_a: bool) -> Problem {
     let b = herm(rng, true);
     let s = [sv, 1.0];
     let scale = |m: &Mat<c64>| Mat::from_fn(2, 2, |i, j| m[(i, j)] * (s[i] * s[j] * 1e-12));
-    Problem {
-        pencil: ControlProblem {
-            omega: 1.0,
-            dissipation: scale(&a),
-            reference: scale(&b),
-        },
-        max_voltage: None,
-        start: None,
-    }
+    Problem::pencil(scale(&a), scale(&b))
 }
 
 fn limited(p: &Problem, vmax: f64) -> Problem {
@@ -353,13 +345,8 @@ fn zero_tiny_and_huge_limits() {
 fn pencil(a: [[f64; 2]; 2], b: [[f64; 2]; 2], vmax: Option<f64>) -> Problem {
     let m = |x: [[f64; 2]; 2]| Mat::from_fn(2, 2, |i, j| c64::new(x[i][j] * 1e-12, 0.0));
     Problem {
-        pencil: ControlProblem {
-            omega: 1.0,
-            dissipation: m(a),
-            reference: m(b),
-        },
         max_voltage: vmax.map(|v| vec![v]),
-        start: None,
+        ..Problem::pencil(m(a), m(b))
     }
 }
 

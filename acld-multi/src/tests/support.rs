@@ -2,7 +2,7 @@
 //! seeds), an independent unconstrained maximizer (Cholesky route) and the limit
 //! check.
 
-use acld_core::control::{ControlProblem, ControlSolution};
+use acld_core::control::ControlSolution;
 use faer::{Mat, Side};
 use num_complex::Complex64 as c64;
 use std::f64::consts::PI;
@@ -64,15 +64,7 @@ pub fn random_problem(n: usize, seed: u64) -> Problem {
             }
         })
     };
-    Problem {
-        pencil: ControlProblem {
-            omega: 1.0,
-            dissipation: scale(&a),
-            reference: scale(&b),
-        },
-        max_voltage: None,
-        start: None,
-    }
+    Problem::pencil(scale(&a), scale(&b))
 }
 
 /// The top generalized eigenpair of a Hermitian pencil `(a, b)`, `b` positive
