@@ -45,13 +45,7 @@ impl Sensor {
         }
         match *self {
             Sensor::Point { xi } => {
-                if !(xi.is_finite() && (0.0..=1.0).contains(&xi)) {
-                    return Err(ControlError::Invalid {
-                        field: "--sensor".into(),
-                        value: xi.to_string(),
-                        allowed: "a position xi = x/a from 0 to 1".into(),
-                    });
-                }
+                check_xi(xi)?;
                 for (m, cm) in c.iter_mut().enumerate().take(n5) {
                     *cm = model.modes().eval(m, xi)[0];
                 }
@@ -81,13 +75,7 @@ impl Sensor {
         let patch_ok = |k: usize| check_patch(k, np);
         match *self {
             Sensor::Point { xi } => {
-                if !(xi.is_finite() && (0.0..=1.0).contains(&xi)) {
-                    return Err(ControlError::Invalid {
-                        field: "--sensor".into(),
-                        value: xi.to_string(),
-                        allowed: "a position xi = x/a from 0 to 1".into(),
-                    });
-                }
+                check_xi(xi)?;
                 Ok(fe.transverse_rows(xi).0)
             }
             Sensor::SlopeDifference { patch } => {
@@ -383,6 +371,19 @@ pub fn closed_loop_matrix(real: &Realization, rows: &[Vec<f64>], fb: &Feedback) 
 }
 
 /// A sensor's patch index `k` (from 0) among `np` patches; errors number from 1.
+/// A point sensor's position: finite, in `0..=1`.
+fn check_xi(xi: f64) -> Result<()> {
+    if xi.is_finite() && (0.0..=1.0).contains(&xi) {
+        Ok(())
+    } else {
+        Err(ControlError::Invalid {
+            field: "--sensor".into(),
+            value: xi.to_string(),
+            allowed: "a position xi = x/a from 0 to 1".into(),
+        })
+    }
+}
+
 fn check_patch(k: usize, np: usize) -> Result<()> {
     if k < np {
         Ok(())

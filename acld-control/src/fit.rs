@@ -338,23 +338,7 @@ fn relocate(poles: &[c64], s: &[c64], h: &[c64], w: &[f64]) -> Result<Vec<c64>> 
     }
     let x = lstsq(rows, rhs)?;
     let c = &x[n + 1..];
-    let mut a = Mat::<f64>::zeros(n, n);
-    let mut b = vec![0.0; n];
-    let mut j = 0;
-    for p in poles {
-        if p.im > 0.0 {
-            a[(j, j)] = p.re;
-            a[(j, j + 1)] = p.im;
-            a[(j + 1, j)] = -p.im;
-            a[(j + 1, j + 1)] = p.re;
-            b[j] = 2.0;
-            j += 2;
-        } else {
-            a[(j, j)] = p.re;
-            b[j] = 1.0;
-            j += 1;
-        }
-    }
+    let (mut a, b) = block_form(poles, n);
     for i in 0..n {
         for k in 0..n {
             a[(i, k)] -= b[i] * c[k];
@@ -463,28 +447,43 @@ pub fn fit(samples: &[(f64, c64)], order: usize, method: FitMethod) -> Result<Fi
 /// with residue `c1 + j c2` is `A = [[a, b], [-b, a]]`, `b = [2, 0]`, `c = [c1, c2]`.
 pub fn realize(h: &PoleResidue) -> (Mat<f64>, Vec<f64>, Vec<f64>, f64) {
     let n = h.order();
-    let mut a = Mat::<f64>::zeros(n, n);
-    let mut b = vec![0.0; n];
+    let (a, b) = block_form(&h.poles, n);
     let mut c = vec![0.0; n];
     let mut j = 0;
     for (p, r) in h.poles.iter().zip(&h.residues) {
+        c[j] = r.re;
+        if p.im > 0.0 {
+            c[j + 1] = r.im;
+            j += 2;
+        } else {
+            j += 1;
+        }
+    }
+    (a, b, c, h.direct)
+}
+
+/// `A` and `b` of the real block form of `poles` (order `n`): a pair `a + j b`
+/// (given by its upper member) is `[[a, b], [-b, a]]` with `b = [2, 0]`, a real
+/// pole `a` is `[a]` with `b = [1]`.
+fn block_form(poles: &[c64], n: usize) -> (Mat<f64>, Vec<f64>) {
+    let mut a = Mat::<f64>::zeros(n, n);
+    let mut b = vec![0.0; n];
+    let mut j = 0;
+    for p in poles {
         if p.im > 0.0 {
             a[(j, j)] = p.re;
             a[(j, j + 1)] = p.im;
             a[(j + 1, j)] = -p.im;
             a[(j + 1, j + 1)] = p.re;
             b[j] = 2.0;
-            c[j] = r.re;
-            c[j + 1] = r.im;
             j += 2;
         } else {
             a[(j, j)] = p.re;
             b[j] = 1.0;
-            c[j] = r.re;
             j += 1;
         }
     }
-    (a, b, c, h.direct)
+    (a, b)
 }
 
 /// The closed-loop eigenvalues of the realized plant of `cl` (its sensor rows, read
