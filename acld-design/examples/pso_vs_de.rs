@@ -36,6 +36,43 @@ impl CostFunction for Cost<'_> {
 
 const SEEDS: u64 = 7;
 
+/// argmin's particle swarm on `d` with `particles` particles and `seed`, for a
+/// budget of `budget` cost evaluations (the first swarm is one iteration's worth),
+/// stopping early at `target` (dB) if given: the evaluations made and the best cost.
+fn argmin_pso(
+    d: &Design,
+    particles: usize,
+    seed: u64,
+    budget: u64,
+    target: Option<f64>,
+) -> (u64, f64) {
+    let dim = d.dim();
+    let cost = Cost {
+        design: d,
+        evals: AtomicU64::new(0),
+    };
+    let solver = ParticleSwarm::new((vec![0.0; dim], vec![1.0; dim]), particles)
+        .with_rng_generator(rand::rngs::StdRng::seed_from_u64(seed));
+    let res = Executor::new(cost, solver)
+        .configure(|s| {
+            let s = s.max_iters(budget / particles as u64 - 1);
+            match target {
+                Some(t) => s.target_cost(t),
+                None => s,
+            }
+        })
+        .run()
+        .unwrap();
+    let n = res
+        .problem
+        .problem
+        .as_ref()
+        .unwrap()
+        .evals
+        .load(Ordering::Relaxed);
+    (n, res.state().get_best_cost())
+}
+
 fn main() {
     let budget = 1500u64;
     let problems = [
@@ -95,27 +132,7 @@ fn main() {
             let r = search(&d, &[], &o, &|| {}).unwrap();
             let hit = r.best.cost_db <= target;
             de.push((if hit { r.evaluations } else { budget }, r.best.cost_db));
-            let cost = Cost {
-                design: &d,
-                evals: AtomicU64::new(0),
-            };
-            let solver = ParticleSwarm::new((vec![0.0; dim], vec![1.0; dim]), particles)
-                .with_rng_generator(rand::rngs::StdRng::seed_from_u64(seed));
-            let res = Executor::new(cost, solver)
-                .configure(|s| {
-                    s.max_iters(budget / particles as u64 - 1)
-                        .target_cost(target)
-                })
-                .run()
-                .unwrap();
-            let best_pso = res.state().get_best_cost();
-            let n = res
-                .problem
-                .problem
-                .as_ref()
-                .unwrap()
-                .evals
-                .load(Ordering::Relaxed);
+            let (n, best_pso) = argmin_pso(&d, particles, seed, budget, Some(target));
             pso.push((if best_pso <= target { n } else { budget }, best_pso));
         }
         // The best cost at a small fixed budget (8 generations), no target.
@@ -131,17 +148,7 @@ fn main() {
                 ..Default::default()
             };
             de_short.push(search(&d, &[], &o, &|| {}).unwrap().best.cost_db);
-            let cost = Cost {
-                design: &d,
-                evals: AtomicU64::new(0),
-            };
-            let solver = ParticleSwarm::new((vec![0.0; dim], vec![1.0; dim]), particles)
-                .with_rng_generator(rand::rngs::StdRng::seed_from_u64(seed));
-            let res = Executor::new(cost, solver)
-                .configure(|s| s.max_iters(short / particles as u64 - 1))
-                .run()
-                .unwrap();
-            pso_short.push(res.state().get_best_cost());
+            pso_short.push(argmin_pso(&d, particles, seed, short, None).1);
         }
         let summary = |v: &[f64]| {
             let mut v = v.to_vec();

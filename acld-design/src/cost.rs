@@ -357,30 +357,25 @@ impl Design {
     /// The cost of a layout; an error where the layout is outside the design,
     /// the model refuses it, or a strategy has no answer at some frequency.
     pub fn evaluate(&self, extents: &[(f64, f64)]) -> Result<Evaluation, DesignError> {
-        let e = self.levels(&self.spectrum_with(extents, true)?);
-        if e.cost_db.is_finite() {
-            Ok(e)
-        } else {
-            Err(DesignError::Strategy {
-                what: "cost",
-                freq_hz: f64::NAN,
-                reason: "non-finite band level".into(),
-            })
-        }
+        finite(self.levels(&self.spectrum_with(extents, true)?))
     }
 
     /// [`Design::evaluate`] with the frequencies in sequence (for callers that
     /// already run in parallel).
     pub fn evaluate_sequential(&self, extents: &[(f64, f64)]) -> Result<Evaluation, DesignError> {
-        let e = self.levels(&self.spectrum_with(extents, false)?);
-        if e.cost_db.is_finite() {
-            Ok(e)
-        } else {
-            Err(DesignError::Strategy {
-                what: "cost",
-                freq_hz: f64::NAN,
-                reason: "non-finite band level".into(),
-            })
-        }
+        finite(self.levels(&self.spectrum_with(extents, false)?))
+    }
+}
+
+/// The evaluation, or an error where its cost is not finite.
+fn finite(e: Evaluation) -> Result<Evaluation, DesignError> {
+    if e.cost_db.is_finite() {
+        Ok(e)
+    } else {
+        Err(DesignError::Strategy {
+            what: "cost",
+            freq_hz: f64::NAN,
+            reason: "non-finite band level".into(),
+        })
     }
 }
