@@ -22,6 +22,32 @@ fn sample(m: &dyn ShearModulus, f_lo: f64, f_hi: f64, n: usize) -> Vec<TableRow>
         .collect()
 }
 
+/// `m` at the reference temperature seen through `shift` at each of `temps`
+/// (deg C): at each, `n` frequencies `10^(i step)` Hz from 1 Hz.
+fn sample_at(
+    m: &dyn ShearModulus,
+    shift: &TemperatureShift,
+    temps: &[f64],
+    n: usize,
+    step: f64,
+) -> Vec<TableRow> {
+    let mut rows = Vec::new();
+    for &t in temps {
+        let a = shift.shift_factor(t, "t").unwrap();
+        for i in 0..n {
+            let f = 10f64.powf(i as f64 * step);
+            let g = m.modulus(2.0 * PI * f * a);
+            rows.push(TableRow {
+                freq_hz: f,
+                storage_pa: g.re,
+                loss_factor: g.im / g.re,
+                temperature_c: Some(t),
+            });
+        }
+    }
+    rows
+}
+
 fn rel(a: f64, b: f64) -> f64 {
     (a / b - 1.0).abs()
 }
@@ -90,20 +116,7 @@ fn temperature_column_recovered() {
         c2: 101.6,
         t_ref_c: 20.0,
     });
-    let mut rows = Vec::new();
-    for t in [0.0, 20.0, 40.0, 60.0] {
-        let a = shift.shift_factor(t, "t").unwrap();
-        for i in 0..12 {
-            let f = 10f64.powf(i as f64 * 0.3);
-            let g = truth.modulus(2.0 * PI * f * a);
-            rows.push(TableRow {
-                freq_hz: f,
-                storage_pa: g.re,
-                loss_factor: g.im / g.re,
-                temperature_c: Some(t),
-            });
-        }
-    }
+    let rows = sample_at(&truth, &shift, &[0.0, 20.0, 40.0, 60.0], 12, 0.3);
     let f = fit(&rows, FitModel::Fractional, Some(&shift)).unwrap();
     assert_eq!(f.model.shift(), Some(&shift));
     let ModulusModel::Fractional(got) = f.model.base() else {
@@ -299,20 +312,7 @@ fn arrhenius_temperature_column_recovered() {
         activation_energy_j_mol: 2e5,
         t_ref_c: 25.0,
     });
-    let mut rows = Vec::new();
-    for t in [5.0, 25.0, 45.0] {
-        let a = shift.shift_factor(t, "t").unwrap();
-        for i in 0..10 {
-            let f = 10f64.powf(i as f64 * 0.4);
-            let g = truth.modulus(2.0 * PI * f * a);
-            rows.push(TableRow {
-                freq_hz: f,
-                storage_pa: g.re,
-                loss_factor: g.im / g.re,
-                temperature_c: Some(t),
-            });
-        }
-    }
+    let rows = sample_at(&truth, &shift, &[5.0, 25.0, 45.0], 10, 0.4);
     let f = fit(&rows, FitModel::Ghm(1), Some(&shift)).unwrap();
     assert_eq!(f.model.shift(), Some(&shift));
     let ModulusModel::Ghm(got) = f.model.base() else {
