@@ -7,6 +7,7 @@
 //! bar chart instead (a tornado of sensitivities), in the same style.
 
 use crate::data::{FrfSample, Measures, Sample};
+use plotters::chart::MeshStyle;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
@@ -603,11 +604,8 @@ fn draw_hbars(root: &Area<'_>, fig: &Figure, bars: &HBars) -> Result<(), String>
     mesh.disable_y_mesh()
         .x_desc(&fig.x_label)
         .x_label_formatter(&x_fmt)
-        .y_label_formatter(&row_name)
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 16))
-        .light_line_style(RGBColor(235, 235, 235))
-        .bold_line_style(RGBColor(205, 205, 205));
+        .y_label_formatter(&row_name);
+    house_style(&mut mesh);
     if !fig.y_label.is_empty() {
         mesh.y_desc(&fig.y_label);
     }
@@ -683,35 +681,13 @@ where
     // primary chart's mesh would also label the right-hand axis).
     match &fig.secondary {
         None => {
-            chart
-                .configure_mesh()
-                .x_desc(&fig.x_label)
-                .y_desc(&fig.y_label)
-                .x_label_formatter(&x_fmt)
-                .y_label_formatter(&y_zero)
-                .label_style(("sans-serif", 14))
-                .axis_desc_style(("sans-serif", 16))
-                .light_line_style(RGBColor(235, 235, 235))
-                .bold_line_style(RGBColor(205, 205, 205))
-                .draw()
-                .map_err(err)?;
+            draw_mesh(&mut chart, fig, &x_fmt, &y_zero)?;
             series(&mut chart, fig, (y0, y1))
         }
         Some((label, factor)) => {
             let mut chart =
                 chart.set_secondary_coord(make_x(x0, x1), make_y(y0 * factor, y1 * factor));
-            chart
-                .configure_mesh()
-                .x_desc(&fig.x_label)
-                .y_desc(&fig.y_label)
-                .x_label_formatter(&x_fmt)
-                .y_label_formatter(&y_zero)
-                .label_style(("sans-serif", 14))
-                .axis_desc_style(("sans-serif", 16))
-                .light_line_style(RGBColor(235, 235, 235))
-                .bold_line_style(RGBColor(205, 205, 205))
-                .draw()
-                .map_err(err)?;
+            draw_mesh(&mut chart, fig, &x_fmt, &y_zero)?;
             chart
                 .configure_secondary_axes()
                 .y_desc(label)
@@ -723,6 +699,36 @@ where
             series(&mut chart, fig, (y0, y1))
         }
     }
+}
+
+/// The house style of a chart's mesh: tick and axis-title text, grid greys.
+fn house_style<'a, 'b, 'm, X: Ranged, Y: Ranged, DB: DrawingBackend>(
+    mesh: &'m mut MeshStyle<'a, 'b, X, Y, DB>,
+) -> &'m mut MeshStyle<'a, 'b, X, Y, DB> {
+    mesh.label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(205, 205, 205))
+}
+
+/// The mesh of a line chart (on the primary axes of a dual one): `fig`'s axis
+/// titles, ticks written by `x_fmt` and `y_fmt`.
+fn draw_mesh<'a, XC, YC>(
+    chart: &mut ChartContext<'a, SVGBackend<'a>, Cartesian2d<XC, YC>>,
+    fig: &Figure,
+    x_fmt: &dyn Fn(&f64) -> String,
+    y_fmt: &dyn Fn(&f64) -> String,
+) -> Result<(), String>
+where
+    XC: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    YC: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(&fig.x_label)
+        .y_desc(&fig.y_label)
+        .x_label_formatter(x_fmt)
+        .y_label_formatter(y_fmt);
+    house_style(&mut mesh).draw().map_err(err)
 }
 
 fn series<'a, XC, YC>(
