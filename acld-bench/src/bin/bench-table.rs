@@ -72,6 +72,8 @@ impl Table<'_> {
     /// `baseline / id` as "N.Nx faster".
     fn ratio(&self, id: &str, base: &str) -> String {
         match (self.t(id), self.t(base)) {
+            // Below 1 two decimals, so a slower-than-baseline entry does not read 0.0x.
+            (Some(a), Some(b)) if b / a < 1.0 => format!("{:.2}x", b / a),
             (Some(a), Some(b)) => format!("{:.1}x", b / a),
             _ => "–".into(),
         }
