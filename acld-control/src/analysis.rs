@@ -76,12 +76,73 @@ pub struct Margins {
     /// a lag of that much reaches -1; negative, a lead. [`phase_margin_text`] says so;
     /// the tuner's `--phase-margin` bounds the magnitude.
     pub phase_margin_deg: Option<f64>,
-    /// Closed-loop poles in the right half plane by the Nyquist criterion.
+    /// Closed-loop poles in the right half plane by the Nyquist criterion, over the
+    /// whole curve (unresolved crossings included: it counts what the poles count).
     pub nyquist_unstable: i64,
+    /// The Nyquist count of the curve up to `band_to_hz` only, closed straight to
+    /// `L = 0`: the count if the loop above the resolved band were negligible.
+    pub resolved_nyquist_unstable: i64,
     /// Open-loop poles in the right half plane.
     pub open_loop_unstable: usize,
     /// The frequencies (rad/s) at which the loop was evaluated.
     pub grid_points: usize,
+    /// The margins are read over crossings at or below this frequency (Hz): the band
+    /// the model resolves ([`ClosedLoop::resolves_to_hz`]).
+    pub band_to_hz: f64,
+    /// The crossings above `band_to_hz`, reported apart.
+    pub unresolved: UnresolvedCrossings,
+}
+
+/// Loop crossings above the band the model resolves: the discretization's modes
+/// (mesh modes, the highest retained modes), whose frequencies and damping are not the
+/// beam's, so a margin read there is not trustworthy either way. Reported, not used.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct UnresolvedCrossings {
+    /// Crossings of the negative real axis and of the unit circle above the band.
+    pub crossings: usize,
+    /// The lowest of them (Hz).
+    pub lowest_hz: Option<f64>,
+    /// As [`Margins::gain_margin_db`], from these crossings only.
+    pub gain_margin_db: Option<f64>,
+    /// As [`Margins::phase_margin_deg`], from these crossings only.
+    pub phase_margin_deg: Option<f64>,
+}
+
+/// The margins of a loop curve from its crossings split at `top` (rad/s):
+/// `gains` `(omega, factor)` at the negative real axis, `phases` `(omega, deg)` at the
+/// unit circle. `curve` has the crossings on it.
+pub(crate) fn split_margins(
+    curve: &[(f64, c64)],
+    gains: &[(f64, f64)],
+    phases: &[(f64, f64)],
+    open_loop_unstable: usize,
+    top: f64,
+) -> (i64, i64, Option<f64>, Option<f64>, UnresolvedCrossings) {
+    let below =
+        |v: &[(f64, f64)]| -> Vec<f64> { v.iter().filter(|c| c.0 <= top).map(|c| c.1).collect() };
+    let above =
+        |v: &[(f64, f64)]| -> Vec<f64> { v.iter().filter(|c| c.0 > top).map(|c| c.1).collect() };
+    let mut truncated: Vec<(f64, c64)> = curve.iter().copied().filter(|p| p.0 <= top).collect();
+    truncated.push((top, c64::new(0.0, 0.0)));
+    let (z1, gm, _) = verdict(curve, below(gains), &[], open_loop_unstable);
+    let pm = below(phases)
+        .into_iter()
+        .min_by(|a, b| a.abs().total_cmp(&b.abs()));
+    let (z_resolved, _, _) = verdict(&truncated, Vec::new(), &[], open_loop_unstable);
+    let (_, ugm, upm) = verdict(curve, above(gains), &above(phases), open_loop_unstable);
+    let lowest = gains
+        .iter()
+        .chain(phases)
+        .map(|c| c.0)
+        .filter(|&w| w > top)
+        .fold(None, |a: Option<f64>, w| Some(a.map_or(w, |a| a.min(w))));
+    let unresolved = UnresolvedCrossings {
+        crossings: gains.iter().chain(phases).filter(|c| c.0 > top).count(),
+        lowest_hz: lowest.map(|w| w / (2.0 * PI)),
+        gain_margin_db: ugm,
+        phase_margin_deg: upm,
+    };
+    (z1, z_resolved, gm, pm, unresolved)
 }
 
 /// A real part within this share of the largest `|lambda|` is zero to rounding: the
@@ -129,6 +190,32 @@ impl Stability {
         }
     }
 
+    /// The verdict split at `resolves_to_hz`: the poles the model resolves
+    /// (`|lambda| / 2 pi <= resolves_to_hz`) decide [`BandStability::stable`]; those
+    /// above are counted apart. The rounding is that of every pole (the eigenvalues'
+    /// error follows the largest).
+    pub fn split(poles: impl IntoIterator<Item = c64>, resolves_to_hz: f64) -> BandStability {
+        let poles: Vec<c64> = poles.into_iter().collect();
+        let all = Stability::of(poles.iter().copied());
+        let top = 2.0 * PI * resolves_to_hz;
+        let (inside, outside): (Vec<c64>, Vec<c64>) = poles.iter().partition(|l| l.norm() <= top);
+        let unstable = inside.iter().filter(|l| all.is_unstable(l.re)).count();
+        let out_unstable: Vec<&c64> = outside.iter().filter(|l| all.is_unstable(l.re)).collect();
+        BandStability {
+            resolves_to_hz,
+            stable: unstable == 0,
+            max_real_part: inside.iter().fold(f64::NEG_INFINITY, |a, l| a.max(l.re)),
+            unstable,
+            unresolved_unstable: out_unstable.len(),
+            unresolved_max_real_part: outside.iter().map(|l| l.re).reduce(f64::max),
+            lowest_unresolved_unstable_hz: out_unstable
+                .iter()
+                .map(|l| l.norm() / (2.0 * PI))
+                .reduce(f64::min),
+            all,
+        }
+    }
+
     /// Whether a pole of real part `re` counts as unstable under this verdict.
     pub fn is_unstable(&self, re: f64) -> bool {
         re > self.rounding
@@ -138,6 +225,31 @@ impl Stability {
     pub fn marginal(&self) -> bool {
         self.max_real_part.abs() <= self.rounding
     }
+}
+
+/// The stability verdict of the poles the model resolves, with those above apart: a
+/// verdict must come from a converged model and say the range it covers. The poles
+/// above `resolves_to_hz` are the discretization's (e.g. the elements' mesh modes at
+/// hundreds of kHz, undamped with `eta_b = 0`, which any non-collocated rate feedback
+/// nudges across the axis): counted, never hidden, and not deciding `stable`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BandStability {
+    /// The band the verdict covers, `0..resolves_to_hz` (Hz).
+    pub resolves_to_hz: f64,
+    /// No resolved pole in the right half-plane beyond rounding.
+    pub stable: bool,
+    /// The largest real part of the resolved poles (rad/s).
+    pub max_real_part: f64,
+    /// Resolved poles in the right half-plane (conjugates counted).
+    pub unstable: usize,
+    /// Poles above the band in the right half-plane (conjugates counted).
+    pub unresolved_unstable: usize,
+    /// The largest real part above the band (rad/s), if any pole is there.
+    pub unresolved_max_real_part: Option<f64>,
+    /// The lowest unstable pole above the band (Hz).
+    pub lowest_unresolved_unstable_hz: Option<f64>,
+    /// The verdict of every pole.
+    pub all: Stability,
 }
 
 /// A phase margin in words: its magnitude (the margin) and the direction of the
@@ -448,31 +560,45 @@ impl ClosedLoop {
             if l0.im.signum() != l1.im.signum() && (l0.re < 0.0 || l1.re < 0.0) {
                 let (w, l) = self.bisect(w0, w1, |l| l.im, &mut ws)?;
                 if l.re < 0.0 {
-                    gains.push(-1.0 / l.re);
+                    gains.push((w, -1.0 / l.re));
                     crossings.push((w, l));
                 }
             }
             if (l0.norm() - 1.0).signum() != (l1.norm() - 1.0).signum() {
-                let (_, l) = self.bisect(w0, w1, |l| l.norm() - 1.0, &mut ws)?;
+                let (w, l) = self.bisect(w0, w1, |l| l.norm() - 1.0, &mut ws)?;
                 let mut pm = 180.0 + l.arg().to_degrees();
                 if pm > 180.0 {
                     pm -= 360.0;
                 }
-                phases.push(pm);
+                phases.push((w, pm));
             }
         }
         // The crossings themselves on the curve, so that its chords cut the real axis
         // where the loop does and the verdict just beyond each is decided right.
         curve.extend(crossings);
         curve.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let (z1, gain_margin_db, phase_margin_deg) = verdict(&curve, gains, &phases, p);
+        let band_to_hz = self.resolves_to_hz()?;
+        let (z1, z_resolved, gain_margin_db, phase_margin_deg, unresolved) =
+            split_margins(&curve, &gains, &phases, p, 2.0 * PI * band_to_hz);
         Ok(Margins {
             gain_margin_db,
             phase_margin_deg,
             nyquist_unstable: z1,
+            resolved_nyquist_unstable: z_resolved,
             open_loop_unstable: p,
             grid_points: curve.len(),
+            band_to_hz,
+            unresolved,
         })
+    }
+
+    /// The stability verdict of the law times `g` over the band the model resolves,
+    /// the poles above it apart ([`BandStability`]).
+    pub fn band_stability(&self, g: f64) -> Result<BandStability> {
+        Ok(Stability::split(
+            self.eigenvalues(g)?,
+            self.resolves_to_hz()?,
+        ))
     }
 
     fn bisect(

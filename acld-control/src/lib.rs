@@ -25,7 +25,8 @@ pub mod spec;
 pub mod tuning;
 
 pub use analysis::{
-    phase_margin_text, ClosedLoop, ClosedLoopMode, Margins, Pole, PoleKind, Stability,
+    phase_margin_text, BandStability, ClosedLoop, ClosedLoopMode, Margins, Pole, PoleKind,
+    Stability, UnresolvedCrossings,
 };
 pub use error::{ControlError, Result};
 pub use feedback::{Feedback, PatchLoop, Sensor};

@@ -18,7 +18,7 @@
 //! poles and the analysis' own margins ([`ClosedLoop::margins`]); only a result that
 //! passes is returned.
 
-use crate::analysis::{ClosedLoop, Margins, Stability};
+use crate::analysis::{BandStability, ClosedLoop, Margins, UnresolvedCrossings};
 use crate::error::{ControlError, Result};
 use crate::feedback::{Feedback, PatchLoop, Sensor};
 use crate::realization::HostDamping;
@@ -111,18 +111,26 @@ pub struct LoopPlant {
     pub n_patches: usize,
     /// Right-half-plane poles of the plant (and the loop's filter).
     pub open_loop_unstable: usize,
+    /// The margins are read up to this frequency (rad/s): the band the model
+    /// resolves ([`ClosedLoop::resolves_to_hz`]).
+    pub band_to_omega: f64,
 }
 
 /// Margins and the Nyquist verdict of a loop on a [`LoopPlant`]'s grid (crossings by
 /// linear interpolation between grid points).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct GridMargins {
-    /// Closed-loop right-half-plane poles by the Nyquist criterion.
+    /// Closed-loop right-half-plane poles by the Nyquist criterion, over the whole
+    /// curve.
     pub unstable: i64,
-    /// As [`Margins::gain_margin_db`].
+    /// As [`Margins::resolved_nyquist_unstable`].
+    pub resolved_unstable: i64,
+    /// As [`Margins::gain_margin_db`] (crossings in the resolved band).
     pub gain_margin_db: Option<f64>,
-    /// As [`Margins::phase_margin_deg`].
+    /// As [`Margins::phase_margin_deg`] (crossings in the resolved band).
     pub phase_margin_deg: Option<f64>,
+    /// The crossings above the band.
+    pub unresolved: UnresolvedCrossings,
 }
 
 impl LoopPlant {
@@ -202,6 +210,7 @@ impl LoopPlant {
             p: p.into_iter().flatten().collect(),
             n_patches: np,
             open_loop_unstable: unit.open_loop_unstable(),
+            band_to_omega: 2.0 * PI * unit.resolves_to_hz()?,
         })
     }
 
@@ -224,12 +233,23 @@ impl LoopPlant {
     /// The Nyquist verdict and the margins of `controller`, whose own poles must be in
     /// the open left half-plane.
     pub fn margins(&self, controller: &dyn Fn(usize, c64) -> c64) -> GridMargins {
-        curve_margins(&self.loop_curve(controller), self.open_loop_unstable)
+        curve_margins_to(
+            &self.loop_curve(controller),
+            self.open_loop_unstable,
+            self.band_to_omega,
+        )
     }
 }
 
-/// Margins of a sampled loop curve (see [`ClosedLoop::margins`] for the conventions).
+/// Margins of a sampled loop curve (see [`ClosedLoop::margins`] for the conventions),
+/// every crossing counted.
 pub fn curve_margins(raw: &[(f64, c64)], open_loop_unstable: usize) -> GridMargins {
+    curve_margins_to(raw, open_loop_unstable, f64::INFINITY)
+}
+
+/// [`curve_margins`] with the margins read over crossings at or below `top` (rad/s),
+/// those above reported apart ([`UnresolvedCrossings`]).
+pub fn curve_margins_to(raw: &[(f64, c64)], open_loop_unstable: usize, top: f64) -> GridMargins {
     let mut curve = Vec::with_capacity(raw.len() + 16);
     let mut gains = Vec::new();
     let mut phases = Vec::new();
@@ -258,9 +278,10 @@ pub fn curve_margins(raw: &[(f64, c64)], open_loop_unstable: usize) -> GridMargi
             };
             if (0.0..1.0).contains(&t) {
                 let mag = (m0 + t * (m1 - m0)).exp();
-                gains.push(1.0 / mag);
+                let w = w0 + t * (w1 - w0);
+                gains.push((w, 1.0 / mag));
                 // On the curve, so that the chords cut the real axis where the loop does.
-                curve.push((w0 + t * (w1 - w0), c64::new(-mag, 0.0)));
+                curve.push((w, c64::new(-mag, 0.0)));
             }
             k += 1.0;
         }
@@ -268,15 +289,17 @@ pub fn curve_margins(raw: &[(f64, c64)], open_loop_unstable: usize) -> GridMargi
             let t = m0 / (m0 - m1);
             let mut pm = 180.0 + (a0 + t * (a1 - a0)).to_degrees();
             pm = (pm + 180.0).rem_euclid(360.0) - 180.0;
-            phases.push(pm);
+            phases.push((w0 + t * (w1 - w0), pm));
         }
     }
-    let (z1, gain_margin_db, phase_margin_deg) =
-        crate::analysis::verdict(&curve, gains, &phases, open_loop_unstable);
+    let (z1, z_resolved, gain_margin_db, phase_margin_deg, unresolved) =
+        crate::analysis::split_margins(&curve, &gains, &phases, open_loop_unstable, top);
     GridMargins {
         unstable: z1,
+        resolved_unstable: z_resolved,
         gain_margin_db,
         phase_margin_deg,
+        unresolved,
     }
 }
 
@@ -577,14 +600,24 @@ pub struct Assessment {
     pub band: BandOutcome,
     /// The smallest closed-loop flexural loss factor in the band (damping only).
     pub min_loss_factor: Option<f64>,
-    /// Closed-loop right-half-plane poles (Nyquist on the grid, or the poles).
+    /// Closed-loop right-half-plane poles in the band the model resolves (fast: the
+    /// Nyquist count of the curve up to it; exact: the resolved poles,
+    /// [`BandStability`]). This decides feasibility.
     pub unstable: i64,
-    /// Largest real part of the closed-loop poles (rad/s), exact assessments only.
+    /// Largest real part of the resolved closed-loop poles (rad/s), exact only.
     pub max_real_part: Option<f64>,
-    /// Gain margin (dB), `None` when the loop never crosses the negative real axis.
+    /// The verdict of every pole, the unresolved ones included (exact only).
+    pub band_stability: Option<BandStability>,
+    /// Gain margin (dB) from the crossings in the resolved band, `None` when the loop
+    /// never crosses the negative real axis there.
     pub gain_margin_db: Option<f64>,
-    /// Phase margin (deg), `None` when `|L|` never crosses 1.
+    /// Phase margin (deg) from the crossings in the resolved band, `None` when `|L|`
+    /// never crosses 1 there.
     pub phase_margin_deg: Option<f64>,
+    /// The margins cover `0..band_to_hz` (Hz).
+    pub band_to_hz: f64,
+    /// The crossings above the band, reported apart (not constraints).
+    pub unresolved: UnresolvedCrossings,
     /// Sum of the normalized constraint violations (0: feasible).
     pub violation: f64,
 }
@@ -640,8 +673,8 @@ pub struct Tuner {
     /// The band's responses.
     pub band: BandResponse,
     /// `kp_scale = 1 / max |sum_k P_k|` (V per sensor unit) and `kd_scale = 1 / max
-    /// omega |sum_k P_k|` (V s per sensor unit) over the plant's grid: the gains of a
-    /// loop gain of 1 at the plant's peak.
+    /// omega |sum_k P_k|` (V s per sensor unit) over the plant's grid in the resolved
+    /// band: the gains of a loop gain of 1 at the plant's peak there.
     pub scales: (f64, f64),
     resolves_to_hz: f64,
 }
@@ -745,9 +778,14 @@ impl Tuner {
                 });
             }
         }
-        // Gains of loop gain 1 at the plant's peak: |KP P| and |KD omega P|.
+        // Gains of loop gain 1 at the plant's peak in the resolved band: |KP P| and
+        // |KD omega P| (above it the peaks are the discretization's undamped modes,
+        // unbounded with eta_b = 0, which would shrink the search box to nothing).
         let (mut pmax, mut vmax) = (0.0f64, 0.0f64);
         for (i, w) in plant.omega.iter().enumerate() {
+            if *w > plant.band_to_omega {
+                break;
+            }
             let p: c64 = plant.p[i * np..(i + 1) * np].iter().sum();
             pmax = pmax.max(p.norm());
             vmax = vmax.max(w * p.norm());
@@ -884,7 +922,7 @@ impl Tuner {
         let band = self.band.evaluate(&ctl)?;
         let (objective, eta) = self.objective_value(&band, cl, &fb)?;
         let violation = self.violations(
-            m.unstable,
+            m.resolved_unstable,
             m.gain_margin_db,
             m.phase_margin_deg,
             &band,
@@ -895,32 +933,35 @@ impl Tuner {
             objective,
             band,
             min_loss_factor: eta,
-            unstable: m.unstable,
+            unstable: m.resolved_unstable,
             max_real_part: None,
+            band_stability: None,
             gain_margin_db: m.gain_margin_db,
             phase_margin_deg: m.phase_margin_deg,
+            band_to_hz: self.resolves_to_hz,
+            unresolved: m.unresolved,
             violation,
         })
     }
 
-    /// The exact assessment: the closed-loop poles (the stability verdict) and the
-    /// analysis' margins ([`ClosedLoop::margins`], crossings bisected).
+    /// The exact assessment: the closed-loop poles in the resolved band (the
+    /// stability verdict, [`BandStability`]) and the analysis' margins over that band
+    /// ([`ClosedLoop::margins`], crossings bisected).
     pub fn assess_exact(&self, g: &Gains, cl: &RefCell<ClosedLoop>) -> Result<Assessment> {
         let fb = self.feedback(g);
-        let (verdict, margins): (Stability, Margins) = {
+        let (verdict, margins): (BandStability, Margins) = {
             let mut c = cl.borrow_mut();
             c.feedback = fb.clone();
-            (c.stability(1.0)?, c.margins()?)
+            (c.band_stability(1.0)?, c.margins()?)
         };
         let max_re = verdict.max_real_part;
         let ctl = |k: usize, s: c64| fb.controller(k, s);
         let band = self.band.evaluate(&ctl)?;
         let (objective, eta) = self.objective_value(&band, Some(cl), &fb)?;
-        let unstable = if verdict.stable {
-            margins.nyquist_unstable.max(0)
-        } else {
-            margins.nyquist_unstable.max(1)
-        };
+        // The resolved poles decide (the Nyquist count over the whole curve counts
+        // the unresolved ones too; the truncated count assumes the loop above the band
+        // negligible).
+        let unstable = verdict.unstable as i64;
         let violation = self.violations(
             unstable,
             margins.gain_margin_db,
@@ -935,8 +976,11 @@ impl Tuner {
             min_loss_factor: eta,
             unstable,
             max_real_part: Some(max_re),
+            band_stability: Some(verdict),
             gain_margin_db: margins.gain_margin_db,
             phase_margin_deg: margins.phase_margin_deg,
+            band_to_hz: margins.band_to_hz,
+            unresolved: margins.unresolved,
             violation,
         })
     }

@@ -233,3 +233,173 @@ fn bad_inputs_are_named() {
         .unwrap();
     assert!(e.contains("--band"), "{e}");
 }
+
+/// The loop from the closed-loop frequency response of the realized (GHM) model:
+/// `y_cl = y_ol / (1 + L)`, so `L = y_ol / y_cl - 1`, with `y` the sensor output of
+/// the amplitudes the closed-loop solve returns (not the loop transfer function).
+fn loop_by_closed_loop_frf(cl: &ClosedLoop, omega: &[f64]) -> Vec<(f64, num_complex::Complex64)> {
+    let mut ws = cl.ghm_model.workspace();
+    let c = &cl.sensor_rows()[0];
+    let open = cl.feedback.scaled(0.0);
+    let y = |q: &[num_complex::Complex64]| -> num_complex::Complex64 {
+        q.iter().zip(c).map(|(a, b)| a * b).sum()
+    };
+    omega
+        .iter()
+        .map(|&w| {
+            let (qc, _) =
+                closed_loop_response(&cl.ghm_model, cl.sensor_rows(), &cl.feedback, w, &mut ws)
+                    .unwrap();
+            let (qo, _) =
+                closed_loop_response(&cl.ghm_model, cl.sensor_rows(), &open, w, &mut ws).unwrap();
+            (w, y(&qo) / y(&qc) - 1.0)
+        })
+        .collect()
+}
+
+/// The largest real part of the poles at or below `top_hz`.
+fn max_re_below(cl: &ClosedLoop, g: f64, top_hz: f64) -> f64 {
+    cl.eigenvalues(g)
+        .unwrap()
+        .iter()
+        .filter(|l| l.norm() <= 2.0 * PI * top_hz)
+        .fold(f64::NEG_INFINITY, |a, l| a.max(l.re))
+}
+
+/// Issue 16 on the default discretization (elements of order 8 at 10 per length),
+/// whose mesh modes above the resolved band are undamped: the tuner finds a design on
+/// each paper beam; its claims are checked by the poles of the realization (the
+/// verdict and where the gain margin puts the crossing), by the Nyquist count, and by
+/// the loop recomputed from the closed-loop FRF; the same gains on a mesh of twice the
+/// elements keep the margins over the same band (the rule ignores only what the
+/// coarse mesh does not resolve).
+#[test]
+fn tuning_on_the_default_elements_finds_designs_that_hold_under_refinement() {
+    for (name, xi) in [
+        ("paper-cantilever", 1.0),
+        ("paper-ss", 0.5),
+        ("paper-clamped", 0.5),
+    ] {
+        let s = scenarios::builtin(name).unwrap();
+        assert_eq!(s.discretization.method, acld_core::layout::Method::Elements);
+        let l = Layout::new(s.clone()).unwrap();
+        let t = Tuner::new(
+            &l,
+            Sensor::Point { xi },
+            None,
+            TuneObjective::KineticEnergy,
+            Constraints {
+                gain_margin_db: 6.0,
+                phase_margin_deg: 30.0,
+                max_voltage: Some(vec![20.0]),
+            },
+            BAND,
+            120,
+        )
+        .unwrap();
+        let r = t
+            .tune(&TuneOptions {
+                starts: 4,
+                ..TuneOptions::default()
+            })
+            .unwrap();
+        let best = &r.best;
+        eprintln!("{name}: {best:?}");
+        // A design, not the passive beam: a dB or more below it.
+        assert!(best.feasible());
+        assert!(
+            best.objective < r.passive.objective - 1.0,
+            "{name}: {} dB against passive {} dB",
+            best.objective,
+            r.passive.objective
+        );
+        let top = best.band_to_hz;
+        assert_eq!(top, r.resolves_to_hz);
+        assert!(top > 5e3 && top < 1e5, "{name}: {top}");
+
+        // The poles of the realization below the band's top: stable.
+        let cl = ClosedLoop::new(&l, t.feedback(&best.gains), HostDamping::Reject).unwrap();
+        assert!(max_re_below(&cl, 1.0, top) < 0.0, "{name}");
+        // The gain margin is where a resolved pole crosses: inside it stable, beyond
+        // it not.
+        let m = cl.margins().unwrap();
+        assert_eq!(m.gain_margin_db, best.gain_margin_db, "{name}");
+        assert_eq!(m.phase_margin_deg, best.phase_margin_deg, "{name}");
+        if let Some(gm) = best.gain_margin_db {
+            assert!(gm.abs() >= 6.0, "{name}: {gm}");
+            let f = |db: f64| 10f64.powf(db / 20.0);
+            assert!(max_re_below(&cl, f(0.99 * gm), top) < 0.0, "{name}");
+            assert!(max_re_below(&cl, f(1.01 * gm), 1.05 * top) > 0.0, "{name}");
+        }
+        if let Some(pm) = best.phase_margin_deg {
+            assert!(pm.abs() >= 30.0, "{name}: {pm}");
+        }
+        // The Nyquist count over the whole curve against every pole of the
+        // realization (the unresolved ones included: nothing is dropped), and the
+        // truncated count against the resolved poles.
+        let bs = cl.band_stability(1.0).unwrap();
+        eprintln!(
+            "{name}: Nyquist {} (resolved {}), poles: {} resolved + {} above {top:.0} Hz unstable; unresolved crossings {:?}",
+            m.nyquist_unstable, m.resolved_nyquist_unstable, bs.unstable, bs.unresolved_unstable, m.unresolved
+        );
+        assert_eq!(bs.unstable, 0);
+        assert_eq!(m.resolved_nyquist_unstable, 0, "{name}");
+        assert_eq!(bs.all.unstable, bs.unresolved_unstable);
+
+        // The loop from the closed-loop FRF on the analysis' grid: the same curve,
+        // hence the same margins over the band.
+        let curve = cl.loop_curve().unwrap();
+        let omega: Vec<f64> = curve
+            .iter()
+            .map(|p| p.0)
+            .filter(|&w| w <= 2.0 * PI * top)
+            .collect();
+        let frf = loop_by_closed_loop_frf(&cl, &omega);
+        for ((w, a), (_, b)) in curve.iter().zip(&frf) {
+            assert!(
+                (a - b).norm() <= 1e-6 * (1.0 + a.norm()),
+                "{name} at {} Hz: {a} {b}",
+                w / (2.0 * PI)
+            );
+        }
+        let by_frf =
+            acld_control::tuning::curve_margins_to(&frf, cl.open_loop_unstable(), 2.0 * PI * top);
+        // By magnitude: the margin (the sign says lag or lead, and two crossings of
+        // nearly equal margin and opposite direction may swap).
+        let close = |a: Option<f64>, b: Option<f64>, tol: f64| match (a, b) {
+            (Some(a), Some(b)) => (a.abs() - b.abs()).abs() <= tol,
+            (a, b) => a.is_none() && b.is_none(),
+        };
+        assert!(
+            close(by_frf.gain_margin_db, m.gain_margin_db, 0.1),
+            "{name}: {by_frf:?} {m:?}"
+        );
+        assert!(
+            close(by_frf.phase_margin_deg, m.phase_margin_deg, 1.0),
+            "{name}: {by_frf:?} {m:?}"
+        );
+
+        // Twice the elements: the same gains keep their margins over the same band
+        // (0.1 dB, 1 deg) and the poles below it stay stable.
+        let mut fine = s.clone();
+        fine.discretization.elements = 2 * acld_core::layout::DEFAULT_ELEMENTS;
+        let lf = Layout::new(fine).unwrap();
+        let clf = ClosedLoop::new(&lf, t.feedback(&best.gains), HostDamping::Reject).unwrap();
+        assert!(clf.resolves_to_hz().unwrap() > top);
+        assert!(max_re_below(&clf, 1.0, top) < 0.0, "{name}");
+        let mf = acld_control::tuning::curve_margins_to(
+            &clf.loop_curve().unwrap(),
+            clf.open_loop_unstable(),
+            2.0 * PI * top,
+        );
+        eprintln!("{name}: 2x elements over 0-{top:.0} Hz: {mf:?}; coarse {m:?}");
+        assert!(
+            close(mf.gain_margin_db, m.gain_margin_db, 0.1),
+            "{name}: {mf:?} {m:?}"
+        );
+        assert!(
+            close(mf.phase_margin_deg, m.phase_margin_deg, 1.0),
+            "{name}: {mf:?} {m:?}"
+        );
+    }
+}

@@ -66,6 +66,7 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
     let (max_re, stable, marginal) = (verdict.max_real_part, verdict.stable, verdict.marginal());
     let modes = cl.modes(1.0).map_err(err)?;
     let resolves = cl.resolves_to_hz().map_err(err)?;
+    let band = acld_control::Stability::split(poles.iter().map(|p| c64::new(p.re, p.im)), resolves);
     let margins = if cl.feedback.single_sensor() {
         Some(cl.margins().map_err(err)?)
     } else {
@@ -100,6 +101,17 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
             });
         }
         doc["resolves_to_hz"] = serde_json::json!(resolves);
+        // The verdict of the poles the model resolves, and what lies above apart.
+        doc["stable_in_resolved_band"] = serde_json::json!(band.stable);
+        doc["max_real_part_in_resolved_band"] = serde_json::json!(band.max_real_part);
+        doc["unresolved_unstable_poles"] = serde_json::json!(band.unresolved_unstable);
+        doc["lowest_unresolved_unstable_hz"] =
+            serde_json::json!(band.lowest_unresolved_unstable_hz);
+        if let Some(m) = &margins {
+            // The margins are read over crossings up to margins_to_hz.
+            doc["margins_to_hz"] = serde_json::json!(m.band_to_hz);
+            doc["unresolved_crossings"] = serde_json::json!(m.unresolved);
+        }
         doc["undamped_poles_hz"] = serde_json::json!(verdict
             .undamped
             .iter()
@@ -124,12 +136,36 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
                 ""
             }
         );
+        if !band.stable || band.unresolved_unstable > 0 {
+            println!(
+                "  below {resolves:.1} Hz: stable {} (largest real part {:.6e} rad/s); above: {} poles in the right half-plane{}",
+                band.stable,
+                band.max_real_part,
+                band.unresolved_unstable,
+                band.lowest_unresolved_unstable_hz
+                    .map_or(String::new(), |f| format!(", the lowest at {f:.0} Hz (not resolved)"))
+            );
+        }
         match &margins {
-            Some(_) => println!(
-                "gain margin: {}; phase margin: {}",
-                gm.map_or("none (never crosses)".into(), |g| format!("{g:.2} dB")),
-                acld_control::phase_margin_text(pm)
-            ),
+            Some(m) => {
+                println!(
+                    "gain margin: {}; phase margin: {} (crossings up to {:.1} Hz)",
+                    gm.map_or("none (never crosses)".into(), |g| format!("{g:.2} dB")),
+                    acld_control::phase_margin_text(pm),
+                    m.band_to_hz
+                );
+                if m.unresolved.crossings > 0 {
+                    println!(
+                        "  above it: {} crossings from {:.0} Hz (gain margin {}, phase margin {}): not resolved, not trusted either way",
+                        m.unresolved.crossings,
+                        m.unresolved.lowest_hz.unwrap_or(f64::NAN),
+                        m.unresolved
+                            .gain_margin_db
+                            .map_or("none".into(), |g| format!("{g:.2} dB")),
+                        acld_control::phase_margin_text(m.unresolved.phase_margin_deg)
+                    );
+                }
+            }
             None => println!("margins: not computed for one sensor per patch (several loops)"),
         }
         if let Some(p) = poles

@@ -145,12 +145,20 @@ fn margin_text(v: Option<f64>, unit: &str) -> String {
 }
 
 fn summary_json(a: &Assessment, o: TuneObjective) -> serde_json::Value {
+    let bs = a.band_stability.as_ref();
     serde_json::json!({
         "objective": a.objective,
         "objective_unit": o.unit(),
         "kp": a.gains.kp,
         "kd": a.gains.kd,
-        "stable": a.unstable == 0,
+        // Every pole of the realization, the unresolved ones too: never claims more
+        // than the model shows. The design's own verdict is the resolved band's.
+        "stable": bs.map_or(a.unstable == 0, |b| b.all.stable),
+        "stable_in_resolved_band": a.unstable == 0,
+        "unresolved_unstable_poles": bs.map(|b| b.unresolved_unstable),
+        "lowest_unresolved_unstable_hz": bs.and_then(|b| b.lowest_unresolved_unstable_hz),
+        "margins_to_hz": a.band_to_hz,
+        "unresolved_crossings": a.unresolved,
         "max_real_part": a.max_real_part,
         "gain_margin_db": a.gain_margin_db,
         "phase_margin_deg": a.phase_margin_deg,
@@ -315,18 +323,40 @@ pub fn run(args: &TuneArgs) -> Result<(), String> {
             objective.unit()
         );
         println!(
-            "stable: {} (largest real part {:.4e} rad/s; the model resolves up to {:.1} Hz)",
+            "stable below {:.1} Hz (the band the model resolves): {} (largest real part there {:.4e} rad/s)",
+            result.resolves_to_hz,
             best.unstable == 0,
             best.max_real_part.unwrap_or(f64::NAN),
-            result.resolves_to_hz
         );
+        if let Some(b) = best
+            .band_stability
+            .as_ref()
+            .filter(|b| b.unresolved_unstable > 0)
+        {
+            println!(
+                "  above it: {} poles in the right half-plane (the lowest at {:.0} Hz, largest real part {:.3e} rad/s): the discretization's modes, not resolved, so not trusted either way; a built loop needs roll-off (--cutoff) or damping there",
+                b.unresolved_unstable,
+                b.lowest_unresolved_unstable_hz.unwrap_or(f64::NAN),
+                b.unresolved_max_real_part.unwrap_or(f64::NAN)
+            );
+        }
         println!(
-            "gain margin: {} (needed {} dB); phase margin: {} (needed {} deg)",
+            "gain margin: {} (needed {} dB); phase margin: {} (needed {} deg); over 0-{:.1} Hz",
             margin_text(best.gain_margin_db, "dB"),
             args.gain_margin,
             acld_control::phase_margin_text(best.phase_margin_deg),
-            args.phase_margin
+            args.phase_margin,
+            best.band_to_hz
         );
+        if best.unresolved.crossings > 0 {
+            println!(
+                "  above it: {} loop crossings from {:.0} Hz (gain margin {}, phase margin {}), not resolved, not constraints",
+                best.unresolved.crossings,
+                best.unresolved.lowest_hz.unwrap_or(f64::NAN),
+                margin_text(best.unresolved.gain_margin_db, "dB"),
+                acld_control::phase_margin_text(best.unresolved.phase_margin_deg)
+            );
+        }
         for (k, (v, f)) in best
             .band
             .peak_voltage
