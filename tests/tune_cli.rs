@@ -57,7 +57,12 @@ fn tune_writes_the_control_table_and_meets_its_constraints() {
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     let r = &v["result"];
     assert_eq!(r["feasible"], true);
-    assert_eq!(r["stable"], true);
+    // The resolved band decides; `stable` is every pole's verdict (issue 16).
+    assert_eq!(r["stable_in_resolved_band"], true);
+    assert_eq!(
+        r["stable"].as_bool().unwrap(),
+        r["unresolved_unstable_poles"].as_u64().unwrap() == 0
+    );
     assert!(r["gain_margin_db"].is_null() || r["gain_margin_db"].as_f64().unwrap().abs() >= 6.0);
     assert!(
         r["phase_margin_deg"].is_null() || r["phase_margin_deg"].as_f64().unwrap().abs() >= 30.0
@@ -263,5 +268,75 @@ fn fit_controller_writes_stable_proper_rationals_and_its_chain_checks() {
         assert!(p.as_array().unwrap()[0].as_float().unwrap() < 0.0);
     }
     assert!(r["gain"].as_float().unwrap().is_finite());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// On the default elements (issue 16): a design, not the passive beam, whose margins
+/// over the resolved band meet the constraints, checked by `acld control` on the
+/// written file; what lies above the band is reported, not dropped.
+#[test]
+fn tune_on_the_default_elements_finds_a_design_that_control_confirms() {
+    let d = dir("elements");
+    let out = d.join("tuned.toml");
+    let (ok, stdout, err) = acld(&[
+        "-q",
+        "tune",
+        "paper-cantilever",
+        "--sensor",
+        "1",
+        "--objective",
+        "ke",
+        "--band",
+        "10-400",
+        "--points",
+        "80",
+        "--starts",
+        "3",
+        "--max-voltage",
+        "20",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let r = &v["result"];
+    assert_eq!(r["feasible"], true);
+    assert_eq!(r["stable_in_resolved_band"], true);
+    let top = r["margins_to_hz"].as_f64().unwrap();
+    assert_eq!(top, v["resolves_to_hz"].as_f64().unwrap());
+    assert!(r["unresolved_crossings"]["crossings"].as_u64().is_some());
+    assert!(r["unresolved_unstable_poles"].as_u64().is_some());
+    // Every pole: `stable` is false exactly when some pole (all above the band here)
+    // is in the right half-plane.
+    assert_eq!(
+        r["stable"].as_bool().unwrap(),
+        r["unresolved_unstable_poles"].as_u64().unwrap() == 0
+    );
+    let gain = r["objective"].as_f64().unwrap();
+    assert!(
+        gain < v["passive"]["objective"].as_f64().unwrap() - 1.0,
+        "{r}"
+    );
+    // `acld control` on the written file: the same verdict and margins, recomputed.
+    let (ok, stdout, err) = acld(&["control", out.to_str().unwrap(), "--json"]);
+    assert!(ok, "{err}");
+    let c: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(c["stable_in_resolved_band"], true);
+    assert_eq!(c["margins_to_hz"].as_f64().unwrap(), top);
+    assert_eq!(c["stable"], r["stable"]);
+    for (key, need) in [("gain_margin_db", 6.0), ("phase_margin_deg", 30.0)] {
+        match c[key].as_f64() {
+            Some(x) => {
+                assert!(x.abs() >= need - 1e-9, "{key} {x}");
+                let claimed = r[key].as_f64().unwrap();
+                assert!(
+                    (x - claimed).abs() < 1e-6 * (1.0 + x.abs()),
+                    "{key} {x} {claimed}"
+                );
+            }
+            None => assert!(r[key].is_null(), "{key}"),
+        }
+    }
     let _ = std::fs::remove_dir_all(&d);
 }
