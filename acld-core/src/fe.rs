@@ -336,6 +336,38 @@ pub struct FiniteElements {
 /// elements; the flop counts cross near 160).
 const BARE_MODES_MAX_DOF: usize = 160;
 
+/// [`FiniteElements::solve_at`] compiled for the best instruction set found at
+/// run time (pulp's dispatcher; the body inlines into `with_simd`, a closure's
+/// would not).
+struct SolveAt<'a> {
+    fe: &'a FiniteElements,
+    omega: f64,
+    ws: &'a mut FeWorkspace,
+}
+
+impl pulp::WithSimd for SolveAt<'_> {
+    type Output = Result<()>;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Result<()> {
+        self.fe.solve_at_inline(self.omega, self.ws)
+    }
+}
+
+/// [`FiniteElements::pencil_into`] compiled for the best instruction set found at run time.
+struct PencilInto<'a> {
+    fe: &'a FiniteElements,
+    omega: f64,
+    ws: &'a mut FeWorkspace,
+}
+
+impl pulp::WithSimd for PencilInto<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        self.fe.pencil_inline(self.omega, self.ws)
+    }
+}
+
 /// `K Phi = M Phi Lambda`, `Phi^T M Phi = I` of a beam without patches, whose
 /// dynamic stiffness `Z = (1 + j eta_b) K_b - omega^2 M` (`K_e = K_b`) is then
 /// diagonal, `Phi^T Z Phi = (1 + j eta_b) Lambda - omega^2`, at every frequency:
@@ -982,8 +1014,19 @@ impl FiniteElements {
         self.solve_at(omega, ws)
     }
 
-    /// `T` at `omega` with the moduli in `ws.moduli`.
+    /// `T` at `omega` with the moduli in `ws.moduli`, compiled for the best
+    /// instruction set found at run time (the kernels inline into the dispatch).
     fn solve_at(&self, omega: f64, ws: &mut FeWorkspace) -> Result<()> {
+        pulp::Arch::new().dispatch(SolveAt {
+            fe: self,
+            omega,
+            ws,
+        })
+    }
+
+    /// [`FiniteElements::solve_at`]'s body.
+    #[inline(always)]
+    fn solve_at_inline(&self, omega: f64, ws: &mut FeWorkspace) -> Result<()> {
         if let Some(modes) = &self.bare_modes {
             return self.solve_modal(modes, omega, ws);
         }
@@ -1010,16 +1053,19 @@ impl FiniteElements {
     /// beam), with the verdicts of the assumed modes' modal path: the modal
     /// stiffnesses are the eigenvalues of `Z` in the M-metric (the pivot test), and
     /// an undamped beam's distance to its eigenvalues.
+    #[inline(always)]
     fn solve_modal(&self, modes: &BareModes, omega: f64, ws: &mut FeWorkspace) -> Result<()> {
         let w2 = omega * omega;
         let eta_b = self.layout.beam().loss_factor;
         let d = |l: f64| c64::new(l - w2, eta_b * l);
         let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        // Squared moduli (no `hypot` per mode), square-rooted once.
         for &l in &modes.eigenvalues {
-            let m = d(l).norm();
+            let m = d(l).norm_sqr();
             lo = lo.min(m);
             hi = hi.max(m);
         }
+        let (lo, hi) = (lo.sqrt(), hi.sqrt());
         ws.factored = None;
         ws.modal_valid = false;
         if lo.is_nan() || lo <= crate::response::SINGULAR_PIVOT * hi {
@@ -1055,6 +1101,7 @@ impl FiniteElements {
     }
 
     /// `[g_1 .. g_np | f_ext]` into `ws.rhs`.
+    #[inline(always)]
     fn load_rhs(&self, ws: &mut FeWorkspace) {
         let np = self.n_patches();
         let m = np + 1;
@@ -1124,6 +1171,16 @@ impl FiniteElements {
     /// (MODEL.md section 5) of the last [`FiniteElements::respond`], into
     /// `ws.problem` (no allocation).
     pub fn pencil_into(&self, omega: f64, ws: &mut FeWorkspace) {
+        pulp::Arch::new().dispatch(PencilInto {
+            fe: self,
+            omega,
+            ws,
+        })
+    }
+
+    /// [`FiniteElements::pencil_into`]'s body (inlines into the dispatch).
+    #[inline(always)]
+    fn pencil_inline(&self, omega: f64, ws: &mut FeWorkspace) {
         let m = self.n_patches() + 1;
         let FeWorkspace {
             rhs,
@@ -1655,6 +1712,88 @@ mod tests {
                         // Measured 3.4e-12 (cantilever, 37 Hz).
                         (ra - rb).norm() <= 2e-11 * rb.norm(),
                         "{name} eta {eta} {f} Hz: B {ra} vs {rb}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// The kernels compiled for the run-time instruction set (`solve_at`,
+    /// `pencil_into` and `Form::quadratic` through pulp's dispatcher) give the
+    /// same numbers as their bodies compiled for the baseline target (called
+    /// directly): no fused multiply-add or reassociation enters, only wider
+    /// registers. Paper beams, one and two patches, paper and layerwise
+    /// kinematics, the bare beams' modal route, order 8 at 10 elements.
+    #[test]
+    fn dispatched_kernels_equal_baseline() {
+        use crate::layout::Kinematics;
+        for name in ["paper-ss", "paper-clamped", "paper-cantilever"] {
+            for (two, layerwise, bare) in [
+                (false, false, false),
+                (true, false, false),
+                (false, true, false),
+                (true, true, false),
+                (false, false, true),
+            ] {
+                let mut s = crate::scenarios::builtin(name).unwrap();
+                s.discretization.method = Method::Elements;
+                s.discretization.order = 8;
+                if two {
+                    let mut p = s.patches[0].clone();
+                    p.start = 0.7;
+                    p.end = 0.9;
+                    s.patches[0].end = s.patches[0].end.min(0.65);
+                    s.patches.push(p);
+                }
+                if layerwise {
+                    s.beam.kinematics = Kinematics::Layerwise;
+                }
+                if bare {
+                    s = s.bare(1e-3);
+                }
+                let fe = FiniteElements::new(&Layout::new(s).unwrap(), 10).unwrap();
+                assert_eq!(fe.bare_modes.is_some(), bare);
+                let (mut a, mut b) = (fe.workspace(), fe.workspace());
+                for f in [1.0, 37.0, 250.0, 1234.5, 10_000.0] {
+                    let w = 2.0 * PI * f;
+                    fe.moduli_into(w, &mut a).unwrap();
+                    fe.moduli_into(w, &mut b).unwrap();
+                    fe.solve_at(w, &mut a).unwrap();
+                    fe.solve_at_inline(w, &mut b).unwrap();
+                    fe.pencil_into(w, &mut a);
+                    fe.pencil_inline(w, &mut b);
+                    let label = format!("{name} two={two} layerwise={layerwise} {f} Hz");
+                    let scale = b.rhs.iter().map(|v| v.norm()).fold(0.0, f64::max);
+                    let e = a
+                        .rhs
+                        .iter()
+                        .zip(&b.rhs)
+                        .map(|(x, y)| (x - y).norm())
+                        .fold(0.0, f64::max);
+                    assert!(e <= 1e-15 * scale, "{label}: T {:e}", e / scale);
+                    for (x, y) in [
+                        (&a.problem.dissipation, &b.problem.dissipation),
+                        (&a.problem.reference, &b.problem.reference),
+                    ] {
+                        let scale = (0..y.nrows())
+                            .flat_map(|r| (0..y.ncols()).map(move |c| (r, c)))
+                            .map(|rc| y[rc].norm())
+                            .fold(0.0, f64::max);
+                        for r in 0..y.nrows() {
+                            for c in 0..y.ncols() {
+                                let e = (x[(r, c)] - y[(r, c)]).norm();
+                                assert!(e <= 1e-15 * scale, "{label}: pencil {:e}", e / scale);
+                            }
+                        }
+                    }
+                    let q = fe.amplitudes(&a, &vec![c64::new(30.0, -20.0); fe.n_patches()]);
+                    let (x, y) = (
+                        fe.skyline.host_mass_form.quadratic(&q),
+                        fe.skyline.host_mass_form.quadratic_inline(&q),
+                    );
+                    assert!(
+                        (x - y).abs() <= 1e-15 * y.abs(),
+                        "{label}: KE form {x} vs {y}"
                     );
                 }
             }

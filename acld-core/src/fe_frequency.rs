@@ -78,8 +78,15 @@ impl Form {
         }
     }
 
-    /// `x^H K x` for real symmetric `K`.
+    /// `x^H K x` for real symmetric `K`, compiled for the best instruction set
+    /// found at run time.
     pub fn quadratic(&self, x: &[c64]) -> f64 {
+        pulp::Arch::new().dispatch(Quadratic { form: self, x })
+    }
+
+    /// [`Form::quadratic`]'s body (inlines into a dispatched caller).
+    #[inline(always)]
+    pub(crate) fn quadratic_inline(&self, x: &[c64]) -> f64 {
         let (mut d, mut o) = (0.0, 0.0);
         for &(i, v) in &self.diagonal {
             d += v * x[i as usize].norm_sqr();
@@ -93,6 +100,7 @@ impl Form {
 
     /// `T^H K T` (`m x m`, row-major into `out`) for `T` row-major `n x m`, with
     /// `y` scratch of `n m`.
+    #[inline(always)]
     pub fn congruence(&self, t: &[c64], m: usize, y: &mut [c64], out: &mut [c64]) {
         match m {
             1 => self.congruence_m::<1>(t, y, out),
@@ -103,6 +111,7 @@ impl Form {
     }
 
     /// [`Form::congruence`] for `M` columns (unrolled).
+    #[inline(always)]
     fn congruence_m<const M: usize>(&self, t: &[c64], y: &mut [c64], out: &mut [c64]) {
         let (t, _) = t.as_chunks::<M>();
         let (y, _) = y.as_chunks_mut::<M>();
@@ -137,6 +146,7 @@ impl Form {
         }
     }
 
+    #[inline(always)]
     fn congruence_any(&self, t: &[c64], m: usize, y: &mut [c64], out: &mut [c64]) {
         let rows = self.rows.clone();
         y[rows.start * m..rows.end * m].fill(c64::new(0.0, 0.0));
@@ -163,6 +173,20 @@ impl Form {
                 }
             }
         }
+    }
+}
+
+/// [`Form::quadratic`] compiled for the best instruction set found at run time.
+struct Quadratic<'a> {
+    form: &'a Form,
+    x: &'a [c64],
+}
+
+impl pulp::WithSimd for Quadratic<'_> {
+    type Output = f64;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> f64 {
+        self.form.quadratic_inline(self.x)
     }
 }
 
@@ -279,6 +303,7 @@ impl Skyline {
 
     /// `Z` at `omega` into `z` (length [`Skyline::len`]); returns `max |Z_ij|`
     /// (as `|re| + |im|`).
+    #[inline(always)]
     pub fn assemble(&self, omega: f64, eta_b: f64, moduli: &[c64], z: &mut [c64]) -> f64 {
         let w2 = omega * omega;
         let z = &mut z[..self.len()];
@@ -312,6 +337,7 @@ impl Skyline {
     /// `max |Z_ij|` from [`Skyline::assemble`]. Magnitudes in the growth and
     /// pivot checks are `|re| + |im|` (within `sqrt 2` of the modulus; no `hypot`
     /// in the loop).
+    #[inline(always)]
     pub fn factor(&self, z: &mut [c64], z_max: f64, inv: &mut [c64]) -> Factored {
         let l1 = |v: c64| v.re.abs() + v.im.abs();
         let (mut lo, mut hi, mut grow) = (f64::INFINITY, 0.0f64, 0.0f64);
@@ -368,6 +394,7 @@ impl Skyline {
 
     /// Solves `L D L^T X = R` for `R` row-major `n x m`, in place, with the
     /// inverse pivots `inv` of [`Skyline::factor`].
+    #[inline(always)]
     pub fn solve(&self, z: &[c64], inv: &[c64], r: &mut [c64], m: usize) {
         match m {
             1 => self.solve_m::<1>(z, inv, r),
@@ -378,6 +405,7 @@ impl Skyline {
     }
 
     /// [`Skyline::solve`] for `M` right-hand sides (unrolled).
+    #[inline(always)]
     fn solve_m<const M: usize>(&self, z: &[c64], inv: &[c64], r: &mut [c64]) {
         let n = self.n;
         let (rows, _) = r.as_chunks_mut::<M>();
@@ -422,6 +450,7 @@ impl Skyline {
         }
     }
 
+    #[inline(always)]
     fn solve_any(&self, z: &[c64], inv: &[c64], r: &mut [c64], m: usize) {
         let n = self.n;
         for i in 0..n {
