@@ -264,16 +264,68 @@ fn force_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
     out
 }
 
-/// The mesh: breakpoints (beam ends, patch ends, point forces not within
-/// [`FORCE_NODE_GAP`] of another) are nodes, and each segment between them is
+/// Breakpoints (beam ends, patch ends) closer than this fraction of `1 / elements`
+/// are merged into one node (at the beam end if one is among them, else at their
+/// mean): each patch keeps its own axial end dofs there, `w` stays C1.
+///
+/// A gap of `g` left as an element would have bending stiffness `~ 1 / g^3`
+/// against `~ 1 / h^3` of its neighbours (and `~ p^4` more at order `p`): the
+/// elimination then takes the difference of terms `(h / g)^3` larger than the
+/// answer, and loses about `1e3 eps (h / g)^3` relative (measured at order 8:
+/// 7e-8 at `g = h / 100`, 2e-4 at `h / 1000`; below `h / 1e4` the pivots look
+/// singular). Merging moves the patch ends by at most `g / 2`, which moves the
+/// answers by `S g` (`S` up to about 15 per unit of xi for |V| on the paper's
+/// beams). The two errors meet near `g = 5e-4 h`, at a few 1e-4 relative: the
+/// answers stay continuous in the gap to that size and are those of the abutting
+/// patches (merged) below it.
+pub const BREAKPOINT_MERGE: f64 = 5e-4;
+
+/// The merge tolerance (xi) of [`BREAKPOINT_MERGE`] at `elements` per length.
+/// (at most a quarter of the shortest patch, so a patch never collapses).
+pub fn breakpoint_tolerance(elements: usize) -> f64 {
+    (BREAKPOINT_MERGE / elements as f64).min(0.25 * crate::layout::MIN_PATCH_LENGTH)
+}
+
+/// The breakpoints of the mesh (beam ends and patch ends), those closer than
+/// [`breakpoint_tolerance`] merged ([`BREAKPOINT_MERGE`]).
+fn breakpoints(layout: &Layout, elements: usize) -> Vec<f64> {
+    let s = layout.scenario();
+    let mut brk: Vec<f64> = s.patches.iter().flat_map(|p| [p.start, p.end]).collect();
+    brk.sort_by(f64::total_cmp);
+    let tol = breakpoint_tolerance(elements);
+    let mut out = vec![0.0];
+    let mut cluster: Vec<f64> = Vec::new();
+    let flush = |cluster: &mut Vec<f64>, out: &mut Vec<f64>| {
+        if cluster.is_empty() {
+            return;
+        }
+        let last = *out.last().expect("starts at 0");
+        let mean = cluster.iter().sum::<f64>() / cluster.len() as f64;
+        if cluster[0] - last >= tol {
+            out.push(mean);
+        }
+        cluster.clear();
+    };
+    for x in brk {
+        if cluster.last().is_some_and(|c| x - c >= tol) {
+            flush(&mut cluster, &mut out);
+        }
+        cluster.push(x);
+    }
+    flush(&mut cluster, &mut out);
+    // The beam end takes every breakpoint within tol of it.
+    while out.len() > 1 && 1.0 - out[out.len() - 1] < tol {
+        out.pop();
+    }
+    out.push(1.0);
+    out
+}
+
+/// The mesh: breakpoints ([`breakpoints`]) and point forces not within
+/// [`FORCE_NODE_GAP`] of another are nodes, and each segment between them is
 /// split uniformly into elements of at most `1 / elements`.
 pub fn mesh_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
-    let s = layout.scenario();
-    let mut brk = vec![0.0, 1.0];
-    for p in &s.patches {
-        brk.push(p.start);
-        brk.push(p.end);
-    }
+    let mut brk = breakpoints(layout, elements);
     brk.extend(force_nodes(layout, elements));
     brk.sort_by(f64::total_cmp);
     brk.dedup_by(|a, b| (*a - *b).abs() < NODE_MERGE);
@@ -624,9 +676,11 @@ impl FiniteElements {
         // no load and no shear), fixed where the host is axially supported.
         let layerwise = beam.kinematics == Kinematics::Layerwise && !s.patches.is_empty();
         let (fix_u0, fix_u1) = beam.axial_fixed_ends();
+        // A patch spans the nodes within the merge tolerance of its ends.
+        let merge = breakpoint_tolerance(elements).max(NODE_MERGE);
         let on_patch = |k: usize, xi0: f64, xi1: f64| {
             let p = &s.patches[k];
-            xi0 >= p.start - NODE_MERGE && xi1 <= p.end + NODE_MERGE
+            xi0 >= p.start - merge && xi1 <= p.end + merge
         };
         let order = s.discretization.order;
         if !(3..=MAX_ORDER).contains(&order) {
@@ -665,7 +719,7 @@ impl FiniteElements {
                 ub_node[i] = Some(next());
             }
             for (k, p) in s.patches.iter().enumerate() {
-                if nodes[i] >= p.start - NODE_MERGE && nodes[i] <= p.end + NODE_MERGE {
+                if nodes[i] >= p.start - merge && nodes[i] <= p.end + merge {
                     u_node[i].push((k, next()));
                 }
             }
