@@ -26,6 +26,26 @@ use num_complex::Complex64 as c64;
 use std::f64::consts::PI;
 
 const MAX_ITER: usize = 200;
+
+/// The fixed point is accepted above [`FIXED_POINT_TOL`] once its relative
+/// change is below this and has stopped falling for [`STALL_ITER`] iterations:
+/// on fine meshes the eigenvalue itself is known only to the round-off of the
+/// assembled matrices, `~ eps (p n)^4` relative for the lowest modes (the
+/// stiffness `~ (p / h)^4` against `lambda_1`; measured 3.4e-10 at 320 cubic
+/// elements on the layerwise cantilever, where the iteration then wanders at that level).
+const STALL_TOL: f64 = 1e-7;
+/// Iterations without a new smallest change that mark a stall.
+const STALL_ITER: usize = 8;
+
+/// Whether a fixed-point iteration has converged: below `FIXED_POINT_TOL`, or
+/// stalled at its round-off below `STALL_TOL` (`best`: smallest change so far and
+/// the iteration it was reached at).
+fn settled(change: f64, it: usize, best: &mut (f64, usize)) -> bool {
+    if change < best.0 {
+        *best = (change, it);
+    }
+    change < FIXED_POINT_TOL || (best.0 < STALL_TOL && it >= best.1 + STALL_ITER)
+}
 /// Rayleigh-quotient steps per damped fixed-point iterate.
 const RQI_STEPS: usize = 3;
 
@@ -63,15 +83,18 @@ impl FiniteElements {
             let mut change = f64::INFINITY;
             let mut it = 0;
             let mut lambda = omega * omega;
-            while it < MAX_ITER && change >= FIXED_POINT_TOL {
+            let mut best = (f64::INFINITY, 0);
+            let mut done = false;
+            while it < MAX_ITER && !done {
                 let g = self.storage_moduli(omega);
                 lambda = self.eigenvalue_by_index(&g, i, lambda, &mut z)?;
                 let next = lambda.sqrt();
                 change = (next - omega).abs() / next.max(f64::MIN_POSITIVE);
                 omega = next;
                 it += 1;
+                done = settled(change, it, &mut best);
             }
-            if change >= FIXED_POINT_TOL || !omega.is_finite() {
+            if !done || !omega.is_finite() {
                 return Err(AcldError::NoConvergence {
                     what: format!(
                         "finite-element natural-frequency fixed point of mode {} (inertia bisection)",
@@ -116,7 +139,9 @@ impl FiniteElements {
             let mut omega = omega_n;
             let mut change = f64::INFINITY;
             let mut it = 0;
-            while it < MAX_ITER && change >= FIXED_POINT_TOL {
+            let mut best = (f64::INFINITY, 0);
+            let mut done = false;
+            while it < MAX_ITER && !done {
                 it += 1;
                 let g: Vec<c64> = self.moduli_at(omega);
                 for _ in 0..RQI_STEPS {
@@ -144,9 +169,10 @@ impl FiniteElements {
                 let next = lambda.re.sqrt();
                 change = (next - omega).abs() / next;
                 omega = next;
+                done = settled(change, it, &mut best);
             }
             let overlap = self.mass_overlap(&phi0, &x);
-            if change >= FIXED_POINT_TOL || overlap < 0.5 {
+            if !done || overlap < 0.5 {
                 return Err(AcldError::NoConvergence {
                     what: format!(
                         "finite-element damped-mode fixed point from eigenvalue {} (Rayleigh-quotient iteration from the undamped shape at {} Hz, overlap {overlap:.3})",
