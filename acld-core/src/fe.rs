@@ -7,8 +7,9 @@
 //! - under the layerwise kinematics (`docs/model.md` section 14), `u_b`: quadratic
 //!   Lagrange elements over the whole beam, removed where the host is axially fixed;
 //! - patch ends and point-force positions are nodes (a point force within a
-//!   twentieth of an element of another node is not: its load is the shape
-//!   functions at its position); the essential conditions of
+//!   twentieth of an element, or 1e-3, of another node is not: its load is the shape
+//!   functions at its position; patch ends within [`BREAKPOINT_MERGE`] of each
+//!   other or of a beam end are one node); the essential conditions of
 //!   the boundary (`w = 0` at a support, `w = w' = 0` at a clamp) remove dofs;
 //! - integrals by 4-point Gauss-Legendre per element, exact for every product of
 //!   these polynomials.
@@ -242,6 +243,10 @@ impl Element {
 /// as it nears the node, so the answer stays continuous in its position.
 const FORCE_NODE_GAP: f64 = 0.05;
 
+/// ... and closer than this (xi) at any element count (a sliver's round-off goes
+/// as `eps / gap^3`, see [`BREAKPOINT_MERGE`]: 2e-7 here).
+const FORCE_NODE_GAP_MIN: f64 = 1e-3;
+
 /// The point forces' positions that are nodes ([`FORCE_NODE_GAP`]).
 fn force_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
     let s = layout.scenario();
@@ -250,7 +255,7 @@ fn force_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
         fixed.push(p.start);
         fixed.push(p.end);
     }
-    let gap = FORCE_NODE_GAP / elements as f64;
+    let gap = (FORCE_NODE_GAP / elements as f64).max(FORCE_NODE_GAP_MIN);
     let mut out = Vec::new();
     for pf in &s.excitation.point_forces {
         let near = |x: &f64| (x - pf.at).abs() < gap;
@@ -264,26 +269,27 @@ fn force_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
     out
 }
 
-/// Breakpoints (beam ends, patch ends) closer than this fraction of `1 / elements`
-/// are merged into one node (at the beam end if one is among them, else at their
-/// mean): each patch keeps its own axial end dofs there, `w` stays C1.
+/// Breakpoints (beam ends, patch ends) closer than this (in xi) are merged into
+/// one node (at the beam end if one is among them, else at their mean): each
+/// patch keeps its own axial end dofs there, `w` stays C1.
 ///
-/// A gap of `g` left as an element would have bending stiffness `~ 1 / g^3`
-/// against `~ 1 / h^3` of its neighbours (and `~ p^4` more at order `p`): the
-/// elimination then takes the difference of terms `(h / g)^3` larger than the
-/// answer, and loses about `1e3 eps (h / g)^3` relative (measured at order 8:
-/// 7e-8 at `g = h / 100`, 2e-4 at `h / 1000`; below `h / 1e4` the pivots look
-/// singular). Merging moves the patch ends by at most `g / 2`, which moves the
-/// answers by `S g` (`S` up to about 15 per unit of xi for |V| on the paper's
-/// beams). The two errors meet near `g = 5e-4 h`, at a few 1e-4 relative: the
-/// answers stay continuous in the gap to that size and are those of the abutting
-/// patches (merged) below it.
-pub const BREAKPOINT_MERGE: f64 = 5e-4;
+/// A gap of `g` left as an element has bending stiffness `~ 1 / g^3`; the
+/// elimination then subtracts terms that much larger than the beam's own
+/// stiffness, and the answers lose about `eps / g^3` relative whatever the mesh
+/// (measured: 2e-4 at `g = 1e-4`, 7e-2 at `1e-5` with 80 elements; below `1e-6`
+/// the pivots look singular). Merging moves the patch ends by at most `g / 2`,
+/// which moves the answers by `S g` (`S` up to about 15 per unit of xi for |V|
+/// on the paper's beams, 47 at a cantilever's root). The two meet near
+/// `g = 5e-5`, at about 1e-3 relative: the answers stay continuous in the gap to
+/// that size, and are those of the abutting patches (merged) below it. Half the
+/// shortest patch accepted, so that a patch never collapses. (Exact at every gap
+/// would need the sliver's far-end dofs relative to its near end's.)
+pub const BREAKPOINT_MERGE: f64 = 0.5 * crate::layout::MIN_PATCH_LENGTH;
 
-/// The merge tolerance (xi) of [`BREAKPOINT_MERGE`] at `elements` per length.
-/// (at most a quarter of the shortest patch, so a patch never collapses).
-pub fn breakpoint_tolerance(elements: usize) -> f64 {
-    (BREAKPOINT_MERGE / elements as f64).min(0.25 * crate::layout::MIN_PATCH_LENGTH)
+/// The merge tolerance (xi) of [`BREAKPOINT_MERGE`] (the same at every element
+/// count: the round-off it avoids scales with the gap, not with the mesh).
+pub fn breakpoint_tolerance(_elements: usize) -> f64 {
+    BREAKPOINT_MERGE
 }
 
 /// The breakpoints of the mesh (beam ends and patch ends), those closer than

@@ -102,10 +102,10 @@ fn two_patches_continuous_as_the_gap_closes() {
     continuous(split, 25.0);
 }
 
-/// At each gap, the default mesh agrees with the mesh refined 4x (whose own
-/// sliver error is 64x smaller, and which merges below 1.25e-5): to 1e-7 where
-/// the sliver is an element of at least 1/100 of the mesh's, to 5e-4 in the
-/// window near the merge tolerance (the trade documented at BREAKPOINT_MERGE).
+/// At each gap, the default mesh agrees with the mesh refined 4x (both merge
+/// below 5e-5): to 1e-7 at gaps of 1e-3 and more, to 5e-4 in the window above
+/// the merge tolerance (each mesh's sliver round-off `~ eps / g^3`, 2e-4 at 1e-4:
+/// the trade documented at BREAKPOINT_MERGE).
 #[test]
 fn two_patches_agree_with_the_refined_mesh_at_every_gap() {
     for k in 2..=12 {
