@@ -7,8 +7,9 @@
 //! - under the layerwise kinematics (`docs/model.md` section 14), `u_b`: quadratic
 //!   Lagrange elements over the whole beam, removed where the host is axially fixed;
 //! - patch ends and point-force positions are nodes (a point force within a
-//!   twentieth of an element of another node is not: its load is the shape
-//!   functions at its position); the essential conditions of
+//!   twentieth of an element, or 1e-3, of another node is not: its load is the shape
+//!   functions at its position; patch ends within [`BREAKPOINT_MERGE`] of each
+//!   other or of a beam end are one node); the essential conditions of
 //!   the boundary (`w = 0` at a support, `w = w' = 0` at a clamp) remove dofs;
 //! - integrals by 4-point Gauss-Legendre per element, exact for every product of
 //!   these polynomials.
@@ -242,6 +243,10 @@ impl Element {
 /// as it nears the node, so the answer stays continuous in its position.
 const FORCE_NODE_GAP: f64 = 0.05;
 
+/// ... and closer than this (xi) at any element count (a sliver's round-off goes
+/// as `eps / gap^3`, see [`BREAKPOINT_MERGE`]: 2e-7 here).
+const FORCE_NODE_GAP_MIN: f64 = 1e-3;
+
 /// The point forces' positions that are nodes ([`FORCE_NODE_GAP`]).
 fn force_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
     let s = layout.scenario();
@@ -250,7 +255,7 @@ fn force_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
         fixed.push(p.start);
         fixed.push(p.end);
     }
-    let gap = FORCE_NODE_GAP / elements as f64;
+    let gap = (FORCE_NODE_GAP / elements as f64).max(FORCE_NODE_GAP_MIN);
     let mut out = Vec::new();
     for pf in &s.excitation.point_forces {
         let near = |x: &f64| (x - pf.at).abs() < gap;
@@ -264,16 +269,69 @@ fn force_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
     out
 }
 
-/// The mesh: breakpoints (beam ends, patch ends, point forces not within
-/// [`FORCE_NODE_GAP`] of another) are nodes, and each segment between them is
+/// Breakpoints (beam ends, patch ends) closer than this (in xi) are merged into
+/// one node (at the beam end if one is among them, else at their mean): each
+/// patch keeps its own axial end dofs there, `w` stays C1.
+///
+/// A gap of `g` left as an element has bending stiffness `~ 1 / g^3`; the
+/// elimination then subtracts terms that much larger than the beam's own
+/// stiffness, and the answers lose about `eps / g^3` relative whatever the mesh
+/// (measured: 2e-4 at `g = 1e-4`, 7e-2 at `1e-5` with 80 elements; below `1e-6`
+/// the pivots look singular). Merging moves the patch ends by at most `g / 2`,
+/// which moves the answers by `S g` (`S` up to about 15 per unit of xi for |V|
+/// on the paper's beams, 47 at a cantilever's root). The two meet near
+/// `g = 5e-5`, at about 1e-3 relative: the answers stay continuous in the gap to
+/// that size, and are those of the abutting patches (merged) below it. Half the
+/// shortest patch accepted, so that a patch never collapses. (Exact at every gap
+/// would need the sliver's far-end dofs relative to its near end's.)
+pub const BREAKPOINT_MERGE: f64 = 0.5 * crate::layout::MIN_PATCH_LENGTH;
+
+/// The merge tolerance (xi) of [`BREAKPOINT_MERGE`] (the same at every element
+/// count: the round-off it avoids scales with the gap, not with the mesh).
+pub fn breakpoint_tolerance(_elements: usize) -> f64 {
+    BREAKPOINT_MERGE
+}
+
+/// The breakpoints of the mesh (beam ends and patch ends), those closer than
+/// [`breakpoint_tolerance`] merged ([`BREAKPOINT_MERGE`]).
+fn breakpoints(layout: &Layout, elements: usize) -> Vec<f64> {
+    let s = layout.scenario();
+    let mut brk: Vec<f64> = s.patches.iter().flat_map(|p| [p.start, p.end]).collect();
+    brk.sort_by(f64::total_cmp);
+    let tol = breakpoint_tolerance(elements);
+    let mut out = vec![0.0];
+    let mut cluster: Vec<f64> = Vec::new();
+    let flush = |cluster: &mut Vec<f64>, out: &mut Vec<f64>| {
+        if cluster.is_empty() {
+            return;
+        }
+        let last = *out.last().expect("starts at 0");
+        let mean = cluster.iter().sum::<f64>() / cluster.len() as f64;
+        if cluster[0] - last >= tol {
+            out.push(mean);
+        }
+        cluster.clear();
+    };
+    for x in brk {
+        if cluster.last().is_some_and(|c| x - c >= tol) {
+            flush(&mut cluster, &mut out);
+        }
+        cluster.push(x);
+    }
+    flush(&mut cluster, &mut out);
+    // The beam end takes every breakpoint within tol of it.
+    while out.len() > 1 && 1.0 - out[out.len() - 1] < tol {
+        out.pop();
+    }
+    out.push(1.0);
+    out
+}
+
+/// The mesh: breakpoints ([`breakpoints`]) and point forces not within
+/// [`FORCE_NODE_GAP`] of another are nodes, and each segment between them is
 /// split uniformly into elements of at most `1 / elements`.
 pub fn mesh_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
-    let s = layout.scenario();
-    let mut brk = vec![0.0, 1.0];
-    for p in &s.patches {
-        brk.push(p.start);
-        brk.push(p.end);
-    }
+    let mut brk = breakpoints(layout, elements);
     brk.extend(force_nodes(layout, elements));
     brk.sort_by(f64::total_cmp);
     brk.dedup_by(|a, b| (*a - *b).abs() < NODE_MERGE);
@@ -656,9 +714,11 @@ impl FiniteElements {
         // no load and no shear), fixed where the host is axially supported.
         let layerwise = beam.kinematics == Kinematics::Layerwise && !s.patches.is_empty();
         let (fix_u0, fix_u1) = beam.axial_fixed_ends();
+        // A patch spans the nodes within the merge tolerance of its ends.
+        let merge = breakpoint_tolerance(elements).max(NODE_MERGE);
         let on_patch = |k: usize, xi0: f64, xi1: f64| {
             let p = &s.patches[k];
-            xi0 >= p.start - NODE_MERGE && xi1 <= p.end + NODE_MERGE
+            xi0 >= p.start - merge && xi1 <= p.end + merge
         };
         let order = s.discretization.order;
         if !(3..=MAX_ORDER).contains(&order) {
@@ -697,7 +757,7 @@ impl FiniteElements {
                 ub_node[i] = Some(next());
             }
             for (k, p) in s.patches.iter().enumerate() {
-                if nodes[i] >= p.start - NODE_MERGE && nodes[i] <= p.end + NODE_MERGE {
+                if nodes[i] >= p.start - merge && nodes[i] <= p.end + merge {
                     u_node[i].push((k, next()));
                 }
             }
