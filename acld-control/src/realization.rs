@@ -20,7 +20,8 @@
 //!
 //! Eliminating `z` gives back `K_e + sum_k G_k(s) K_G^k` exactly. The second-order
 //! system `M2 p'' + C2 p' + K2 p = F` is then put in first order in energy
-//! coordinates (`M2 = L L^T`, `K2 = R^T R`, both Cholesky): `x = [R p; L^T p']`,
+//! coordinates (`M2 = L L^T` by Cholesky, `K2 = R^T R` with `R` from the sum of squares
+//! `K2` is, see [`Realization::new`]): `x = [R p; L^T p']`,
 //! `A = [[0, N], [-N^T, -L^-1 C2 L^-T]]` with `N = R L^-T`, whose singular values are
 //! the undamped natural frequencies. Its entries are frequencies, not their squares,
 //! so the lowest poles keep their relative accuracy next to the stiff axial and GHM
@@ -31,9 +32,7 @@ use crate::error::{ControlError, Result};
 use acld_core::viscoelastic::{Ghm, ModulusModel};
 use acld_core::Model;
 use faer::linalg::solvers::Solve;
-use faer::linalg::triangular_solve::{
-    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
-};
+use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
 use faer::{Mat, Par, Side};
 use num_complex::Complex64 as c64;
 
@@ -78,9 +77,10 @@ pub struct Realization {
     /// Per second-order coordinate (after `q`, the dissipation coordinates).
     pub coordinates: Vec<Coordinate>,
     /// `L` of `M2 = L L^T` (`x2 = L^T p'`).
-    l: Mat<f64>,
-    /// `R^T` of `K2 = R^T R` (`x1 = R p`).
-    rt: Mat<f64>,
+    l: dd::Lower,
+    /// `R_q^T` of `K_e + sum_k g0_k K_G^k = R_q^T R_q` (`x1 = R p`, whose rows of `q`
+    /// are `R_q q`).
+    rt: dd::Lower,
     n_q: usize,
     /// The host damping used.
     pub host_damping: HostDamping,
@@ -237,66 +237,89 @@ impl Realization {
             }
         }
         let n2 = coordinates.len();
+        // M2 = diag(M, g0 alpha / W^2 I, ...), C2 = diag(viscous host, 2 zeta g0 alpha / W I, ...);
+        // K2 = [[K_e + sum g0 (1 + sum alpha) K_G, -g0 alpha Khat], [-g0 alpha Khat^T, g0 alpha I]]
+        // enters only by its factor R below.
         let mut m2 = Mat::<f64>::zeros(n2, n2);
-        let mut k2 = Mat::<f64>::zeros(n2, n2);
         let mut c2 = Mat::<f64>::zeros(n2, n2);
         for j in 0..n {
             for i in 0..n {
                 m2[(i, j)] = so.mass[(i, j)];
-                k2[(i, j)] = so.stiffness[(i, j)];
                 c2[(i, j)] = viscous_b * so.bending[(i, j)];
             }
         }
         let mut off = n;
         for (k, g) in moduli.iter().enumerate() {
-            let kh = &khat[k];
-            let r = ranks[k];
-            let total: f64 = 1.0 + g.terms.iter().map(|t| t.alpha).sum::<f64>();
-            // K_G truncated to its range: Khat Khat^T.
-            for j in 0..n {
-                for i in 0..n {
-                    let mut s = 0.0;
-                    for c in 0..r {
-                        s += kh[(i, c)] * kh[(j, c)];
-                    }
-                    k2[(i, j)] += g.g0 * total * s;
-                }
-            }
             for t in g.terms.iter().filter(|t| t.alpha > 0.0) {
                 let ga = g.g0 * t.alpha;
-                for c in 0..r {
+                for c in 0..ranks[k] {
                     let z = off + c;
                     m2[(z, z)] = ga / (t.omega_hat * t.omega_hat);
                     c2[(z, z)] = 2.0 * t.zeta * ga / t.omega_hat;
-                    k2[(z, z)] = ga;
-                    for i in 0..n {
-                        k2[(i, z)] = -ga * kh[(i, c)];
-                        k2[(z, i)] = -ga * kh[(i, c)];
-                    }
                 }
-                off += r;
+                off += ranks[k];
             }
         }
 
-        // Energy coordinates: M2 = L L^T, K2 = R^T R, x = [R p; L^T p'].
-        let chol = |m: &Mat<f64>, what: &str| -> Result<Mat<f64>> {
-            Ok(m.llt(Side::Lower)
-                .map_err(|_| ControlError::Numerical {
-                    what: format!("Cholesky factorization of the realization's {what} matrix (not positive definite)"),
-                })?
-                .L()
-                .to_owned())
+        // Energy coordinates: M2 = L L^T, K2 = R^T R, x = [R p; L^T p']. K2 is a sum of
+        // squares, q^T (K_e + g0 K_G) q + sum g0 alpha |Khat^T q - z|^2, so
+        // R = [[R_q, 0], [S Khat^T, -S]] with R_q^T R_q = K_e + sum_k g0_k K_G^k (banded,
+        // a sum of semi-definite matrices) and S = sqrt(g0 alpha): x1 holds the static
+        // elastic energy and each mini-oscillator's spring. The factors and the solves
+        // with them are in double-double (see `dd`), rounded once into A.
+        let not_definite = |what: &str| ControlError::Numerical {
+            what: format!(
+                "Cholesky factorization of the realization's {what} matrix (not positive definite)"
+            ),
         };
-        let l = chol(&m2, "mass")?;
-        let rt = chol(&k2, "stiffness")?;
-        // N = R L^-T: solve N L^T = R, i.e. L N^T = R^T = rt.
-        let mut nt = rt.clone();
-        solve_lower_triangular_in_place(l.as_ref(), nt.as_mut(), Par::Seq);
-        // L^-1 C2 L^-T.
+        let l = dd::Lower::cholesky(&m2).ok_or_else(|| not_definite("mass"))?;
+        let mut k_static = so.stiffness.clone();
+        for (k, g) in moduli.iter().enumerate() {
+            for j in 0..n {
+                for i in 0..n {
+                    k_static[(i, j)] += g.g0 * so.shear[k][(i, j)];
+                }
+            }
+        }
+        let rt = dd::Lower::cholesky(&k_static).ok_or_else(|| not_definite("static stiffness"))?;
+        // N^T = L^-1 R^T, column by column; R^T = [[R_q^T, Khat S], [0, -S]].
+        let mut nt = Mat::<f64>::zeros(n2, n2);
+        let mut col = vec![dd::Dd::default(); n2];
+        let mut put = |col: &mut Vec<dd::Dd>, c: usize| {
+            l.solve(col);
+            for (i, v) in col.iter().enumerate() {
+                nt[(i, c)] = v.f64();
+            }
+        };
+        for c in 0..n {
+            col.iter_mut().for_each(|v| *v = dd::Dd::default());
+            for i in c..n {
+                col[i] = rt.at(i, c);
+            }
+            put(&mut col, c);
+        }
+        let mut off = n;
+        for (k, g) in moduli.iter().enumerate() {
+            let kh = &khat[k];
+            for t in g.terms.iter().filter(|t| t.alpha > 0.0) {
+                let sq = (g.g0 * t.alpha).sqrt();
+                for c in 0..ranks[k] {
+                    col.iter_mut().for_each(|v| *v = dd::Dd::default());
+                    for i in 0..n {
+                        col[i] = dd::Dd::of(sq).mul(dd::Dd::of(kh[(i, c)]));
+                    }
+                    col[off + c] = dd::Dd::of(-sq);
+                    put(&mut col, off + c);
+                }
+                off += ranks[k];
+            }
+        }
+        // L^-1 C2 L^-T (the GHM's diagonal block and a viscous host's).
+        let l_f64 = l.rounded();
         let mut x = c2.clone();
-        solve_lower_triangular_in_place(l.as_ref(), x.as_mut(), Par::Seq);
+        solve_lower_triangular_in_place(l_f64.as_ref(), x.as_mut(), Par::Seq);
         let mut d = x.transpose().to_owned();
-        solve_lower_triangular_in_place(l.as_ref(), d.as_mut(), Par::Seq);
+        solve_lower_triangular_in_place(l_f64.as_ref(), d.as_mut(), Par::Seq);
         let mut a = Mat::<f64>::zeros(2 * n2, 2 * n2);
         for i in 0..n2 {
             for j in 0..n2 {
@@ -306,20 +329,15 @@ impl Realization {
             }
         }
         // Forcing: L^-1 F on the velocity rows.
-        let to_state = |f: &[f64]| -> Vec<f64> {
-            let mut x = Mat::from_fn(n2, 1, |i, _| if i < n { f[i] } else { 0.0 });
-            solve_lower_triangular_in_place(l.as_ref(), x.as_mut(), Par::Seq);
-            (0..n2).map(|i| x[(i, 0)]).collect()
-        };
         let mut b_u = Mat::<f64>::zeros(2 * n2, np);
         for (k, g) in so.control.iter().enumerate() {
-            for (i, v) in to_state(g).into_iter().enumerate() {
+            for (i, v) in l.solve_f64(g).into_iter().enumerate() {
                 b_u[(n2 + i, k)] = v;
             }
         }
         let fr: Vec<f64> = so.load.iter().map(|f| f.re).collect();
         let fi: Vec<f64> = so.load.iter().map(|f| f.im).collect();
-        let (br, bi) = (to_state(&fr), to_state(&fi));
+        let (br, bi) = (l.solve_f64(&fr), l.solve_f64(&fi));
         let mut b_f = vec![c64::new(0.0, 0.0); 2 * n2];
         for i in 0..n2 {
             b_f[n2 + i] = c64::new(br[i], bi[i]);
@@ -349,38 +367,36 @@ impl Realization {
     }
 
     /// The state-space row that gives `c^T q` (a displacement-type output):
-    /// `c^T R^-1 x1`, i.e. `R^-T c`.
+    /// `c^T R^-1 x1`, i.e. `R^-T c`, which is `R_q^-T c` on the rows of `q` and zero on
+    /// the dissipation coordinates' (`R^T = [[R_q^T, Khat S], [0, -S]]`).
     pub fn displacement_row(&self, c: &[f64]) -> Vec<f64> {
-        let n2 = self.n_second_order();
-        let mut w = Mat::from_fn(n2, 1, |i, _| if i < self.n_q { c[i] } else { 0.0 });
-        solve_lower_triangular_in_place(self.rt.as_ref(), w.as_mut(), Par::Seq);
+        let (n, n2) = (self.n_q, self.n_second_order());
+        let w = self.rt.solve_f64(&c[..n]);
         (0..2 * n2)
-            .map(|i| if i < n2 { w[(i, 0)] } else { 0.0 })
+            .map(|i| if i < n { w[i] } else { 0.0 })
             .collect()
     }
 
     /// The state-space row that gives `c^T q'`: `c^T L^-T x2`, i.e. `L^-1 c`.
     pub fn velocity_row(&self, c: &[f64]) -> Vec<f64> {
         let n2 = self.n_second_order();
-        let mut w = Mat::from_fn(n2, 1, |i, _| if i < self.n_q { c[i] } else { 0.0 });
-        solve_lower_triangular_in_place(self.l.as_ref(), w.as_mut(), Par::Seq);
+        let w = self.l.solve_f64(&c[..self.n_q]);
         (0..2 * n2)
-            .map(|i| if i < n2 { 0.0 } else { w[(i - n2, 0)] })
+            .map(|i| if i < n2 { 0.0 } else { w[i - n2] })
             .collect()
     }
 
-    /// `q` of a (complex) state `x`: the rows of `q` in `R^-1 x1`.
+    /// `q` of a (complex) state `x`: the rows of `q` in `R^-1 x1`, `R_q^-1` of its
+    /// first `n_q` entries (`R` is block lower triangular).
     pub fn amplitudes(&self, x: &[c64]) -> Vec<c64> {
-        let n2 = self.n_second_order();
+        let n = self.n_q;
         let solve = |part: fn(c64) -> f64| {
-            let mut w = Mat::from_fn(n2, 1, |i, _| part(x[i]));
-            solve_upper_triangular_in_place(self.rt.transpose(), w.as_mut(), Par::Seq);
+            let mut w: Vec<dd::Dd> = (0..n).map(|i| dd::Dd::of(part(x[i]))).collect();
+            self.rt.solve_transposed(&mut w);
             w
         };
         let (re, im) = (solve(|v| v.re), solve(|v| v.im));
-        (0..self.n_q)
-            .map(|i| c64::new(re[(i, 0)], im[(i, 0)]))
-            .collect()
+        (0..n).map(|i| c64::new(re[i].f64(), im[i].f64())).collect()
     }
 
     /// Kinetic-energy shares `(flexural, axial, dissipation)` of a state: its velocity
@@ -422,5 +438,155 @@ impl Realization {
             .map(|j| self.amplitudes(&(0..ns).map(|r| x[(r, j)]).collect::<Vec<_>>()))
             .collect();
         Mat::from_fn(self.n_q, np + 1, |i, j| cols[j][i])
+    }
+}
+
+/// Double-double arithmetic (`hi + lo`, about 32 digits) for the energy coordinates'
+/// factors: the Cholesky factors of the banded mass and static stiffness and the
+/// triangular solves with them. In double, the Cholesky backward error
+/// `eps sqrt(K_ii K_jj)` of the element stiffness (nodal Hermite and bubble dofs: the
+/// lowest mode is a sum of large cancelling terms) moves the transfer near the first
+/// resonance by 2.3e-9 at 48 elements of order 8 (growing as the mesh's fourth
+/// power); factored in double-double and rounded once, `A`'s entries are correct to
+/// a rounding, whose effect is 1e-11 there.
+mod dd {
+    use faer::Mat;
+
+    /// `hi + lo`, `|lo| <= ulp(hi) / 2`.
+    #[derive(Clone, Copy, Debug, Default, PartialEq)]
+    pub struct Dd(pub f64, pub f64);
+
+    fn two_sum(a: f64, b: f64) -> Dd {
+        let s = a + b;
+        let bb = s - a;
+        Dd(s, (a - (s - bb)) + (b - bb))
+    }
+
+    fn quick(s: f64, e: f64) -> Dd {
+        let h = s + e;
+        Dd(h, e - (h - s))
+    }
+
+    impl Dd {
+        pub fn of(a: f64) -> Dd {
+            Dd(a, 0.0)
+        }
+        pub fn add(self, o: Dd) -> Dd {
+            let s = two_sum(self.0, o.0);
+            let t = two_sum(self.1, o.1);
+            let s = quick(s.0, s.1 + t.0);
+            quick(s.0, s.1 + t.1)
+        }
+        pub fn sub(self, o: Dd) -> Dd {
+            self.add(Dd(-o.0, -o.1))
+        }
+        pub fn mul(self, o: Dd) -> Dd {
+            let p = self.0 * o.0;
+            let e = self.0.mul_add(o.0, -p);
+            quick(p, e + (self.0 * o.1 + self.1 * o.0))
+        }
+        pub fn div(self, o: Dd) -> Dd {
+            let q1 = self.0 / o.0;
+            let r = self.sub(o.mul(Dd::of(q1)));
+            let q2 = r.0 / o.0;
+            let r = r.sub(o.mul(Dd::of(q2)));
+            let q3 = r.0 / o.0;
+            quick(q1, q2).add(Dd::of(q3))
+        }
+        pub fn sqrt(self) -> Dd {
+            let s = self.0.sqrt();
+            let r = self.sub(Dd::of(s).mul(Dd::of(s)));
+            quick(s, r.0 / (2.0 * s))
+        }
+        pub fn f64(self) -> f64 {
+            self.0 + self.1
+        }
+    }
+
+    /// A lower triangular `n x n` factor, row-major, with each row's first nonzero
+    /// column (its envelope: the banded matrices keep it).
+    #[derive(Clone, Debug)]
+    pub struct Lower {
+        pub n: usize,
+        pub first: Vec<usize>,
+        pub v: Vec<Dd>,
+    }
+
+    impl Lower {
+        pub fn at(&self, i: usize, j: usize) -> Dd {
+            self.v[i * self.n + j]
+        }
+
+        /// The Cholesky factor `L` of the symmetric `a` (lower triangle read), over its
+        /// envelope; `None` if not positive definite.
+        pub fn cholesky(a: &Mat<f64>) -> Option<Lower> {
+            let n = a.nrows();
+            let first: Vec<usize> = (0..n)
+                .map(|i| (0..=i).find(|&j| a[(i, j)] != 0.0).unwrap_or(i))
+                .collect();
+            let mut v = vec![Dd::default(); n * n];
+            for i in 0..n {
+                for j in first[i]..=i {
+                    let mut s = Dd::of(a[(i, j)]);
+                    for k in first[i].max(first[j])..j {
+                        s = s.sub(v[i * n + k].mul(v[j * n + k]));
+                    }
+                    v[i * n + j] = if i == j {
+                        if !(s.0 > 0.0) {
+                            return None;
+                        }
+                        s.sqrt()
+                    } else {
+                        s.div(v[j * n + j])
+                    };
+                }
+            }
+            Some(Lower { n, first, v })
+        }
+
+        /// `b <- L^-1 b`.
+        pub fn solve(&self, b: &mut [Dd]) {
+            let n = self.n;
+            let start = b.iter().position(|x| x.0 != 0.0).unwrap_or(n);
+            for i in start..n {
+                let mut s = b[i];
+                for k in self.first[i].max(start)..i {
+                    s = s.sub(self.v[i * n + k].mul(b[k]));
+                }
+                b[i] = s.div(self.v[i * n + i]);
+            }
+        }
+
+        /// `b <- L^-T b`.
+        pub fn solve_transposed(&self, b: &mut [Dd]) {
+            let n = self.n;
+            for i in (0..n).rev() {
+                let x = b[i].div(self.v[i * n + i]);
+                b[i] = x;
+                for k in self.first[i]..i {
+                    b[k] = b[k].sub(self.v[i * n + k].mul(x));
+                }
+            }
+        }
+
+        /// `L^-1 b` of a double `b` (its first `b.len()` rows), rounded.
+        pub fn solve_f64(&self, b: &[f64]) -> Vec<f64> {
+            let mut x: Vec<Dd> = (0..self.n)
+                .map(|i| Dd::of(b.get(i).copied().unwrap_or(0.0)))
+                .collect();
+            self.solve(&mut x);
+            x.iter().map(|v| v.f64()).collect()
+        }
+
+        /// `L` rounded to double.
+        pub fn rounded(&self) -> Mat<f64> {
+            Mat::from_fn(self.n, self.n, |i, j| {
+                if j <= i {
+                    self.v[i * self.n + j].f64()
+                } else {
+                    0.0
+                }
+            })
+        }
     }
 }

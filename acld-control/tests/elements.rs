@@ -9,6 +9,9 @@ use acld_core::{scenarios, Layout, Model};
 use num_complex::Complex64 as c64;
 use std::f64::consts::PI;
 
+#[path = "support/reference.rs"]
+mod reference;
+
 fn elements(name: &str, n: usize, patches: Option<&[(f64, f64)]>) -> Layout {
     let mut s = scenarios::builtin(name).unwrap();
     if let Some(p) = patches {
@@ -34,39 +37,50 @@ fn element_transfer_equals_the_element_frequency_domain_solve() {
         elements("paper-cantilever", 48, None),
     ));
     for (name, layout) in cases {
-        // At 48 elements (order 8, 1250 states) the residual is 6.8e-9 at 29 Hz, the
-        // frequency-domain solve itself good to 7.2e-10 there (dense LU against the
-        // skyline). It is neither the rounding of A's entries (each moved by one
-        // rounding changes the transfer by 4e-12) nor K_G cut to its range (6.5e-14):
-        // it is the building of the energy coordinates (the Cholesky factors of the
-        // second-order stiffness and mass, whose condition grows with the mesh).
-        // `--test transfer_conditioning -- --ignored` measures it. Bound met: 2e-8.
-        let tol = if name.ends_with("48") { 2e-8 } else { 1e-9 };
+        // Against the frequency-domain solve refined to the exact solution of its stored
+        // data (support/reference.rs): 1e-9 on every mesh. The element skyline solve in
+        // double is itself off by up to 1.5e-8 of that at 48 elements near the first
+        // resonance (29 Hz; `--test transfer_conditioning -- --ignored` measures it), so
+        // against it the bound is 1e-9 up to 24 elements and 3e-8 at 48.
+        let skyline_tol = if name.ends_with("48") { 3e-8 } else { 1e-9 };
         let model = Model::new(&ghm_layout(&layout).unwrap()).unwrap();
         assert!(model.elements().is_some());
         let real = Realization::new(&model, HostDamping::Reject).unwrap();
-        let mut worst = 0.0f64;
-        for hz in [3.0, 29.0, 160.0, 1000.0, 4000.0, 20000.0] {
-            let w = 2.0 * PI * hz;
-            let fd = model.response(w).unwrap().transfer;
-            let ss = real.transfer(c64::new(0.0, w));
-            assert_eq!(fd.nrows(), ss.nrows());
-            for j in 0..fd.ncols() {
+        let rel = |a: &faer::Mat<c64>, b: &faer::Mat<c64>| {
+            let mut worst = 0.0f64;
+            for j in 0..b.ncols() {
                 let (mut num, mut den) = (0.0, 0.0);
-                for i in 0..fd.nrows() {
-                    num += (fd[(i, j)] - ss[(i, j)]).norm_sqr();
-                    den += fd[(i, j)].norm_sqr();
+                for i in 0..b.nrows() {
+                    num += (a[(i, j)] - b[(i, j)]).norm_sqr();
+                    den += b[(i, j)].norm_sqr();
                 }
                 worst = worst.max((num / den).sqrt());
             }
+            worst
+        };
+        let (mut worst, mut skyline) = (0.0f64, 0.0f64);
+        for hz in [3.0, 29.0, 160.0, 1000.0, 4000.0, 20000.0] {
+            let w = 2.0 * PI * hz;
+            let s = c64::new(0.0, w);
+            let fd = model.response(w).unwrap().transfer;
+            let ss = real.transfer(s);
+            assert_eq!(fd.nrows(), ss.nrows());
+            let g: Vec<c64> = real.moduli.iter().map(|g| g.at_laplace(s)).collect();
+            let exact = reference::exact_element_transfer(&model, &g, w);
+            worst = worst.max(rel(&ss, &exact));
+            skyline = skyline.max(rel(&ss, &fd));
         }
         eprintln!(
-            "{name}: {} dofs, states {}, ranks {:?}, worst relative difference {worst:.2e}",
+            "{name}: {} dofs, states {}, ranks {:?}, worst relative difference {worst:.2e} (against the skyline {skyline:.2e})",
             model.n_dof(),
             real.n_states(),
             real.ranks
         );
-        assert!(worst < tol, "{name}: {worst:e}");
+        assert!(worst < 1e-9, "{name}: {worst:e}");
+        assert!(
+            skyline < skyline_tol,
+            "{name}: {skyline:e} against the skyline"
+        );
     }
 }
 
@@ -144,4 +158,64 @@ fn element_sensor_rows_against_the_assembly() {
         "{} against {want}",
         dot(&c)
     );
+}
+
+/// Where the time of the element state space goes (a measurement, run by hand with
+/// `cargo test --release -p acld-control --test elements -- --ignored --nocapture`):
+/// the sizes, the closed-loop eigenvalues, and a simulation's discretization (one
+/// step) against its stepping (20 000 steps at 20 kHz).
+#[test]
+#[ignore = "a measurement, run by hand"]
+fn where_the_element_time_goes() {
+    use acld_control::simulate::simulate;
+    use acld_control::{Input, SimulateOptions};
+    use std::time::Instant;
+    for (name, modes) in [("modes 12/12", true), ("default elements", false)] {
+        let mut s = scenarios::builtin("paper-cantilever").unwrap();
+        if modes {
+            s.discretization.method = Method::Modes;
+            s.modes.flexural = 12;
+            s.modes.longitudinal = 12;
+        }
+        let l = Layout::new(s).unwrap();
+        let cl = ClosedLoop::new(
+            &l,
+            Feedback::common(1, Sensor::Point { xi: 1.0 }, 3e5, 0.0),
+            HostDamping::Reject,
+        )
+        .unwrap();
+        let real = &cl.realization;
+        let time = |f: &dyn Fn(), reps: usize| {
+            let t = Instant::now();
+            for _ in 0..reps {
+                f();
+            }
+            t.elapsed().as_secs_f64() / reps as f64
+        };
+        let t_matrix = time(&|| drop(cl.matrix(1.0)), 20);
+        let t_eig = time(&|| drop(cl.eigenvalues(1.0).unwrap()), 10);
+        let burst = Input::Burst {
+            freq_hz: 30.0,
+            cycles: 10.0,
+        };
+        let opts = |d: f64| SimulateOptions {
+            input: burst,
+            duration_s: d,
+            step_s: 5e-5,
+            max_voltage: vec![],
+        };
+        let t_one = time(&|| drop(simulate(&cl, &opts(5e-5)).unwrap()), 3);
+        let t_full = time(&|| drop(simulate(&cl, &opts(1.0)).unwrap()), 1);
+        eprintln!(
+            "{name}: {} dofs, {} second-order coordinates, ranks {:?}, {} states; closed-loop matrix {:.2} ms, eigenvalues {:.2} ms; simulate: one step {:.1} ms, 1 s at 20 kHz {:.1} ms",
+            cl.ghm_model.n_dof(),
+            real.n_second_order(),
+            real.ranks,
+            real.n_states(),
+            1e3 * t_matrix,
+            1e3 * t_eig,
+            1e3 * t_one,
+            1e3 * t_full
+        );
+    }
 }
