@@ -59,6 +59,19 @@ fn control(c: &mut Criterion) {
             )
         })
     });
+    let default_layout = self::layout(false);
+    g.bench_function("realization_paper_cantilever_elements", |b| {
+        b.iter(|| {
+            black_box(
+                ClosedLoop::new(
+                    &default_layout,
+                    Feedback::common(1, Sensor::Point { xi: 1.0 }, 3e5, 0.0),
+                    HostDamping::Reject,
+                )
+                .unwrap(),
+            )
+        })
+    });
     g.finish();
 }
 

@@ -445,10 +445,10 @@ impl Realization {
 /// factors: the Cholesky factors of the banded mass and static stiffness and the
 /// triangular solves with them. In double, the Cholesky backward error
 /// `eps sqrt(K_ii K_jj)` of the element stiffness (nodal Hermite and bubble dofs: the
-/// lowest mode is a sum of large cancelling terms) moves the transfer near the first
-/// resonance by 2.3e-9 at 48 elements of order 8 (growing as the mesh's fourth
-/// power); factored in double-double and rounded once, `A`'s entries are correct to
-/// a rounding, whose effect is 1e-11 there.
+/// lowest mode is a sum of large cancelling terms) moved the transfer near the first
+/// resonance by 2.3e-9 at 48 elements of order 8 (1.4e-10 at 24: about the mesh's
+/// fourth power); factored in double-double and rounded once, `A`'s entries are
+/// correct to a rounding and the transfer to 5e-11 there (`tests/elements.rs`).
 mod dd {
     use faer::Mat;
 
@@ -456,12 +456,29 @@ mod dd {
     #[derive(Clone, Copy, Debug, Default, PartialEq)]
     pub struct Dd(pub f64, pub f64);
 
+    #[inline(always)]
     fn two_sum(a: f64, b: f64) -> Dd {
         let s = a + b;
         let bb = s - a;
         Dd(s, (a - (s - bb)) + (b - bb))
     }
 
+    /// `a b - p` exactly (Dekker's splitting): `f64::mul_add` is a library call where
+    /// the build does not enable FMA, many times slower than these few products.
+    #[inline(always)]
+    fn two_prod_error(a: f64, b: f64, p: f64) -> f64 {
+        const SPLIT: f64 = 134_217_729.0; // 2^27 + 1
+        let split = |x: f64| {
+            let t = SPLIT * x;
+            let hi = t - (t - x);
+            (hi, x - hi)
+        };
+        let (ah, al) = split(a);
+        let (bh, bl) = split(b);
+        ((ah * bh - p) + ah * bl + al * bh) + al * bl
+    }
+
+    #[inline(always)]
     fn quick(s: f64, e: f64) -> Dd {
         let h = s + e;
         Dd(h, e - (h - s))
@@ -482,7 +499,7 @@ mod dd {
         }
         pub fn mul(self, o: Dd) -> Dd {
             let p = self.0 * o.0;
-            let e = self.0.mul_add(o.0, -p);
+            let e = two_prod_error(self.0, o.0, p);
             quick(p, e + (self.0 * o.1 + self.1 * o.0))
         }
         pub fn div(self, o: Dd) -> Dd {
@@ -501,6 +518,15 @@ mod dd {
         pub fn f64(self) -> f64 {
             self.0 + self.1
         }
+    }
+
+    /// Below this share of a right-hand side's largest entry a solution entry is set
+    /// to zero: the inverse of a banded factor decays exponentially away from the band,
+    /// and its entries would otherwise reach the subnormal range, where every
+    /// operation is two orders of magnitude slower (34 ms instead of 1 ms for `N` on
+    /// the default elements). 1e-200 is far below any effect on a double result.
+    fn flush_floor(b: &[Dd]) -> f64 {
+        1e-200 * b.iter().fold(0.0f64, |m, x| m.max(x.0.abs()))
     }
 
     /// A lower triangular `n x n` factor, row-major, with each row's first nonzero
@@ -548,20 +574,24 @@ mod dd {
         pub fn solve(&self, b: &mut [Dd]) {
             let n = self.n;
             let start = b.iter().position(|x| x.0 != 0.0).unwrap_or(n);
+            let floor = flush_floor(b);
             for i in start..n {
                 let mut s = b[i];
                 for k in self.first[i].max(start)..i {
                     s = s.sub(self.v[i * n + k].mul(b[k]));
                 }
-                b[i] = s.div(self.v[i * n + i]);
+                let x = s.div(self.v[i * n + i]);
+                b[i] = if x.0.abs() < floor { Dd::default() } else { x };
             }
         }
 
         /// `b <- L^-T b`.
         pub fn solve_transposed(&self, b: &mut [Dd]) {
             let n = self.n;
+            let floor = flush_floor(b);
             for i in (0..n).rev() {
                 let x = b[i].div(self.v[i * n + i]);
+                let x = if x.0.abs() < floor { Dd::default() } else { x };
                 b[i] = x;
                 for k in self.first[i]..i {
                     b[k] = b[k].sub(self.v[i * n + k].mul(x));

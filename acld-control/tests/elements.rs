@@ -33,6 +33,10 @@ fn element_transfer_equals_the_element_frequency_domain_solve() {
         elements("paper-ss", 20, Some(&[(0.05, 0.25), (0.55, 0.8)])),
     ));
     cases.push((
+        "paper-cantilever, the default mesh".into(),
+        Layout::new(scenarios::builtin("paper-cantilever").unwrap()).unwrap(),
+    ));
+    cases.push((
         "paper-cantilever, 48".into(),
         elements("paper-cantilever", 48, None),
     ));
@@ -46,18 +50,7 @@ fn element_transfer_equals_the_element_frequency_domain_solve() {
         let model = Model::new(&ghm_layout(&layout).unwrap()).unwrap();
         assert!(model.elements().is_some());
         let real = Realization::new(&model, HostDamping::Reject).unwrap();
-        let rel = |a: &faer::Mat<c64>, b: &faer::Mat<c64>| {
-            let mut worst = 0.0f64;
-            for j in 0..b.ncols() {
-                let (mut num, mut den) = (0.0, 0.0);
-                for i in 0..b.nrows() {
-                    num += (a[(i, j)] - b[(i, j)]).norm_sqr();
-                    den += b[(i, j)].norm_sqr();
-                }
-                worst = worst.max((num / den).sqrt());
-            }
-            worst
-        };
+        let rel = reference::relative_difference;
         let (mut worst, mut skyline) = (0.0f64, 0.0f64);
         for hz in [3.0, 29.0, 160.0, 1000.0, 4000.0, 20000.0] {
             let w = 2.0 * PI * hz;
@@ -192,6 +185,10 @@ fn where_the_element_time_goes() {
             }
             t.elapsed().as_secs_f64() / reps as f64
         };
+        let t_real = time(
+            &|| drop(Realization::new(&cl.ghm_model, HostDamping::Reject).unwrap()),
+            10,
+        );
         let t_matrix = time(&|| drop(cl.matrix(1.0)), 20);
         let t_eig = time(&|| drop(cl.eigenvalues(1.0).unwrap()), 10);
         let burst = Input::Burst {
@@ -207,11 +204,12 @@ fn where_the_element_time_goes() {
         let t_one = time(&|| drop(simulate(&cl, &opts(5e-5)).unwrap()), 3);
         let t_full = time(&|| drop(simulate(&cl, &opts(1.0)).unwrap()), 1);
         eprintln!(
-            "{name}: {} dofs, {} second-order coordinates, ranks {:?}, {} states; closed-loop matrix {:.2} ms, eigenvalues {:.2} ms; simulate: one step {:.1} ms, 1 s at 20 kHz {:.1} ms",
+            "{name}: {} dofs, {} second-order coordinates, ranks {:?}, {} states; realization {:.2} ms, closed-loop matrix {:.2} ms, eigenvalues {:.2} ms; simulate: one step {:.1} ms, 1 s at 20 kHz {:.1} ms",
             cl.ghm_model.n_dof(),
             real.n_second_order(),
             real.ranks,
             real.n_states(),
+            1e3 * t_real,
             1e3 * t_matrix,
             1e3 * t_eig,
             1e3 * t_one,

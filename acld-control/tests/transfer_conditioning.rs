@@ -23,18 +23,7 @@ use std::f64::consts::PI;
 #[path = "support/reference.rs"]
 mod reference;
 
-fn rel(a: &Mat<c64>, b: &Mat<c64>) -> f64 {
-    let mut worst = 0.0f64;
-    for j in 0..a.ncols() {
-        let (mut num, mut den) = (0.0, 0.0);
-        for i in 0..a.nrows() {
-            num += (a[(i, j)] - b[(i, j)]).norm_sqr();
-            den += b[(i, j)].norm_sqr();
-        }
-        worst = worst.max((num / den).sqrt());
-    }
-    worst
-}
+use reference::relative_difference as rel;
 
 #[test]
 #[ignore = "a measurement, run by hand"]

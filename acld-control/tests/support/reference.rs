@@ -114,3 +114,17 @@ pub fn exact_element_transfer(model: &Model, moduli: &[c64], omega: f64) -> Mat<
     }
     x
 }
+
+/// The worst column's relative 2-norm difference of `a` from `b`.
+pub fn relative_difference(a: &Mat<c64>, b: &Mat<c64>) -> f64 {
+    let mut worst = 0.0f64;
+    for j in 0..b.ncols() {
+        let (mut num, mut den) = (0.0, 0.0);
+        for i in 0..b.nrows() {
+            num += (a[(i, j)] - b[(i, j)]).norm_sqr();
+            den += b[(i, j)].norm_sqr();
+        }
+        worst = worst.max((num / den).sqrt());
+    }
+    worst
+}
