@@ -293,8 +293,8 @@ impl Realization {
         };
         for c in 0..n {
             col.iter_mut().for_each(|v| *v = dd::Dd::default());
-            for i in c..n {
-                col[i] = rt.at(i, c);
+            for (i, v) in col.iter_mut().enumerate().take(n).skip(c) {
+                *v = rt.at(i, c);
             }
             put(&mut col, c);
         }
@@ -558,7 +558,8 @@ mod dd {
                         s = s.sub(v[i * n + k].mul(v[j * n + k]));
                     }
                     v[i * n + j] = if i == j {
-                        if !(s.0 > 0.0) {
+                        // Not positive (or NaN): not definite.
+                        if s.0.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
                             return None;
                         }
                         s.sqrt()
@@ -576,10 +577,12 @@ mod dd {
             let start = b.iter().position(|x| x.0 != 0.0).unwrap_or(n);
             let floor = flush_floor(b);
             for i in start..n {
-                let mut s = b[i];
-                for k in self.first[i].max(start)..i {
-                    s = s.sub(self.v[i * n + k].mul(b[k]));
-                }
+                let lo = self.first[i].max(start);
+                let row = &self.v[i * n + lo..i * n + i];
+                let s = row
+                    .iter()
+                    .zip(&b[lo..i])
+                    .fold(b[i], |s, (l, x)| s.sub(l.mul(*x)));
                 let x = s.div(self.v[i * n + i]);
                 b[i] = if x.0.abs() < floor { Dd::default() } else { x };
             }
@@ -593,8 +596,9 @@ mod dd {
                 let x = b[i].div(self.v[i * n + i]);
                 let x = if x.0.abs() < floor { Dd::default() } else { x };
                 b[i] = x;
-                for k in self.first[i]..i {
-                    b[k] = b[k].sub(self.v[i * n + k].mul(x));
+                let lo = self.first[i];
+                for (bk, l) in b[lo..i].iter_mut().zip(&self.v[i * n + lo..i * n + i]) {
+                    *bk = bk.sub(l.mul(x));
                 }
             }
         }
