@@ -1,5 +1,6 @@
-//! Independent audit of issue 15's goal for the defaults (elements of order 8 at
-//! 10 per beam length): every number `acld eval` and `acld modes` print, on the
+//! Independent audit of issue 15's goal for the defaults (elements of order 8,
+//! the count following the frequency: `resolution::elements_at`, 10 per beam
+//! length at the top): every number `acld eval` and `acld modes` print, on the
 //! paper's beams and layouts like them (other positions and lengths, two patches,
 //! short patches near an end, a 1 cm patch), both kinematics, at held-out
 //! frequencies from 1 Hz to 10 kHz, against 40 elements of order 8; that reference
@@ -9,7 +10,9 @@
 //! and the frequency where the default stops meeting the target on each paper beam
 //! beside where the resolution warning starts.
 //!
-//! `cargo run --release --example audit_defaults [--quick]`
+//! `--counts`: which count of order 8 meets the goal up to which frequency.
+//!
+//! `cargo run --release --example audit_defaults [--quick] [--counts]`
 
 use acld::core::layout::{Kinematics, Layout, Method};
 use acld::core::{scenarios, Model, Scenario};
@@ -193,8 +196,107 @@ fn keep(map: &mut BTreeMap<String, Worst>, q: &str, e: f64, at: String) {
     }
 }
 
+/// A loss factor below this is dissipation the beam does not have (the bare
+/// beam's is 1e-3); its relative error is measured against this floor (as in
+/// tests/converged_defaults.rs: a patch where the curvature vanishes has its
+/// shear from a cancellation whose rounding alone is 1e-5 of it).
+const LOSS_FACTOR_FLOOR: f64 = 1e-6;
+
+/// The worst error over every number of `a` against `b`, as a multiple of the
+/// target, and which.
+fn worst_over_target(a: &PointResult, b: &PointResult) -> (f64, &'static str) {
+    numbers(a)
+        .into_iter()
+        .zip(numbers(b))
+        .map(|((q, x, db), (_, y, _))| {
+            let e = if db {
+                (x - y).abs() / 0.002
+            } else {
+                let floor = if q.contains("loss factor") {
+                    LOSS_FACTOR_FLOOR
+                } else {
+                    f64::MIN_POSITIVE
+                };
+                (x - y).abs() / y.abs().max(floor) / 1e-4
+            };
+            (if e.is_nan() { f64::INFINITY } else { e }, q)
+        })
+        .fold((0.0, ""), |w, e| if e.0 > w.0 { e } else { w })
+}
+
+/// `--counts`: which element count of order 8 meets the goal at which
+/// frequency, over every layout, against 40 of order 8: per count, the first
+/// frequency (of a dense held-out grid) where any layout reaches half the target
+/// and the target, as a fraction of what the resolution rule
+/// (`elements_resolve_hz`) says the count resolves.
+fn counts(quick: bool) {
+    let nf = if quick { 60 } else { 240 };
+    let freqs: Vec<f64> = (0..nf)
+        .map(|i| 1.07 * (10_990.0f64 / 1.07).powf(i as f64 / (nf - 1) as f64))
+        .collect();
+    let ns: Vec<usize> = (1..=10).collect();
+    // worst[n][f]: (worst / target over layouts, where).
+    let mut worst = vec![vec![(0.0f64, String::new()); nf]; ns.len()];
+    let opts = || EvaluatorOptions {
+        solver: None,
+        sound_power: true,
+    };
+    for (name, s) in layouts(quick) {
+        if s.patches.is_empty() {
+            continue;
+        }
+        let Ok(r) = Evaluator::new(&elements(&s, 40, 8), opts()) else {
+            continue;
+        };
+        let refs: Vec<Option<PointResult>> = freqs.iter().map(|&f| r.evaluate(f).ok()).collect();
+        for (k, &n) in ns.iter().enumerate() {
+            let ev = Evaluator::new(&elements(&s, n, 8), opts()).unwrap();
+            let limit = acld::core::resolution::elements_resolve_hz(&s.beam, n, 8);
+            for (j, &f) in freqs.iter().enumerate() {
+                let Some(rp) = &refs[j] else { continue };
+                let e = match ev.evaluate(f) {
+                    Ok(p) => worst_over_target(&p, rp),
+                    Err(_) => (f64::INFINITY, "no answer"),
+                };
+                if e.0 > worst[k][j].0 {
+                    worst[k][j] = (e.0, format!("{name} ({}, f/limit {:.2})", e.1, f / limit));
+                }
+            }
+        }
+    }
+    println!("## first miss of n elements of order 8 against 40 of order 8, over every layout\n");
+    println!("| n | limit (paper-ss, Hz) | first > 0.5 target (Hz, f/limit) | first > target (Hz, f/limit, where) | worst / target below the rule's limit |");
+    println!("| --- | --- | --- | --- | --- |");
+    let beam = scenarios::builtin("paper-ss").unwrap().beam;
+    for (k, &n) in ns.iter().enumerate() {
+        let limit = acld::core::resolution::elements_resolve_hz(&beam, n, 8);
+        let first = |t: f64| {
+            (0..nf)
+                .find(|&j| worst[k][j].0 > t)
+                .map(|j| format!("{:.0} ({})", freqs[j], worst[k][j].1))
+                .unwrap_or_else(|| "none".into())
+        };
+        let below = (0..nf)
+            .filter(|&j| freqs[j] <= limit)
+            .map(|j| (worst[k][j].0, j))
+            .fold((0.0, 0), |a, b| if b.0 > a.0 { b } else { a });
+        println!(
+            "| {n} | {limit:.0} | {} | {} | {:.2} at {:.0} Hz ({}) |",
+            first(0.5),
+            first(1.0),
+            below.0,
+            freqs[below.1],
+            worst[k][below.1].1
+        );
+    }
+}
+
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
+    if std::env::args().any(|a| a == "--counts") {
+        counts(quick);
+        return;
+    }
     let nf = if quick { 12 } else { 31 };
     // Held-out frequencies, log-spaced 1.07 Hz to 9973 Hz (none on a round grid).
     let freqs: Vec<f64> = (0..nf)
@@ -353,7 +455,7 @@ fn main() {
             }
         }
     }
-    println!("## default (10 elements of order 8) against 40 of order 8, worst / target\n");
+    println!("## default (order 8, the count following the frequency) against 40 of order 8, worst / target\n");
     println!("| quantity | worst / target | where |\n| --- | --- | --- |");
     for (q, w) in &worst {
         println!("| {q} | {:.2e} | {} |", w.e, w.at);

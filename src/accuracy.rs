@@ -195,6 +195,20 @@ pub fn on_assumed_modes(layout: &Layout) -> Result<Layout, acld_core::AcldError>
     Layout::new(s)
 }
 
+/// The layout as a point at `freq_hz` is computed: where the element count
+/// follows the frequency, fixed at [`acld_core::resolution::elements_at`]; else
+/// the layout itself.
+pub fn at_frequency(layout: &Layout, freq_hz: f64) -> Result<Layout, acld_core::AcldError> {
+    let s = layout.scenario();
+    if !s.discretization.follows_frequency() {
+        return Ok(layout.clone());
+    }
+    let mut s = s.clone();
+    s.discretization.elements = acld_core::resolution::elements_at(&s, freq_hz);
+    s.discretization.follow_frequency = false;
+    Layout::new(s)
+}
+
 /// The discretization of `layout`, as written to JSON.
 pub fn discretization_of(layout: &Layout) -> Discretization {
     let s = layout.scenario();
@@ -463,7 +477,11 @@ pub fn pick_sizes(
                 s.modes.flexural = n;
                 s.modes.longitudinal = n;
             }
-            Method::Elements => s.discretization.elements = n,
+            Method::Elements => {
+                // Exactly the count checked, at every frequency.
+                s.discretization.elements = n;
+                s.discretization.follow_frequency = false;
+            }
         }
         let candidate = Layout::new(s)?;
         let (worst, worst_hz) = worst_estimate(&candidate, &freqs)?;

@@ -352,6 +352,9 @@ pub struct PointWorkspace {
     bare_q: Vec<c64>,
     /// The coarser model's buffers (the error estimate).
     coarse: Option<Workspace>,
+    /// The buffers of each smaller mesh of a count that follows the frequency
+    /// ([`Evaluator::levels`]), made at its first point.
+    levels: Vec<Option<PointWorkspace>>,
 }
 
 /// The treated model, the bare baseline and the backends, built once.
@@ -365,6 +368,19 @@ pub struct Evaluator {
     bare_loss_factor: (f64, &'static str),
     /// The coarser discretization of the per-point error estimate.
     coarse: Option<crate::accuracy::Coarse>,
+    /// With an element count that follows the frequency
+    /// ([`acld_core::layout::Discretization::follows_frequency`]): the evaluators of
+    /// the smaller counts of [`acld_core::resolution::FOLLOWING_ELEMENTS`], each
+    /// built at its first point (the default count is this one).
+    levels: Vec<Level>,
+    options: EvaluatorOptions,
+}
+
+/// One smaller mesh of a count that follows the frequency.
+struct Level {
+    elements: usize,
+    /// `None` where it cannot be built (then the default count answers).
+    evaluator: std::sync::OnceLock<Option<Box<Evaluator>>>,
 }
 
 impl Evaluator {
@@ -405,6 +421,18 @@ impl Evaluator {
                 });
             }
         }
+        let levels = if layout.scenario().discretization.follows_frequency() {
+            acld_core::resolution::FOLLOWING_ELEMENTS
+                .iter()
+                .filter(|&&n| n != layout.scenario().discretization.elements)
+                .map(|&elements| Level {
+                    elements,
+                    evaluator: std::sync::OnceLock::new(),
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         Ok(Evaluator {
             model,
             bare,
@@ -414,7 +442,43 @@ impl Evaluator {
             extras: Vec::new(),
             bare_loss_factor,
             coarse: None,
+            levels,
+            options,
         })
+    }
+
+    /// The evaluator of the count at `freq_hz` where the count follows the
+    /// frequency and is below the default's, with its index; built at first use,
+    /// with the same backends, strategies and estimate.
+    fn level(&self, freq_hz: f64) -> Option<(usize, &Evaluator)> {
+        let n = acld_core::resolution::elements_at(self.model.layout().scenario(), freq_hz);
+        let k = self.levels.iter().position(|l| l.elements == n)?;
+        let ev = self.levels[k].evaluator.get_or_init(|| {
+            let mut s = self.model.layout().scenario().clone();
+            s.discretization.elements = n;
+            s.discretization.follow_frequency = false;
+            let layout = Layout::new(s).ok()?;
+            let ev = Evaluator::new(&layout, self.options.clone())
+                .ok()?
+                .with_strategies(&self.extras)
+                .ok()?;
+            let ev = if self.coarse.is_some() {
+                ev.with_estimate().ok()?
+            } else {
+                ev
+            };
+            Some(Box::new(ev))
+        });
+        ev.as_deref().map(|e| (k, e))
+    }
+
+    /// The element count the point at `freq_hz` is computed with (the layout's
+    /// `discretization.elements` unless the count follows the frequency).
+    pub fn elements_at(&self, freq_hz: f64) -> usize {
+        match self.level(freq_hz) {
+            Some((k, _)) => self.levels[k].elements,
+            None => self.model.layout().scenario().discretization.elements,
+        }
     }
 
     /// Also computes the response-minimizing strategies `extras` (under the
@@ -564,6 +628,7 @@ impl Evaluator {
             zero: vec![c64::new(0.0, 0.0); self.model.n_patches()],
             bare_q: vec![c64::new(0.0, 0.0); self.bare.n_dof()],
             coarse: self.coarse.as_ref().map(|c| c.model.workspace()),
+            levels: self.levels.iter().map(|_| None).collect(),
         }
     }
 
@@ -579,6 +644,10 @@ impl Evaluator {
         ws: &mut PointWorkspace,
     ) -> Result<PointResult, AcldError> {
         acld_core::layout::check_frequency("freq_hz", freq_hz)?;
+        if let Some((k, ev)) = self.level(freq_hz) {
+            let lws = ws.levels[k].get_or_insert_with(|| ev.workspace());
+            return ev.evaluate_with(freq_hz, lws);
+        }
         let omega = 2.0 * PI * freq_hz;
         self.model.respond(omega, &mut ws.treated)?;
         if self.sound_power {

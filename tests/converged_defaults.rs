@@ -288,7 +288,12 @@ fn a_modes_table_or_flag_keeps_the_assumed_modes() {
     };
     let (m, doc) = method(&[]);
     assert_eq!(m, "finite-elements");
-    assert_eq!(doc["discretization"]["elements"], DEFAULT_ELEMENTS);
+    // The count at 250 Hz (it follows the frequency: no count given).
+    let fe = Scenario::from_toml_str(&both).unwrap();
+    assert_eq!(
+        doc["discretization"]["elements"],
+        acld::core::resolution::elements_at(&fe, 250.0)
+    );
     assert!(doc["error_estimate"]["meets_target"].as_bool().unwrap());
     assert_eq!(method(&["--modes-flexural", "12"]).0, "assumed-modes");
     // The state-space commands take explicit elements as they are (the element
@@ -500,7 +505,18 @@ fn the_error_estimate_is_not_smaller_than_the_true_error() {
                     s = s.with_patch_extents(ext).unwrap();
                 }
                 s.beam.kinematics = k;
-                for f in [4344.8, 7353.8, 9973.0, 10546.0] {
+                // Where the error is largest: high up, and just below each switch
+                // of the count that follows the frequency (its smaller count at
+                // the top of its range).
+                let switches = acld::core::resolution::FOLLOWING_ELEMENTS
+                    .iter()
+                    .map(|&n| {
+                        0.999
+                            * acld::core::resolution::FOLLOWING_MARGIN
+                            * acld::core::resolution::elements_resolve_hz(&s.beam, n, 8)
+                    })
+                    .filter(|&f| f < 10_000.0);
+                for f in [4344.8, 7353.8, 9973.0, 10546.0].into_iter().chain(switches) {
                     for (q, e, t) in estimate_and_truth(&s, f) {
                         assert!(
                             e >= t,
@@ -537,4 +553,106 @@ fn a_mesh_halving_cannot_coarsen_still_gives_an_honest_estimate() {
     assert!(estimated(c.clone(), 1000.0).estimate.is_none());
     c.discretization.elements = 40;
     assert_eq!(estimated(c, 1000.0).estimate.unwrap().method, "richardson");
+}
+
+/// The default count follows the frequency (`resolution::elements_at`): just
+/// below and just above each switch between two counts of
+/// `FOLLOWING_ELEMENTS`, on the paper's beams and layouts like them, both
+/// kinematics, the default meets the goal against 40 elements of order 8 (itself
+/// checked against 80), and the count does change there.
+#[test]
+fn the_count_that_follows_the_frequency_meets_the_goal_at_each_switch() {
+    use acld::core::resolution::{elements_resolve_hz, FOLLOWING_ELEMENTS, FOLLOWING_MARGIN};
+    let extents: [&[(f64, f64)]; 4] = [
+        &[],
+        &[(0.1, 0.3), (0.55, 0.8)],
+        &[(0.005, 0.045)],
+        &[(0.5, 0.5 + 0.01 / 0.261)],
+    ];
+    let mut checked = 0;
+    for name in BEAMS {
+        let base = default_elements(name);
+        for ext in extents {
+            let mut s = base.clone();
+            if !ext.is_empty() {
+                s = s.with_patch_extents(ext).unwrap();
+            }
+            for k in acld::core::layout::Kinematics::ALL {
+                s.beam.kinematics = k;
+                let ev = Evaluator::new(
+                    &Layout::new(s.clone()).unwrap(),
+                    EvaluatorOptions {
+                        solver: None,
+                        sound_power: true,
+                    },
+                )
+                .unwrap();
+                let r = Evaluator::new(
+                    &Layout::new(elements(&s, 40, 8)).unwrap(),
+                    EvaluatorOptions {
+                        solver: None,
+                        sound_power: true,
+                    },
+                )
+                .unwrap();
+                for w in FOLLOWING_ELEMENTS.windows(2) {
+                    let switch = FOLLOWING_MARGIN * elements_resolve_hz(&s.beam, w[0], 8);
+                    for (f, n) in [(switch * 0.999, w[0]), (switch * 1.001, w[1])] {
+                        assert_eq!(ev.elements_at(f), n, "{name} {f} Hz");
+                        let what = format!("{name} {ext:?} {k} {f:.1} Hz ({n} elements)");
+                        let d = ev.evaluate(f).unwrap();
+                        let rf = r.evaluate(f).unwrap();
+                        let (e, q) = worst_over_target(&d, &rf);
+                        assert!(e <= 1.0, "{what}: {e} x the target ({q})");
+                        checked += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(checked >= 3 * 4 * 2 * 2 * (FOLLOWING_ELEMENTS.len() - 1));
+}
+
+/// An explicit count is kept exactly, at every frequency (`--elements 10`, and
+/// `[discretization] elements = 10`), while the default takes fewer at 100 Hz;
+/// eval JSON's `discretization.elements` says the count used, and its error
+/// estimate on the smaller count meets the target.
+#[test]
+fn an_explicit_count_is_kept_and_eval_reports_the_count_used() {
+    let s = default_elements("paper-ss");
+    let auto = acld::core::resolution::elements_at(&s, 100.0);
+    assert!(auto < DEFAULT_ELEMENTS, "{auto}");
+    let json = |extra: &[&str]| {
+        let (ok, out, err) = acld(
+            &[
+                &["eval", "paper-ss", "--freq", "100", "--no-sound-power", "--json"][..],
+                extra,
+            ]
+            .concat(),
+        );
+        assert!(ok, "{err}");
+        serde_json::from_str::<serde_json::Value>(&out).unwrap()
+    };
+    let doc = json(&[]);
+    assert_eq!(doc["discretization"]["elements"], auto);
+    assert!(doc["error_estimate"]["meets_target"].as_bool().unwrap());
+    let doc = json(&["--elements", "10"]);
+    assert_eq!(doc["discretization"]["elements"], 10);
+    // In the file: a count given is kept, and reads back the same.
+    let text = format!(
+        "{}\n[discretization]\nelements = 10\n",
+        scenarios::toml_text("paper-ss").unwrap()
+    );
+    let given = Scenario::from_toml_str(&text).unwrap();
+    assert!(!given.discretization.follows_frequency());
+    assert_eq!(acld::core::resolution::elements_at(&given, 100.0), 10);
+    let back = Scenario::from_toml_str(&given.to_toml_string().unwrap()).unwrap();
+    assert!(!back.discretization.follows_frequency());
+    assert!(s.discretization.follows_frequency());
+    let back = Scenario::from_toml_str(&s.to_toml_string().unwrap()).unwrap();
+    assert!(back.discretization.follows_frequency());
+    // The element count of another order is kept as it is.
+    let mut o = s.clone();
+    o.discretization.order = 6;
+    assert_eq!(acld::core::resolution::elements_at(&o, 100.0), DEFAULT_ELEMENTS);
 }

@@ -329,7 +329,7 @@ pub fn min_elements_per_wavelength(order: usize) -> f64 {
 pub const DEFAULT_ORDER: usize = 8;
 
 /// The discretization of a scenario (`[discretization]`, optional).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Discretization {
     /// `"modes"` or `"elements"`.
@@ -342,6 +342,16 @@ pub struct Discretization {
     /// [`crate::fe::MAX_ORDER`]; 3 is the Hermite cubic with quadratic axial fields).
     #[serde(default = "default_order")]
     pub order: usize,
+    /// No element count was given (neither `[discretization] elements` nor
+    /// `--elements`): at the default count and order, each frequency takes the
+    /// count the resolution rule gives
+    /// ([`crate::resolution::elements_at`]); see [`Discretization::follows_frequency`].
+    #[serde(skip, default = "default_follow")]
+    pub follow_frequency: bool,
+}
+
+fn default_follow() -> bool {
+    true
 }
 
 fn default_order() -> usize {
@@ -362,11 +372,32 @@ impl Default for Discretization {
             method: DEFAULT_METHOD,
             elements: DEFAULT_ELEMENTS,
             order: DEFAULT_ORDER,
+            follow_frequency: true,
         }
     }
 }
 
+/// Equal where they compute the same: the flag counts only where it acts.
+impl PartialEq for Discretization {
+    fn eq(&self, o: &Self) -> bool {
+        (self.method, self.elements, self.order, self.follows_frequency())
+            == (o.method, o.elements, o.order, o.follows_frequency())
+    }
+}
+
+impl Eq for Discretization {}
+
 impl Discretization {
+    /// Whether the element count follows the frequency: elements at the default
+    /// count and order with no count given. Any other count (or order) is kept
+    /// exactly as given.
+    pub fn follows_frequency(&self) -> bool {
+        self.follow_frequency
+            && self.method == Method::Elements
+            && self.elements == DEFAULT_ELEMENTS
+            && self.order == DEFAULT_ORDER
+    }
+
     /// Whether this is the default (then left out of the TOML written).
     pub fn is_default(&self) -> bool {
         *self == Discretization::default()
@@ -507,6 +538,7 @@ impl From<ScenarioToml> for Scenario {
                 method,
                 elements: d.elements.unwrap_or(DEFAULT_ELEMENTS),
                 order: d.order.unwrap_or(DEFAULT_ORDER),
+                follow_frequency: d.elements.is_none(),
             },
         }
     }
@@ -520,7 +552,10 @@ impl From<Scenario> for ScenarioToml {
         // With `[modes]` written, the method must be too (else it would read as modes).
         let discretization = (!d.is_default() || modes.is_some()).then_some(DiscretizationToml {
             method: Some(d.method),
-            elements: (d.method == Method::Elements || d.elements != DEFAULT_ELEMENTS)
+            // A count that follows the frequency is written as none given.
+            elements: ((d.method == Method::Elements
+                && !(d.follow_frequency && d.elements == DEFAULT_ELEMENTS))
+                || d.elements != DEFAULT_ELEMENTS)
                 .then_some(d.elements),
             order: (d.order != DEFAULT_ORDER).then_some(d.order),
         });

@@ -68,6 +68,39 @@ pub fn elements_resolve_hz(beam: &crate::layout::Beam, elements: usize, order: u
         / (2.0 * PI)
 }
 
+/// The element counts of order 8 a count that follows the frequency chooses
+/// from, smallest first, the default count last: a few meshes, each built once
+/// per scenario (at its first point). Measured over the audited layouts (the
+/// paper's three beams, 8 layouts, both kinematics, 240 held-out frequencies from
+/// 1 Hz to 11 kHz, against 40 elements of order 8): every count from 1 to 10
+/// meets the target up to what [`elements_resolve_hz`] says it resolves, worst
+/// 0.14 of the target (0.40 at 10 near 10 kHz), and first misses it at 1.2 to 2.5
+/// times that (`cargo run --release --example audit_defaults -- --counts`). 1 and
+/// 5 are left out (the same mesh as 2 and 4 on the paper's layout); 8 costs about
+/// what 10 does there.
+pub const FOLLOWING_ELEMENTS: [usize; 5] = [2, 3, 4, 6, crate::layout::DEFAULT_ELEMENTS];
+
+/// The fraction of what [`elements_resolve_hz`] says a count resolves up to
+/// which a count that follows the frequency uses it (the measured first miss is
+/// at 1.2 times it or more).
+pub const FOLLOWING_MARGIN: f64 = 0.9;
+
+/// The element count of `s` at `freq_hz`: `discretization.elements`, or where it
+/// follows the frequency ([`crate::layout::Discretization::follows_frequency`]) the
+/// smallest of [`FOLLOWING_ELEMENTS`] that resolves `freq_hz` with the margin
+/// [`FOLLOWING_MARGIN`] (the default count above).
+pub fn elements_at(s: &Scenario, freq_hz: f64) -> usize {
+    let d = s.discretization;
+    if !d.follows_frequency() {
+        return d.elements;
+    }
+    FOLLOWING_ELEMENTS
+        .iter()
+        .copied()
+        .find(|&n| FOLLOWING_MARGIN * elements_resolve_hz(&s.beam, n, d.order) >= freq_hz)
+        .unwrap_or(d.elements)
+}
+
 fn elements_limit(s: &Scenario) -> BasisLimit {
     let n = s.discretization.elements;
     let p = s.discretization.order;
