@@ -291,8 +291,64 @@ fn counts(quick: bool) {
     }
 }
 
+/// Best time of one call (us): short batches, best of many (a loaded machine
+/// leaves some batch uninterrupted).
+fn time_us<F: FnMut()>(mut f: F) -> f64 {
+    let t = std::time::Instant::now();
+    f();
+    let once = t.elapsed().as_secs_f64();
+    let reps = ((2e-4 / once.max(1e-9)) as usize).clamp(1, 2000);
+    let mut best = f64::INFINITY;
+    for _ in 0..300 {
+        let t = std::time::Instant::now();
+        for _ in 0..reps {
+            f();
+        }
+        best = best.min(t.elapsed().as_secs_f64() / reps as f64);
+    }
+    best * 1e6
+}
+
+/// `--cost`: a default point (one patch, no sound power) on paper-ss at the
+/// paper's frequencies and above, against the same point at 10 elements
+/// (`--elements 10`) and the 12/12 modes, as ratios of the same run.
+fn cost() {
+    let base = scenarios::builtin("paper-ss").unwrap();
+    let opts = || EvaluatorOptions {
+        solver: None,
+        sound_power: false,
+    };
+    let mut fixed = base.clone();
+    fixed.discretization.follow_frequency = false;
+    let mut modes = base.clone();
+    modes.discretization.method = Method::Modes;
+    let ev = |s: &Scenario| Evaluator::new(&Layout::new(s.clone()).unwrap(), opts()).unwrap();
+    let (d, x, m) = (ev(&base), ev(&fixed), ev(&modes));
+    println!("| f (Hz) | elements used | default (us) | 10 elements (us) | modes 12/12 (us) | 10 / default | default / modes |");
+    println!("| --- | --- | --- | --- | --- | --- | --- |");
+    for f in [61.7, 250.0, 640.0, 989.1, 2000.0, 5000.0, 9973.0] {
+        let t = |e: &Evaluator| {
+            let mut ws = e.workspace();
+            time_us(|| {
+                std::hint::black_box(e.evaluate_with(std::hint::black_box(f), &mut ws).unwrap());
+            })
+        };
+        let (td, tx, tm) = (t(&d), t(&x), t(&m));
+        println!(
+            "| {f} | {} | {td:.2} | {tx:.2} | {tm:.2} | {:.2} | {:.2} |",
+            d.elements_at(f),
+            tx / td,
+            td / tm
+        );
+    }
+}
+
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
+    if std::env::args().any(|a| a == "--cost") {
+        cost();
+        return;
+    }
     if std::env::args().any(|a| a == "--counts") {
         counts(quick);
         return;

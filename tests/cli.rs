@@ -87,13 +87,18 @@ fn eval_json_has_the_documented_keys() {
     assert_eq!(v["strategies"]["max"]["solver"].as_str(), Some("eigen"));
     assert!(!out.contains("NaN") && !out.contains("inf"));
     // Issue 15: the discretization and an error estimate from a second solve.
-    // The default since issue 15: elements of order 8, 10 per beam length (an
-    // added `order` key beside `elements`).
+    // The default since issue 15: elements of order 8 (an added `order` key
+    // beside `elements`), the count used at 60 Hz (it follows the frequency).
     assert_eq!(
         v["discretization"]["method"].as_str(),
         Some("finite-elements")
     );
-    assert_eq!(v["discretization"]["elements"].as_u64(), Some(10));
+    let paper_ss = acld::core::scenarios::builtin("paper-ss").unwrap();
+    assert_eq!(
+        v["discretization"]["elements"].as_u64(),
+        Some(acld::core::resolution::elements_at(&paper_ss, 60.0) as u64)
+    );
+    assert_eq!(acld::core::resolution::elements_at(&paper_ss, 60.0), 2);
     assert_eq!(v["discretization"]["order"].as_u64(), Some(8));
     assert_eq!(v["discretization"]["flexural"].as_u64(), Some(12));
     let e = &v["error_estimate"];

@@ -508,7 +508,8 @@ fn the_error_estimate_is_not_smaller_than_the_true_error() {
                 // Where the error is largest: high up, and just below each switch
                 // of the count that follows the frequency (its smaller count at
                 // the top of its range).
-                let switches = acld::core::resolution::FOLLOWING_ELEMENTS
+                let counts = acld::core::resolution::FOLLOWING_ELEMENTS;
+                let switches = counts[..counts.len() - 1]
                     .iter()
                     .map(|&n| {
                         0.999

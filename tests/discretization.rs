@@ -361,11 +361,16 @@ fn every_command_runs_on_elements_with_the_same_shape() {
     for (lf, la) in fe.lines().skip(1).zip(am.lines().skip(1)) {
         let (f, a): (Vec<&str>, Vec<&str>) = (lf.split(',').collect(), la.split(',').collect());
         assert_eq!(f.len(), cols.len());
+        let num = |r: &Vec<&str>, c: &str| r[at(c)].parse::<f64>().unwrap();
+        // The count used at the row's frequency (the default count follows it).
+        let s = acld::core::scenarios::builtin("paper-cantilever").unwrap();
         assert_eq!(
             f[at("discretization")],
-            format!("elements {}", acld::core::layout::DEFAULT_ELEMENTS)
+            format!(
+                "elements {}",
+                acld::core::resolution::elements_at(&s, num(&f, "freq"))
+            )
         );
-        let num = |r: &Vec<&str>, c: &str| r[at(c)].parse::<f64>().unwrap();
         let e = rel(num(&f, "max_loss_factor"), num(&a, "max_loss_factor"));
         assert!(e < 2e-4, "{lf}: {e:e}");
         assert!(num(&f, "est_rel_err_max_loss_factor") < 1e-4, "{lf}");

@@ -40,7 +40,11 @@ fn zero_noise(v: &mut serde_json::Value, key: &str) {
 #[test]
 fn eval_json_of_each_scenario() {
     for name in acld_core::scenarios::names() {
-        let s = acld_core::scenarios::builtin(name).expect("scenario");
+        let mut s = acld_core::scenarios::builtin(name).expect("scenario");
+        // The guarded numbers stay on one mesh (10 elements of order 8): the
+        // default count follows the frequency (issue 15), whose values
+        // tests/converged_defaults.rs checks against a converged reference.
+        s.discretization.follow_frequency = false;
         let ev = Evaluator::new(&layout(s), EvaluatorOptions::default()).expect("evaluator");
         for f in FREQS_HZ {
             let point = ev.evaluate(f).expect("point");
