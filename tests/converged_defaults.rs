@@ -517,7 +517,10 @@ fn the_error_estimate_is_not_smaller_than_the_true_error() {
                             * acld::core::resolution::elements_resolve_hz(&s.beam, n, 8)
                     })
                     .filter(|&f| f < 10_000.0);
-                for f in [4344.8, 7353.8, 9973.0, 10546.0].into_iter().chain(switches) {
+                for f in [4344.8, 7353.8, 9973.0, 10546.0]
+                    .into_iter()
+                    .chain(switches)
+                {
                     for (q, e, t) in estimate_and_truth(&s, f) {
                         assert!(
                             e >= t,
@@ -626,7 +629,14 @@ fn an_explicit_count_is_kept_and_eval_reports_the_count_used() {
     let json = |extra: &[&str]| {
         let (ok, out, err) = acld(
             &[
-                &["eval", "paper-ss", "--freq", "100", "--no-sound-power", "--json"][..],
+                &[
+                    "eval",
+                    "paper-ss",
+                    "--freq",
+                    "100",
+                    "--no-sound-power",
+                    "--json",
+                ][..],
                 extra,
             ]
             .concat(),
@@ -655,5 +665,8 @@ fn an_explicit_count_is_kept_and_eval_reports_the_count_used() {
     // The element count of another order is kept as it is.
     let mut o = s.clone();
     o.discretization.order = 6;
-    assert_eq!(acld::core::resolution::elements_at(&o, 100.0), DEFAULT_ELEMENTS);
+    assert_eq!(
+        acld::core::resolution::elements_at(&o, 100.0),
+        DEFAULT_ELEMENTS
+    );
 }

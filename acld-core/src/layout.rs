@@ -293,7 +293,10 @@ pub const DEFAULT_METHOD: Method = Method::Elements;
 /// meet the target against a refined reference over 1 Hz to 10 kHz on the paper's
 /// three beams (worst 3.2e-6 relative, 6.5e-5 dB; `cargo run --release -p
 /// acld-bench --example fe_convergence`); 80 cubic elements meet it only to 1 kHz
-/// and cost more. Below [`MIN_ELEMENTS_PER_WAVELENGTH`] a warning says so.
+/// and cost more. Below [`MIN_ELEMENTS_PER_WAVELENGTH`] a warning says so. Where no
+/// count is given, a point below about 9 kHz takes fewer
+/// ([`crate::resolution::elements_at`]); this is the count at the top and of the
+/// frequency-independent commands (natural and damped modes, state spaces).
 pub const DEFAULT_ELEMENTS: usize = 10;
 
 /// Cubic elements per host bending wavelength below which the elements miss the
@@ -380,8 +383,12 @@ impl Default for Discretization {
 /// Equal where they compute the same: the flag counts only where it acts.
 impl PartialEq for Discretization {
     fn eq(&self, o: &Self) -> bool {
-        (self.method, self.elements, self.order, self.follows_frequency())
-            == (o.method, o.elements, o.order, o.follows_frequency())
+        (
+            self.method,
+            self.elements,
+            self.order,
+            self.follows_frequency(),
+        ) == (o.method, o.elements, o.order, o.follows_frequency())
     }
 }
 
@@ -553,9 +560,8 @@ impl From<Scenario> for ScenarioToml {
         let discretization = (!d.is_default() || modes.is_some()).then_some(DiscretizationToml {
             method: Some(d.method),
             // A count that follows the frequency is written as none given.
-            elements: ((d.method == Method::Elements
-                && !(d.follow_frequency && d.elements == DEFAULT_ELEMENTS))
-                || d.elements != DEFAULT_ELEMENTS)
+            elements: (d.elements != DEFAULT_ELEMENTS
+                || (d.method == Method::Elements && !d.follow_frequency))
                 .then_some(d.elements),
             order: (d.order != DEFAULT_ORDER).then_some(d.order),
         });
