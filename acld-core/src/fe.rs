@@ -31,7 +31,12 @@ use crate::quadrature::GaussLegendre;
 use crate::viscoelastic::{ModulusModel, ShearModulus};
 use faer::Mat;
 use num_complex::Complex64 as c64;
+
 use std::f64::consts::PI;
+
+/// The far-field transforms of `w` (closed form per element).
+#[path = "fe_acoustics.rs"]
+mod far_field;
 
 /// Gauss points per element for the matrices at order 3 (exact to degree 7);
 /// `order + 1` above.
@@ -307,8 +312,6 @@ pub struct FiniteElements {
     slope_scale: f64,
     /// The element order (degree of `w`).
     order: usize,
-    /// Monomial coefficients of the `w` bubbles ([`bubble_coefficients`]).
-    bubbles: Vec<[f64; MAX_ORDER + 1]>,
     /// `M`.
     pub mass: Band,
     /// `K_e`.
@@ -432,50 +435,6 @@ fn hermite_raw(s: f64, h: f64) -> [[f64; 4]; 3] {
     ]
 }
 
-/// The moments `mu_p = int_0^1 s^p e^{j theta s} ds`, `p = 0..=degree` (`degree`
-/// at most [`MAX_ORDER`]), and `e^{j theta}`: by their Taylor series for
-/// `|theta| < 2` (`degree` 3) or `|theta| < degree` (to terms below 1e-18), else by the recursion
-/// `mu_p = (e^{j theta} - p mu_{p-1}) / (j theta)`, which amplifies the round-off
-/// by at most `p! / |theta|^p <= 3/4` there.
-fn moments(theta: f64, degree: usize) -> ([c64; MAX_ORDER + 1], c64) {
-    let e = c64::from_polar(1.0, theta);
-    let mut mu = [c64::new(0.0, 0.0); MAX_ORDER + 1];
-    let mu = {
-        let m = &mut mu[..=degree];
-        if theta.abs() < if degree <= 3 { 2.0 } else { degree as f64 } {
-            // Terms (j theta)^n / n!, to below 1e-18 (at most 64 for |theta| < 8).
-            const INV: [f64; 80] = {
-                let mut t = [0.0; 80];
-                let mut k = 1;
-                while k < 80 {
-                    t[k] = 1.0 / k as f64;
-                    k += 1;
-                }
-                t
-            };
-            let jt = c64::new(0.0, theta);
-            let mut t = c64::new(1.0, 0.0);
-            for n in 0..64 {
-                for (p, v) in m.iter_mut().enumerate() {
-                    *v += t * INV[n + p + 1];
-                }
-                t *= jt * INV[n + 1];
-                if t.norm_sqr() < 1e-36 {
-                    break;
-                }
-            }
-        } else {
-            let inv = c64::new(0.0, -1.0 / theta);
-            m[0] = (e - 1.0) * inv;
-            for p in 1..m.len() {
-                m[p] = (e - p as f64 * m[p - 1]) * inv;
-            }
-        }
-        mu
-    };
-    (mu, e)
-}
-
 /// Quadratic Lagrange shape functions at nodes `s = 0, 1/2, 1`: values, `d/dx`.
 fn lagrange(s: f64, h: f64) -> [[f64; 3]; 2] {
     [
@@ -559,42 +518,6 @@ fn shapes(p: usize, s: f64, h: f64, l: f64) -> Shapes {
     out.u[0][p - 1] = s;
     out.u[1][p - 1] = 1.0 / h;
     out
-}
-
-/// Monomial coefficients (in `s in [0, 1]`) of the `w` bubbles `psi_4 .. psi_p` of
-/// [`shapes`], row `j - 4` (for the closed-form far-field moments).
-fn bubble_coefficients(p: usize) -> Vec<[f64; MAX_ORDER + 1]> {
-    // P_n(2 s - 1) by the recurrence on coefficient vectors.
-    let mut leg = vec![[0.0; MAX_ORDER + 1]; p + 1];
-    leg[0][0] = 1.0;
-    if p > 0 {
-        leg[1][0] = -1.0;
-        leg[1][1] = 2.0;
-    }
-    for k in 1..p {
-        let (a, b) = ((2 * k + 1) as f64, k as f64);
-        let mut next = [0.0; MAX_ORDER + 1];
-        for d in 0..=k {
-            // (2k+1)(2s - 1) P_k - k P_{k-1}
-            next[d + 1] += a * 2.0 * leg[k][d];
-            next[d] -= a * leg[k][d] + b * leg[k - 1][d];
-        }
-        for v in &mut next {
-            *v /= (k + 1) as f64;
-        }
-        leg[k + 1] = next;
-    }
-    (4..=p)
-        .map(|j| {
-            let mut c = [0.0; MAX_ORDER + 1];
-            for d in 0..=MAX_ORDER {
-                c[d] = ((leg[j][d] - leg[j - 2][d]) / (2 * j - 1) as f64
-                    - (leg[j - 2][d] - leg[j - 4][d]) / (2 * j - 5) as f64)
-                    / (2 * j - 3) as f64;
-            }
-            c
-        })
-        .collect()
 }
 
 impl FiniteElements {
@@ -865,7 +788,6 @@ impl FiniteElements {
             nodes,
             slope_scale: h_ref,
             order,
-            bubbles: bubble_coefficients(order),
             moduli: s
                 .patches
                 .iter()
@@ -1302,132 +1224,6 @@ impl FiniteElements {
             }
         }
         (c, c1)
-    }
-
-    /// `int_0^1 w(a xi) e^{j kappa xi} dxi` (m): Gauss sums per element, 8 points
-    /// per 2 rad of the exponential (the straightforward form of
-    /// [`FiniteElements::transform_pair`], which the tests compare it with).
-    pub fn transform(&self, q: &[c64], kappa: f64) -> c64 {
-        let a = self.layout.beam().length;
-        let mut s = c64::new(0.0, 0.0);
-        let g = GaussLegendre::new(8);
-        for el in &self.elements {
-            let len = el.xi1 - el.xi0;
-            let h = a * len;
-            let panels = (kappa.abs() * len / 2.0).ceil().max(1.0) as usize;
-            for pnl in 0..panels {
-                let (s0, s1) = (pnl as f64 / panels as f64, (pnl + 1) as f64 / panels as f64);
-                for (&t, &wt) in g.nodes.iter().zip(&g.weights) {
-                    let sg = s0 + (s1 - s0) * 0.5 * (t + 1.0);
-                    let sh = shapes(self.order, sg, h, self.slope_scale);
-                    let wv = Self::w_at(el, &sh.w[0], q);
-                    let xi = el.xi0 + len * sg;
-                    s += wv * c64::from_polar(0.5 * wt * (s1 - s0) * len, kappa * xi);
-                }
-            }
-        }
-        s
-    }
-
-    /// `(F(kappa), F(-kappa))`, `F(kappa) = int_0^1 w(a xi) e^{j kappa xi} dxi` (m),
-    /// in closed form per element: the shape functions are polynomials, so each
-    /// element's integral is a combination of the moments `int_0^1 s^p e^{j theta s} ds`
-    /// (`theta = kappa` times the element's length in xi), computed once per
-    /// distinct element length; the phase `e^{j kappa xi}` of each element's left
-    /// end by recurrence. No allocation.
-    pub fn transform_pair(&self, q: &[c64], kappa: f64) -> (c64, c64) {
-        let a = self.layout.beam().length;
-        let (mut plus, mut minus) = (c64::new(0.0, 0.0), c64::new(0.0, 0.0));
-        let mut phase = c64::new(1.0, 0.0);
-        let mut cached = f64::NAN;
-        let zero = c64::new(0.0, 0.0);
-        let mut coef = [zero; 4];
-        let mut bubble = [zero; MAX_ORDER + 1];
-        let mut step = c64::new(1.0, 0.0);
-        let degree = self.order.max(3);
-        for el in &self.elements {
-            let len = el.xi1 - el.xi0;
-            // Equal lengths up to the round-off of the node positions share the moments.
-            if (len - cached).abs() > 1e-13 * len || cached.is_nan() {
-                let (mu, e) = moments(kappa * len, degree);
-                let hs = a * len / self.slope_scale;
-                coef = [
-                    mu[0] - 3.0 * mu[2] + 2.0 * mu[3],
-                    hs * (mu[1] - 2.0 * mu[2] + mu[3]),
-                    3.0 * mu[2] - 2.0 * mu[3],
-                    hs * (mu[3] - mu[2]),
-                ];
-                for (b, c) in bubble.iter_mut().zip(&self.bubbles) {
-                    *b = c.iter().zip(&mu).map(|(c, m)| c * m).sum();
-                }
-                step = e;
-                cached = len;
-            }
-            // With P = sum Re(c_r) q_r and Q = sum Im(c_r) q_r: sum c_r q_r = P + jQ,
-            // sum conj(c_r) q_r = P - jQ (the shape functions are real).
-            let (mut p, mut im) = (zero, zero);
-            for (c, d) in coef.iter().zip(&el.w) {
-                if let Some(d) = *d {
-                    p += c.re * q[d];
-                    im += c.im * q[d];
-                }
-            }
-            for (c, d) in bubble.iter().zip(&el.w_bubbles) {
-                p += c.re * q[*d];
-                im += c.im * q[*d];
-            }
-            let jq = c64::new(-im.im, im.re);
-            plus += phase * (p + jq) * len;
-            minus += phase.conj() * (p - jq) * len;
-            phase *= step;
-        }
-        (plus, minus)
-    }
-
-    /// `row[d] = int_0^1 N_d(a xi) e^{j kappa xi} dxi` for every dof `d` (zero for
-    /// the axial dofs): the far-field transforms of the shape functions, so that
-    /// [`FiniteElements::transform`] is `sum_d q_d row[d]`. Gauss sums per element,
-    /// `(order + 5) / 2` points per rad of the exponential (exact for the shape
-    /// functions times a degree-4 polynomial; the exponential's remainder is below
-    /// 1e-7 relative).
-    pub fn fourier_row(&self, kappa: f64, row: &mut [c64]) {
-        let a = self.layout.beam().length;
-        row.fill(c64::new(0.0, 0.0));
-        let g = GaussLegendre::new((self.order + 6) / 2);
-        for el in &self.elements {
-            let len = el.xi1 - el.xi0;
-            let h = a * len;
-            let panels = (kappa.abs() * len).ceil().max(1.0) as usize;
-            for pnl in 0..panels {
-                let (s0, s1) = (pnl as f64 / panels as f64, (pnl + 1) as f64 / panels as f64);
-                for (&t, &wt) in g.nodes.iter().zip(&g.weights) {
-                    let sg = s0 + (s1 - s0) * 0.5 * (t + 1.0);
-                    let n = shapes(self.order, sg, h, self.slope_scale).w[0];
-                    let e =
-                        c64::from_polar(0.5 * wt * (s1 - s0) * len, kappa * (el.xi0 + len * sg));
-                    for (d, v) in el.w.iter().zip(n) {
-                        if let Some(d) = d {
-                            row[*d] += e * v;
-                        }
-                    }
-                    for (d, v) in el.w_bubbles.iter().zip(&n[4..]) {
-                        row[*d] += e * v;
-                    }
-                }
-            }
-        }
-    }
-
-    /// The radiator of this beam (its Gauss orders in the angles).
-    pub fn radiator(&self) -> &Radiator {
-        &self.radiator
-    }
-
-    /// Radiated sound power (W) of `q` at `omega` (Eq. 25), through the far-field
-    /// transforms of `w` ([`FiniteElements::transform_pair`]).
-    pub fn sound_power(&self, omega: f64, q: &[c64]) -> f64 {
-        self.radiator
-            .sound_power_pairs(omega, |kappa| self.transform_pair(q, kappa))
     }
 
     /// The first `count` flexural natural frequencies (Hz): fixed points
