@@ -590,12 +590,11 @@ fn harness(freq: f64, toml: &str) -> Result<(), String> {
     let Ok(layout) = Layout::new(s) else {
         return Ok(());
     };
-    // The elements' far-field transform sums Gauss points per 2 rad of the exponential,
-    // so its cost grows with the frequency (0.4 s a point at 5 MHz): the sound power is
-    // checked at the two lower frequencies only, to keep this test short.
+    // The elements' far-field transforms are closed forms per element, whose cost
+    // does not grow with the frequency: the sound power is checked at every frequency.
     let opts = EvaluatorOptions {
         solver: None,
-        sound_power: freq < 1e6,
+        sound_power: true,
     };
     let Ok(ev) = Evaluator::new(&layout, opts) else {
         return Ok(());

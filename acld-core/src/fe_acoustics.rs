@@ -149,10 +149,13 @@ impl FiniteElements {
     /// Calls `each(element, len * e^{j kappa xi0} t)` per element with its local
     /// transforms `t` ([`FiniteElements::local_transforms`]), so that the element's
     /// share of `int_0^1 N_d(a xi) e^{j kappa xi} dxi` is `len e^{j kappa xi0} t[r]`.
-    /// The transforms are computed once per run of equal lengths (equal to
-    /// `1e-15 / |kappa|`, below which the moments change by less than 1e-15, as
-    /// `|d mu_p / d theta| <= 1`); the phase per element from its own left end
-    /// (a product of steps would drift by `kappa` times the node round-off).
+    /// The transforms are computed once per run of equal lengths (to 1e-14
+    /// relative: the uniform elements of a mesh segment differ by the node
+    /// round-off). Using a neighbour's length stretches the element by `delta`
+    /// with its left end's phase exact, which moves `t` by `delta / len` of
+    /// `int |N_r|` at any `kappa` (`d mu_p / d theta = j mu_{p+1}`, of size
+    /// `min(1, 1/theta)`); the phase per element from its own left end (a product
+    /// of steps would drift by `kappa` times the node round-off).
     fn for_each_element(
         &self,
         kappa: f64,
@@ -160,10 +163,9 @@ impl FiniteElements {
     ) {
         let mut cached = f64::NAN;
         let mut t = [c64::new(0.0, 0.0); MAX_ORDER + 1];
-        let tol = 1e-15 / kappa.abs().max(1e-300);
         for el in &self.elements {
             let len = el.xi1 - el.xi0;
-            if cached.is_nan() || (len - cached).abs() > tol {
+            if cached.is_nan() || (len - cached).abs() > 1e-14 * len {
                 self.local_transforms(len, kappa, &mut t);
                 cached = len;
             }
