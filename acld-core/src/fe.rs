@@ -7,8 +7,9 @@
 //! - under the layerwise kinematics (`docs/model.md` section 14), `u_b`: quadratic
 //!   Lagrange elements over the whole beam, removed where the host is axially fixed;
 //! - patch ends and point-force positions are nodes (a point force within a
-//!   twentieth of an element of another node is not: its load is the shape
-//!   functions at its position); the essential conditions of
+//!   twentieth of an element, or 1e-3, of another node is not: its load is the shape
+//!   functions at its position; patch ends within [`BREAKPOINT_MERGE`] of each
+//!   other or of a beam end are one node); the essential conditions of
 //!   the boundary (`w = 0` at a support, `w = w' = 0` at a clamp) remove dofs;
 //! - integrals by 4-point Gauss-Legendre per element, exact for every product of
 //!   these polynomials.
@@ -247,6 +248,10 @@ impl Element {
 /// as it nears the node, so the answer stays continuous in its position.
 const FORCE_NODE_GAP: f64 = 0.05;
 
+/// ... and closer than this (xi) at any element count (a sliver's round-off goes
+/// as `eps / gap^3`, see [`BREAKPOINT_MERGE`]: 2e-7 here).
+const FORCE_NODE_GAP_MIN: f64 = 1e-3;
+
 /// The point forces' positions that are nodes ([`FORCE_NODE_GAP`]).
 fn force_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
     let s = layout.scenario();
@@ -255,7 +260,7 @@ fn force_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
         fixed.push(p.start);
         fixed.push(p.end);
     }
-    let gap = FORCE_NODE_GAP / elements as f64;
+    let gap = (FORCE_NODE_GAP / elements as f64).max(FORCE_NODE_GAP_MIN);
     let mut out = Vec::new();
     for pf in &s.excitation.point_forces {
         let near = |x: &f64| (x - pf.at).abs() < gap;
@@ -269,16 +274,69 @@ fn force_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
     out
 }
 
-/// The mesh: breakpoints (beam ends, patch ends, point forces not within
-/// [`FORCE_NODE_GAP`] of another) are nodes, and each segment between them is
+/// Breakpoints (beam ends, patch ends) closer than this (in xi) are merged into
+/// one node (at the beam end if one is among them, else at their mean): each
+/// patch keeps its own axial end dofs there, `w` stays C1.
+///
+/// A gap of `g` left as an element has bending stiffness `~ 1 / g^3`; the
+/// elimination then subtracts terms that much larger than the beam's own
+/// stiffness, and the answers lose about `eps / g^3` relative whatever the mesh
+/// (measured: 2e-4 at `g = 1e-4`, 7e-2 at `1e-5` with 80 elements; below `1e-6`
+/// the pivots look singular). Merging moves the patch ends by at most `g / 2`,
+/// which moves the answers by `S g` (`S` up to about 15 per unit of xi for |V|
+/// on the paper's beams, 47 at a cantilever's root). The two meet near
+/// `g = 5e-5`, at about 1e-3 relative: the answers stay continuous in the gap to
+/// that size, and are those of the abutting patches (merged) below it. Half the
+/// shortest patch accepted, so that a patch never collapses. (Exact at every gap
+/// would need the sliver's far-end dofs relative to its near end's.)
+pub const BREAKPOINT_MERGE: f64 = 0.5 * crate::layout::MIN_PATCH_LENGTH;
+
+/// The merge tolerance (xi) of [`BREAKPOINT_MERGE`] (the same at every element
+/// count: the round-off it avoids scales with the gap, not with the mesh).
+pub fn breakpoint_tolerance(_elements: usize) -> f64 {
+    BREAKPOINT_MERGE
+}
+
+/// The breakpoints of the mesh (beam ends and patch ends), those closer than
+/// [`breakpoint_tolerance`] merged ([`BREAKPOINT_MERGE`]).
+fn breakpoints(layout: &Layout, elements: usize) -> Vec<f64> {
+    let s = layout.scenario();
+    let mut brk: Vec<f64> = s.patches.iter().flat_map(|p| [p.start, p.end]).collect();
+    brk.sort_by(f64::total_cmp);
+    let tol = breakpoint_tolerance(elements);
+    let mut out = vec![0.0];
+    let mut cluster: Vec<f64> = Vec::new();
+    let flush = |cluster: &mut Vec<f64>, out: &mut Vec<f64>| {
+        if cluster.is_empty() {
+            return;
+        }
+        let last = *out.last().expect("starts at 0");
+        let mean = cluster.iter().sum::<f64>() / cluster.len() as f64;
+        if cluster[0] - last >= tol {
+            out.push(mean);
+        }
+        cluster.clear();
+    };
+    for x in brk {
+        if cluster.last().is_some_and(|c| x - c >= tol) {
+            flush(&mut cluster, &mut out);
+        }
+        cluster.push(x);
+    }
+    flush(&mut cluster, &mut out);
+    // The beam end takes every breakpoint within tol of it.
+    while out.len() > 1 && 1.0 - out[out.len() - 1] < tol {
+        out.pop();
+    }
+    out.push(1.0);
+    out
+}
+
+/// The mesh: breakpoints ([`breakpoints`]) and point forces not within
+/// [`FORCE_NODE_GAP`] of another are nodes, and each segment between them is
 /// split uniformly into elements of at most `1 / elements`.
 pub fn mesh_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
-    let s = layout.scenario();
-    let mut brk = vec![0.0, 1.0];
-    for p in &s.patches {
-        brk.push(p.start);
-        brk.push(p.end);
-    }
+    let mut brk = breakpoints(layout, elements);
     brk.extend(force_nodes(layout, elements));
     brk.sort_by(f64::total_cmp);
     brk.dedup_by(|a, b| (*a - *b).abs() < NODE_MERGE);
@@ -338,6 +396,38 @@ pub struct FiniteElements {
 /// the profile factor's `O(n b^2)` (measured faster at 70 dofs, order 8 at 10
 /// elements; the flop counts cross near 160).
 const BARE_MODES_MAX_DOF: usize = 160;
+
+/// [`FiniteElements::solve_at`] compiled for the best instruction set found at
+/// run time (pulp's dispatcher; the body inlines into `with_simd`, a closure's
+/// would not).
+struct SolveAt<'a> {
+    fe: &'a FiniteElements,
+    omega: f64,
+    ws: &'a mut FeWorkspace,
+}
+
+impl pulp::WithSimd for SolveAt<'_> {
+    type Output = Result<()>;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Result<()> {
+        self.fe.solve_at_inline(self.omega, self.ws)
+    }
+}
+
+/// [`FiniteElements::pencil_into`] compiled for the best instruction set found at run time.
+struct PencilInto<'a> {
+    fe: &'a FiniteElements,
+    omega: f64,
+    ws: &'a mut FeWorkspace,
+}
+
+impl pulp::WithSimd for PencilInto<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        self.fe.pencil_inline(self.omega, self.ws)
+    }
+}
 
 /// `K Phi = M Phi Lambda`, `Phi^T M Phi = I` of a beam without patches, whose
 /// dynamic stiffness `Z = (1 + j eta_b) K_b - omega^2 M` (`K_e = K_b`) is then
@@ -547,9 +637,11 @@ impl FiniteElements {
         // no load and no shear), fixed where the host is axially supported.
         let layerwise = beam.kinematics == Kinematics::Layerwise && !s.patches.is_empty();
         let (fix_u0, fix_u1) = beam.axial_fixed_ends();
+        // A patch spans the nodes within the merge tolerance of its ends.
+        let merge = breakpoint_tolerance(elements).max(NODE_MERGE);
         let on_patch = |k: usize, xi0: f64, xi1: f64| {
             let p = &s.patches[k];
-            xi0 >= p.start - NODE_MERGE && xi1 <= p.end + NODE_MERGE
+            xi0 >= p.start - merge && xi1 <= p.end + merge
         };
         let order = s.discretization.order;
         if !(3..=MAX_ORDER).contains(&order) {
@@ -588,7 +680,7 @@ impl FiniteElements {
                 ub_node[i] = Some(next());
             }
             for (k, p) in s.patches.iter().enumerate() {
-                if nodes[i] >= p.start - NODE_MERGE && nodes[i] <= p.end + NODE_MERGE {
+                if nodes[i] >= p.start - merge && nodes[i] <= p.end + merge {
                     u_node[i].push((k, next()));
                 }
             }
@@ -904,8 +996,19 @@ impl FiniteElements {
         self.solve_at(omega, ws)
     }
 
-    /// `T` at `omega` with the moduli in `ws.moduli`.
+    /// `T` at `omega` with the moduli in `ws.moduli`, compiled for the best
+    /// instruction set found at run time (the kernels inline into the dispatch).
     fn solve_at(&self, omega: f64, ws: &mut FeWorkspace) -> Result<()> {
+        pulp::Arch::new().dispatch(SolveAt {
+            fe: self,
+            omega,
+            ws,
+        })
+    }
+
+    /// [`FiniteElements::solve_at`]'s body.
+    #[inline(always)]
+    fn solve_at_inline(&self, omega: f64, ws: &mut FeWorkspace) -> Result<()> {
         if let Some(modes) = &self.bare_modes {
             return self.solve_modal(modes, omega, ws);
         }
@@ -932,16 +1035,19 @@ impl FiniteElements {
     /// beam), with the verdicts of the assumed modes' modal path: the modal
     /// stiffnesses are the eigenvalues of `Z` in the M-metric (the pivot test), and
     /// an undamped beam's distance to its eigenvalues.
+    #[inline(always)]
     fn solve_modal(&self, modes: &BareModes, omega: f64, ws: &mut FeWorkspace) -> Result<()> {
         let w2 = omega * omega;
         let eta_b = self.layout.beam().loss_factor;
         let d = |l: f64| c64::new(l - w2, eta_b * l);
         let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        // Squared moduli (no `hypot` per mode), square-rooted once.
         for &l in &modes.eigenvalues {
-            let m = d(l).norm();
+            let m = d(l).norm_sqr();
             lo = lo.min(m);
             hi = hi.max(m);
         }
+        let (lo, hi) = (lo.sqrt(), hi.sqrt());
         ws.factored = None;
         ws.modal_valid = false;
         if lo.is_nan() || lo <= crate::response::SINGULAR_PIVOT * hi {
@@ -977,6 +1083,7 @@ impl FiniteElements {
     }
 
     /// `[g_1 .. g_np | f_ext]` into `ws.rhs`.
+    #[inline(always)]
     fn load_rhs(&self, ws: &mut FeWorkspace) {
         let np = self.n_patches();
         let m = np + 1;
@@ -1046,6 +1153,16 @@ impl FiniteElements {
     /// (MODEL.md section 5) of the last [`FiniteElements::respond`], into
     /// `ws.problem` (no allocation).
     pub fn pencil_into(&self, omega: f64, ws: &mut FeWorkspace) {
+        pulp::Arch::new().dispatch(PencilInto {
+            fe: self,
+            omega,
+            ws,
+        })
+    }
+
+    /// [`FiniteElements::pencil_into`]'s body (inlines into the dispatch).
+    #[inline(always)]
+    fn pencil_inline(&self, omega: f64, ws: &mut FeWorkspace) {
         let m = self.n_patches() + 1;
         let FeWorkspace {
             rhs,
@@ -1451,6 +1568,88 @@ mod tests {
                         // Measured 3.4e-12 (cantilever, 37 Hz).
                         (ra - rb).norm() <= 2e-11 * rb.norm(),
                         "{name} eta {eta} {f} Hz: B {ra} vs {rb}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// The kernels compiled for the run-time instruction set (`solve_at`,
+    /// `pencil_into` and `Form::quadratic` through pulp's dispatcher) give the
+    /// same numbers as their bodies compiled for the baseline target (called
+    /// directly): no fused multiply-add or reassociation enters, only wider
+    /// registers. Paper beams, one and two patches, paper and layerwise
+    /// kinematics, the bare beams' modal route, order 8 at 10 elements.
+    #[test]
+    fn dispatched_kernels_equal_baseline() {
+        use crate::layout::Kinematics;
+        for name in ["paper-ss", "paper-clamped", "paper-cantilever"] {
+            for (two, layerwise, bare) in [
+                (false, false, false),
+                (true, false, false),
+                (false, true, false),
+                (true, true, false),
+                (false, false, true),
+            ] {
+                let mut s = crate::scenarios::builtin(name).unwrap();
+                s.discretization.method = Method::Elements;
+                s.discretization.order = 8;
+                if two {
+                    let mut p = s.patches[0].clone();
+                    p.start = 0.7;
+                    p.end = 0.9;
+                    s.patches[0].end = s.patches[0].end.min(0.65);
+                    s.patches.push(p);
+                }
+                if layerwise {
+                    s.beam.kinematics = Kinematics::Layerwise;
+                }
+                if bare {
+                    s = s.bare(1e-3);
+                }
+                let fe = FiniteElements::new(&Layout::new(s).unwrap(), 10).unwrap();
+                assert_eq!(fe.bare_modes.is_some(), bare);
+                let (mut a, mut b) = (fe.workspace(), fe.workspace());
+                for f in [1.0, 37.0, 250.0, 1234.5, 10_000.0] {
+                    let w = 2.0 * PI * f;
+                    fe.moduli_into(w, &mut a).unwrap();
+                    fe.moduli_into(w, &mut b).unwrap();
+                    fe.solve_at(w, &mut a).unwrap();
+                    fe.solve_at_inline(w, &mut b).unwrap();
+                    fe.pencil_into(w, &mut a);
+                    fe.pencil_inline(w, &mut b);
+                    let label = format!("{name} two={two} layerwise={layerwise} {f} Hz");
+                    let scale = b.rhs.iter().map(|v| v.norm()).fold(0.0, f64::max);
+                    let e = a
+                        .rhs
+                        .iter()
+                        .zip(&b.rhs)
+                        .map(|(x, y)| (x - y).norm())
+                        .fold(0.0, f64::max);
+                    assert!(e <= 1e-15 * scale, "{label}: T {:e}", e / scale);
+                    for (x, y) in [
+                        (&a.problem.dissipation, &b.problem.dissipation),
+                        (&a.problem.reference, &b.problem.reference),
+                    ] {
+                        let scale = (0..y.nrows())
+                            .flat_map(|r| (0..y.ncols()).map(move |c| (r, c)))
+                            .map(|rc| y[rc].norm())
+                            .fold(0.0, f64::max);
+                        for r in 0..y.nrows() {
+                            for c in 0..y.ncols() {
+                                let e = (x[(r, c)] - y[(r, c)]).norm();
+                                assert!(e <= 1e-15 * scale, "{label}: pencil {:e}", e / scale);
+                            }
+                        }
+                    }
+                    let q = fe.amplitudes(&a, &vec![c64::new(30.0, -20.0); fe.n_patches()]);
+                    let (x, y) = (
+                        fe.skyline.host_mass_form.quadratic(&q),
+                        fe.skyline.host_mass_form.quadratic_inline(&q),
+                    );
+                    assert!(
+                        (x - y).abs() <= 1e-15 * y.abs(),
+                        "{label}: KE form {x} vs {y}"
                     );
                 }
             }
