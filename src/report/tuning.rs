@@ -497,6 +497,21 @@ fn figure(b: &Beam) -> plots::Figure {
     f
 }
 
+/// `tune` certifies the band the model resolves; the verdict says whether every pole
+/// agrees (the poles above that band are the truncation's or the mesh's).
+fn tuned_verdict(t: &Assessment) -> String {
+    match &t.band_stability {
+        Some(b) if b.unresolved_unstable > 0 => format!(
+            "stable to {:.0} Hz ({} poles above it unstable, the lowest at {} Hz)",
+            b.resolves_to_hz,
+            b.unresolved_unstable,
+            opt(b.lowest_unresolved_unstable_hz, 0)
+        ),
+        Some(b) if b.stable => "stable".to_string(),
+        _ => "**unstable**".to_string(),
+    }
+}
+
 fn table(md: &mut String, b: &Beam) {
     let _ = writeln!(
         md,
@@ -521,9 +536,10 @@ fn table(md: &mut String, b: &Beam) {
     let t = &b.tuned;
     let _ = writeln!(
         md,
-        "| tuned PD (`acld tune`, objective ke) | KP = {:.4e} V/m, KD = {:.4e} V s/m | stable, GM {} dB, PM {} | {:.2} | {} | {:.2} | |",
+        "| tuned PD (`acld tune`, objective ke) | KP = {:.4e} V/m, KD = {:.4e} V s/m | {}, GM {} dB, PM {} | {:.2} | {} | {:.2} | |",
         t.gains.kp[0],
         t.gains.kd[0],
+        tuned_verdict(t),
         opt(t.gain_margin_db, 2),
         acld_control::phase_margin_text(t.phase_margin_deg),
         t.band.kinetic_energy_db(),
@@ -835,9 +851,27 @@ fn findings(beams: &[Beam]) -> String {
             )
         })
         .collect();
+    let above: Vec<&str> = beams
+        .iter()
+        .filter(|b| {
+            b.tuned
+                .band_stability
+                .as_ref()
+                .is_some_and(|s| s.unresolved_unstable > 0)
+        })
+        .map(|b| b.label)
+        .collect();
+    let caveat = if above.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " On the {} beam the design is certified only up to what the model resolves: poles above it are unstable, so the loop as built needs a roll-off (`--cutoff`) there.",
+            above.join(" and ")
+        )
+    };
     let _ = writeln!(
         md,
-        "- The tuned PD controller is designed for the margins first and is the buildable design here: band-averaged KE {} against passive, far from the ideal strategies' reductions, which need the load known in advance.\n",
+        "- The tuned PD controller is designed for the margins first and is the buildable design here: band-averaged KE {} against passive, far from the ideal strategies' reductions, which need the load known in advance.{caveat}\n",
         gains.join(", ")
     );
     md
