@@ -76,6 +76,8 @@ fn point(c: &mut Criterion) {
         s.discretization.method = acld_core::layout::Method::Elements;
         s.discretization.elements = n;
         s.discretization.order = order;
+        // Exactly this count at every frequency (10 at order 8 would follow it).
+        s.discretization.follow_frequency = false;
         let ev = Evaluator::new(&layout(s), no_sound()).expect("evaluator");
         let mut ws = ev.workspace();
         g.bench_function(
@@ -84,7 +86,8 @@ fn point(c: &mut Criterion) {
         );
     }
     // The default discretization (`acld_core::layout::Discretization::default()`,
-    // order 8 at 10 elements), without and with the per-point estimate.
+    // order 8, the count following the frequency: 2 elements at this point), without
+    // and with the per-point estimate.
     let default = || {
         let mut s = scenario(SCENARIO, 12, 12);
         s.discretization = acld_core::layout::Discretization::default();

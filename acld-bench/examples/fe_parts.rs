@@ -68,6 +68,8 @@ fn main() {
         s.discretization.method = Method::Elements;
         s.discretization.elements = n;
         s.discretization.order = order;
+        // Exactly this count at every frequency (10 at order 8 would follow it).
+        s.discretization.follow_frequency = false;
         let ev = Evaluator::new(&layout(s.clone()), opts()).unwrap();
         let mut ws = ev.workspace();
         let point = time(|| {
