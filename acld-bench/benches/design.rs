@@ -40,6 +40,9 @@ fn bench(c: &mut Criterion) {
             let n = extents.len();
             let mut s = scenario("paper-ss", 12, 12);
             s.discretization.method = method;
+            // The design's cost keeps one mesh over its band (10 elements on the
+            // default): the sweep point it is compared with does too.
+            s.discretization.follow_frequency = false;
             s = s.with_patch_extents(&extents).expect("extents");
             for sound in [false, true] {
                 let ev = Evaluator::new(
