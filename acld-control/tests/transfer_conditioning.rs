@@ -25,19 +25,28 @@ mod reference;
 
 use reference::relative_difference as rel;
 
+/// The GHM paper cantilever on `n` elements: its model and realization, and the
+/// element `M`, `K_e` and `K_G^k` dense.
+#[allow(clippy::type_complexity)]
+fn cantilever_on(n: usize) -> (Model, Realization, Mat<f64>, Mat<f64>, Vec<Mat<f64>>) {
+    let mut s = scenarios::builtin("paper-cantilever").unwrap();
+    s.discretization.method = Method::Elements;
+    s.discretization.elements = n;
+    let layout = Layout::new(s).unwrap();
+    let model = Model::new(&ghm_layout(&layout).unwrap()).unwrap();
+    let real = Realization::new(&model, HostDamping::Reject).unwrap();
+    let fe = model.elements().unwrap();
+    let (mass, stiff) = (fe.mass.to_dense(), fe.stiffness.to_dense());
+    let shear: Vec<Mat<f64>> = fe.shear.iter().map(|b| b.to_dense()).collect();
+    (model, real, mass, stiff, shear)
+}
+
 #[test]
 #[ignore = "a measurement, run by hand"]
 fn where_the_48_element_residual_comes_from() {
     for n in [24, 48] {
-        let mut s = scenarios::builtin("paper-cantilever").unwrap();
-        s.discretization.method = Method::Elements;
-        s.discretization.elements = n;
-        let layout = Layout::new(s).unwrap();
-        let model = Model::new(&ghm_layout(&layout).unwrap()).unwrap();
-        let real = Realization::new(&model, HostDamping::Reject).unwrap();
+        let (model, real, mass, stiff, shear) = cantilever_on(n);
         let fe = model.elements().unwrap();
-        let (mass, stiff) = (fe.mass.to_dense(), fe.stiffness.to_dense());
-        let shear: Vec<Mat<f64>> = fe.shear.iter().map(|b| b.to_dense()).collect();
         let nd = model.n_dof();
         // K_G on its range as the realization keeps it (eigenvalues above
         // RANK_TOL of the largest, on the nonzero rows), rebuilt: Khat Khat^T.
@@ -155,15 +164,8 @@ fn refined_transfer(real: &Realization, nq: usize, s: c64, steps: usize) -> Mat<
 #[ignore = "a measurement, run by hand"]
 fn which_solve_carries_the_residual() {
     for n in [24, 48] {
-        let mut s = scenarios::builtin("paper-cantilever").unwrap();
-        s.discretization.method = Method::Elements;
-        s.discretization.elements = n;
-        let layout = Layout::new(s).unwrap();
-        let model = Model::new(&ghm_layout(&layout).unwrap()).unwrap();
-        let real = Realization::new(&model, HostDamping::Reject).unwrap();
+        let (model, real, mass, stiff, shear) = cantilever_on(n);
         let fe = model.elements().unwrap();
-        let (mass, stiff) = (fe.mass.to_dense(), fe.stiffness.to_dense());
-        let shear: Vec<Mat<f64>> = fe.shear.iter().map(|b| b.to_dense()).collect();
         let nd = model.n_dof();
         let np = model.n_patches();
         for hz in [3.0, 29.0, 160.0, 1000.0] {

@@ -291,19 +291,14 @@ fn force_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
 /// would need the sliver's far-end dofs relative to its near end's.)
 pub const BREAKPOINT_MERGE: f64 = 0.5 * crate::layout::MIN_PATCH_LENGTH;
 
-/// The merge tolerance (xi) of [`BREAKPOINT_MERGE`] (the same at every element
-/// count: the round-off it avoids scales with the gap, not with the mesh).
-pub fn breakpoint_tolerance(_elements: usize) -> f64 {
-    BREAKPOINT_MERGE
-}
-
 /// The breakpoints of the mesh (beam ends and patch ends), those closer than
-/// [`breakpoint_tolerance`] merged ([`BREAKPOINT_MERGE`]).
-fn breakpoints(layout: &Layout, elements: usize) -> Vec<f64> {
+/// [`BREAKPOINT_MERGE`] merged (the same at every element count: the round-off it
+/// avoids scales with the gap, not with the mesh).
+fn breakpoints(layout: &Layout) -> Vec<f64> {
     let s = layout.scenario();
     let mut brk: Vec<f64> = s.patches.iter().flat_map(|p| [p.start, p.end]).collect();
     brk.sort_by(f64::total_cmp);
-    let tol = breakpoint_tolerance(elements);
+    let tol = BREAKPOINT_MERGE;
     let mut out = vec![0.0];
     let mut cluster: Vec<f64> = Vec::new();
     let flush = |cluster: &mut Vec<f64>, out: &mut Vec<f64>| {
@@ -336,7 +331,7 @@ fn breakpoints(layout: &Layout, elements: usize) -> Vec<f64> {
 /// [`FORCE_NODE_GAP`] of another are nodes, and each segment between them is
 /// split uniformly into elements of at most `1 / elements`.
 pub fn mesh_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
-    let mut brk = breakpoints(layout, elements);
+    let mut brk = breakpoints(layout);
     brk.extend(force_nodes(layout, elements));
     brk.sort_by(f64::total_cmp);
     brk.dedup_by(|a, b| (*a - *b).abs() < NODE_MERGE);
@@ -638,7 +633,7 @@ impl FiniteElements {
         let layerwise = beam.kinematics == Kinematics::Layerwise && !s.patches.is_empty();
         let (fix_u0, fix_u1) = beam.axial_fixed_ends();
         // A patch spans the nodes within the merge tolerance of its ends.
-        let merge = breakpoint_tolerance(elements).max(NODE_MERGE);
+        let merge = BREAKPOINT_MERGE.max(NODE_MERGE);
         let on_patch = |k: usize, xi0: f64, xi1: f64| {
             let p = &s.patches[k];
             xi0 >= p.start - merge && xi1 <= p.end + merge

@@ -3,7 +3,7 @@
 //! in the gap, tend to the abutting patches' answer as the gap goes to 0, and
 //! agree with the refined elements and the assumed modes.
 
-use acld_core::fe::{breakpoint_tolerance, mesh_nodes, FiniteElements};
+use acld_core::fe::{mesh_nodes, FiniteElements, BREAKPOINT_MERGE};
 use acld_core::layout::{Layout, Method, ModeCounts, Scenario};
 use acld_core::{c64, scenarios, ControlProblem, Model};
 use nalgebra::{Complex, DMatrix, SymmetricEigen};
@@ -161,7 +161,7 @@ fn patch_end_near_the_beam_end() {
 #[test]
 fn merged_breakpoints_are_one_node() {
     for n in [1, 10, 2000] {
-        let tol = breakpoint_tolerance(n);
+        let tol = BREAKPOINT_MERGE;
         for (g, nodes_at_half) in [(0.5 * tol, 1), (2.0 * tol, 2)] {
             let mesh = mesh_nodes(&Layout::new(split(g)).unwrap(), n);
             let near = mesh
