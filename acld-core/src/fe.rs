@@ -11,6 +11,9 @@
 //!   functions at its position; patch ends within [`BREAKPOINT_MERGE`] of each
 //!   other or of a beam end are one node); the essential conditions of
 //!   the boundary (`w = 0` at a support, `w = w' = 0` at a clamp) remove dofs;
+//! - an element shorter than [`SLIVER_FRACTION`] of the others (a gap between
+//!   patches, a patch end near a beam end) is a sliver: its far end's dofs are
+//!   relative to its near end's ([`SliverBasis`]), which keeps every gap exact;
 //! - integrals by 4-point Gauss-Legendre per element, exact for every product of
 //!   these polynomials.
 //!
@@ -228,9 +231,78 @@ pub struct Element {
     /// The dofs of the host's axial `u_b` in the same order (layerwise kinematics;
     /// `None` where an axial support removes it, and everywhere under the paper's kinematics).
     pub ub: Vec<Option<usize>>,
+    /// On a sliver and its neighbours ([`SLIVER_FRACTION`]): the local functions of
+    /// `w` and `u_b` as combinations of dofs (then `w`, `w_bubbles` and `ub` above
+    /// only name each local function's own dof). `None`: each local function is
+    /// its one dof.
+    pub basis: Option<Box<SliverBasis>>,
 }
 
+/// The end of a sliver whose motion the sliver's rigid-body functions carry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Anchor {
+    /// The left end (`xi0`).
+    Left,
+    /// The right end (`xi1`).
+    Right,
+}
+
+/// The local basis of an element on or next to a sliver.
+///
+/// A sliver's far-end dofs are relative to its anchored end: `w_far = w_a +/- (h / l)
+/// (l w'_a) + s_w d_w`, `l w'_far = l w'_a + s_t d_t`, `u_b,far = u_b,a + s_u d_u`
+/// (scaled by `s_w = r^1.5`, `s_t = s_u = r^0.5`, `r = h / l`, so that the sliver's
+/// deformation dofs have the stiffness of an ordinary element, and its bubbles by the
+/// same factors). On the sliver the anchored end's Hermite (and end `u_b`) functions are
+/// replaced by the rigid motions `1` and `(x - x_a) / l`, whose curvature is exactly 0:
+/// the sliver's stiffness is then assembled on its deformation alone, and nothing of
+/// size `1 / h^3` is added to the rest of the matrix. The same finite-element space
+/// as the nodal basis, without its round-off `eps / gap^3`.
+#[derive(Clone, Debug)]
+pub struct SliverBasis {
+    /// Which end the rigid-body functions replace (`None`: a neighbour, whose local
+    /// functions are the usual ones).
+    pub rigid: Option<Anchor>,
+    /// `(local w function, dof, coefficient)`: `w = sum c N_r q_d`.
+    pub w: Vec<(usize, usize, f64)>,
+    /// `(local u_b function, dof, coefficient)`.
+    pub ub: Vec<(usize, usize, f64)>,
+}
+
+/// Elements shorter than this fraction of `1 / elements` (in xi) take the sliver
+/// basis ([`SliverBasis`]). An element `r` times shorter than its neighbours in the
+/// nodal basis loses about `eps / r^3`: at most 2e-13 above this fraction.
+pub const SLIVER_FRACTION: f64 = 0.1;
+
 impl Element {
+    /// `(local w function, dof, coefficient)` of every term of `w` on the element:
+    /// `w = sum c N_r q_d` with `N_r` of [`Element`]'s local basis.
+    pub fn w_terms(&self) -> impl Iterator<Item = (usize, usize, f64)> + '_ {
+        let plain = self.basis.is_none();
+        self.w
+            .iter()
+            .enumerate()
+            .filter_map(move |(r, d)| d.filter(|_| plain).map(|d| (r, d, 1.0)))
+            .chain(
+                self.w_bubbles
+                    .iter()
+                    .enumerate()
+                    .filter(move |_| plain)
+                    .map(|(j, d)| (4 + j, *d, 1.0)),
+            )
+            .chain(self.basis.iter().flat_map(|b| b.w.iter().copied()))
+    }
+
+    /// `(local u_b function, dof, coefficient)` of every term of `u_b` on the element.
+    pub fn ub_terms(&self) -> impl Iterator<Item = (usize, usize, f64)> + '_ {
+        let plain = self.basis.is_none();
+        self.ub
+            .iter()
+            .enumerate()
+            .filter_map(move |(r, d)| d.filter(|_| plain).map(|d| (r, d, 1.0)))
+            .chain(self.basis.iter().flat_map(|b| b.ub.iter().copied()))
+    }
+
     /// Every `w` dof of the element (nodal, then bubbles).
     pub fn w_dofs(&self) -> impl Iterator<Item = usize> + '_ {
         self.w
@@ -242,14 +314,15 @@ impl Element {
 }
 
 /// A point force closer than this fraction of `1 / elements` to a beam end, a patch
-/// end or an earlier point force is not made a node (it would leave a sliver
-/// element, whose stiffness `~ 1 / h^3` swamps the rest of the matrix); its load
+/// end or an earlier point force is not made a node (it would leave a short
+/// element, whose stiffness `~ 1 / h^3` swamps the rest of the matrix in the nodal
+/// basis; the mesh keeps its force nodes where they were before the [`SliverBasis`]); its load
 /// is the shape functions at its position instead, which tends to the nodal load
 /// as it nears the node, so the answer stays continuous in its position.
 const FORCE_NODE_GAP: f64 = 0.05;
 
-/// ... and closer than this (xi) at any element count (a sliver's round-off goes
-/// as `eps / gap^3`, see [`BREAKPOINT_MERGE`]: 2e-7 here).
+/// ... and closer than this (xi) at any element count (a short element's round-off
+/// in the nodal basis goes as `eps / gap^3`: 2e-7 here).
 const FORCE_NODE_GAP_MIN: f64 = 1e-3;
 
 /// The point forces' positions that are nodes ([`FORCE_NODE_GAP`]).
@@ -278,18 +351,14 @@ fn force_nodes(layout: &Layout, elements: usize) -> Vec<f64> {
 /// one node (at the beam end if one is among them, else at their mean): each
 /// patch keeps its own axial end dofs there, `w` stays C1.
 ///
-/// A gap of `g` left as an element has bending stiffness `~ 1 / g^3`; the
-/// elimination then subtracts terms that much larger than the beam's own
-/// stiffness, and the answers lose about `eps / g^3` relative whatever the mesh
-/// (measured: 2e-4 at `g = 1e-4`, 7e-2 at `1e-5` with 80 elements; below `1e-6`
-/// the pivots look singular). Merging moves the patch ends by at most `g / 2`,
-/// which moves the answers by `S g` (`S` up to about 15 per unit of xi for |V|
-/// on the paper's beams, 47 at a cantilever's root). The two meet near
-/// `g = 5e-5`, at about 1e-3 relative: the answers stay continuous in the gap to
-/// that size, and are those of the abutting patches (merged) below it. Half the
-/// shortest patch accepted, so that a patch never collapses. (Exact at every gap
-/// would need the sliver's far-end dofs relative to its near end's.)
-pub const BREAKPOINT_MERGE: f64 = 0.5 * crate::layout::MIN_PATCH_LENGTH;
+/// A gap left as an element is a sliver, exact in its [`SliverBasis`] at any
+/// length: in the nodal basis a gap `g` has bending stiffness `~ 1 / g^3`, and the
+/// answers lost about `eps / g^3` (2e-4 at `g = 1e-4`), which a merge below 5e-5
+/// traded for moving the patch ends (1e-3 at worst). Merging now only removes
+/// gaps below the node positions' own round-off; it moves a patch end by at most
+/// `5e-13`, the answers by `S 5e-13` (`S` up to about 15 per unit of xi for |V|
+/// on the paper's beams, 47 at a cantilever's root).
+pub const BREAKPOINT_MERGE: f64 = 1e-12;
 
 /// The breakpoints of the mesh (beam ends and patch ends), those closer than
 /// [`BREAKPOINT_MERGE`] merged (the same at every element count: the round-off it
@@ -566,6 +635,165 @@ struct Shapes {
     u: [[f64; MAX_ORDER]; 2],
 }
 
+/// The local functions of element `el` (order `p`, `h` long, slopes scaled by `l`)
+/// at `s`: [`shapes`], with a sliver's anchored-end functions replaced by the rigid
+/// motions `1` and `(x - x_a) / l` of `w` and the constant of `u_b` ([`SliverBasis`]).
+/// Returns them with the local functions of `u_b` (values, `d/dx`); those of
+/// `u_c` stay [`Shapes::u`].
+fn element_shapes(
+    p: usize,
+    el: &Element,
+    s: f64,
+    h: f64,
+    l: f64,
+) -> (Shapes, [[f64; MAX_ORDER]; 2]) {
+    let mut sh = shapes(p, s, h, l);
+    let mut ub = sh.u;
+    let rigid = el.basis.as_ref().and_then(|b| b.rigid);
+    let (at, ub_at, x) = match rigid {
+        None => return (sh, ub),
+        Some(Anchor::Left) => (0, 0, s),
+        Some(Anchor::Right) => (2, p - 1, s - 1.0),
+    };
+    for (row, v) in sh.w.iter_mut().zip([1.0, 0.0, 0.0]) {
+        row[at] = v;
+    }
+    for (row, v) in sh.w.iter_mut().zip([x * h / l, 1.0 / l, 0.0]) {
+        row[at + 1] = v;
+    }
+    ub[0][ub_at] = 1.0;
+    ub[1][ub_at] = 0.0;
+    (sh, ub)
+}
+
+/// Gives the slivers (elements shorter than `below`, in xi) and their neighbours
+/// their [`SliverBasis`]. Each maximal run of slivers is anchored at its left node
+/// (at its right node where it reaches the beam's right end, so that the supports
+/// stay essential conditions), and each further node of the run is relative to
+/// the one before it. `w_dof`, `ub_node`: the nodal dofs (`l` the slope scale, `a`
+/// the beam's length).
+fn sliver_bases(
+    elems: &mut [Element],
+    w_dof: &[[Option<usize>; 2]],
+    ub_node: &[Option<usize>],
+    a: f64,
+    l: f64,
+    below: f64,
+) {
+    type Terms = Vec<(usize, f64)>;
+    let ne = elems.len();
+    let sliver: Vec<bool> = elems.iter().map(|el| el.xi1 - el.xi0 < below).collect();
+    if !sliver.contains(&true) || !sliver.contains(&false) {
+        return;
+    }
+    let one = |d: Option<usize>| -> Terms { d.map(|d| vec![(d, 1.0)]).unwrap_or_default() };
+    let mut nw: Vec<Terms> = w_dof.iter().map(|d| one(d[0])).collect();
+    let mut nt: Vec<Terms> = w_dof.iter().map(|d| one(d[1])).collect();
+    let mut nu: Vec<Terms> = ub_node.iter().map(|d| one(*d)).collect();
+    // The scales of a sliver's relative dofs: (r^1.5, r^0.5), r = h / l.
+    let scales = |el: &Element| {
+        let r = a * (el.xi1 - el.xi0) / l;
+        (r * r.sqrt(), r.sqrt())
+    };
+    let mut anchor = vec![None; ne];
+    let mut e = 0;
+    while e < ne {
+        if !sliver[e] {
+            e += 1;
+            continue;
+        }
+        let start = e;
+        while e < ne && sliver[e] {
+            e += 1;
+        }
+        let side = if e == ne { Anchor::Right } else { Anchor::Left };
+        let order: Vec<usize> = match side {
+            Anchor::Left => (start..e).collect(),
+            Anchor::Right => (start..e).rev().collect(),
+        };
+        for k in order {
+            anchor[k] = Some(side);
+            let (far, near, sign) = match side {
+                Anchor::Left => (k + 1, k, 1.0),
+                Anchor::Right => (k, k + 1, -1.0),
+            };
+            let r = a * (elems[k].xi1 - elems[k].xi0) / l;
+            let (sw, st) = scales(&elems[k]);
+            let mut w = nw[near].clone();
+            w.extend(nt[near].iter().map(|(d, c)| (*d, sign * r * c)));
+            w.extend(w_dof[far][0].map(|d| (d, sw)));
+            let mut t = nt[near].clone();
+            t.extend(w_dof[far][1].map(|d| (d, st)));
+            let mut u = nu[near].clone();
+            u.extend(ub_node[far].map(|d| (d, st)));
+            (nw[far], nt[far], nu[far]) = (w, t, u);
+        }
+    }
+    let plain = |i: usize| {
+        nw[i] == one(w_dof[i][0]) && nt[i] == one(w_dof[i][1]) && nu[i] == one(ub_node[i])
+    };
+    for (e, el) in elems.iter_mut().enumerate() {
+        if anchor[e].is_none() && plain(e) && plain(e + 1) {
+            continue;
+        }
+        let last = el.ub.len() - 1;
+        let (sw, st) = anchor[e].map_or((1.0, 1.0), |_| scales(el));
+        let own =
+            |d: Option<usize>, c: f64| -> Terms { d.map(|d| vec![(d, c)]).unwrap_or_default() };
+        let (w_ends, ub_ends): ([Terms; 4], [Terms; 2]) = match anchor[e] {
+            None => (
+                [
+                    nw[e].clone(),
+                    nt[e].clone(),
+                    nw[e + 1].clone(),
+                    nt[e + 1].clone(),
+                ],
+                [nu[e].clone(), nu[e + 1].clone()],
+            ),
+            Some(Anchor::Left) => (
+                [
+                    nw[e].clone(),
+                    nt[e].clone(),
+                    own(w_dof[e + 1][0], sw),
+                    own(w_dof[e + 1][1], st),
+                ],
+                [nu[e].clone(), own(ub_node[e + 1], st)],
+            ),
+            Some(Anchor::Right) => (
+                [
+                    own(w_dof[e][0], sw),
+                    own(w_dof[e][1], st),
+                    nw[e + 1].clone(),
+                    nt[e + 1].clone(),
+                ],
+                [own(ub_node[e], st), nu[e + 1].clone()],
+            ),
+        };
+        let mut w: Vec<(usize, usize, f64)> = w_ends
+            .iter()
+            .enumerate()
+            .flat_map(|(r, t)| t.iter().map(move |(d, c)| (r, *d, *c)))
+            .collect();
+        w.extend(
+            el.w_bubbles
+                .iter()
+                .enumerate()
+                .map(|(j, d)| (4 + j, *d, sw)),
+        );
+        let mut ub: Vec<(usize, usize, f64)> = Vec::new();
+        ub.extend(ub_ends[0].iter().map(|(d, c)| (0, *d, *c)));
+        for (j, d) in el.ub.iter().enumerate().take(last).skip(1) {
+            ub.extend(d.map(|d| (j, d, st)));
+        }
+        ub.extend(ub_ends[1].iter().map(|(d, c)| (last, *d, *c)));
+        el.basis = Some(Box::new(SliverBasis {
+            rigid: anchor[e],
+            w,
+            ub,
+        }));
+    }
+}
+
 fn shapes(p: usize, s: f64, h: f64, l: f64) -> Shapes {
     let mut out = Shapes {
         w: [[0.0; MAX_ORDER + 1]; 3],
@@ -609,6 +837,18 @@ impl FiniteElements {
     /// Assembles the finite-element matrices of a validated layout with elements
     /// of at most `1 / elements` of the beam (`elements >= 1`).
     pub fn new(layout: &Layout, elements: usize) -> Result<FiniteElements> {
+        Self::assemble(layout, elements, SLIVER_FRACTION)
+    }
+
+    /// [`FiniteElements::new`] with every element in the nodal basis (no
+    /// [`SliverBasis`]): the check of the sliver basis, exact where no element is
+    /// a sliver; a sliver `g` long (xi) loses about `eps / g^3` in it.
+    pub fn nodal_basis(layout: &Layout, elements: usize) -> Result<FiniteElements> {
+        Self::assemble(layout, elements, 0.0)
+    }
+
+    /// The model, elements shorter than `sliver / elements` in the sliver basis.
+    fn assemble(layout: &Layout, elements: usize, sliver: f64) -> Result<FiniteElements> {
         if elements == 0 || elements > MAX_ELEMENTS {
             return Err(AcldError::InvalidInput {
                 field: "discretization.elements".into(),
@@ -632,12 +872,19 @@ impl FiniteElements {
         // no load and no shear), fixed where the host is axially supported.
         let layerwise = beam.kinematics == Kinematics::Layerwise && !s.patches.is_empty();
         let (fix_u0, fix_u1) = beam.axial_fixed_ends();
-        // A patch spans the nodes within the merge tolerance of its ends.
-        let merge = BREAKPOINT_MERGE.max(NODE_MERGE);
-        let on_patch = |k: usize, xi0: f64, xi1: f64| {
-            let p = &s.patches[k];
-            xi0 >= p.start - merge && xi1 <= p.end + merge
+        // A patch spans the nodes from the one nearest its start to the one nearest
+        // its end (its ends' own nodes, or those they were merged into).
+        let nearest = |x: f64| {
+            (0..nn)
+                .min_by(|&i, &j| (nodes[i] - x).abs().total_cmp(&(nodes[j] - x).abs()))
+                .expect("a mesh has nodes")
         };
+        let spans: Vec<(usize, usize)> = s
+            .patches
+            .iter()
+            .map(|p| (nearest(p.start), nearest(p.end)))
+            .collect();
+        let on_patch = |k: usize, e: usize| spans[k].0 <= e && e < spans[k].1;
         let order = s.discretization.order;
         if !(3..=MAX_ORDER).contains(&order) {
             return Err(AcldError::InvalidInput {
@@ -661,8 +908,7 @@ impl FiniteElements {
         let mut u_mid = vec![None; nn - 1];
         let mut ub_node = vec![None; nn];
         let mut ub_mid = vec![Vec::new(); nn - 1];
-        let patch_of =
-            |e: usize| (0..s.patches.len()).find(|&k| on_patch(k, nodes[e], nodes[e + 1]));
+        let patch_of = |e: usize| (0..s.patches.len()).find(|&k| on_patch(k, e));
         for i in 0..nn {
             let (end0, end1) = (i == 0, i == nn - 1);
             if !((end0 && fix_w0) || (end1 && fix_w1)) {
@@ -674,8 +920,8 @@ impl FiniteElements {
             if layerwise && !((end0 && fix_u0) || (end1 && fix_u1)) {
                 ub_node[i] = Some(next());
             }
-            for (k, p) in s.patches.iter().enumerate() {
-                if nodes[i] >= p.start - merge && nodes[i] <= p.end + merge {
+            for (k, span) in spans.iter().enumerate() {
+                if (span.0..=span.1).contains(&i) {
                     u_node[i].push((k, next()));
                 }
             }
@@ -706,14 +952,26 @@ impl FiniteElements {
                     u.push(u_at(e + 1, *k).expect("patch node"));
                     (*k, u)
                 }),
+                basis: None,
             })
             .collect();
+        let h_ref = a / (nn - 1) as f64;
+        let mut elems = elems;
+        sliver_bases(
+            &mut elems,
+            &w_dof,
+            &ub_node,
+            a,
+            h_ref,
+            sliver / elements as f64,
+        );
         let half = elems
             .iter()
             .map(|el| {
                 let d: Vec<usize> = el
-                    .w_dofs()
-                    .chain(el.ub.iter().flatten().copied())
+                    .w_terms()
+                    .map(|t| t.1)
+                    .chain(el.ub_terms().map(|t| t.1))
                     .chain(el.u.iter().flat_map(|(_, u)| u.iter().copied()))
                     .collect();
                 d.iter().max().unwrap_or(&0) - d.iter().min().unwrap_or(&0)
@@ -730,43 +988,43 @@ impl FiniteElements {
         let mut control = vec![vec![0.0; n_dof]; np];
         // Exact for every product of two shape functions (degree 2 order).
         let gauss = GaussLegendre::new(ELEMENT_ORDER.max(order + 1));
-        let h_ref = a / (nn - 1) as f64;
         let mu_b = b * beam.density * beam.thickness;
-        let mut wd = Vec::with_capacity(MAX_ORDER + 1);
+        // Per Gauss point, each term's (dof, value, d/dx, d2/dx2) of w and (dof, value,
+        // d/dx) of u_b: the local function times its coefficient (1 off the slivers).
+        let mut wd: Vec<(usize, f64, f64, f64)> = Vec::with_capacity(MAX_ORDER + 1);
+        let mut ubd: Vec<(usize, f64, f64)> = Vec::with_capacity(MAX_ORDER);
+        let mut sv: Vec<(usize, f64)> = Vec::with_capacity(3 * MAX_ORDER + 1);
         for el in &elems {
             let h = a * (el.xi1 - el.xi0);
             let patch = el.u.as_ref().map(|(k, u)| (*k, u, &s.patches[*k]));
-            // (dof, shape index) of w.
-            wd.clear();
-            wd.extend(
-                el.w.iter()
-                    .enumerate()
-                    .filter_map(|(r, d)| d.map(|d| (d, r)))
-                    .chain(el.w_bubbles.iter().enumerate().map(|(j, d)| (*d, 4 + j))),
-            );
             for (&t, &wt) in gauss.nodes.iter().zip(&gauss.weights) {
                 let sg = 0.5 * (t + 1.0);
                 let dx = 0.5 * wt * h;
-                let sh = shapes(order, sg, h, h_ref);
+                let (sh, [bl, bl1]) = element_shapes(order, el, sg, h, h_ref);
                 let [n, n1, n2] = sh.w;
-                for &(dr, r) in &wd {
-                    load[dr] += dx * b * s.excitation.pressure * n[r];
-                    for &(dc, c) in &wd {
-                        bending.add(dr, dc, dx * b * d_b * n2[r] * n2[c]);
-                        host_mass.add(dr, dc, dx * mu_b * n[r] * n[c]);
+                wd.clear();
+                wd.extend(
+                    el.w_terms()
+                        .map(|(r, d, c)| (d, c * n[r], c * n1[r], c * n2[r])),
+                );
+                ubd.clear();
+                ubd.extend(el.ub_terms().map(|(r, d, c)| (d, c * bl[r], c * bl1[r])));
+                for &(dr, nr, _, n2r) in &wd {
+                    load[dr] += dx * b * s.excitation.pressure * nr;
+                    for &(dc, nc, _, n2c) in &wd {
+                        bending.add(dr, dc, dx * b * d_b * n2r * n2c);
+                        host_mass.add(dr, dc, dx * mu_b * nr * nc);
                     }
                 }
                 // Layerwise host axial: b A_b (u_b')^2 / 2, b rho_b h_b u_b^2 / 2 everywhere.
-                let [l, l1] = sh.u;
-                for (r, dr) in el.ub.iter().enumerate() {
-                    let Some(dr) = *dr else { continue };
-                    for (c, dc) in el.ub.iter().enumerate() {
-                        let Some(dc) = *dc else { continue };
-                        stiffness.add(dr, dc, dx * b * a_b * l1[r] * l1[c]);
-                        mass.add(dr, dc, dx * mu_b * l[r] * l[c]);
+                for &(dr, lr, l1r) in &ubd {
+                    for &(dc, lc, l1c) in &ubd {
+                        stiffness.add(dr, dc, dx * b * a_b * l1r * l1c);
+                        mass.add(dr, dc, dx * mu_b * lr * lc);
                     }
                 }
                 let Some((k, u, p)) = patch else { continue };
+                let [l, l1] = sh.u;
                 let (pv, pc) = (&p.viscoelastic, &p.piezo);
                 let a_c = pc.youngs_modulus * pc.thickness;
                 let d_c = pc.youngs_modulus * pc.thickness.powi(3) / 12.0;
@@ -782,10 +1040,10 @@ impl FiniteElements {
                         b * (a_b * c1 * c1 + a_c),
                     )
                 };
-                for &(dr, r) in &wd {
-                    for &(dc, c) in &wd {
-                        stiffness.add(dr, dc, dx * b * d_c * n2[r] * n2[c]);
-                        mass.add(dr, dc, dx * mu_w * n[r] * n[c]);
+                for &(dr, nr, _, n2r) in &wd {
+                    for &(dc, nc, _, n2c) in &wd {
+                        stiffness.add(dr, dc, dx * b * d_c * n2r * n2c);
+                        mass.add(dr, dc, dx * mu_w * nr * nc);
                     }
                 }
                 for (r, &dr) in u.iter().enumerate() {
@@ -797,24 +1055,14 @@ impl FiniteElements {
                 // Paper: gamma = (1 + c1) u_c / h_v + alpha w' = s^T q (Eq. 1 with Eq. 10b);
                 // layerwise: gamma = (u_c - u_b) / h_v + alpha w' (alpha = d / h_v).
                 let uc_share = if layerwise { 1.0 } else { 1.0 + c1 };
-                let mut sv = [(0usize, 0.0f64); 3 * MAX_ORDER + 1];
-                let mut len = 0;
-                for &(dr, r) in &wd {
-                    sv[len] = (dr, alpha * n1[r]);
-                    len += 1;
-                }
+                sv.clear();
+                sv.extend(wd.iter().map(|&(dr, _, n1r, _)| (dr, alpha * n1r)));
                 for (r, &dr) in u.iter().enumerate() {
-                    sv[len] = (dr, uc_share * l[r] / pv.thickness);
-                    len += 1;
+                    sv.push((dr, uc_share * l[r] / pv.thickness));
                 }
-                for (r, dr) in el.ub.iter().enumerate() {
-                    if let Some(dr) = *dr {
-                        sv[len] = (dr, -l[r] / pv.thickness);
-                        len += 1;
-                    }
-                }
-                for &(dr, vr) in &sv[..len] {
-                    for &(dc, vc) in &sv[..len] {
+                sv.extend(ubd.iter().map(|&(dr, lr, _)| (dr, -lr / pv.thickness)));
+                for &(dr, vr) in &sv {
+                    for &(dc, vc) in &sv {
                         shear[k].add(dr, dc, dx * b * pv.thickness * vr * vc);
                     }
                 }
@@ -852,14 +1100,11 @@ impl FiniteElements {
                 .unwrap_or(elems.len() - 1);
             let el = &elems[e];
             let sg = ((pf.at - el.xi0) / (el.xi1 - el.xi0)).clamp(0.0, 1.0);
-            let n = shapes(order, sg, a * (el.xi1 - el.xi0), h_ref).w[0];
-            for (d, v) in el.w.iter().zip(n) {
-                if let Some(d) = *d {
-                    load[d] += f * v;
-                }
-            }
-            for (d, v) in el.w_bubbles.iter().zip(&n[4..]) {
-                load[*d] += f * v;
+            let n = element_shapes(order, el, sg, a * (el.xi1 - el.xi0), h_ref)
+                .0
+                .w[0];
+            for (r, d, c) in el.w_terms() {
+                load[d] += f * (c * n[r]);
             }
         }
         let radiator = Radiator::new(a, b, &ModeShapes::new(beam.boundary, 1), s.air);
@@ -1281,6 +1526,9 @@ impl FiniteElements {
 
     /// `w` on element `el` from its shape-function values `n` ([`Shapes::w`]'s row 0).
     fn w_at(el: &Element, n: &[f64; MAX_ORDER + 1], q: &[c64]) -> c64 {
+        if el.basis.is_some() {
+            return el.w_terms().map(|(r, d, c)| q[d] * (c * n[r])).sum();
+        }
         let nodal: c64 =
             el.w.iter()
                 .zip(n)
@@ -1304,8 +1552,9 @@ impl FiniteElements {
             .unwrap_or(self.elements.len() - 1);
         let el = &self.elements[e];
         let h = a * (el.xi1 - el.xi0);
-        let sh = shapes(
+        let (sh, _) = element_shapes(
             self.order,
+            el,
             (xi - el.xi0) / (el.xi1 - el.xi0),
             h,
             self.slope_scale,
@@ -1325,15 +1574,9 @@ impl FiniteElements {
         let (el, sh) = self.shapes_at(xi);
         let (n, n1) = (&sh.w[0], &sh.w[1]);
         let (mut c, mut c1) = (vec![0.0; self.n_dof], vec![0.0; self.n_dof]);
-        let dofs =
-            el.w.iter()
-                .copied()
-                .chain(el.w_bubbles.iter().map(|d| Some(*d)));
-        for (r, d) in dofs.enumerate() {
-            if let Some(d) = d {
-                c[d] = n[r];
-                c1[d] = n1[r];
-            }
+        for (r, d, k) in el.w_terms() {
+            c[d] += k * n[r];
+            c1[d] += k * n1[r];
         }
         (c, c1)
     }

@@ -169,7 +169,22 @@ impl FiniteElements {
                 self.local_transforms(len, kappa, &mut t);
                 cached = len;
             }
-            each(el, c64::from_polar(len, kappa * el.xi0), &t);
+            let phase = c64::from_polar(len, kappa * el.xi0);
+            match el.basis.as_ref().and_then(|b| b.rigid) {
+                None => each(el, phase, &t),
+                // A sliver: its anchored end's functions are 1 and (x - x_a) / l.
+                Some(anchor) => {
+                    let (mu, _) = moments(kappa * len);
+                    let hs = self.layout.beam().length * len / self.slope_scale;
+                    let mut r = t;
+                    let (at, x) = match anchor {
+                        super::Anchor::Left => (0, hs * mu[1]),
+                        super::Anchor::Right => (2, hs * (mu[1] - mu[0])),
+                    };
+                    (r[at], r[at + 1]) = (mu[0], x);
+                    each(el, phase, &r)
+                }
+            }
         }
     }
 
@@ -189,7 +204,7 @@ impl FiniteElements {
                 let (s0, s1) = (pnl as f64 / panels as f64, (pnl + 1) as f64 / panels as f64);
                 for (&t, &wt) in g.nodes.iter().zip(&g.weights) {
                     let sg = s0 + (s1 - s0) * 0.5 * (t + 1.0);
-                    let sh = super::shapes(self.order, sg, h, self.slope_scale);
+                    let (sh, _) = super::element_shapes(self.order, el, sg, h, self.slope_scale);
                     let wv = Self::w_at(el, &sh.w[0], q);
                     let xi = el.xi0 + len * sg;
                     s += wv * c64::from_polar(0.5 * wt * (s1 - s0) * len, kappa * xi);
@@ -209,15 +224,22 @@ impl FiniteElements {
             // With P = sum Re(t_r) q_r and Q = sum Im(t_r) q_r: sum t_r q_r = P + jQ,
             // sum conj(t_r) q_r = P - jQ (the shape functions are real).
             let (mut p, mut im) = (zero, zero);
-            for (c, d) in t.iter().zip(&el.w) {
-                if let Some(d) = *d {
-                    p += c.re * q[d];
-                    im += c.im * q[d];
+            if el.basis.is_some() {
+                for (r, d, k) in el.w_terms() {
+                    p += (k * t[r].re) * q[d];
+                    im += (k * t[r].im) * q[d];
                 }
-            }
-            for (c, d) in t[4..].iter().zip(&el.w_bubbles) {
-                p += c.re * q[*d];
-                im += c.im * q[*d];
+            } else {
+                for (c, d) in t.iter().zip(&el.w) {
+                    if let Some(d) = *d {
+                        p += c.re * q[d];
+                        im += c.im * q[d];
+                    }
+                }
+                for (c, d) in t[4..].iter().zip(&el.w_bubbles) {
+                    p += c.re * q[*d];
+                    im += c.im * q[*d];
+                }
             }
             let jq = c64::new(-im.im, im.re);
             plus += phase * (p + jq);
@@ -234,6 +256,12 @@ impl FiniteElements {
     pub fn fourier_row(&self, kappa: f64, row: &mut [c64]) {
         row.fill(c64::new(0.0, 0.0));
         self.for_each_element(kappa, |el, phase, t| {
+            if el.basis.is_some() {
+                for (r, d, k) in el.w_terms() {
+                    row[d] += phase * (k * t[r]);
+                }
+                return;
+            }
             for (c, d) in t.iter().zip(&el.w) {
                 if let Some(d) = *d {
                     row[d] += phase * c;
