@@ -505,7 +505,12 @@ fn bad_discretization_input_is_refused_clearly() {
     let e = ["eval", "paper-ss", "--freq", "100"];
     bad(
         &[&e[..], &["--discretization", "elements", "--elements", "0"]].concat(),
-        &["`--elements` = 0", "1 to 2000"],
+        &["`--elements` = 0", "1 to 500"],
+    );
+    // The cap (acld_core::fe::MAX_ELEMENTS): finer meshes lose the target to round-off.
+    bad(
+        &[&e[..], &["--elements", "501", "--element-order", "3"]].concat(),
+        &["`--elements` = 501", "1 to 500"],
     );
     bad(
         &[&e[..], &["--discretization", "modes", "--elements", "40"]].concat(),
@@ -590,7 +595,7 @@ fn bad_discretization_input_is_refused_clearly() {
     let p = write("zero", "method = \"elements\"\nelements = 0");
     bad(
         &["eval", p.to_str().unwrap(), "--freq", "100"],
-        &["discretization.elements", "1 to 2000"],
+        &["discretization.elements", "1 to 500"],
     );
     let p = write("method", "method = \"galerkin\"");
     bad(

@@ -1426,8 +1426,18 @@ impl FiniteElements {
     }
 }
 
-/// Largest element count accepted ([`FiniteElements::new`]).
-pub const MAX_ELEMENTS: usize = 2000;
+/// Largest element count accepted ([`FiniteElements::new`], `discretization.elements`,
+/// `--elements`), at every order: beyond it the round-off of the assembled matrices
+/// (which grows with the element count, not with the order: orders 3, 5 and 8 give
+/// the same f1 to 13 digits at 1000 and at 2000 elements) reaches the answers.
+/// Measured on paper-cantilever against 40 elements of order 8 (`acld modes
+/// paper-cantilever --count 4 --json --damped --elements N --element-order P`;
+/// `acld eval paper-cantilever --freq 100 --no-sound-power --json --elements N
+/// --element-order P`): at 500 every order keeps f1 within 2.2e-7, the first
+/// damped mode within 5e-6 and the loss factors within 2.5e-6; at 600-750, f1 is
+/// 1.4e-5 to 4.6e-5 off; at 2000, 8.8e-4, the damped modes of order 8 do not
+/// converge and the loss factors are 1e-4 to 8e-4 off.
+pub const MAX_ELEMENTS: usize = 500;
 
 /// Ascending eigenvalues and M-normalized eigenvectors of `K x = lambda M x`,
 /// through `L_K^-1 M L_K^-T y = (1 / lambda) y` (`K = L_K L_K^T`): the low modes

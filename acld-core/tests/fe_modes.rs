@@ -176,3 +176,55 @@ fn fine_meshes_converge_onto_the_converged_value() {
         }
     }
 }
+
+/// The element cap: at `MAX_ELEMENTS` (500) the natural and damped modes of the
+/// cubic and the order-8 elements still agree with the converged value (80
+/// elements of order 8) to 2e-6 in the natural frequencies, 1e-5 in the damped
+/// ones and 2e-5 in the modal loss factors (measured at 500: 2.2e-7, 1.4e-6,
+/// 2.8e-8 cubic; 2.2e-7, 5.8e-7, 2.2e-7 at order 8); at 2000 (the cap before) f1
+/// was 8.8e-4 off and the damped modes of order 8 did not converge. One more
+/// element is refused, naming the field and the range.
+#[test]
+fn the_element_cap_keeps_the_modes_converged() {
+    use acld_core::fe::MAX_ELEMENTS;
+    let name = "paper-cantilever";
+    let at = |order: usize, elements: usize| {
+        let mut s = scenarios::builtin(name).unwrap();
+        s.discretization.order = order;
+        FiniteElements::new(&Layout::new(s).unwrap(), elements)
+    };
+    let reference = at(8, 80).unwrap();
+    let (f_ref, d_ref) = (
+        reference.natural_frequencies(4).unwrap(),
+        reference.damped_modes(4).unwrap(),
+    );
+    for order in [3, 8] {
+        let m = at(order, MAX_ELEMENTS).unwrap();
+        for (i, (x, y)) in m
+            .natural_frequencies(4)
+            .unwrap()
+            .iter()
+            .zip(&f_ref)
+            .enumerate()
+        {
+            assert!(
+                rel(*x, *y) < 2e-6,
+                "order {order} at {MAX_ELEMENTS}: mode {}: {x} vs {y}",
+                i + 1
+            );
+        }
+        for (i, (x, y)) in m.damped_modes(4).unwrap().iter().zip(&d_ref).enumerate() {
+            assert!(
+                rel(x.freq_hz, y.freq_hz) < 1e-5 && rel(x.loss_factor, y.loss_factor) < 2e-5,
+                "order {order} at {MAX_ELEMENTS}: damped mode {}: {x:?} vs {y:?}",
+                i + 1
+            );
+        }
+        let err = at(order, MAX_ELEMENTS + 1).unwrap_err().to_string();
+        assert!(
+            err.contains("discretization.elements")
+                && err.contains(&format!("1 to {MAX_ELEMENTS}")),
+            "{err}"
+        );
+    }
+}
