@@ -105,7 +105,8 @@ fn rel_v(a: &[c64], b: &[c64]) -> f64 {
 }
 
 /// Elements of the reference mesh at `freq_hz`: 80 to 1 kHz, then growing as
-/// `sqrt(f)` (the flexural wavenumber), so that the elements per wavelength stay.
+/// `sqrt(f)` (the flexural wavenumber), so that the elements per wavelength stay
+/// (at most [`MAX_ELEMENTS`]).
 pub fn reference_elements(freq_hz: f64) -> usize {
     ((80.0 * (freq_hz / 1000.0).sqrt().max(1.0)).ceil() as usize).min(MAX_ELEMENTS)
 }
@@ -268,6 +269,8 @@ pub struct PointEstimate {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_loss_factor: Option<f64>,
     /// Of the voltages at the maximum, `|V - V'| / |V|` over all patches.
+    /// `order-lower`: the three estimates are one number, the largest of the
+    /// three (see [`Coarse::estimate`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_voltages: Option<f64>,
 }
@@ -357,6 +360,25 @@ impl Coarse {
                 max_v = Some(rel_v(&sol.voltages, &v) * scale);
             }
         }
+        let mut passive_lf = rel(passive_c, passive.loss_factor) * scale;
+        if self.ratio == ORDER_RATIO {
+            // One order lower on the same mesh, each difference can vanish where
+            // the lower order's error crosses the answer's as the frequency moves
+            // (the max loss factor's on paper-clamped, patch 0.05-0.25, 9.10-9.26
+            // kHz, both kinematics, down to 0.012 of the true error, a steady
+            // 1.3e-7 there from the two patch elements, whose order 8 is not yet
+            // better than order 7; the voltages' at 9.11 kHz, both the maximum's
+            // at 8.45 kHz on paper-ss). The three never vanished together: each
+            // estimate is the largest (`tests/estimate_honesty.rs`,
+            // `examples/estimate_crossings.rs`).
+            let worst = [max_lf, max_v]
+                .into_iter()
+                .flatten()
+                .fold(passive_lf, f64::max);
+            passive_lf = worst;
+            max_lf = max_lf.map(|_| worst);
+            max_v = max_v.map(|_| worst);
+        }
         let e = PointEstimate {
             discretization: self.label.clone(),
             method: if self.ratio == ORDER_RATIO {
@@ -365,7 +387,7 @@ impl Coarse {
                 "richardson"
             },
             ratio: self.ratio,
-            passive_loss_factor: rel(passive_c, passive.loss_factor) * scale,
+            passive_loss_factor: passive_lf,
             max_loss_factor: max_lf,
             max_voltages: max_v,
         };
@@ -374,11 +396,12 @@ impl Coarse {
     }
 }
 
-/// The sizes `--accuracy` tries, smallest first: mode counts (both) or elements.
+/// The sizes `--accuracy` tries, smallest first: mode counts (both) or elements
+/// (up to [`MAX_ELEMENTS`]).
 pub fn ladder(method: Method) -> &'static [usize] {
     match method {
         Method::Modes => &[12, 16, 24, 32, 48, 64, 96, 128],
-        Method::Elements => &[10, 15, 20, 30, 40, 60, 80, 120, 160, 240, 320, 480, 640],
+        Method::Elements => &[10, 15, 20, 30, 40, 60, 80, 120, 160, 240, 320, 480],
     }
 }
 

@@ -30,9 +30,10 @@ const MAX_ITER: usize = 200;
 /// The fixed point is accepted above [`FIXED_POINT_TOL`] once its relative
 /// change is below this and has stopped falling for [`STALL_ITER`] iterations:
 /// on fine meshes the eigenvalue itself is known only to the round-off of the
-/// assembled matrices, `~ eps (p n)^4` relative for the lowest modes (the
-/// stiffness `~ (p / h)^4` against `lambda_1`; measured 3.4e-10 at 320 cubic
-/// elements on the layerwise cantilever, where the iteration then wanders at that level).
+/// assembled matrices, which grows with the element count `n` (as `n^4` or
+/// faster; the same at orders 3, 5 and 8) relative for the lowest modes (measured
+/// 3.4e-10 at 320 cubic elements on the layerwise cantilever, where the iteration
+/// then wanders at that level; 2.2e-7 at 500, the cap [`crate::fe::MAX_ELEMENTS`]).
 const STALL_TOL: f64 = 1e-7;
 /// Iterations without a new smallest change that mark a stall.
 const STALL_ITER: usize = 8;

@@ -132,7 +132,7 @@ fn layerwise(name: &str, order: usize, elements: usize) -> FiniteElements {
 /// with the converged value (order 8 at 80 elements, itself checked against the
 /// dense eigenproblem at 20) to the discretization error and the round-off:
 /// 2e-6 (measured 4.2e-6 at order 8, 500 elements, from the assembled
-/// matrices' round-off `~ eps (p n)^4`).
+/// matrices' round-off, which grows with the element count).
 #[test]
 fn fine_meshes_converge_onto_the_converged_value() {
     let name = "paper-cantilever";
