@@ -1577,7 +1577,6 @@ mod tests {
     /// kinematics, the bare beams' modal route, order 8 at 10 elements.
     #[test]
     fn dispatched_kernels_equal_baseline() {
-        use crate::layout::Kinematics;
         for name in ["paper-ss", "paper-clamped", "paper-cantilever"] {
             for (two, layerwise, bare) in [
                 (false, false, false),
@@ -1586,19 +1585,7 @@ mod tests {
                 (true, true, false),
                 (false, false, true),
             ] {
-                let mut s = crate::scenarios::builtin(name).unwrap();
-                s.discretization.method = Method::Elements;
-                s.discretization.order = 8;
-                if two {
-                    let mut p = s.patches[0].clone();
-                    p.start = 0.7;
-                    p.end = 0.9;
-                    s.patches[0].end = s.patches[0].end.min(0.65);
-                    s.patches.push(p);
-                }
-                if layerwise {
-                    s.beam.kinematics = Kinematics::Layerwise;
-                }
+                let mut s = crate::scenarios::paper_beam(name, two, layerwise);
                 if bare {
                     s = s.bare(1e-3);
                 }

@@ -485,7 +485,7 @@ impl Skyline {
 mod tests {
     use super::*;
     use crate::fe::FiniteElements;
-    use crate::layout::{Layout, Method};
+    use crate::layout::Layout;
 
     /// The kernels before the partial sums (one running sum per entry), kept as
     /// the reference of the faster ones.
@@ -583,17 +583,7 @@ mod tests {
     fn partial_sums_equal_sequential_kernels() {
         for name in ["paper-ss", "paper-clamped", "paper-cantilever"] {
             for two in [false, true] {
-                let mut s = crate::scenarios::builtin(name).unwrap();
-                s.discretization.method = Method::Elements;
-                s.discretization.elements = 10;
-                s.discretization.order = 8;
-                if two {
-                    let mut p = s.patches[0].clone();
-                    p.start = 0.7;
-                    p.end = 0.9;
-                    s.patches[0].end = s.patches[0].end.min(0.65);
-                    s.patches.push(p);
-                }
+                let s = crate::scenarios::paper_beam(name, two, false);
                 let layout = Layout::new(s).unwrap();
                 let fe = FiniteElements::new(&layout, 10).unwrap();
                 let sky = fe.skyline();

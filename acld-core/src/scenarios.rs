@@ -38,3 +38,25 @@ pub fn toml_text(name: &str) -> Result<&'static str> {
 pub fn builtin(name: &str) -> Result<Scenario> {
     Scenario::from_toml_str(toml_text(name)?)
 }
+
+/// An embedded paper beam at the element tests' point (10 elements of order 8,
+/// pinned): with a second patch at xi 0.7-0.9 (the first ending by 0.65) when
+/// `two`, under the layerwise kinematics when `layerwise`.
+#[cfg(test)]
+pub(crate) fn paper_beam(name: &str, two: bool, layerwise: bool) -> Scenario {
+    use crate::layout::{Kinematics, Method};
+    let mut s = builtin(name).unwrap();
+    s.discretization.method = Method::Elements;
+    s.discretization.elements = 10;
+    s.discretization.order = 8;
+    s.discretization.follow_frequency = false;
+    if two {
+        let first = &s.patches[0];
+        let extents = [(first.start, first.end.min(0.65)), (0.7, 0.9)];
+        s = s.with_patch_extents(&extents).unwrap();
+    }
+    if layerwise {
+        s.beam.kinematics = Kinematics::Layerwise;
+    }
+    s
+}

@@ -23,11 +23,9 @@ fn default_fe(name: &str, two: bool, layerwise: bool) -> FiniteElements {
     let mut s = scenarios::builtin(name).unwrap();
     s.discretization = Discretization::default();
     if two {
-        let mut p = s.patches[0].clone();
-        p.start = 0.7;
-        p.end = 0.9;
-        s.patches[0].end = s.patches[0].end.min(0.65);
-        s.patches.push(p);
+        let first = &s.patches[0];
+        let extents = [(first.start, first.end.min(0.65)), (0.7, 0.9)];
+        s = s.with_patch_extents(&extents).unwrap();
     }
     if layerwise {
         s.beam.kinematics = Kinematics::Layerwise;
