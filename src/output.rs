@@ -2,7 +2,8 @@
 //!
 //! A regular file or a missing path is written through a hidden temporary file in
 //! the same directory and a rename, so that a reader never sees a partial file and a
-//! failed run leaves the old file as it was. Anything else is written in place: a
+//! failed run leaves the old file as it was; a write-protected file is refused, not
+//! replaced. Anything else is written in place: a
 //! character device (`/dev/null`), a FIFO or a socket keeps its node, and a symbolic
 //! link keeps pointing where it did (its target is written, by the same rules).
 //! `-` is standard output. The temporaries of unfinished writes are registered so
@@ -106,9 +107,18 @@ impl Output {
                     .file_name()
                     .map(|n| n.to_string_lossy().into_owned())
                     .unwrap_or_else(|| "out".into());
+                let old = std::fs::metadata(&target).ok();
+                // A rename would replace a write-protected file even where opening it
+                // for writing is refused (and always for root): refuse it first.
+                if old.as_ref().is_some_and(|m| m.permissions().readonly()) {
+                    return Err(io::Error::new(
+                        io::ErrorKind::PermissionDenied,
+                        "it is read-only (make it writable, or choose another path)",
+                    ));
+                }
                 let (file, tmp) = create_temporary(&dir, &name)?;
                 // A replaced file keeps its permissions.
-                if let Ok(m) = std::fs::metadata(&target) {
+                if let Some(m) = old {
                     let _ = file.set_permissions(m.permissions());
                 }
                 (Box::new(file), Some((tmp, target)))
@@ -184,6 +194,19 @@ fn create_temporary(dir: &Path, name: &str) -> io::Result<(std::fs::File, PathBu
             Err(e) if e.kind() == io::ErrorKind::AlreadyExists => continue,
             Err(e) => return Err(e),
         }
+    }
+}
+
+/// Makes sure `dir` is a directory to write into, creating it (and its parents)
+/// when missing; an existing path that is not a directory is refused as such.
+pub fn create_directory(dir: &Path) -> io::Result<()> {
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(_) => Err(io::Error::other(
+            "it exists and is not a directory (this --out names a directory)",
+        )),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => std::fs::create_dir_all(dir),
+        Err(e) => Err(e),
     }
 }
 
@@ -321,6 +344,50 @@ mod tests {
             );
         }
         assert!(destination(&dir).is_err());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// A write-protected file is refused and left as it was, with no temporary
+    /// beside it (a rename would replace it, for root always); a writable one is
+    /// replaced and keeps its mode.
+    #[cfg(unix)]
+    #[test]
+    fn a_read_only_file_is_refused_not_replaced() {
+        use std::os::unix::fs::PermissionsExt as _;
+        let dir = std::env::temp_dir().join(format!("acld-output-ro-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("kept.csv");
+        std::fs::write(&f, "old\n").unwrap();
+        std::fs::set_permissions(&f, std::fs::Permissions::from_mode(0o444)).unwrap();
+        let e = write_atomic(&f, b"new\n").unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::PermissionDenied, "{e}");
+        assert!(e.to_string().contains("read-only"), "{e}");
+        assert_eq!(std::fs::read_to_string(&f).unwrap(), "old\n");
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        std::fs::set_permissions(&f, std::fs::Permissions::from_mode(0o640)).unwrap();
+        write_atomic(&f, b"new\n").unwrap();
+        assert_eq!(std::fs::read_to_string(&f).unwrap(), "new\n");
+        let mode = std::fs::metadata(&f).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode, 0o640);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// An output directory is created with its parents, reused when it exists, and a
+    /// file in its place is refused as not a directory (and left alone).
+    #[test]
+    fn output_directories() {
+        let dir = std::env::temp_dir().join(format!("acld-output-dir-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let nested = dir.join("a").join("b");
+        create_directory(&nested).unwrap();
+        assert!(nested.is_dir());
+        create_directory(&nested).unwrap();
+        let file = dir.join("file");
+        std::fs::write(&file, "x").unwrap();
+        let e = create_directory(&file).unwrap_err();
+        assert!(e.to_string().contains("not a directory"), "{e}");
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -4,6 +4,7 @@
 
 use super::args::ModelArgs;
 use super::commands::state_space_layout;
+use acld::core::error::readable;
 use acld::core::Layout;
 use acld::evaluate::{Evaluator, EvaluatorOptions};
 use acld_control::{ClosedLoop, HostDamping, PoleKind};
@@ -57,6 +58,10 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
     if let Some(f) = args.freq_hz {
         acld::core::layout::check_frequency("--freq", f).map_err(|e| e.to_string())?;
     }
+    let sweep_hz = match &args.out {
+        Some(dir) => Some(sweep_band(args, &layout, dir)?),
+        None => None,
+    };
     let cl = build(args, &layout)?;
     let err = |e: acld_control::ControlError| e.to_string();
     let poles = cl.poles(1.0).map_err(err)?;
@@ -197,13 +202,15 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
             }
         }
     }
-    if let Some(dir) = &args.out {
-        sweep(args, &cl, &layout, dir)?;
+    if let (Some(dir), Some(band)) = (&args.out, sweep_hz) {
+        sweep(args, &cl, &layout, dir, band)?;
     }
     Ok(())
 }
 
-fn sweep(args: &ControlArgs, cl: &ClosedLoop, layout: &Layout, dir: &Path) -> Result<(), String> {
+/// The band of `--out`'s sweep, checked (and the directory made) before the
+/// loop is built, so a bad flag or path costs nothing and prints no half report.
+fn sweep_band(args: &ControlArgs, layout: &Layout, dir: &Path) -> Result<(f64, f64), String> {
     let from = args.from.unwrap_or(layout.scenario().sweep.from_hz);
     let to = args.to.unwrap_or(layout.scenario().sweep.to_hz);
     for (flag, f) in [("--from", from), ("--to", to)] {
@@ -211,11 +218,24 @@ fn sweep(args: &ControlArgs, cl: &ClosedLoop, layout: &Layout, dir: &Path) -> Re
     }
     if from >= to || !(2..=100_000).contains(&args.points) {
         return Err(format!(
-            "invalid input: `--from`/`--to`/`--points` = {from}/{to}/{}; allowed: from < to, 2 to 100000 points",
+            "invalid input: `--from`/`--to`/`--points` = {}/{}/{}; allowed: from < to, 2 to 100000 points",
+            readable(from),
+            readable(to),
             args.points
         ));
     }
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    acld::output::create_directory(dir)
+        .map_err(|e| format!("cannot write into {}: {e}", dir.display()))?;
+    Ok((from, to))
+}
+
+fn sweep(
+    args: &ControlArgs,
+    cl: &ClosedLoop,
+    layout: &Layout,
+    dir: &Path,
+    (from, to): (f64, f64),
+) -> Result<(), String> {
     let err = |e: acld_control::ControlError| e.to_string();
     // The open-loop strategies beside the loop: passive, max and (with `multi`) the
     // minimizers of the kinetic energy and of the sound power.

@@ -2,6 +2,7 @@
 //! study of the validation cantilever.
 
 use super::commands::load_scenario;
+use acld::core::error::readable;
 use acld::sensitivity::{self as sens, At, Options, Quantity};
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -70,7 +71,7 @@ pub struct SensitivityArgs {
 }
 
 fn parse_band(band: &str) -> Result<(f64, f64), String> {
-    let bad = || format!("--band `{band}`: expected FROM-TO in Hz, e.g. 20-500");
+    let bad = || format!("invalid input: `--band` = {band}; allowed: FROM-TO in Hz, e.g. 20-500");
     let (a, b) = band.split_once('-').ok_or_else(bad)?;
     Ok((
         a.trim().parse().map_err(|_| bad())?,
@@ -83,8 +84,30 @@ fn write(path: &Path, text: &str) -> Result<(), String> {
         .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
+/// A study's error, its options named by the flags that set them.
+fn flag_error(e: sens::SensitivityError) -> String {
+    match e {
+        sens::SensitivityError::Option {
+            option,
+            value,
+            allowed,
+        } => {
+            let flag = match option.as_str() {
+                "step" => "--step",
+                "band points" => "--points",
+                "range" => "--range-percent (as a fraction)",
+                "range_mm" => "--range-mm (in m)",
+                other => other,
+            };
+            format!("invalid input: `{flag}` = {value}; allowed: {allowed}")
+        }
+        e => e.to_string(),
+    }
+}
+
 fn out_dir(dir: &Path) -> Result<(), String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("--out {}: {e}", dir.display()))
+    acld::output::create_directory(dir)
+        .map_err(|e| format!("cannot write into {} (--out): {e}", dir.display()))
 }
 
 /// Runs `acld sensitivity`.
@@ -102,8 +125,8 @@ pub fn run(a: &SensitivityArgs) -> Result<(), String> {
     if a.slide {
         if !(a.slide_step > 0.0 && a.slide_step <= 0.5) {
             return Err(format!(
-                "--slide-step {}: allowed 0 < XI <= 0.5",
-                a.slide_step
+                "invalid input: `--slide-step` = {}; allowed: 0 < XI <= 0.5",
+                readable(a.slide_step)
             ));
         }
         let p = scenario
@@ -115,11 +138,13 @@ pub fn run(a: &SensitivityArgs) -> Result<(), String> {
         let starts: Vec<f64> = (0..=count)
             .map(|i| (i as f64 * a.slide_step * 1e9).round() / 1e9)
             .collect();
+        if let Some(dir) = &a.out {
+            out_dir(dir)?;
+        }
         let rows = sens::slide(&scenario, &starts).map_err(|e| e.to_string())?;
         let csv = sens::text::slide_csv(&rows);
         match &a.out {
             Some(dir) => {
-                out_dir(dir)?;
                 write(&dir.join("slide.csv"), &csv)?;
                 let paper = (scenario.name == "validation").then_some((25.25, 151.0));
                 let title = format!(
@@ -163,14 +188,14 @@ pub fn run(a: &SensitivityArgs) -> Result<(), String> {
     };
     if !(a.range_percent > 0.0 && a.range_percent < 100.0) {
         return Err(format!(
-            "--range-percent {}: allowed 0 < PERCENT < 100",
-            a.range_percent
+            "invalid input: `--range-percent` = {}; allowed: 0 < PERCENT < 100",
+            readable(a.range_percent)
         ));
     }
     if !(a.range_mm > 0.0 && a.range_mm.is_finite()) {
         return Err(format!(
-            "--range-mm {}: allowed a positive length",
-            a.range_mm
+            "invalid input: `--range-mm` = {}; allowed: a finite length > 0 (mm)",
+            readable(a.range_mm)
         ));
     }
     let options = Options {
@@ -178,12 +203,11 @@ pub fn run(a: &SensitivityArgs) -> Result<(), String> {
         range: a.range_percent / 100.0,
         range_m: a.range_mm * 1e-3,
     };
-    let study = sens::sensitivities(&scenario, &at, &quantities, &options).map_err(|e| {
-        let s = e.to_string();
-        s.replace("`step`", "--step").replace("`--freq`", "--freq")
-    })?;
     if let Some(dir) = &a.out {
         out_dir(dir)?;
+    }
+    let study = sens::sensitivities(&scenario, &at, &quantities, &options).map_err(flag_error)?;
+    if let Some(dir) = &a.out {
         for (i, q) in study.quantities.iter().enumerate() {
             let svg = sens::figures::tornado(&study, i, &scenario.name)?;
             write(&dir.join(format!("tornado_{}.svg", q.key)), &svg)?;

@@ -203,8 +203,8 @@ pub struct Out {
 
 impl Out {
     fn new(dir: &Path) -> Result<Out, String> {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        crate::output::create_directory(dir)
+            .map_err(|e| format!("cannot write into {}: {e}", dir.display()))?;
         Ok(Out {
             dir: dir.to_path_buf(),
             files: Vec::new(),
