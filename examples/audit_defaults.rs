@@ -18,9 +18,12 @@ use acld::core::layout::{Kinematics, Layout, Method};
 use acld::core::{scenarios, Model, Scenario};
 use acld::evaluate::{basis_limit, Evaluator, EvaluatorOptions, PointResult};
 use common::numbers;
+use goal::{worst_over_target, TARGET_DB, TARGET_RELATIVE};
 use std::collections::BTreeMap;
 
 mod common;
+#[path = "common/goal.rs"]
+mod goal;
 
 const BEAMS: [&str; 3] = ["paper-ss", "paper-clamped", "paper-cantilever"];
 
@@ -87,9 +90,9 @@ fn err(a: f64, b: f64, db: bool) -> f64 {
 
 fn target(db: bool) -> f64 {
     if db {
-        0.002
+        TARGET_DB
     } else {
-        1e-4
+        TARGET_RELATIVE
     }
 }
 
@@ -168,34 +171,6 @@ fn keep(map: &mut BTreeMap<String, Worst>, q: &str, e: f64, at: String) {
     }
 }
 
-/// A loss factor below this is dissipation the beam does not have (the bare
-/// beam's is 1e-3); its relative error is measured against this floor (as in
-/// tests/converged_defaults.rs: a patch where the curvature vanishes has its
-/// shear from a cancellation whose rounding alone is 1e-5 of it).
-const LOSS_FACTOR_FLOOR: f64 = 1e-6;
-
-/// The worst error over every number of `a` against `b`, as a multiple of the
-/// target, and which.
-fn worst_over_target(a: &PointResult, b: &PointResult) -> (f64, &'static str) {
-    numbers(a)
-        .into_iter()
-        .zip(numbers(b))
-        .map(|((q, x, db), (_, y, _))| {
-            let e = if db {
-                (x - y).abs() / 0.002
-            } else {
-                let floor = if q.contains("loss factor") {
-                    LOSS_FACTOR_FLOOR
-                } else {
-                    f64::MIN_POSITIVE
-                };
-                (x - y).abs() / y.abs().max(floor) / 1e-4
-            };
-            (if e.is_nan() { f64::INFINITY } else { e }, q)
-        })
-        .fold((0.0, ""), |w, e| if e.0 > w.0 { e } else { w })
-}
-
 /// `--counts`: which element count of order 8 meets the goal at which
 /// frequency, over every layout, against 40 of order 8: per count, the first
 /// frequency (of a dense held-out grid) where any layout reaches half the target
@@ -227,7 +202,7 @@ fn counts(quick: bool) {
             for (j, &f) in freqs.iter().enumerate() {
                 let Some(rp) = &refs[j] else { continue };
                 let e = match ev.evaluate(f) {
-                    Ok(p) => worst_over_target(&p, rp),
+                    Ok(p) => worst_over_target(&numbers(&p), &numbers(rp)),
                     Err(_) => (f64::INFINITY, "no answer"),
                 };
                 if e.0 > worst[k][j].0 {

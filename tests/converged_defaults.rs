@@ -9,7 +9,11 @@
 use acld::core::layout::{Layout, Method, ModeCounts, DEFAULT_ELEMENTS, DEFAULT_METHOD};
 use acld::core::{scenarios, Model, Scenario};
 use acld::evaluate::{Evaluator, EvaluatorOptions, PointResult};
+use goal::worst_over_target;
 use std::process::Command;
+
+#[path = "../examples/common/goal.rs"]
+mod goal;
 
 const BEAMS: [&str; 3] = ["paper-ss", "paper-clamped", "paper-cantilever"];
 
@@ -324,42 +328,12 @@ fn the_state_space_commands_take_explicit_elements() {
     assert!(doc["stable"].is_boolean(), "{out}");
 }
 
-/// A loss factor below this is dissipation the beam does not have (the bare
-/// beam's is 1e-3): a patch where the curvature vanishes (at a cantilever's free
-/// end at low frequency, eta about 1e-10) has its shear from a cancellation
-/// (`u_c - u_b + d w'`) whose rounding alone is 1e-5 of it in every
-/// discretization (10, 20, ..., 160 elements of order 8 and 320, 640 cubic spread
-/// by that much), so its relative error is measured against this floor.
-const LOSS_FACTOR_FLOOR: f64 = 1e-6;
-
 fn elements(s: &Scenario, n: usize, order: usize) -> Scenario {
     let mut s = s.clone();
     s.discretization.method = Method::Elements;
     s.discretization.elements = n;
     s.discretization.order = order;
     s
-}
-
-/// The worst error of `a` against `b` over every number the goal names, as a
-/// multiple of the target (1e-4 relative, 0.002 dB), and which.
-fn worst_over_target(a: &PointResult, b: &PointResult) -> (f64, &'static str) {
-    numbers(a)
-        .into_iter()
-        .zip(numbers(b))
-        .map(|((q, x, db), (_, y, _))| {
-            let e = if db {
-                (x - y).abs() / 0.002
-            } else {
-                let floor = if q.contains("loss factor") {
-                    LOSS_FACTOR_FLOOR
-                } else {
-                    f64::MIN_POSITIVE
-                };
-                (x - y).abs() / y.abs().max(floor) / 1e-4
-            };
-            (e, q)
-        })
-        .fold((0.0, ""), |w, e| if e.0 > w.0 { e } else { w })
 }
 
 /// A beam, its patch extents and a frequency (Hz).
@@ -391,9 +365,9 @@ fn layouts_like_the_papers_meet_the_goal_on_both_kinematics() {
             let d = point(s.clone(), f, true);
             let r = point(elements(&s, 40, 8), f, true);
             let r80 = point(elements(&s, 80, 8), f, true);
-            let (own, q) = worst_over_target(&r80, &r);
+            let (own, q) = worst_over_target(&numbers(&r80), &numbers(&r));
             assert!(own < 0.05, "{what}: the reference's own error {own} ({q})");
-            let (e, q) = worst_over_target(&d, &r);
+            let (e, q) = worst_over_target(&numbers(&d), &numbers(&r));
             assert!(e <= 1.0, "{what}: {e} x the target ({q})");
         }
     }
@@ -413,7 +387,7 @@ fn the_default_meets_the_goal_up_to_where_the_warning_starts() {
         for f in [0.95 * top, 0.99 * top] {
             let d = point(s.clone(), f, true);
             let r = point(elements(&s, 40, 8), f, true);
-            let (e, q) = worst_over_target(&d, &r);
+            let (e, q) = worst_over_target(&numbers(&d), &numbers(&r));
             assert!(
                 e <= 1.0,
                 "{name} {f} Hz: {e} x the target ({q}), no warning"
@@ -606,7 +580,7 @@ fn the_count_that_follows_the_frequency_meets_the_goal_at_each_switch() {
                         let what = format!("{name} {ext:?} {k} {f:.1} Hz ({n} elements)");
                         let d = ev.evaluate(f).unwrap();
                         let rf = r.evaluate(f).unwrap();
-                        let (e, q) = worst_over_target(&d, &rf);
+                        let (e, q) = worst_over_target(&numbers(&d), &numbers(&rf));
                         assert!(e <= 1.0, "{what}: {e} x the target ({q})");
                         checked += 1;
                     }
