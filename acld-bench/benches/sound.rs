@@ -7,8 +7,7 @@
 
 mod common;
 
-use acld::evaluate::{Evaluator, EvaluatorOptions};
-use acld_bench::{layout, omega};
+use acld_bench::{evaluator, layout, omega};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::hint::black_box;
 
@@ -20,14 +19,7 @@ fn sound(c: &mut Criterion) {
     for f in [200.0, 1e4, 5e6] {
         for sound in [false, true] {
             let tag = if sound { "sound" } else { "no-sound" };
-            let ev = Evaluator::new(
-                &layout(s.clone()),
-                EvaluatorOptions {
-                    solver: None,
-                    sound_power: sound,
-                },
-            )
-            .expect("evaluator");
+            let ev = evaluator(&s, sound);
             let mut ws = ev.workspace();
             g.bench_function(BenchmarkId::new("point", format!("{tag}@{f}")), |b| {
                 b.iter(|| ev.evaluate_with(black_box(f), &mut ws).expect("point"))

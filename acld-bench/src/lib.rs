@@ -50,6 +50,16 @@ pub fn layout(s: Scenario) -> Layout {
     Layout::new(s).expect("valid layout")
 }
 
+/// The evaluator of one point on `s` (the default solver), with or without the
+/// radiated sound power: the pair whose ratio is what the sound power costs.
+pub fn evaluator(s: &Scenario, sound_power: bool) -> acld::evaluate::Evaluator {
+    let options = acld::evaluate::EvaluatorOptions {
+        solver: None,
+        sound_power,
+    };
+    acld::evaluate::Evaluator::new(&layout(s.clone()), options).expect("evaluator")
+}
+
 /// An assembled model.
 pub fn model(s: Scenario) -> Model {
     Model::new(&layout(s)).expect("model")
