@@ -44,3 +44,19 @@ fn the_readme_library_example_builds_runs_and_is_the_readmes() {
         "README.md's example and tests/readme.rs differ"
     );
 }
+
+/// The table of the paper's claims in `text`, from its header to the blank line.
+fn claims_table(text: &str) -> &str {
+    let start = text.find("| topic | paper | acld").expect("a claims table");
+    let len = text[start..].find("\n\n").expect("the table's end");
+    &text[start..start + len]
+}
+
+/// README.md's claims table is the one `acld reproduce --out docs/reproduce`
+/// wrote into docs/reproduce/report.md (it once lagged a run behind).
+#[test]
+fn the_readme_claims_table_is_the_reproduced_reports() {
+    let readme = include_str!("../README.md");
+    let report = include_str!("../docs/reproduce/report.md");
+    assert_eq!(claims_table(readme), claims_table(report));
+}
