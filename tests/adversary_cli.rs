@@ -139,24 +139,31 @@ fn a_read_only_output_file_is_refused_and_kept() {
 }
 
 /// The commands whose `--out` is a directory refuse an existing file there as not
-/// a directory, leave it as it was, and (`control`) print no report first.
+/// a directory, leave it as it was, and (`control`, with its feature) print no
+/// report first.
 #[test]
 fn a_file_given_as_an_output_directory_is_refused() {
     let dir = ACLD.temp_dir("notdir");
     let file = dir.join("a-file");
     std::fs::write(&file, "mine\n").unwrap();
     let path = file.to_str().unwrap();
-    let stdout = refused(
-        &[
-            "control", "paper-ss", "--sensor", "0.5", "--points", "5", "--out", path,
-        ],
-        &["cannot write into", "not a directory"],
-    );
-    assert!(stdout.is_empty(), "a report before the refusal: {stdout}");
-    refused(
-        &["sensitivity", "validation", "--slide", "--out", path],
-        &["cannot write into", "not a directory"],
-    );
+    #[cfg(feature = "control")]
+    {
+        let stdout = refused(
+            &[
+                "control", "paper-ss", "--sensor", "0.5", "--points", "5", "--out", path,
+            ],
+            &["cannot write into", "not a directory"],
+        );
+        assert!(stdout.is_empty(), "a report before the refusal: {stdout}");
+    }
+    for args in [
+        vec!["sensitivity", "validation", "--slide", "--out", path],
+        vec!["study", "paper-ss", "--out", path],
+        vec!["reproduce", "--out", path],
+    ] {
+        refused(&args, &["cannot write into", "not a directory"]);
+    }
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine\n");
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
     let _ = std::fs::remove_dir_all(&dir);
