@@ -2,7 +2,7 @@
 //! their value, a write-protected output file is refused and left as it was, and
 //! a directory output given a file is refused before any work.
 
-use acld_testkit::cli::Cli;
+use acld_testkit::cli::{hidden_temporaries, Cli};
 
 /// The program; temporary folders `acld-adversary-*`.
 const ACLD: Cli = Cli::new(env!("CARGO_BIN_EXE_acld"), "acld-adversary");
@@ -20,14 +20,6 @@ fn refused(args: &[&str], needles: &[&str]) -> String {
         assert!(line.contains(n), "{args:?}: expected `{n}` in: {line}");
     }
     stdout
-}
-
-fn hidden_temporaries(dir: &std::path::Path) -> Vec<String> {
-    std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.contains(".tmp-"))
-        .collect()
 }
 
 /// A NaN or an infinity on a flag is shown as such in the error (the CSV

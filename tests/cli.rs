@@ -1,6 +1,6 @@
 //! The `acld` program end to end: output formats and every error path.
 
-use acld_testkit::cli::Cli;
+use acld_testkit::cli::{hidden_temporaries, Cli};
 use std::process::Command;
 
 /// The program; temporary folders `acld-cli-*`.
@@ -289,14 +289,6 @@ fn acld_in(dir: &std::path::Path, args: &[&str]) -> (i32, String, String) {
 
 fn temp_dir(tag: &str) -> std::path::PathBuf {
     ACLD.temp_dir(tag)
-}
-
-fn hidden_temporaries(dir: &std::path::Path) -> Vec<String> {
-    std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.contains(".tmp-"))
-        .collect()
 }
 
 /// The paper-ss TOML with `edit` applied, written to `dir/name`.

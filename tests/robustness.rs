@@ -431,11 +431,7 @@ fn sweep_csv_is_finite() {
 // ---------------------------------------------------------------------------
 
 fn leftovers(dir: &std::path::Path) -> Vec<String> {
-    std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.contains("tmp"))
-        .collect()
+    acld_testkit::cli::hidden_temporaries(dir)
 }
 
 /// A sweep into a missing directory fails cleanly; a failing sweep leaves an existing

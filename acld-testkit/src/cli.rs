@@ -80,6 +80,21 @@ impl Cli {
     }
 }
 
+/// The hidden temporaries (`.NAME.tmp-PID[-N]`) of unfinished writes in `dir`:
+/// what a failed or interrupted run must not leave behind.
+pub fn hidden_temporaries(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .expect("read the folder")
+        .map(|e| {
+            e.expect("a folder entry")
+                .file_name()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .filter(|n| n.starts_with('.') && n.contains(".tmp-"))
+        .collect()
+}
+
 fn finished(cmd: &mut Command) -> Run {
     let out = cmd.output().expect("run the program under test");
     Run {
