@@ -216,7 +216,7 @@ impl ControlTable {
                 Err(invalid(
                     format!("control.{name}"),
                     format!("{n} entries"),
-                    format!("one entry for every patch, or one per patch ({n_patches})"),
+                    format!("one entry (shared by every patch), or one per patch ({n_patches})"),
                 ))
             }
         };
