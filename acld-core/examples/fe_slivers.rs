@@ -133,7 +133,11 @@ fn main() {
             row.push(rel(&x, &answers(&at(g), 40)));
             if i == 0 {
                 // The polynomial interpolates on 0 - 0.05 only.
-                row.push(if g <= 0.05 { rel(&x, &reference(g)) } else { 0.0 });
+                row.push(if g <= 0.05 {
+                    rel(&x, &reference(g))
+                } else {
+                    0.0
+                });
             }
         }
         for (w, e) in worst.iter_mut().zip(&row) {
