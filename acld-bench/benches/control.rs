@@ -1,8 +1,19 @@
 //! Closed-loop poles of the paper's cantilever with displacement feedback from the tip
-//! (target 2 ms on the reference machine, on the paper's model: assumed modes 12/12):
-//! the realization is built once, the closed-loop matrix and its eigenvalues per
-//! iteration. The `_elements` entries run the default discretization (finite
-//! elements), what users get without a `[modes]` choice.
+//! (target 2 ms on the reference machine): what each entry measures, per iteration.
+//! - `closed_loop_poles_*`: every pole at one gain, `ClosedLoop::eigenvalues(1.0)` on a
+//!   `ClosedLoop` built once (a call per gain, as tune and the root locus make them):
+//!   the law's feedback rows, `K W` and the Aberth iteration on the open loop's
+//!   eigenbasis (`acld_control::eigenbasis`).
+//! - `closed_loop_poles_*_dense`: the same poles by the dense Hessenberg/QR of the
+//!   closed-loop matrix (`eigenvalues_dense`), the method the update replaces.
+//! - `closed_loop_modes_*`: the classified poles and flexural modes (`modes(1.0)`: the
+//!   dense QR with eigenvectors, for the energy shares).
+//! - `realization_*`: the first call, `ClosedLoop::new`: the model, the GHM state space
+//!   and the open loop's eigenbasis (dense QR with eigenvectors and `W^-1 B`, once).
+//!
+//! The `_elements` entries run the default discretization (finite elements: 256 states
+//! on the paper's cantilever), what users get without a `[modes]` choice; the others
+//! the assumed modes 12/12 (86 states).
 
 use acld_control::{ClosedLoop, Feedback, HostDamping, Sensor};
 use acld_core::layout::Method;
@@ -38,11 +49,17 @@ fn control(c: &mut Criterion) {
     g.bench_function("closed_loop_poles_paper_cantilever", |b| {
         b.iter(|| black_box(cl.eigenvalues(black_box(1.0)).unwrap()))
     });
+    g.bench_function("closed_loop_poles_paper_cantilever_dense", |b| {
+        b.iter(|| black_box(cl.eigenvalues_dense(black_box(1.0)).unwrap()))
+    });
     g.bench_function("closed_loop_modes_paper_cantilever", |b| {
         b.iter(|| black_box(cl.modes(black_box(1.0)).unwrap()))
     });
     g.bench_function("closed_loop_poles_paper_cantilever_elements", |b| {
         b.iter(|| black_box(elements.eigenvalues(black_box(1.0)).unwrap()))
+    });
+    g.bench_function("closed_loop_poles_paper_cantilever_elements_dense", |b| {
+        b.iter(|| black_box(elements.eigenvalues_dense(black_box(1.0)).unwrap()))
     });
     g.bench_function("closed_loop_modes_paper_cantilever_elements", |b| {
         b.iter(|| black_box(elements.modes(black_box(1.0)).unwrap()))

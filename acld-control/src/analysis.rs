@@ -279,6 +279,9 @@ pub struct ClosedLoop {
     /// `c_k` of each loop's sensor.
     rows: Vec<Vec<f64>>,
     open_loop: Vec<c64>,
+    /// The open loop's eigenbasis, for the poles at any gain as a low-rank update
+    /// ([`crate::eigenbasis`]); `None` where it is not usable (then the dense QR).
+    basis: Option<crate::eigenbasis::OpenLoopBasis>,
 }
 
 /// The layout with each patch's modulus replaced by its realized GHM.
@@ -303,11 +306,11 @@ impl ClosedLoop {
             .iter()
             .map(|l| l.sensor.row(&model))
             .collect::<Result<Vec<_>>>()?;
-        let open_loop = eigenvalues(&closed_loop_matrix(
-            &realization,
-            &rows,
-            &feedback.scaled(0.0),
-        ))?;
+        let open = crate::feedback::loop_system(&realization, &rows, &feedback.scaled(0.0));
+        let (basis, open_loop) = match crate::eigenbasis::OpenLoopBasis::new(&open) {
+            Some((b, values)) => (Some(b), values),
+            None => (None, eigenvalues(&open.closed())?),
+        };
         Ok(ClosedLoop {
             model,
             ghm_model,
@@ -315,6 +318,7 @@ impl ClosedLoop {
             feedback,
             rows,
             open_loop,
+            basis,
         })
     }
 
@@ -333,9 +337,33 @@ impl ClosedLoop {
         &self.open_loop
     }
 
-    /// Every closed-loop eigenvalue of the law times `g` (no eigenvectors).
+    /// Every closed-loop eigenvalue of the law times `g` (no eigenvectors): a low-rank
+    /// update of the open loop's eigenbasis ([`crate::eigenbasis`]), or the dense QR of
+    /// [`ClosedLoop::matrix`] where that does not converge.
     pub fn eigenvalues(&self, g: f64) -> Result<Vec<c64>> {
+        let sys =
+            crate::feedback::loop_system(&self.realization, &self.rows, &self.feedback.scaled(g));
+        if let Some(v) = self.basis.as_ref().and_then(|b| b.closed_loop(&sys)) {
+            return Ok(v);
+        }
+        eigenvalues(&sys.closed())
+    }
+
+    /// [`ClosedLoop::eigenvalues`] by the dense Hessenberg/QR of the closed-loop
+    /// matrix, always (the reference the structured method is checked against).
+    pub fn eigenvalues_dense(&self, g: f64) -> Result<Vec<c64>> {
         eigenvalues(&self.matrix(g))
+    }
+
+    /// Whether [`ClosedLoop::eigenvalues`] at `g` came from the eigenbasis update
+    /// (`false`: the dense QR).
+    pub fn eigenvalues_structured(&self, g: f64) -> bool {
+        let sys =
+            crate::feedback::loop_system(&self.realization, &self.rows, &self.feedback.scaled(g));
+        self.basis
+            .as_ref()
+            .and_then(|b| b.closed_loop(&sys))
+            .is_some()
     }
 
     /// The largest real part of the closed loop of the law times `g` (rad/s).

@@ -13,6 +13,7 @@
 
 pub mod analysis;
 mod eigen;
+mod eigenbasis;
 pub mod error;
 pub mod feedback;
 pub mod fit;
