@@ -1,10 +1,20 @@
 //! A 1 s time response of the paper's cantilever at 20 kHz sampling (20 000 steps, a
-//! tone burst, tip displacement feedback; target 100 ms on the reference machine):
-//! the realization is built once, each iteration discretizes (matrix exponential and
-//! the step's energy integrals) and steps. The target is for the paper's model
-//! (assumed modes 12/12); the `_elements` entry runs the default discretization.
+//! tone burst, tip displacement feedback; target 100 ms on the reference machine).
+//! The `ClosedLoop` (realization) is built once, outside the timing; each iteration is
+//! one whole `simulate` call: the discretization (`exp(F h)` and the step's energy
+//! integrals by Taylor and squaring) and the stepping with every output.
+//! - `time_response_1s_20khz_*`: a sample (sensor, voltage, energies, works) at every
+//!   one of the 20 000 steps: about `2 nz^2` multiply-adds a step.
+//! - `..._elements_1khz_output`: `simulate_sampled(.., 20)`, the same 20 kHz steps
+//!   sampled at 1 kHz (1001 samples, equal to the full run's at those times): with no
+//!   voltage limit each interval of 20 steps is one exact step of `exp(20 F h)` (one
+//!   more discretization, made once), so about `2 nz^2` a sample and nothing between.
+//!
+//! Without a suffix, the paper's model (assumed modes 12/12, 86 states); `_elements`
+//! the default discretization (finite elements, 256 states plus the load's 2 and the
+//! held voltage's 1).
 
-use acld_control::simulate::simulate;
+use acld_control::simulate::{simulate, simulate_sampled};
 use acld_control::{ClosedLoop, Feedback, HostDamping, Input, Sensor, SimulateOptions};
 use acld_core::layout::Method;
 use acld_core::{scenarios, Layout};
@@ -46,6 +56,10 @@ fn bench(c: &mut Criterion) {
     g.bench_function("time_response_1s_20khz_paper_cantilever_elements", |b| {
         b.iter(|| black_box(simulate(&elements, black_box(&opts)).unwrap()))
     });
+    g.bench_function(
+        "time_response_1s_20khz_paper_cantilever_elements_1khz_output",
+        |b| b.iter(|| black_box(simulate_sampled(&elements, black_box(&opts), 20).unwrap())),
+    );
     g.finish();
 }
 

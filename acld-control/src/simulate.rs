@@ -587,13 +587,33 @@ fn apply_dense(st: &Step, z: &mut [f64], y: &mut [f64]) -> (f64, f64, f64) {
     flows
 }
 
-/// Simulates the closed loop `cl` (its realization: the GHM core).
+/// Simulates the closed loop `cl` (its realization: the GHM core), a sample at every
+/// step: about `2 nz^2` multiply-adds a step (`Phi`'s rows and the two energy forms).
 pub fn simulate(cl: &ClosedLoop, o: &SimulateOptions) -> Result<TimeResponse> {
-    run(cl, o, false)
+    run(cl, o, false, 1)
 }
 
-/// [`simulate`], with the reference (stacked dense) stepping when `dense`.
-fn run(cl: &ClosedLoop, o: &SimulateOptions, dense: bool) -> Result<TimeResponse> {
+/// [`simulate`] with a sample every `every` steps (and at the last), for an output rate
+/// below the step's: the samples are those of [`simulate`] at the same times, the work
+/// and dissipation over each interval exact. Where no patch has a voltage limit (no
+/// saturation to decide at each step) an interval is one exact step of `every h`
+/// (`exp(F every h)` and its energy integrals, made once), so the cost is about
+/// `2 nz^2` a sample and nothing between; with a limit, and over the interval where a
+/// burst ends, it is stepped at `h` (the saturation is decided at every step).
+pub fn simulate_sampled(
+    cl: &ClosedLoop,
+    o: &SimulateOptions,
+    every: usize,
+) -> Result<TimeResponse> {
+    if every == 0 {
+        return Err(invalid("output interval", 0, "at least one step"));
+    }
+    run(cl, o, false, every)
+}
+
+/// [`simulate`], with the reference (stacked dense) stepping when `dense`, a sample
+/// every `every` steps.
+fn run(cl: &ClosedLoop, o: &SimulateOptions, dense: bool, every: usize) -> Result<TimeResponse> {
     #[cfg(not(test))]
     let _ = dense;
     let n_steps = check(o)?;
@@ -691,9 +711,10 @@ fn run(cl: &ClosedLoop, o: &SimulateOptions, dense: bool) -> Result<TimeResponse
         }
     };
     let h = o.step_s;
+    let n_samples = n_steps / every + 2;
     let mut out = TimeResponse {
-        sensor: vec![Vec::with_capacity(n_steps + 1); np],
-        voltage: vec![Vec::with_capacity(n_steps + 1); np],
+        sensor: vec![Vec::with_capacity(n_samples); np],
+        voltage: vec![Vec::with_capacity(n_samples); np],
         n_states: nz,
         ..Default::default()
     };
@@ -702,8 +723,13 @@ fn run(cl: &ClosedLoop, o: &SimulateOptions, dense: bool) -> Result<TimeResponse
     let mut scratch = Scratch::new(nz);
     let (mut dissipated, mut actuator) = (0.0, 0.0);
     let mut ended = false;
-    for n in 0..=n_steps {
+    // The interval step `every h`, where no limit can act.
+    let unlimited = limit.iter().all(|v| *v == f64::INFINITY);
+    let interval = (every > 1 && unlimited).then(|| plan.step(&vec![0i8; np], every as f64 * h));
+    let mut n = 0;
+    loop {
         let t = n as f64 * h;
+        let sample = n % every == 0 || n == n_steps;
         // Saturation pattern and voltages at the step's start.
         let mut any = false;
         for k in 0..np {
@@ -717,36 +743,34 @@ fn run(cl: &ClosedLoop, o: &SimulateOptions, dense: bool) -> Result<TimeResponse
             pattern[k] = p;
             z[nx + 2 + k] = if p == 0 { 0.0 } else { v };
             any |= p != 0;
-            out.voltage[k].push(v);
-            out.sensor[k].push(yd[k].iter().zip(&z[..ns]).map(|(a, b)| a * b).sum());
+            if sample {
+                out.voltage[k].push(v);
+                out.sensor[k].push(yd[k].iter().zip(&z[..ns]).map(|(a, b)| a * b).sum());
+            }
         }
         if !v_finite(&z) {
             return Err(ControlError::Numerical {
                 what: format!("the time response grew beyond floating point at t = {t} s (an unstable closed loop)"),
             });
         }
-        out.time_s.push(t);
-        out.load_factor.push(match o.input {
-            Input::Impulse => 0.0,
-            _ => z[nx],
-        });
-        out.kinetic_energy_j
-            .push(0.5 * z[ns / 2..ns / 2 + n_q].iter().map(|v| v * v).sum::<f64>());
-        out.stored_energy_j
-            .push(0.5 * z[..ns].iter().map(|v| v * v).sum::<f64>());
-        out.load_work_j.push(load_work);
-        out.actuator_work_j.push(actuator);
-        out.dissipated_j.push(dissipated);
         if n == n_steps {
+            if sample {
+                push_sample(
+                    &mut out,
+                    &z,
+                    o.input,
+                    nx,
+                    ns,
+                    n_q,
+                    t,
+                    [load_work, actuator, dissipated],
+                );
+            }
             break;
         }
         if any {
             out.saturated_steps += 1;
         }
-        let end_inside = match burst_end {
-            Some(te) if !ended && te < t + h * (1.0 - 1e-9) => Some(te - t),
-            _ => None,
-        };
         let mut flows = |st: &Step, z: &mut Vec<f64>| {
             #[cfg(test)]
             let (d, a, f) = if dense {
@@ -756,6 +780,44 @@ fn run(cl: &ClosedLoop, o: &SimulateOptions, dense: bool) -> Result<TimeResponse
             };
             #[cfg(not(test))]
             let (d, a, f) = apply(st, z, &mut scratch);
+            (d, a, f)
+        };
+        if sample {
+            push_sample(
+                &mut out,
+                &z,
+                o.input,
+                nx,
+                ns,
+                n_q,
+                t,
+                [load_work, actuator, dissipated],
+            );
+        }
+        // A whole interval at once: no limit, and no burst end inside it.
+        let t_next = (n + every) as f64 * h;
+        let burst_clear = match burst_end {
+            Some(te) => ended || te > t_next * (1.0 + 1e-9),
+            None => true,
+        };
+        if let (Some(st), true, true) = (
+            &interval,
+            n % every == 0,
+            n + every <= n_steps && burst_clear,
+        ) {
+            let (d, a, f) = flows(st, &mut z);
+            dissipated += d;
+            actuator += a;
+            load_work += f;
+            n += every;
+            continue;
+        }
+        let end_inside = match burst_end {
+            Some(te) if !ended && te < t + h * (1.0 - 1e-9) => Some(te - t),
+            _ => None,
+        };
+        let mut flows = |st: &Step, z: &mut Vec<f64>| {
+            let (d, a, f) = flows(st, z);
             dissipated += d;
             actuator += a;
             load_work += f;
@@ -786,8 +848,35 @@ fn run(cl: &ClosedLoop, o: &SimulateOptions, dense: bool) -> Result<TimeResponse
                 }
             }
         }
+        n += 1;
     }
     Ok(out)
+}
+
+/// Records the sample at `t` (the sensors and voltages are pushed by the caller).
+#[allow(clippy::too_many_arguments)]
+fn push_sample(
+    out: &mut TimeResponse,
+    z: &[f64],
+    input: Input,
+    nx: usize,
+    ns: usize,
+    n_q: usize,
+    t: f64,
+    [load_work, actuator, dissipated]: [f64; 3],
+) {
+    out.time_s.push(t);
+    out.load_factor.push(match input {
+        Input::Impulse => 0.0,
+        _ => z[nx],
+    });
+    out.kinetic_energy_j
+        .push(0.5 * z[ns / 2..ns / 2 + n_q].iter().map(|v| v * v).sum::<f64>());
+    out.stored_energy_j
+        .push(0.5 * z[..ns].iter().map(|v| v * v).sum::<f64>());
+    out.load_work_j.push(load_work);
+    out.actuator_work_j.push(actuator);
+    out.dissipated_j.push(dissipated);
 }
 
 fn v_finite(z: &[f64]) -> bool {
@@ -824,8 +913,8 @@ mod tests {
                 step_s: 1e-4,
                 max_voltage: vmax.clone(),
             };
-            let a = run(&cl, &o, false).unwrap();
-            let b = run(&cl, &o, true).unwrap();
+            let a = run(&cl, &o, false, 1).unwrap();
+            let b = run(&cl, &o, true, 1).unwrap();
             if !vmax.is_empty() {
                 assert!(a.saturated_steps > 0, "{input:?}: the limit never acted");
             }
