@@ -386,11 +386,14 @@ impl ClosedLoop {
 
     /// The classified closed-loop poles of the law times `g`, sorted by `|lambda|`.
     pub fn poles(&self, g: f64) -> Result<Vec<Pole>> {
-        let a = self.matrix(g);
-        let (s, u) = crate::eigen::real_eigen(&a, true)?;
-        let u = u.expect("eigenvectors were asked for");
+        let (s, u) = self.eigenvectors(g)?;
+        Ok(self.classify(&s, &u))
+    }
+
+    /// The poles `s` classified by their eigenvectors `u` (columns), sorted by `|lambda|`.
+    fn classify(&self, s: &[c64], u: &Mat<c64>) -> Vec<Pole> {
         let ns = self.realization.n_states();
-        let n = a.nrows();
+        let n = s.len();
         let mut out: Vec<Pole> = (0..n)
             .map(|j| {
                 let lambda = s[j];
@@ -423,7 +426,30 @@ impl ClosedLoop {
             })
             .collect();
         out.sort_by(|a, b| a.freq_hz().total_cmp(&b.freq_hz()));
-        Ok(out)
+        out
+    }
+
+    /// Every closed-loop eigenvalue and right eigenvector (columns) of the law times
+    /// `g`: from the open loop's eigenbasis ([`crate::eigenbasis`]), or the dense QR.
+    fn eigenvectors(&self, g: f64) -> Result<(Vec<c64>, Mat<c64>)> {
+        let sys =
+            crate::feedback::loop_system(&self.realization, &self.rows, &self.feedback.scaled(g));
+        if let Some(v) = self
+            .basis
+            .as_ref()
+            .and_then(|b| b.closed_loop_vectors(&sys))
+        {
+            return Ok(v);
+        }
+        let (s, u) = crate::eigen::real_eigen(&sys.closed(), true)?;
+        Ok((s, u.expect("eigenvectors were asked for")))
+    }
+
+    /// [`ClosedLoop::poles`] from the dense QR's eigenvectors, always (the reference
+    /// the eigenbasis update is checked against).
+    pub fn poles_dense(&self, g: f64) -> Result<Vec<Pole>> {
+        let (s, u) = crate::eigen::real_eigen(&self.matrix(g), true)?;
+        Ok(self.classify(&s, &u.expect("eigenvectors were asked for")))
     }
 
     /// The flexural closed-loop modes of the law times `g`, lowest first.

@@ -217,6 +217,123 @@ impl OpenLoopBasis {
     }
 }
 
+impl OpenLoopBasis {
+    /// [`OpenLoopBasis::closed_loop`] with the right eigenvectors (columns, in the
+    /// loop system's coordinates): for a root `mu`, `y = (mu - Lambda)^-1 Bt c` with
+    /// `c` the null vector of `I + G(mu)` (1 for one patch), and `x = W y` (one
+    /// product of `n x n` matrices for all of them).
+    pub(crate) fn closed_loop_vectors(&self, sys: &LoopSystem) -> Option<(Vec<c64>, Mat<c64>)> {
+        let values = self.closed_loop(sys)?;
+        let (n, np) = (self.w.nrows(), sys.k.nrows());
+        // K W, every column.
+        let kt = Mat::from_fn(np, n, |k, i| {
+            let col = self.w.col(i);
+            let mut s = c64::new(0.0, 0.0);
+            for j in 0..n {
+                let kj = sys.k[(k, j)];
+                if kj != 0.0 {
+                    s += col[j] * kj;
+                }
+            }
+            s
+        });
+        let mut y = Mat::<c64>::zeros(n, n);
+        let mut g = vec![c64::new(0.0, 0.0); np * np];
+        for (c, &mu) in values.iter().enumerate() {
+            if let Some(j) = self.values.iter().position(|l| *l == mu) {
+                // The open-loop pole itself: its own vector, if the loop does not see it
+                // or also drives it (then the coupling moved it by less than an ulp).
+                let seen = (0..np).any(|k| kt[(k, j)].norm() != 0.0);
+                let driven = (0..np).any(|k| self.bt[(j, k)].norm() != 0.0);
+                if seen && !driven {
+                    return None;
+                }
+                y[(j, c)] = c64::new(1.0, 0.0);
+                continue;
+            }
+            // I + G(mu), row-major.
+            g.iter_mut().for_each(|v| *v = c64::new(0.0, 0.0));
+            for i in 0..n {
+                let d = recip(mu - self.values[i]);
+                for a in 0..np {
+                    let ka = kt[(a, i)] * d;
+                    for b in 0..np {
+                        g[a * np + b] += ka * self.bt[(i, b)];
+                    }
+                }
+            }
+            for d in 0..np {
+                g[d * np + d] += 1.0;
+            }
+            let cv = null_vector(&mut g, np);
+            for i in 0..n {
+                let mut s = c64::new(0.0, 0.0);
+                for (b, cb) in cv.iter().enumerate() {
+                    s += self.bt[(i, b)] * cb;
+                }
+                y[(i, c)] = s * recip(mu - self.values[i]);
+            }
+        }
+        let mut x = Mat::<c64>::zeros(n, n);
+        faer::linalg::matmul::matmul(
+            x.as_mut(),
+            faer::Accum::Replace,
+            self.w.as_ref(),
+            y.as_ref(),
+            c64::new(1.0, 0.0),
+            faer::Par::Seq,
+        );
+        let finite =
+            (0..n).all(|c| (0..n).all(|i| x[(i, c)].re.is_finite() && x[(i, c)].im.is_finite()));
+        finite.then_some((values, x))
+    }
+}
+
+/// A null vector of the nearly singular `np x np` (row-major) `m`: Gaussian elimination
+/// with partial pivoting, the last pivot taken as zero, back substitution.
+fn null_vector(m: &mut [c64], np: usize) -> Vec<c64> {
+    if np == 1 {
+        return vec![c64::new(1.0, 0.0)];
+    }
+    for c in 0..np {
+        let p = (c..np)
+            .max_by(|&a, &b| m[a * np + c].norm().total_cmp(&m[b * np + c].norm()))
+            .unwrap_or(c);
+        if p != c {
+            for j in 0..np {
+                m.swap(c * np + j, p * np + j);
+            }
+        }
+        let piv = m[c * np + c];
+        if piv.norm() == 0.0 {
+            continue;
+        }
+        for r in c + 1..np {
+            let f = m[r * np + c] / piv;
+            for j in 0..np {
+                let mc = m[c * np + j];
+                m[r * np + j] -= f * mc;
+            }
+        }
+    }
+    // U x = 0 with x_last = 1 (U's last pivot is the zero one, to rounding).
+    let mut x = vec![c64::new(0.0, 0.0); np];
+    x[np - 1] = c64::new(1.0, 0.0);
+    for c in (0..np - 1).rev() {
+        let mut s = c64::new(0.0, 0.0);
+        for k in c + 1..np {
+            s -= m[c * np + k] * x[k];
+        }
+        let piv = m[c * np + c];
+        x[c] = if piv.norm() == 0.0 {
+            c64::new(1.0, 0.0)
+        } else {
+            s / piv
+        };
+    }
+    x
+}
+
 /// How the Aberth iteration treats the conjugate symmetry.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Mode {

@@ -156,3 +156,79 @@ fn the_eigenbasis_update_gives_the_dense_poles_for_rational_and_multi_patch_laws
         &[1.0, 5.0],
     );
 }
+
+/// The classified poles (kinds from the eigenvectors' energy shares) from the
+/// eigenbasis update against those from the dense QR's eigenvectors: the same kind for
+/// every pole (matched by value) and the flexural share to 1e-6, and so the same
+/// closed-loop modes.
+#[test]
+fn the_eigenbasis_update_classifies_the_poles_as_the_dense_qr() {
+    let cant = layout("paper-cantilever", false, None);
+    let mut pd = Feedback::common(1, Sensor::Point { xi: 1.0 }, 1e5, 40.0);
+    pd.cutoff_hz = Some(1000.0);
+    let two = layout("paper-ss", false, Some(&[(0.05, 0.25), (0.55, 0.8)]));
+    let mut fb2 = Feedback::common(2, Sensor::Point { xi: 0.3 }, -1e6, 0.0);
+    fb2.loops[1].sensor = Sensor::SlopeDifference { patch: 1 };
+    fb2.loops[1].kd = 0.5;
+    for (name, cl, g) in [
+        (
+            "cantilever KP",
+            ClosedLoop::new(
+                &cant,
+                Feedback::common(1, Sensor::Point { xi: 1.0 }, 3e5, 0.0),
+                HostDamping::Reject,
+            )
+            .unwrap(),
+            1.0,
+        ),
+        (
+            "cantilever PD, low-pass",
+            ClosedLoop::new(&cant, pd, HostDamping::Reject).unwrap(),
+            1.0,
+        ),
+        (
+            "ss two patches",
+            ClosedLoop::new(&two, fb2, HostDamping::Reject).unwrap(),
+            1.0,
+        ),
+    ] {
+        let fast = cl.poles(g).unwrap();
+        let dense = cl.poles_dense(g).unwrap();
+        assert_eq!(fast.len(), dense.len());
+        let mut used = vec![false; dense.len()];
+        let mut worst = 0.0f64;
+        for p in &fast {
+            let z = c64::new(p.re, p.im);
+            let (j, _) = dense
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| !used[*j])
+                .map(|(j, q)| (j, (c64::new(q.re, q.im) - z).norm()))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap();
+            used[j] = true;
+            assert_eq!(
+                p.kind, dense[j].kind,
+                "{name}: pole {z} is {:?} by the dense QR",
+                dense[j].kind
+            );
+            worst = worst.max((p.flexural_share - dense[j].flexural_share).abs());
+        }
+        eprintln!("{name}: flexural shares within {worst:.1e}");
+        assert!(worst <= 1e-6, "{name}: flexural share {worst:e} off");
+        let modes = cl.modes(g).unwrap();
+        let reference: Vec<f64> = dense
+            .iter()
+            .filter(|p| p.kind == acld_control::PoleKind::Flexural)
+            .map(|p| p.freq_hz())
+            .collect();
+        assert_eq!(modes.len(), reference.len(), "{name}");
+        for (m, f) in modes.iter().zip(&reference) {
+            assert!(
+                (m.freq_hz - f).abs() <= 1e-9 * f,
+                "{name}: {} Hz against {f}",
+                m.freq_hz
+            );
+        }
+    }
+}
