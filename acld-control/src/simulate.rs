@@ -296,7 +296,7 @@ impl Plan {
 
     fn step(&self, pattern: &[i8], h: f64) -> Step {
         let (f, qv) = self.matrices(pattern);
-        let (phi, ms) = propagators(&f, &[&self.q_d, &qv, &self.q_f], h);
+        let (phi, ms) = propagators(&f, &[&self.q_d, &qv, &self.q_f], h, self.nx);
         let (nx, nz) = (self.nx, self.nz);
         let mut p = Vec::with_capacity(nx.next_multiple_of(4) * nz);
         for i in 0..nx.next_multiple_of(4) {
