@@ -4,7 +4,7 @@
 //! `cargo run --release -p acld-control --example control_cost [modes|ELEMENTS]` (no
 //! argument: the default discretization).
 
-use acld_control::simulate::simulate;
+use acld_control::simulate::{simulate, simulate_sampled};
 use acld_control::{ClosedLoop, Feedback, HostDamping, Input, Sensor, SimulateOptions};
 use acld_core::layout::Method;
 use acld_core::{scenarios, Layout};
@@ -65,7 +65,13 @@ fn main() {
     time("closed-loop poles (eigenvalues)", reps, || {
         cl.eigenvalues(1.0).unwrap()
     });
+    time("closed-loop poles (dense QR)", reps, || {
+        cl.eigenvalues_dense(1.0).unwrap()
+    });
     time("closed-loop modes", reps, || cl.modes(1.0).unwrap());
+    time("closed-loop poles with vectors (dense QR)", reps, || {
+        cl.poles_dense(1.0).unwrap()
+    });
     let m = cl.modes(1.0).unwrap();
     println!(
         "first closed-loop mode {:.4} Hz eta {:.5}; stable {}",
@@ -96,5 +102,13 @@ fn main() {
     };
     time("simulate 1 s at 20 kHz", if small { 10 } else { 1 }, || {
         simulate(&cl, &o).unwrap()
+    });
+    time(
+        "simulate 1 s at 20 kHz, 1 kHz output",
+        if small { 10 } else { 1 },
+        || simulate_sampled(&cl, &o, 20).unwrap(),
+    );
+    time("ClosedLoop::new (the first call)", 1, || {
+        ClosedLoop::new(&layout, fb.clone(), HostDamping::Reject).unwrap()
     });
 }
