@@ -948,7 +948,6 @@ impl FiniteElements {
             profile: vec![c64::new(0.0, 0.0); self.skyline.len()],
             inv_pivots: vec![c64::new(0.0, 0.0); n],
             rhs: vec![c64::new(0.0, 0.0); n * m],
-            kt: vec![c64::new(0.0, 0.0); n * m],
             reach: vec![0; n],
             moduli: vec![c64::new(0.0, 0.0); m - 1],
             modal: self.bare_modes.as_ref().map(|b| {
@@ -1161,7 +1160,6 @@ impl FiniteElements {
         let m = self.n_patches() + 1;
         let FeWorkspace {
             rhs,
-            kt,
             moduli,
             problem,
             modal,
@@ -1183,7 +1181,7 @@ impl FiniteElements {
                     .sum();
                 acc[0] = c64::new(s, 0.0);
             }
-            _ => self.skyline.bending_form.congruence(rhs, m, kt, acc),
+            _ => self.skyline.bending_form.congruence(rhs, m, acc),
         }
         for r in 0..m {
             for c in 0..m {
@@ -1192,7 +1190,7 @@ impl FiniteElements {
         }
         problem.dissipation.fill(c64::new(0.0, 0.0));
         for (form, g) in self.skyline.shear_forms.iter().zip(moduli.iter()) {
-            form.congruence(rhs, m, kt, acc);
+            form.congruence(rhs, m, acc);
             for r in 0..m {
                 for c in 0..m {
                     problem.dissipation[(r, c)] += PI * g.im * acc[r * m + c];
@@ -1491,7 +1489,6 @@ pub struct FeWorkspace {
     inv_pivots: Vec<c64>,
     factored: Option<crate::fe_frequency::Factored>,
     rhs: Vec<c64>,
-    kt: Vec<c64>,
     reach: Vec<usize>,
     moduli: Vec<c64>,
     /// A bare beam's modal amplitudes `y = D^-1 Phi^T f_ext`, real and imaginary parts.

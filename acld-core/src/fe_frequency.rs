@@ -42,40 +42,59 @@ pub struct Skyline {
     pub(crate) host_mass_form: Form,
 }
 
-/// A real symmetric matrix by its nonzero lower-triangle entries: the diagonal
-/// `(i, v)` and the strict lower triangle `(i, j, v)`, `i > j` (split so that the
-/// loops carry no branch), and the rows `rows` it touches.
+/// A real symmetric matrix by its nonzero lower-triangle entries, row by row:
+/// over the rows `rows` it touches, the diagonal `diagonal[i - rows.start]` and
+/// the strict lower row `(cols[e], values[e])` for `e` in
+/// `row_start[i - rows.start]..row_start[i - rows.start + 1]`. Row order lets
+/// each row's sum stay in registers (no scatter into a scratch vector, whose
+/// stores and reloads were the forms' critical path).
 #[derive(Clone, Debug, Default)]
 pub struct Form {
-    diagonal: Vec<(u32, f64)>,
-    entries: Vec<(u32, u32, f64)>,
+    diagonal: Vec<f64>,
+    row_start: Vec<u32>,
+    cols: Vec<u32>,
+    values: Vec<f64>,
     rows: std::ops::Range<usize>,
 }
 
 impl Form {
     fn new(band: &Band) -> Form {
         let n = band.n();
-        let (mut diagonal, mut entries) = (Vec::new(), Vec::new());
-        let (mut lo, mut hi) = (n, 0);
-        for i in 0..n {
-            for j in i.saturating_sub(band.half())..=i {
+        let nonzero = |i: usize| {
+            (i.saturating_sub(band.half())..=i).any(|j| band.get(i, j) != 0.0)
+                || (i + 1..n.min(i + band.half() + 1)).any(|r| band.get(r, i) != 0.0)
+        };
+        let lo = (0..n).find(|&i| nonzero(i)).unwrap_or(0);
+        let hi = (0..n).rfind(|&i| nonzero(i)).map_or(lo, |i| i + 1);
+        let mut form = Form {
+            rows: lo..hi,
+            row_start: vec![0],
+            ..Form::default()
+        };
+        for i in lo..hi {
+            for j in i.saturating_sub(band.half()).max(lo)..i {
                 let v = band.get(i, j);
                 if v != 0.0 {
-                    if i == j {
-                        diagonal.push((i as u32, v));
-                    } else {
-                        entries.push((i as u32, j as u32, v));
-                    }
-                    lo = lo.min(j);
-                    hi = hi.max(i + 1);
+                    form.cols.push(j as u32);
+                    form.values.push(v);
                 }
             }
+            form.row_start.push(form.cols.len() as u32);
+            form.diagonal.push(band.get(i, i));
         }
-        Form {
-            diagonal,
-            entries,
-            rows: lo.min(hi)..hi,
-        }
+        form
+    }
+
+    /// Stored strict-lower entries.
+    pub fn off_diagonal_len(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Row `r` (relative to `rows.start`) of the strict lower triangle.
+    #[inline(always)]
+    fn row(&self, r: usize) -> (&[u32], &[f64]) {
+        let e = self.row_start[r] as usize..self.row_start[r + 1] as usize;
+        (&self.cols[e.clone()], &self.values[e])
     }
 
     /// `x^H K x` for real symmetric `K`, compiled for the best instruction set
@@ -84,93 +103,101 @@ impl Form {
         pulp::Arch::new().dispatch(Quadratic { form: self, x })
     }
 
-    /// [`Form::quadratic`]'s body (inlines into a dispatched caller).
+    /// [`Form::quadratic`]'s body (inlines into a dispatched caller):
+    /// `sum_i K_ii |x_i|^2 + 2 Re sum_i conj(x_i) s_i`, `s_i = sum_{j<i} K_ij x_j`.
     #[inline(always)]
     pub(crate) fn quadratic_inline(&self, x: &[c64]) -> f64 {
         let (mut d, mut o) = (0.0, 0.0);
-        for &(i, v) in &self.diagonal {
-            d += v * x[i as usize].norm_sqr();
-        }
-        for &(i, j, v) in &self.entries {
-            let (a, b) = (x[i as usize], x[j as usize]);
-            o += v * (a.re * b.re + a.im * b.im);
+        let xs = &x[self.rows.clone()];
+        for (r, (xi, kii)) in xs.iter().zip(&self.diagonal).enumerate() {
+            let (cols, values) = self.row(r);
+            let (mut sr, mut si) = (0.0, 0.0);
+            for (&j, &v) in cols.iter().zip(values) {
+                let xj = x[j as usize];
+                sr += v * xj.re;
+                si += v * xj.im;
+            }
+            d += kii * xi.norm_sqr();
+            o += xi.re * sr + xi.im * si;
         }
         d + 2.0 * o
     }
 
-    /// `T^H K T` (`m x m`, row-major into `out`) for `T` row-major `n x m`, with
-    /// `y` scratch of `n m`.
+    /// `T^H K T` (`m x m`, row-major into `out`) for `T` row-major `n x m`:
+    /// `P + P^H` with `P = sum_i conj(t_i)^T (s_i + K_ii t_i / 2)`, `s_i = sum_{j<i} K_ij t_j`
+    /// (exactly Hermitian).
     #[inline(always)]
-    pub fn congruence(&self, t: &[c64], m: usize, y: &mut [c64], out: &mut [c64]) {
+    pub fn congruence(&self, t: &[c64], m: usize, out: &mut [c64]) {
         match m {
-            1 => self.congruence_m::<1>(t, y, out),
-            2 => self.congruence_m::<2>(t, y, out),
-            3 => self.congruence_m::<3>(t, y, out),
-            _ => self.congruence_any(t, m, y, out),
+            1 => self.congruence_m::<1>(t, out),
+            2 => self.congruence_m::<2>(t, out),
+            3 => self.congruence_m::<3>(t, out),
+            _ => self.congruence_any(t, m, out),
         }
     }
 
     /// [`Form::congruence`] for `M` columns (unrolled).
     #[inline(always)]
-    fn congruence_m<const M: usize>(&self, t: &[c64], y: &mut [c64], out: &mut [c64]) {
+    fn congruence_m<const M: usize>(&self, t: &[c64], out: &mut [c64]) {
         let (t, _) = t.as_chunks::<M>();
-        let (y, _) = y.as_chunks_mut::<M>();
-        let rows = self.rows.clone();
-        y[rows.clone()].fill([c64::new(0.0, 0.0); M]);
-        for &(i, v) in &self.diagonal {
-            let i = i as usize;
-            let ti = t[i];
-            for c in 0..M {
-                y[i][c] += v * ti[c];
-            }
-        }
-        for &(i, j, v) in &self.entries {
-            let (i, j) = (i as usize, j as usize);
-            let (ti, tj) = (t[i], t[j]);
-            for c in 0..M {
-                y[i][c] += v * tj[c];
-                y[j][c] += v * ti[c];
-            }
-        }
-        let mut acc = [[c64::new(0.0, 0.0); M]; M];
-        for (ti, yi) in t[rows.clone()].iter().zip(&y[rows]) {
-            for r in 0..M {
-                let tc = ti[r].conj();
+        let zero = c64::new(0.0, 0.0);
+        let mut acc = [[zero; M]; M];
+        let ts = &t[self.rows.clone()];
+        for (r, (ti, &kii)) in ts.iter().zip(&self.diagonal).enumerate() {
+            let (cols, values) = self.row(r);
+            let mut s = [zero; M];
+            for (&j, &v) in cols.iter().zip(values) {
+                let tj = t[j as usize];
                 for c in 0..M {
-                    acc[r][c] += tc * yi[c];
+                    s[c] += v * tj[c];
+                }
+            }
+            let half = 0.5 * kii;
+            for c in 0..M {
+                s[c] += half * ti[c];
+            }
+            for a in 0..M {
+                let tc = ti[a].conj();
+                for c in 0..M {
+                    acc[a][c] += tc * s[c];
                 }
             }
         }
-        for r in 0..M {
-            out[r * M..(r + 1) * M].copy_from_slice(&acc[r]);
+        for a in 0..M {
+            for c in 0..M {
+                out[a * M + c] = acc[a][c] + acc[c][a].conj();
+            }
         }
     }
 
     #[inline(always)]
-    fn congruence_any(&self, t: &[c64], m: usize, y: &mut [c64], out: &mut [c64]) {
-        let rows = self.rows.clone();
-        y[rows.start * m..rows.end * m].fill(c64::new(0.0, 0.0));
-        for &(i, v) in &self.diagonal {
-            let i = i as usize;
-            for c in 0..m {
-                y[i * m + c] += v * t[i * m + c];
+    fn congruence_any(&self, t: &[c64], m: usize, out: &mut [c64]) {
+        const MAX_M: usize = crate::layout::MAX_PATCHES + 1;
+        let zero = c64::new(0.0, 0.0);
+        let mut acc = [zero; MAX_M * MAX_M];
+        let mut s = [zero; MAX_M];
+        for (r, (i, &kii)) in self.rows.clone().zip(&self.diagonal).enumerate() {
+            let (cols, values) = self.row(r);
+            let ti = &t[i * m..(i + 1) * m];
+            for (sc, tc) in s[..m].iter_mut().zip(ti) {
+                *sc = 0.5 * kii * tc;
             }
-        }
-        for &(i, j, v) in &self.entries {
-            let (i, j) = (i as usize, j as usize);
-            for c in 0..m {
-                y[i * m + c] += v * t[j * m + c];
-                y[j * m + c] += v * t[i * m + c];
-            }
-        }
-        out[..m * m].fill(c64::new(0.0, 0.0));
-        for i in rows {
-            let (ti, yi) = (&t[i * m..(i + 1) * m], &y[i * m..(i + 1) * m]);
-            for (r, tr) in ti.iter().enumerate() {
-                let tc = tr.conj();
-                for (c, yc) in yi.iter().enumerate() {
-                    out[r * m + c] += tc * yc;
+            for (&j, &v) in cols.iter().zip(values) {
+                let j = j as usize;
+                for (sc, tc) in s[..m].iter_mut().zip(&t[j * m..(j + 1) * m]) {
+                    *sc += v * tc;
                 }
+            }
+            for (a, ta) in ti.iter().enumerate() {
+                let tc = ta.conj();
+                for (c, sc) in s[..m].iter().enumerate() {
+                    acc[a * m + c] += tc * sc;
+                }
+            }
+        }
+        for a in 0..m {
+            for c in 0..m {
+                out[a * m + c] = acc[a * m + c] + acc[c * m + a].conj();
             }
         }
     }
@@ -638,5 +665,103 @@ mod tests {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod split {
+    use super::*;
+    use crate::fe::FiniteElements;
+    use crate::layout::{Layout, Method};
+    use std::hint::black_box;
+    use std::time::Instant;
+
+    fn time<F: FnMut()>(mut f: F) -> f64 {
+        let mut best = f64::INFINITY;
+        for _ in 0..300 {
+            let t = Instant::now();
+            for _ in 0..50 {
+                f();
+            }
+            best = best.min(t.elapsed().as_secs_f64() / 50.0);
+        }
+        best * 1e6
+    }
+
+    /// Where the time of the 10-element order-8 point goes (diagnostic, no assertion):
+    /// `cargo test --release -p acld-core --lib where_the_element_point_goes -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn where_the_element_point_goes() {
+        let mut s = crate::scenarios::builtin("paper-ss").unwrap();
+        s.discretization.method = Method::Elements;
+        s.discretization.order = 8;
+        s.discretization.follow_frequency = false;
+        let layout = Layout::new(s).unwrap();
+        let fe = FiniteElements::new(&layout, 10).unwrap();
+        let sky = fe.skyline();
+        let n = fe.n_dof();
+        let m = fe.n_patches() + 1;
+        let eta_b = layout.beam().loss_factor;
+        let w = 2.0 * std::f64::consts::PI * 4000.0;
+        let g = fe.moduli_at(w);
+        let mut z = vec![c64::new(0.0, 0.0); sky.len()];
+        let mut inv = vec![c64::new(0.0, 0.0); n];
+        let (mut dots, mut macs, mut smacs) = (0usize, 0usize, 0usize);
+        for i in 0..n {
+            let fi = sky.first[i];
+            smacs += i - fi;
+            for j in fi + 1..i {
+                let k0 = fi.max(sky.first[j]);
+                if k0 < j {
+                    dots += 1;
+                    macs += j - k0;
+                }
+            }
+            macs += i - fi;
+        }
+        println!(
+            "n {n} profile {} entries, factor {dots} dots {macs} cmacs, solve {} cmacs (m {m})",
+            sky.len(),
+            2 * smacs * m
+        );
+        let assemble = time(|| {
+            black_box(sky.assemble(black_box(w), eta_b, &g, &mut z));
+        });
+        let z0 = z.clone();
+        let z_max = sky.assemble(w, eta_b, &g, &mut z);
+        let factor = time(|| {
+            z.copy_from_slice(&z0);
+            black_box(sky.factor(&mut z, z_max, &mut inv));
+        });
+        let copy = time(|| {
+            z.copy_from_slice(black_box(&z0));
+        });
+        z.copy_from_slice(&z0);
+        sky.factor(&mut z, z_max, &mut inv);
+        let mut ws = fe.workspace();
+        fe.respond(w, &mut ws).unwrap();
+        let rhs0 = ws.transfer().to_vec();
+        let mut r = rhs0.clone();
+        let solve = time(|| {
+            r.copy_from_slice(&rhs0);
+            sky.solve(&z, &inv, &mut r, m);
+        });
+        let respond = time(|| fe.respond(black_box(w), &mut ws).unwrap());
+        let pencil = time(|| fe.pencil_into(black_box(w), &mut ws));
+        let mut acc = vec![c64::new(0.0, 0.0); m * m];
+        let bend = time(|| sky.bending_form.congruence(&r, m, &mut acc));
+        let shear = time(|| sky.shear_forms[0].congruence(&r, m, &mut acc));
+        let q: Vec<c64> = r.chunks_exact(m).map(|c| c[m - 1]).collect();
+        let ke = time(|| {
+            black_box(sky.host_mass_form.quadratic(black_box(&q)));
+        });
+        println!(
+            "respond {respond:.2} us: assemble {assemble:.2}, factor {:.2} (copy {copy:.2}), solve {solve:.2}; pencil {pencil:.2} (bending {bend:.2}, shear {shear:.2}); KE form {ke:.2}; forms nnz bending {} shear {} host mass {}",
+            factor - copy,
+            sky.bending_form.off_diagonal_len(),
+            sky.shear_forms[0].off_diagonal_len(),
+            sky.host_mass_form.off_diagonal_len()
+        );
     }
 }
