@@ -698,13 +698,25 @@ impl Evaluator {
             }
             _ => None,
         };
-        self.bare.respond(omega, &mut ws.bare)?;
-        ws.bare.response().amplitudes_into(&[], &mut ws.bare_q);
+        // Without sound power a bare beam on elements needs only its modal amplitudes.
+        let modal_ke = match self.sound_power {
+            false => self.bare.bare_kinetic_energy(omega, &mut ws.bare),
+            true => None,
+        }
+        .transpose()?;
+        let bare_ke = match modal_ke {
+            Some(ke) => ke,
+            None => {
+                self.bare.respond(omega, &mut ws.bare)?;
+                ws.bare.response().amplitudes_into(&[], &mut ws.bare_q);
+                self.bare.kinetic_energy(omega, &ws.bare_q)
+            }
+        };
         let qb = &ws.bare_q;
         let bare = BareResult {
             loss_factor: self.bare_loss_factor.0,
             loss_factor_source: self.bare_loss_factor.1,
-            kinetic_energy_db: energy_db(self.bare.kinetic_energy(omega, qb)),
+            kinetic_energy_db: energy_db(bare_ke),
             sound_power_db: self.sound_power.then(|| {
                 power_db(match &mut ws.bare_radiation {
                     // The modes: the same basis of w as the treated beam's tables.

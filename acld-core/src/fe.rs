@@ -1030,7 +1030,7 @@ impl FiniteElements {
     /// stiffnesses are the eigenvalues of `Z` in the M-metric (the pivot test), and
     /// an undamped beam's distance to its eigenvalues.
     #[inline(always)]
-    fn solve_modal(&self, modes: &BareModes, omega: f64, ws: &mut FeWorkspace) -> Result<()> {
+    fn modal_amplitudes(&self, modes: &BareModes, omega: f64, ws: &mut FeWorkspace) -> Result<()> {
         let w2 = omega * omega;
         let eta_b = self.layout.beam().loss_factor;
         let d = |l: f64| c64::new(l - w2, eta_b * l);
@@ -1058,6 +1058,14 @@ impl FiniteElements {
             let y = f / d(l);
             (yr[j], yi[j]) = (y.re, y.im);
         }
+        Ok(())
+    }
+
+    /// `T = Phi y` from [`FiniteElements::modal_amplitudes`].
+    #[inline(always)]
+    fn solve_modal(&self, modes: &BareModes, omega: f64, ws: &mut FeWorkspace) -> Result<()> {
+        self.modal_amplitudes(modes, omega, ws)?;
+        let (yr, yi) = ws.modal.as_ref().expect("a bare beam's workspace");
         let n = self.n_dof;
         for (t, phi) in ws.rhs[..n].iter_mut().zip(modes.shapes.chunks_exact(n)) {
             let (re, im) = dot_pair(phi, yr, yi);
@@ -1065,6 +1073,30 @@ impl FiniteElements {
         }
         ws.modal_valid = true;
         Ok(())
+    }
+
+    /// A bare beam solved through its modes ([`BareModes`]): the host's kinetic
+    /// energy of `T = Ex` at `omega`, `1/4 omega^2 sum_j |y_j|^2` (`Phi^T M Phi = I`,
+    /// and `M` is the host's mass: there is no patch), without forming `T` (the
+    /// `O(n^2)` of the modal solve). `ws`'s transfer and pencil are then not this
+    /// frequency's (respond to read them). `None` for any other model.
+    pub fn bare_kinetic_energy(&self, omega: f64, ws: &mut FeWorkspace) -> Option<Result<f64>> {
+        let modes = self.bare_modes.as_ref()?;
+        Some(self.modal_kinetic_energy(modes, omega, ws))
+    }
+
+    fn modal_kinetic_energy(
+        &self,
+        modes: &BareModes,
+        omega: f64,
+        ws: &mut FeWorkspace,
+    ) -> Result<f64> {
+        crate::layout::check_frequency("frequency", omega / (2.0 * PI))?;
+        self.modal_amplitudes(modes, omega, ws)?;
+        let (yr, yi) = ws.modal.as_ref().expect("a bare beam's workspace");
+        let (re2, _) = dot_pair(yr, yr, yi);
+        let (_, im2) = dot_pair(yi, yr, yi);
+        Ok(0.25 * omega * omega * (re2 + im2))
     }
 
     /// The moduli at `omega` into `ws.moduli`.
@@ -1517,8 +1549,8 @@ mod tests {
 
     /// A bare beam's modal solve equals the profile `L D L^T` (the path it
     /// replaces) and the pivoting band LU to rounding (2e-11 of the largest
-    /// entry of `T`), and its `T^H K_b T` the
-    /// congruence (2e-11), on the default discretization (order 8, 10 elements) of the
+    /// entry of `T`), its `T^H K_b T` the congruence (2e-11) and its kinetic
+    /// energy from the modal amplitudes the form of the profile's `T` (2e-11), on the default discretization (order 8, 10 elements) of the
     /// paper's beams, damped (the evaluator's 1e-3) and undamped, 1 Hz - 10 kHz.
     #[test]
     fn bare_modes_equal_profile_factor() {
@@ -1555,6 +1587,14 @@ mod tests {
                             e / scale
                         );
                     }
+                    // The modal kinetic energy (T not formed) against the profile route's T.
+                    let ke = fast.bare_kinetic_energy(w, &mut a).unwrap().unwrap();
+                    let ke_t = slow.kinetic_energy(w, &tb);
+                    assert!(
+                        (ke - ke_t).abs() <= 2e-11 * ke_t,
+                        "{name} eta {eta} {f} Hz: KE {ke} vs {ke_t}"
+                    );
+                    assert!(slow.bare_kinetic_energy(w, &mut b).is_none());
                     let (ra, rb) = (a.problem.reference[(0, 0)], b.problem.reference[(0, 0)]);
                     assert!(
                         // Measured 3.4e-12 (cantilever, 37 Hz).

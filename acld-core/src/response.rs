@@ -477,6 +477,16 @@ impl Model {
         Ok(ws.problem)
     }
 
+    /// A bare beam on finite elements solved through its modes: the host's kinetic
+    /// energy of the response to the load (`q = Ex`) at `omega`, from the modal
+    /// amplitudes without forming `T` ([`crate::fe::FiniteElements::bare_kinetic_energy`]);
+    /// `ws`'s response and pencil are then not this frequency's. `None` for any
+    /// other model (respond, then [`Model::kinetic_energy`]).
+    pub fn bare_kinetic_energy(&self, omega: f64, ws: &mut Workspace) -> Option<Result<f64>> {
+        let fe = self.elements()?;
+        fe.bare_kinetic_energy(omega, ws.fe.as_mut()?)
+    }
+
     /// Convenience: the response at `omega` (allocates a workspace).
     pub fn response(&self, omega: f64) -> Result<Response> {
         let mut ws = self.workspace();
