@@ -1,23 +1,30 @@
 //! The cost of one layout-design evaluation (group `design`), on paper-ss with one
 //! patch (0.3-0.7) and two (0.1-0.3, 0.6-0.8), each in both discretizations, named
 //! `DISC/...` with `DISC` = `modes` (the assumed modes pinned, `[modes]` 12/12) or
-//! `elements` (the default: finite elements of order 8, 10 per beam length):
+//! `elements` (the default: finite elements of order 8 whose count follows the
+//! frequency, 2, 3 and 4 elements over this band, as a default sweep takes them):
 //!
 //! * `DISC/cost/TERM/N`: one acld-design cost evaluation of the layout with every
 //!   patch limited to 50 V over 100 band points (20-1000 Hz, frequencies in
-//!   sequence): the model built (host integrals reused, as in a search), then per
-//!   point the response and the limited strategy of the term (min-KE or min-power
-//!   control; for `loss-factor` acld-multi's `dual`).
-//! * `DISC/sweep-point/{no-sound,sound}/N`: one plain sweep point at 500 Hz of the
-//!   same layout without limits (`Evaluator::evaluate_with`: passive, paper, eigen
-//!   maximum, bare beam; with or without the sound power).
-//! * `DISC/model-new/N`: the model assembly alone; `DISC/model-with-host/N` the same
-//!   with the host beam's integrals given (what the cost builds per layout).
+//!   sequence): the models built (one per mesh level the band needs, host integrals
+//!   reused, as in a search), then per point the response and the limited strategy
+//!   of the term (min-KE or min-power control; for `loss-factor` acld-multi's `dual`).
+//! * `DISC/sweep-band/{no-sound,sound}/N`: a default sweep of the same layout without
+//!   limits over the same 100 band points, in sequence on one workspace
+//!   (`Evaluator::evaluate_with`: passive, paper, eigen maximum, bare beam; with or
+//!   without the sound power), its evaluators built before (a sweep builds each mesh
+//!   level once, at its first point). Per point it is the cost's sweep point.
+//! * `DISC/sweep-point/{no-sound,sound}/N`: one such sweep point at 500 Hz (3
+//!   elements on the default).
+//! * `DISC/model-new/N`: the model assembly alone (10 elements on the default: the
+//!   top count); `DISC/model-with-host/N` the same with the host beam's integrals
+//!   given; `elements/model-band/N` the models of the band's mesh levels with the
+//!   host's integrals given (what the cost builds per layout).
 //!
-//! The ratio issue 19 asks for (at most 2) is `cost / 100` over the sweep point of
-//! the same discretization and patch count, measured in one run: `sweep-point/sound`
-//! for `sound-power`, `sweep-point/no-sound` for `ke` and `loss-factor`. The model
-//! build is part of the cost (amortized over the 100 points).
+//! The ratio issue 19 asks for (at most 2) is `cost / 100` over `sweep-band / 100` of
+//! the same discretization and patch count, measured in one run: `sound` for
+//! `sound-power`, `no-sound` for `ke` and `loss-factor`. The model builds are part
+//! of the cost (amortized over the 100 points).
 //! `cargo bench -p acld-bench --bench design -- --warm-up-time 1 --measurement-time 2 design`
 
 mod common;
@@ -27,6 +34,7 @@ use acld::evaluate::{Evaluator, EvaluatorOptions};
 use acld_bench::{layout, scenario};
 use acld_core::assembly::HostIntegrals;
 use acld_core::layout::Method;
+use acld_core::resolution::elements_at;
 use acld_core::Model;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::hint::black_box;
@@ -40,10 +48,10 @@ fn bench(c: &mut Criterion) {
             let n = extents.len();
             let mut s = scenario("paper-ss", 12, 12);
             s.discretization.method = method;
-            // The design's cost keeps one mesh over its band (10 elements on the
-            // default): the sweep point it is compared with does too.
-            s.discretization.follow_frequency = false;
             s = s.with_patch_extents(&extents).expect("extents");
+            let band: Vec<f64> = (0..POINTS)
+                .map(|i| 20.0 + 980.0 * i as f64 / (POINTS - 1) as f64)
+                .collect();
             for sound in [false, true] {
                 let ev = Evaluator::new(
                     &layout(s.clone()),
@@ -59,6 +67,16 @@ fn bench(c: &mut Criterion) {
                     BenchmarkId::new(format!("{disc}/sweep-point/{tag}"), n),
                     |b| b.iter(|| ev.evaluate_with(black_box(500.0), &mut ws).expect("point")),
                 );
+                g.bench_function(
+                    BenchmarkId::new(format!("{disc}/sweep-band/{tag}"), n),
+                    |b| {
+                        b.iter(|| {
+                            for &f in &band {
+                                black_box(ev.evaluate_with(black_box(f), &mut ws).expect("point"));
+                            }
+                        })
+                    },
+                );
             }
             let lay = layout(s.clone());
             g.bench_function(BenchmarkId::new(format!("{disc}/model-new"), n), |b| {
@@ -69,6 +87,26 @@ fn bench(c: &mut Criterion) {
                 BenchmarkId::new(format!("{disc}/model-with-host"), n),
                 |b| b.iter(|| Model::with_host(black_box(&lay), &host).expect("model")),
             );
+            if method == Method::Elements {
+                let mut counts: Vec<usize> = band.iter().map(|&f| elements_at(&s, f)).collect();
+                counts.dedup();
+                let levels: Vec<_> = counts
+                    .iter()
+                    .map(|&e| {
+                        let mut l = s.clone();
+                        l.discretization.elements = e;
+                        l.discretization.follow_frequency = false;
+                        layout(l)
+                    })
+                    .collect();
+                g.bench_function(BenchmarkId::new(format!("{disc}/model-band"), n), |b| {
+                    b.iter(|| {
+                        for l in &levels {
+                            black_box(Model::with_host(black_box(l), &host).expect("model"));
+                        }
+                    })
+                });
+            }
             for term in [Term::KineticEnergy, Term::SoundPower, Term::LossFactor] {
                 let d = Design {
                     scenario: s.clone().with_max_voltage(Some(50.0)),

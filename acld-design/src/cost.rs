@@ -1,6 +1,14 @@
 //! One cost evaluation: a layout's model, then at each band frequency the
 //! response and the control of each objective term, under the patches' limits.
 //!
+//! On the default discretization (finite elements whose count follows the
+//! frequency, `Discretization::follows_frequency`) each point is computed on the
+//! mesh a default sweep takes there (`acld_core::resolution::elements_at`): one
+//! model per count the band needs, built once per layout, each thread's buffers
+//! per level made at its first point there, nothing allocated per point. So the
+//! values are a default sweep's at the same layout. A given count (or the modes)
+//! is one model over the band.
+//!
 //! Terms (each in dB, lower is better):
 //! * [`Term::KineticEnergy`]: the host's flexural kinetic energy under the control
 //!   that minimizes it (min-KE), band-averaged as energy (J, trapezoid rule over the
@@ -18,6 +26,7 @@ use crate::MAX_PATCHES;
 use acld_core::acoustics::{energy_db, power_db, RadiationWorkspace};
 use acld_core::assembly::HostIntegrals;
 use acld_core::control::{SolverWorkspace, VoltageSolver};
+use acld_core::resolution::elements_at;
 use acld_core::{c64, Layout, Model, Workspace};
 use acld_multi::strategies::limited::Quadratic;
 use rayon::prelude::*;
@@ -196,34 +205,66 @@ fn model_of(layout: &Layout) -> acld_core::Result<Model> {
     })
 }
 
-/// A layout's model and what its points share.
+/// A layout's models and what its points share.
 struct Prepared {
-    model: Model,
+    /// One model per mesh level the band's frequencies take (a count that follows
+    /// the frequency: the smallest of `FOLLOWING_ELEMENTS` that resolves each point,
+    /// as a default sweep takes; one model where the count is given or on the modes).
+    models: Vec<Model>,
+    /// Per band frequency, the index of its model in `models`.
+    model_of_point: Vec<usize>,
     limits: Option<Vec<f64>>,
     dual: acld_multi::Dual,
 }
 
 impl Design {
-    fn prepare(&self, extents: &[(f64, f64)]) -> Result<Prepared, DesignError> {
+    fn prepare(&self, extents: &[(f64, f64)], freqs: &[f64]) -> Result<Prepared, DesignError> {
         self.check(extents)?;
         let layout = self.layout_at(extents)?;
+        let s = layout.scenario();
+        let mut models: Vec<Model> = Vec::new();
+        let mut model_of_point = Vec::with_capacity(freqs.len());
+        if s.discretization.follows_frequency() {
+            // The same rule as the facade's sweep (`Evaluator::elements_at`): each
+            // count the band needs is one model, built once for all its points.
+            let mut counts: Vec<usize> = Vec::new();
+            for &f in freqs {
+                let n = elements_at(s, f);
+                let k = match counts.iter().position(|&c| c == n) {
+                    Some(k) => k,
+                    None => {
+                        let mut level = s.clone();
+                        level.discretization.elements = n;
+                        level.discretization.follow_frequency = false;
+                        models.push(model_of(&Layout::new(level)?)?);
+                        counts.push(n);
+                        counts.len() - 1
+                    }
+                };
+                model_of_point.push(k);
+            }
+        } else {
+            models.push(model_of(&layout)?);
+            model_of_point.resize(freqs.len(), 0);
+        }
         Ok(Prepared {
-            model: model_of(&layout)?,
+            models,
+            model_of_point,
             limits: self.limits(),
             dual: acld_multi::Dual::new(Default::default()),
         })
     }
 
-    /// The terms' linear values at `freq_hz`, into `out`.
+    /// The terms' linear values at `freq_hz` on `model`, into `out`.
     fn point(
         &self,
         p: &Prepared,
+        model: &Model,
         ws: &mut PointWs,
         freq_hz: f64,
         out: &mut [f64],
     ) -> Result<(), DesignError> {
         let omega = 2.0 * PI * freq_hz;
-        let model = &p.model;
         model.respond(omega, &mut ws.core)?;
         if self.objective.has(Term::SoundPower) {
             model.prepare_radiation(omega, &mut ws.radiation);
@@ -283,42 +324,58 @@ impl Design {
         Ok(())
     }
 
-    fn spectrum_with(
+    /// The terms' values at the band's frequencies `freqs`, row-major (`values[i *
+    /// terms + t]`): each point on its level's model, with that level's buffers
+    /// made once per thread (at its first point there), nothing allocated per point.
+    fn values_with(
         &self,
         extents: &[(f64, f64)],
+        freqs: &[f64],
         parallel: bool,
-    ) -> Result<Spectrum, DesignError> {
-        let p = self.prepare(extents)?;
-        let freqs = self.frequencies();
+    ) -> Result<Vec<f64>, DesignError> {
+        let p = self.prepare(extents, freqs)?;
         let nt = self.objective.terms.len();
-        let run = |ws: &mut PointWs, f: f64| -> Result<Vec<f64>, DesignError> {
-            let mut out = vec![0.0; nt];
-            self.point(&p, ws, f, &mut out)?;
-            Ok(out)
+        let mut values = vec![0.0; freqs.len() * nt];
+        let init = || -> Vec<Option<PointWs>> { p.models.iter().map(|_| None).collect() };
+        let run = |ws: &mut Vec<Option<PointWs>>, (i, out): (usize, &mut [f64])| {
+            let k = p.model_of_point[i];
+            let model = &p.models[k];
+            let ws = ws[k].get_or_insert_with(|| PointWs::new(model));
+            self.point(&p, model, ws, freqs[i], out)
         };
-        let values: Result<Vec<Vec<f64>>, DesignError> = if parallel {
-            freqs
-                .par_iter()
-                .map_init(|| PointWs::new(&p.model), |ws, &f| run(ws, f))
-                .collect()
+        if parallel {
+            values
+                .par_chunks_mut(nt)
+                .enumerate()
+                .try_for_each_init(init, run)?;
         } else {
-            let mut ws = PointWs::new(&p.model);
-            freqs.iter().map(|&f| run(&mut ws, f)).collect()
-        };
-        Ok(Spectrum {
-            freqs_hz: freqs,
-            values: values?,
-        })
+            let mut ws = init();
+            values
+                .chunks_mut(nt)
+                .enumerate()
+                .try_for_each(|io| run(&mut ws, io))?;
+        }
+        Ok(values)
     }
 
     /// Per-frequency values of each term of a layout (frequencies in parallel).
     pub fn spectrum(&self, extents: &[(f64, f64)]) -> Result<Spectrum, DesignError> {
-        self.spectrum_with(extents, true)
+        let freqs = self.frequencies();
+        let nt = self.objective.terms.len();
+        let values = self.values_with(extents, &freqs, true)?;
+        Ok(Spectrum {
+            values: values.chunks(nt).map(<[f64]>::to_vec).collect(),
+            freqs_hz: freqs,
+        })
     }
 
     /// The levels of a spectrum (see the module docs).
     pub fn levels(&self, sp: &Spectrum) -> Evaluation {
-        let f = &sp.freqs_hz;
+        self.levels_of(&sp.freqs_hz, |i, t| sp.values[i][t])
+    }
+
+    /// The levels of the values `value(i, t)` of term `t` at frequency `f[i]`.
+    fn levels_of(&self, f: &[f64], value: impl Fn(usize, usize) -> f64) -> Evaluation {
         let width = f[f.len() - 1] - f[0];
         let mut terms_db = Vec::with_capacity(self.objective.terms.len());
         let mut cost = 0.0;
@@ -327,7 +384,7 @@ impl Design {
                 Term::KineticEnergy | Term::SoundPower => {
                     let mut s = 0.0;
                     for i in 1..f.len() {
-                        s += 0.5 * (sp.values[i - 1][t] + sp.values[i][t]) * (f[i] - f[i - 1]);
+                        s += 0.5 * (value(i - 1, t) + value(i, t)) * (f[i] - f[i - 1]);
                     }
                     let mean = s / width;
                     if *term == Term::KineticEnergy {
@@ -337,7 +394,9 @@ impl Design {
                     }
                 }
                 Term::LossFactor => {
-                    let min = sp.values.iter().map(|v| v[t]).fold(f64::INFINITY, f64::min);
+                    let min = (0..f.len())
+                        .map(|i| value(i, t))
+                        .fold(f64::INFINITY, f64::min);
                     if min > 0.0 {
                         -10.0 * min.log10()
                     } else {
@@ -354,16 +413,27 @@ impl Design {
         }
     }
 
+    fn evaluate_with(
+        &self,
+        extents: &[(f64, f64)],
+        parallel: bool,
+    ) -> Result<Evaluation, DesignError> {
+        let freqs = self.frequencies();
+        let nt = self.objective.terms.len();
+        let values = self.values_with(extents, &freqs, parallel)?;
+        finite(self.levels_of(&freqs, |i, t| values[i * nt + t]))
+    }
+
     /// The cost of a layout; an error where the layout is outside the design,
     /// the model refuses it, or a strategy has no answer at some frequency.
     pub fn evaluate(&self, extents: &[(f64, f64)]) -> Result<Evaluation, DesignError> {
-        finite(self.levels(&self.spectrum_with(extents, true)?))
+        self.evaluate_with(extents, true)
     }
 
     /// [`Design::evaluate`] with the frequencies in sequence (for callers that
     /// already run in parallel).
     pub fn evaluate_sequential(&self, extents: &[(f64, f64)]) -> Result<Evaluation, DesignError> {
-        finite(self.levels(&self.spectrum_with(extents, false)?))
+        self.evaluate_with(extents, false)
     }
 }
 

@@ -9,8 +9,10 @@
 //!   layout (lengths at least the minimum, gaps between patches at least the
 //!   minimum, total coverage fixed or within bounds), so the search never meets
 //!   an infeasible layout.
-//! * [`cost`]: one cost evaluation. A layout's model (acld-core `Model`), then at
-//!   every band frequency `Model::respond` and the control strategy of each term:
+//! * [`cost`]: one cost evaluation. A layout's models (acld-core `Model`: one per
+//!   mesh level the band needs where the element count follows the frequency, as a
+//!   default sweep takes them), then at every band frequency `Model::respond` on its
+//!   level's model and the control strategy of each term:
 //!   the minimum host kinetic energy or sound power under the limits
 //!   (acld-multi's `strategies::limited`: closed form for one patch, a Lagrangian
 //!   dual with its certificate for several), or the maximum loss factor under the limits
