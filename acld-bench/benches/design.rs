@@ -18,8 +18,9 @@
 //!   elements on the default).
 //! * `DISC/model-new/N`: the model assembly alone (10 elements on the default: the
 //!   top count); `DISC/model-with-host/N` the same with the host beam's integrals
-//!   given; `elements/model-band/N` the models of the band's mesh levels with the
-//!   host's integrals given (what the cost builds per layout).
+//!   given; `elements/model-band/N` the models of the band's mesh levels (the first
+//!   with the host's integrals given, the others `Model::with_element_count` of it:
+//!   what the cost builds per layout).
 //!
 //! The ratio issue 19 asks for (at most 2) is `cost / 100` over `sweep-band / 100` of
 //! the same discretization and patch count, measured in one run: `sound` for
@@ -90,20 +91,17 @@ fn bench(c: &mut Criterion) {
             if method == Method::Elements {
                 let mut counts: Vec<usize> = band.iter().map(|&f| elements_at(&s, f)).collect();
                 counts.dedup();
-                let levels: Vec<_> = counts
-                    .iter()
-                    .map(|&e| {
-                        let mut l = s.clone();
-                        l.discretization.elements = e;
-                        l.discretization.follow_frequency = false;
-                        layout(l)
-                    })
-                    .collect();
+                let mut first = s.clone();
+                first.discretization.elements = counts[0];
+                first.discretization.follow_frequency = false;
+                let first = layout(first);
                 g.bench_function(BenchmarkId::new(format!("{disc}/model-band"), n), |b| {
                     b.iter(|| {
-                        for l in &levels {
-                            black_box(Model::with_host(black_box(l), &host).expect("model"));
+                        let m = Model::with_host(black_box(&first), &host).expect("model");
+                        for &e in &counts[1..] {
+                            black_box(m.with_element_count(e).expect("level"));
                         }
+                        m
                     })
                 });
             }

@@ -700,6 +700,24 @@ impl Model {
         .with_modal_basis())
     }
 
+    /// This model on `elements` finite elements of its order, the count pinned
+    /// (`follow_frequency = false`): the same as [`Model::new`] of that layout, with
+    /// the assumed-mode matrices (which no element count changes) copied rather
+    /// than assembled again, and only the elements built. For the mesh levels of a
+    /// count that follows the frequency (one model per level a band needs).
+    pub fn with_element_count(&self, elements: usize) -> Result<Model> {
+        let mut s = self.layout.scenario().clone();
+        s.discretization.method = Method::Elements;
+        s.discretization.elements = elements;
+        s.discretization.follow_frequency = false;
+        let layout = Layout::new(s)?;
+        let fe = FiniteElements::new(&layout, elements)?;
+        let mut m = self.clone();
+        m.layout = layout;
+        m.elements = Some(Arc::new(fe));
+        Ok(m)
+    }
+
     /// The discretization every per-frequency measure uses (the scenario's
     /// `[discretization]`).
     pub fn discretization(&self) -> Discretization {

@@ -226,17 +226,23 @@ impl Design {
         let mut model_of_point = Vec::with_capacity(freqs.len());
         if s.discretization.follows_frequency() {
             // The same rule as the facade's sweep (`Evaluator::elements_at`): each
-            // count the band needs is one model, built once for all its points.
+            // count the band needs is one model, built once for all its points;
+            // the levels share one assembly of the assumed-mode matrices.
             let mut counts: Vec<usize> = Vec::new();
             for &f in freqs {
                 let n = elements_at(s, f);
                 let k = match counts.iter().position(|&c| c == n) {
                     Some(k) => k,
                     None => {
-                        let mut level = s.clone();
-                        level.discretization.elements = n;
-                        level.discretization.follow_frequency = false;
-                        models.push(model_of(&Layout::new(level)?)?);
+                        models.push(match models.first() {
+                            Some(m) => m.with_element_count(n)?,
+                            None => {
+                                let mut level = s.clone();
+                                level.discretization.elements = n;
+                                level.discretization.follow_frequency = false;
+                                model_of(&Layout::new(level)?)?
+                            }
+                        });
                         counts.push(n);
                         counts.len() - 1
                     }
