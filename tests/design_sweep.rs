@@ -95,7 +95,7 @@ fn worst(d: &Design, extents: &[(f64, f64)], sweep: &Swept) -> [(f64, String); 3
         for t in 0..3 {
             let (value, scale) = w[t];
             let rel = (v[t] - value).abs() / scale.abs();
-            if !(rel <= worst[t].0) {
+            if rel.is_nan() || rel > worst[t].0 {
                 let f = sp.freqs_hz[i];
                 worst[t] = (rel, format!("{f} Hz: {} vs {value}", v[t]));
             }
