@@ -79,6 +79,12 @@ fn tune_writes_the_control_table_and_meets_its_constraints() {
     assert_eq!(kd.len(), 1);
     assert_eq!(kp[0].as_float(), r["kp"][0].as_f64());
     assert_eq!(kd[0].as_float(), r["kd"][0].as_f64());
+    // The searched low-pass (issue 16) is the written one.
+    assert_eq!(v["cutoff_searched"], true);
+    assert_eq!(
+        control.get("cutoff_hz").and_then(|c| c.as_float()),
+        v["cutoff_hz"].as_f64()
+    );
     // The printed gains are the written ones, and the text names the objective's unit.
     let (ok, text, err) = acld(&[
         "-q",
@@ -102,6 +108,8 @@ fn tune_writes_the_control_table_and_meets_its_constraints() {
         "40",
         "--robust-modulus",
         "0.2",
+        "--cutoff",
+        "2000",
         "--out",
         out.to_str().unwrap(),
     ]);
@@ -110,6 +118,10 @@ fn tune_writes_the_control_table_and_meets_its_constraints() {
     assert!(text.contains("gain margin"), "{text}");
     assert!(text.contains("peak voltage"), "{text}");
     assert!(text.contains("worst"), "{text}");
+    assert!(text.contains("low-pass at 2000 Hz"), "{text}");
+    assert!(text.contains("every pole of the refined models"), "{text}");
+    let (_, control) = split(&out);
+    assert_eq!(control["cutoff_hz"].as_float(), Some(2000.0));
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -150,6 +162,14 @@ fn bad_flags_are_named_and_leave_the_output_alone() {
             "--phase-margin",
         ),
         (vec!["--objective", "damping", "--band", "1-5"], "--band"),
+        (
+            vec!["--objective", "ke", "--band", "10-100", "--cutoff", "fast"],
+            "--cutoff",
+        ),
+        (
+            vec!["--objective", "ke", "--band", "10-100", "--cutoff", "-5"],
+            "--cutoff",
+        ),
     ] {
         let mut args: Vec<&str> = base.to_vec();
         args.extend(extra);
@@ -318,6 +338,37 @@ fn tune_on_the_default_elements_finds_a_design_that_control_confirms() {
         gain < v["passive"]["objective"].as_f64().unwrap() - 1.0,
         "{r}"
     );
+    // The low-pass searched so that the design holds on every pole of 20 and 40
+    // elements (issue 16), and written.
+    assert_eq!(v["cutoff_searched"], true);
+    assert_eq!(
+        v["stable_on_refined_models"], true,
+        "{}",
+        v["cutoffs_tried"]
+    );
+    let cutoff = v["cutoff_hz"]
+        .as_f64()
+        .expect("the tip loop needs a low-pass");
+    let refined: Vec<u64> = v["refined_models"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["elements"].as_u64().unwrap())
+        .collect();
+    assert_eq!(refined, [20, 40]);
+    assert_eq!(split(&out).1["cutoff_hz"].as_float(), Some(cutoff));
+    // `acld control` on the written file at 20 elements: every pole stable there
+    // (without the low-pass, the tip PD loses the 10.7 kHz mode).
+    let (ok, stdout, err) = acld(&[
+        "control",
+        out.to_str().unwrap(),
+        "--elements",
+        "20",
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let c: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(c["stable"], true, "{c}");
     // `acld control` on the written file: the same verdict and margins, recomputed.
     let (ok, stdout, err) = acld(&["control", out.to_str().unwrap(), "--json"]);
     assert!(ok, "{err}");

@@ -676,6 +676,10 @@ pub struct Tuner {
     /// omega |sum_k P_k|` (V s per sensor unit) over the plant's grid in the resolved
     /// band: the gains of a loop gain of 1 at the plant's peak there.
     pub scales: (f64, f64),
+    /// Derivative gains searched (true, the default); false: `KD = 0` (proportional
+    /// feedback only, which needs no roll-off: a real gain moves an undamped mode
+    /// along the axis, to first order, instead of across it).
+    pub derivative: bool,
     resolves_to_hz: f64,
 }
 
@@ -807,6 +811,7 @@ impl Tuner {
             plant,
             band,
             scales: (scale(pmax), scale(vmax)),
+            derivative: true,
             resolves_to_hz,
         })
     }
@@ -842,7 +847,16 @@ impl Tuner {
         let np = x.len() / 2;
         Gains {
             kp: x[..np].iter().map(|v| v * self.scales.0).collect(),
-            kd: x[np..].iter().map(|v| v * self.scales.1).collect(),
+            kd: x[np..]
+                .iter()
+                .map(|v| {
+                    if self.derivative {
+                        v * self.scales.1
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
         }
     }
 
@@ -1174,4 +1188,373 @@ impl CostFunction for Penalized<'_> {
         self.count.set(self.count.get() + 1);
         Ok(self.tuner.cost(x, self.cl, self.bx))
     }
+}
+
+// ---------------------------------------------------------------------------
+// The loop's low-pass, chosen so that the design holds on a refined model
+// ---------------------------------------------------------------------------
+
+/// How [`tune_rolled_off`] sets the loop's first-order low-pass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Cutoff {
+    /// As given (`None`: no low-pass); the refined models are checked, not searched.
+    Fixed(Option<f64>),
+    /// No low-pass, else the highest of [`CUTOFF_FACTORS`] times the band's top whose
+    /// design is stable on every pole of the refined models ([`refined_layouts`]).
+    Search,
+}
+
+/// The cutoffs [`Cutoff::Search`] tries, as factors on the band's top, highest first
+/// (an octave apart: the low-pass's lag in the band doubles from one to the next).
+pub const CUTOFF_FACTORS: [f64; 7] = [8.0, 4.0, 2.0, 1.0, 0.5, 0.25, 0.125];
+
+/// The refined models' element counts: this times the tuning model's count.
+pub const REFINEMENTS: [usize; 2] = [2, 4];
+
+/// A refined model's count is at most this (a dense eigenproblem of about 25 states
+/// per element of order 8).
+pub const MAX_REFINED_ELEMENTS: usize = 80;
+
+/// A design's verdict on a refined model: every pole, none set apart.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RefinedVerdict {
+    /// Elements per beam length (order [`RefinedVerdict::order`]).
+    pub elements: usize,
+    /// Element order.
+    pub order: usize,
+    /// The band the refined model resolves (Hz); its poles above are counted too.
+    pub resolves_to_hz: f64,
+    /// Every pole of the refined closed loop in the left half-plane (rounding-aware,
+    /// [`Stability`](crate::analysis::Stability)).
+    pub stable: bool,
+    /// The largest real part of every pole (rad/s).
+    pub max_real_part: f64,
+    /// Poles in the right half-plane beyond rounding (conjugates counted).
+    pub unstable_poles: usize,
+    /// The lowest of them (Hz).
+    pub lowest_unstable_hz: Option<f64>,
+    /// Every pole stable with every gain times `10^(+-GM/20)` too (GM the gain-margin
+    /// constraint); `None` when not checked (unstable at the design's gains, or GM 0).
+    pub stable_at_gain_margin: Option<bool>,
+}
+
+impl RefinedVerdict {
+    /// Stable at the design's gains and at both ends of the gain margin.
+    pub fn holds(&self) -> bool {
+        self.stable && self.stable_at_gain_margin != Some(false)
+    }
+}
+
+/// One cutoff tried by [`tune_rolled_off`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CutoffTrial {
+    /// The low-pass (Hz); `None`: none.
+    pub cutoff_hz: Option<f64>,
+    /// Proportional feedback only (`KD = 0`, no low-pass): the search's last resort.
+    pub proportional_only: bool,
+    /// Tuned with it (false: only the previous design's gains screened with it, for
+    /// poles above the band the tuning model resolves; the margin not checked, and
+    /// `holds` is every pole's verdict at the gains).
+    pub tuned: bool,
+    /// The tuned design's objective (tuned only).
+    pub objective: Option<f64>,
+    /// The verdicts on the refined models, coarsest first; stops at the first that
+    /// fails.
+    pub refined: Vec<RefinedVerdict>,
+    /// Every refined verdict holds.
+    pub holds: bool,
+}
+
+/// The result of [`tune_rolled_off`].
+pub struct RolledOff {
+    /// The problem of the chosen cutoff.
+    pub tuner: Tuner,
+    /// Its tuning.
+    pub result: TuneResult,
+    /// The chosen low-pass (Hz).
+    pub cutoff_hz: Option<f64>,
+    /// Whether the cutoff was searched ([`Cutoff::Search`]).
+    pub searched: bool,
+    /// The design is proportional feedback only (`KD = 0`, no low-pass).
+    pub proportional_only: bool,
+    /// The design's verdicts on the refined models.
+    pub refined: Vec<RefinedVerdict>,
+    /// Stable on every pole of every refined model, at the gains and at the gain
+    /// margin's ends.
+    pub holds: bool,
+    /// Every cutoff tried, in order.
+    pub trials: Vec<CutoffTrial>,
+}
+
+/// The refined models of `layout`: finite elements at [`REFINEMENTS`] times its count
+/// (the default count where it follows the frequency or uses the assumed modes),
+/// of its order (the default order on the modes), the count pinned, at most
+/// [`MAX_REFINED_ELEMENTS`].
+pub fn refined_layouts(layout: &Layout) -> Result<Vec<Layout>> {
+    use acld_core::layout::{Method, DEFAULT_ELEMENTS, DEFAULT_ORDER};
+    let d = layout.scenario().discretization;
+    let (n, order) = match d.method {
+        Method::Elements if !d.follows_frequency() => (d.elements, d.order),
+        Method::Elements => (DEFAULT_ELEMENTS, d.order),
+        Method::Modes => (DEFAULT_ELEMENTS, DEFAULT_ORDER),
+    };
+    let mut counts: Vec<usize> = REFINEMENTS
+        .iter()
+        .map(|f| (f * n).min(MAX_REFINED_ELEMENTS))
+        .filter(|&m| m > n || d.method == Method::Modes)
+        .collect();
+    counts.dedup();
+    counts
+        .into_iter()
+        .map(|m| {
+            let mut s = layout.scenario().clone();
+            s.discretization.method = Method::Elements;
+            s.discretization.elements = m;
+            s.discretization.order = order;
+            s.discretization.follow_frequency = false;
+            Ok(Layout::new(s)?)
+        })
+        .collect()
+}
+
+/// The verdict of every pole of `cl` (a refined model's closed loop) under `fb`, and
+/// at the gains times `10^(+-gain_margin_db/20)`.
+pub fn refined_verdict(
+    cl: &mut ClosedLoop,
+    fb: &Feedback,
+    gain_margin_db: f64,
+) -> Result<RefinedVerdict> {
+    cl.feedback = fb.clone();
+    let poles = cl.eigenvalues(1.0)?;
+    let at = crate::analysis::Stability::of(poles.iter().copied());
+    let lowest_unstable_hz = poles
+        .iter()
+        .filter(|l| at.is_unstable(l.re))
+        .map(|l| l.norm() / (2.0 * PI))
+        .reduce(f64::min);
+    let d = cl.model.layout().scenario().discretization;
+    let stable_at_gain_margin = if at.stable && gain_margin_db > 0.0 {
+        let f = 10f64.powf(gain_margin_db / 20.0);
+        Some(cl.stability(f)?.stable && cl.stability(1.0 / f)?.stable)
+    } else {
+        None
+    };
+    Ok(RefinedVerdict {
+        elements: d.elements,
+        order: d.order,
+        resolves_to_hz: cl.resolves_to_hz()?,
+        stable: at.stable,
+        max_real_part: at.max_real_part,
+        unstable_poles: at.unstable,
+        lowest_unstable_hz,
+        stable_at_gain_margin,
+    })
+}
+
+/// The closed loops of the refined models of `layout` ([`refined_layouts`]), built
+/// once: their open-loop eigenproblem is the costly part.
+pub fn refined_loops(layout: &Layout, fb: &Feedback) -> Result<Vec<ClosedLoop>> {
+    refined_layouts(layout)?
+        .iter()
+        .map(|l| ClosedLoop::new(l, fb.clone(), HostDamping::Reject))
+        .collect()
+}
+
+/// `fb`'s verdicts on `loops`, coarsest first, up to the first that fails.
+fn verdicts(loops: &mut [ClosedLoop], fb: &Feedback, gm_db: f64) -> Result<Vec<RefinedVerdict>> {
+    let mut out = Vec::new();
+    for cl in loops.iter_mut() {
+        let v = refined_verdict(cl, fb, gm_db)?;
+        let holds = v.holds();
+        out.push(v);
+        if !holds {
+            break;
+        }
+    }
+    Ok(out)
+}
+
+/// Tunes ([`Tuner::tune`]) with the loop's low-pass set by `cutoff`, and checks the
+/// design on every pole of the refined models ([`refined_layouts`]): the tuning
+/// model certifies only the band it resolves ([`ClosedLoop::resolves_to_hz`]), and a
+/// point-sensor loop without roll-off destabilizes the beam's modes just above it.
+///
+/// With [`Cutoff::Search`]: tuned with no low-pass first; if that design fails on a
+/// refined model, each of [`CUTOFF_FACTORS`] times the band's top, highest first, is
+/// screened with the last design's gains (no tuning: rejected if a pole above the band
+/// the tuning model resolves is unstable), and the first that passes is tuned and
+/// checked; a tuned design that fails moves the search one step
+/// lower. The first tuned design that holds (nonzero gains) is the result. If none
+/// does, proportional feedback alone (`KD = 0`, no low-pass) is tuned and checked;
+/// if that fails too, the result is the last tuned design, with [`RolledOff::holds`]
+/// false.
+#[allow(clippy::too_many_arguments)]
+pub fn tune_rolled_off(
+    layout: &Layout,
+    sensor: Sensor,
+    cutoff: Cutoff,
+    objective: TuneObjective,
+    constraints: Constraints,
+    band_hz: (f64, f64),
+    points: usize,
+    options: &TuneOptions,
+) -> Result<RolledOff> {
+    let gm = constraints.gain_margin_db;
+    let tune_at = |c: Option<f64>| -> Result<(Tuner, TuneResult)> {
+        let t = Tuner::new(
+            layout,
+            sensor,
+            c,
+            objective,
+            constraints.clone(),
+            band_hz,
+            points,
+        )?;
+        let r = t.tune(options)?;
+        Ok((t, r))
+    };
+    let first_cutoff = match cutoff {
+        Cutoff::Fixed(c) => c,
+        Cutoff::Search => None,
+    };
+    let (tuner, result) = tune_at(first_cutoff)?;
+    let fb = tuner.feedback(&result.best.gains);
+    let mut loops = refined_loops(layout, &fb)?;
+    let refined = verdicts(&mut loops, &fb, gm)?;
+    let holds = refined.iter().all(RefinedVerdict::holds);
+    let passive = |r: &TuneResult| {
+        r.best
+            .gains
+            .kp
+            .iter()
+            .chain(&r.best.gains.kd)
+            .all(|&g| g == 0.0)
+    };
+    let mut trials = vec![CutoffTrial {
+        cutoff_hz: first_cutoff,
+        proportional_only: false,
+        tuned: true,
+        objective: Some(result.best.objective),
+        refined: refined.clone(),
+        holds,
+    }];
+    let mut best = RolledOff {
+        tuner,
+        result,
+        cutoff_hz: first_cutoff,
+        searched: cutoff == Cutoff::Search,
+        proportional_only: false,
+        refined,
+        holds,
+        trials: Vec::new(),
+    };
+    if cutoff == Cutoff::Search && !(holds && !passive(&best.result)) {
+        let mut gains = best.result.best.gains.clone();
+        let mut i = 0;
+        while i < CUTOFF_FACTORS.len() {
+            let c = CUTOFF_FACTORS[i] * band_hz.1;
+            // Screen: the last design's gains behind this low-pass.
+            let mut fb = best.tuner.feedback(&gains);
+            fb.cutoff_hz = Some(c);
+            // Only spillover (a pole above the band the tuning model resolves) rejects
+            // a cutoff unseen: an unstable pole inside it is the tuning's to fix.
+            let top = best.result.resolves_to_hz;
+            let spills =
+                |v: &RefinedVerdict| !v.stable && v.lowest_unstable_hz.is_none_or(|f| f > top);
+            let mut screened = Vec::new();
+            for cl in loops.iter_mut() {
+                let v = refined_verdict(cl, &fb, 0.0)?;
+                let stop = spills(&v);
+                screened.push(v);
+                if stop {
+                    break;
+                }
+            }
+            let ok = !screened.iter().any(spills);
+            let holds = screened.iter().all(|v| v.stable);
+            trials.push(CutoffTrial {
+                cutoff_hz: Some(c),
+                proportional_only: false,
+                tuned: false,
+                objective: None,
+                refined: screened,
+                holds,
+            });
+            if !ok {
+                i += 1;
+                continue;
+            }
+            let (tuner, result) = tune_at(Some(c))?;
+            let fb = tuner.feedback(&result.best.gains);
+            let refined = verdicts(&mut loops, &fb, gm)?;
+            let holds = refined.iter().all(RefinedVerdict::holds);
+            trials.push(CutoffTrial {
+                cutoff_hz: Some(c),
+                proportional_only: false,
+                tuned: true,
+                objective: Some(result.best.objective),
+                refined: refined.clone(),
+                holds,
+            });
+            gains = result.best.gains.clone();
+            let done = holds && !passive(&result);
+            // A design that holds replaces one that does not (or the passive one).
+            if holds || !best.holds {
+                best = RolledOff {
+                    tuner,
+                    result,
+                    cutoff_hz: Some(c),
+                    searched: true,
+                    proportional_only: false,
+                    refined,
+                    holds,
+                    trials: Vec::new(),
+                };
+            }
+            if done {
+                break;
+            }
+            i += 1;
+        }
+        // No low-pass made the PD hold (a large KP behind a low-pass lags at the
+        // mesh's undamped modes and feeds half of them): proportional feedback alone.
+        if !(best.holds && !passive(&best.result)) {
+            let mut tuner = Tuner::new(
+                layout,
+                sensor,
+                None,
+                objective,
+                constraints.clone(),
+                band_hz,
+                points,
+            )?;
+            tuner.derivative = false;
+            let result = tuner.tune(options)?;
+            let fb = tuner.feedback(&result.best.gains);
+            let refined = verdicts(&mut loops, &fb, gm)?;
+            let holds = refined.iter().all(RefinedVerdict::holds);
+            trials.push(CutoffTrial {
+                cutoff_hz: None,
+                proportional_only: true,
+                tuned: true,
+                objective: Some(result.best.objective),
+                refined: refined.clone(),
+                holds,
+            });
+            if holds || !best.holds {
+                best = RolledOff {
+                    tuner,
+                    result,
+                    cutoff_hz: None,
+                    searched: true,
+                    proportional_only: true,
+                    refined,
+                    holds,
+                    trials: Vec::new(),
+                };
+            }
+        }
+    }
+    best.trials = trials;
+    Ok(best)
 }

@@ -409,3 +409,102 @@ fn tuning_on_the_default_elements_finds_designs_that_hold_under_refinement() {
         );
     }
 }
+
+/// Every pole of `fb`'s closed loop on `elements` elements of order 8 of `s` (the
+/// count pinned), built here from the scenario, not by the tuner's own refinement:
+/// the largest real part and the rounding level of the eigenvalues
+/// (`1e-13 max abs(lambda)`, below which a real part is an undamped mode's).
+fn every_pole_on(s: &acld_core::Scenario, elements: usize, fb: &Feedback) -> (f64, f64, f64) {
+    let mut fine = s.clone();
+    fine.discretization.method = acld_core::layout::Method::Elements;
+    fine.discretization.elements = elements;
+    fine.discretization.order = 8;
+    fine.discretization.follow_frequency = false;
+    let cl = ClosedLoop::new(&Layout::new(fine).unwrap(), fb.clone(), HostDamping::Reject).unwrap();
+    let poles = cl.eigenvalues(1.0).unwrap();
+    let top = poles.iter().fold(0.0f64, |a, l| a.max(l.norm()));
+    let (re, at) = poles.iter().map(|l| (l.re, l.norm() / (2.0 * PI))).fold(
+        (f64::NEG_INFINITY, 0.0),
+        |a, b| if b.0 > a.0 { b } else { a },
+    );
+    (re, 1e-13 * top, at)
+}
+
+/// Issue 16: the tuning model certifies only the band it resolves, and the
+/// cantilever's tip PD without roll-off destabilizes its 10.7 kHz mode. With the
+/// cutoff searched, the tuned design on each paper beam is stable on every pole of
+/// 20 and 40 elements (checked here on meshes built from the scenario), better than
+/// the passive beam in the band; on the cantilever the low-pass is what makes it
+/// hold: the same gains without it are unstable on 20 elements.
+#[test]
+fn the_tuned_design_with_its_searched_cutoff_is_stable_on_every_pole_of_refined_meshes() {
+    use acld_control::tuning::{tune_rolled_off, Cutoff};
+    for (name, xi) in [
+        ("paper-cantilever", 1.0),
+        ("paper-ss", 0.5),
+        ("paper-clamped", 0.5),
+    ] {
+        let s = scenarios::builtin(name).unwrap();
+        let l = Layout::new(s.clone()).unwrap();
+        let r = tune_rolled_off(
+            &l,
+            Sensor::Point { xi },
+            Cutoff::Search,
+            TuneObjective::KineticEnergy,
+            Constraints {
+                gain_margin_db: 6.0,
+                phase_margin_deg: 30.0,
+                max_voltage: Some(vec![20.0]),
+            },
+            BAND,
+            80,
+            &TuneOptions {
+                starts: 3,
+                ..TuneOptions::default()
+            },
+        )
+        .unwrap();
+        eprintln!(
+            "{name}: cutoff {:?}, objective {} (passive {}), gains {:?}; trials {:?}",
+            r.cutoff_hz,
+            r.result.best.objective,
+            r.result.passive.objective,
+            r.result.best.gains,
+            r.trials
+        );
+        assert!(r.holds, "{name}");
+        assert!(r.result.best.feasible(), "{name}");
+        assert!(
+            r.result.best.objective < r.result.passive.objective - 0.5,
+            "{name}: {} against passive {}",
+            r.result.best.objective,
+            r.result.passive.objective
+        );
+        assert_eq!(r.tuner.cutoff_hz, r.cutoff_hz);
+        let fb = r.tuner.feedback(&r.result.best.gains);
+        for n in [20, 40] {
+            let (re, rounding, at) = every_pole_on(&s, n, &fb);
+            eprintln!("{name}: {n} elements: largest Re {re:.3e} rad/s at {at:.0} Hz (rounding {rounding:.1e})");
+            assert!(re <= rounding, "{name}, {n} elements: Re {re} at {at} Hz");
+            // At the gain margin's ends too: every gain times 10^(+-6/20).
+            for g in [10f64.powf(-0.3), 10f64.powf(0.3)] {
+                let (re, rounding, at) = every_pole_on(&s, n, &fb.scaled(g));
+                assert!(
+                    re <= rounding,
+                    "{name}, {n} elements, gains x{g}: Re {re} at {at} Hz"
+                );
+            }
+        }
+        if name == "paper-cantilever" {
+            let c = r
+                .cutoff_hz
+                .expect("the cantilever's tip loop needs a low-pass");
+            assert!(c > BAND.1 / 10.0 && c < 1e4, "{c}");
+            let mut bare = fb.clone();
+            bare.cutoff_hz = None;
+            let (re, rounding, at) = every_pole_on(&s, 20, &bare);
+            eprintln!("{name}: without the low-pass on 20 elements: Re {re:.3e} at {at:.0} Hz");
+            assert!(re > 1e3 * rounding, "{name}: {re} {rounding}");
+        }
+    }
+}

@@ -4,7 +4,9 @@
 use super::args::ModelArgs;
 use acld_control::robust::{self, RobustRange};
 use acld_control::spec::{ControlTable, SensorSpec};
-use acld_control::tuning::{Assessment, Constraints, TuneObjective, TuneOptions, Tuner};
+use acld_control::tuning::{
+    self, Assessment, Constraints, Cutoff, RefinedVerdict, TuneObjective, TuneOptions,
+};
 use acld_control::Sensor;
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -47,9 +49,18 @@ pub struct TuneArgs {
         allow_negative_numbers = true
     )]
     phase_margin: f64,
-    /// Loop bandwidth (Hz): a first-order low-pass on the sensor signal.
-    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
-    cutoff: Option<f64>,
+    /// Loop bandwidth: a first-order low-pass on the sensor signal at HZ; `none` for
+    /// no low-pass; `auto` (the default): none if that design is stable on every pole
+    /// of the refined models (the finite elements at 2 and 4 times the count), else
+    /// the highest of 8, 4, 2, 1, 1/2, 1/4, 1/8 times the band's top that is. Fixed
+    /// cutoffs are checked on the refined models too, and the JSON says so.
+    #[arg(
+        long,
+        value_name = "HZ|auto|none",
+        default_value = "auto",
+        allow_negative_numbers = true
+    )]
+    cutoff: String,
     /// Nelder-Mead starts (run in parallel).
     #[arg(long, value_name = "N", default_value_t = 8)]
     starts: usize,
@@ -140,6 +151,37 @@ pub fn write_with_control(
         .map_err(|e| format!("cannot write `--out` {}: {e}", out.display()))
 }
 
+/// `--cutoff`: HZ, `auto` or `none`.
+fn parse_cutoff(text: &str) -> Result<Cutoff, String> {
+    match text {
+        "auto" => Ok(Cutoff::Search),
+        "none" => Ok(Cutoff::Fixed(None)),
+        _ => {
+            let f: f64 = text.parse().map_err(|_| {
+                format!("invalid input: `--cutoff` = {text}; allowed: a frequency in Hz, `auto` or `none`")
+            })?;
+            acld::core::layout::check_frequency("--cutoff", f).map_err(|e| e.to_string())?;
+            Ok(Cutoff::Fixed(Some(f)))
+        }
+    }
+}
+
+fn refined_json(v: &[RefinedVerdict]) -> serde_json::Value {
+    serde_json::json!(v
+        .iter()
+        .map(|r| serde_json::json!({
+            "elements": r.elements,
+            "order": r.order,
+            "resolves_to_hz": r.resolves_to_hz,
+            "stable": r.stable,
+            "max_real_part": r.max_real_part,
+            "unstable_poles": r.unstable_poles,
+            "lowest_unstable_hz": r.lowest_unstable_hz,
+            "stable_at_gain_margin": r.stable_at_gain_margin,
+        }))
+        .collect::<Vec<_>>())
+}
+
 fn margin_text(v: Option<f64>, unit: &str) -> String {
     v.map_or("none (never crosses)".into(), |x| format!("{x:.2} {unit}"))
 }
@@ -185,9 +227,7 @@ pub fn run(args: &TuneArgs) -> Result<(), String> {
         acld::evaluate::check_load(&layout).map_err(|e| format!("{e}; nothing written"))?;
     }
     let band = parse_band(&args.band)?;
-    if let Some(f) = args.cutoff {
-        acld::core::layout::check_frequency("--cutoff", f).map_err(|e| e.to_string())?;
-    }
+    let cutoff = parse_cutoff(&args.cutoff)?;
     // Fail on the output path before the work, not after.
     acld::output::destination(&args.out)
         .map_err(|e| format!("cannot write `--out` {}: {e}", args.out.display()))?;
@@ -198,30 +238,42 @@ pub fn run(args: &TuneArgs) -> Result<(), String> {
     };
     let err = |e: acld_control::ControlError| e.to_string();
     let started = std::time::Instant::now();
-    let tuner = Tuner::new(
+    let rolled = tuning::tune_rolled_off(
         &layout,
         sensor,
-        args.cutoff,
+        cutoff,
         objective,
         constraints.clone(),
         band,
         args.points,
-    )
-    .map_err(err)?;
-    let result = tuner
-        .tune(&TuneOptions {
+        &TuneOptions {
             starts: args.starts,
             iterations: args.iterations,
             ..TuneOptions::default()
-        })
-        .map_err(err)?;
+        },
+    )
+    .map_err(err)?;
+    let result = &rolled.result;
+    let cutoff_hz = rolled.cutoff_hz;
+    if !rolled.holds {
+        eprintln!(
+            "warning: the design is not stable on every pole of the refined models ({}); it is certified only below {:.1} Hz: try a lower --cutoff",
+            rolled
+                .refined
+                .iter()
+                .map(|r| format!("{} elements", r.elements))
+                .collect::<Vec<_>>()
+                .join(", "),
+            result.resolves_to_hz
+        );
+    }
     let elapsed = started.elapsed().as_secs_f64();
     let robust = if args.robust_modulus.is_some() || args.robust_stiffness.is_some() {
         Some(
             robust::sweep(
                 &layout,
                 sensor,
-                args.cutoff,
+                cutoff_hz,
                 objective,
                 &constraints,
                 band,
@@ -242,7 +294,7 @@ pub fn run(args: &TuneArgs) -> Result<(), String> {
     let best = &result.best;
     let control = ControlTable {
         sensor: Some(SensorSpec::of(&sensor)),
-        cutoff_hz: args.cutoff,
+        cutoff_hz,
         kp: Some(best.gains.kp.clone()),
         kd: Some(best.gains.kd.clone()),
         rational: Vec::new(),
@@ -264,6 +316,21 @@ pub fn run(args: &TuneArgs) -> Result<(), String> {
                 "kd": s.result.as_ref().map(|a| a.gains.kd.clone()),
             })).collect::<Vec<_>>(),
             "seconds": elapsed,
+            // The low-pass and the design's verdict on every pole of the refined
+            // models (the tuning model certifies only `resolves_to_hz`).
+            "cutoff_hz": cutoff_hz,
+            "cutoff_searched": rolled.searched,
+            "proportional_only": rolled.proportional_only,
+            "stable_on_refined_models": rolled.holds,
+            "refined_models": refined_json(&rolled.refined),
+            "cutoffs_tried": rolled.trials.iter().map(|t| serde_json::json!({
+                "cutoff_hz": t.cutoff_hz,
+                "proportional_only": t.proportional_only,
+                "tuned": t.tuned,
+                "objective": t.objective,
+                "holds": t.holds,
+                "refined_models": refined_json(&t.refined),
+            })).collect::<Vec<_>>(),
         });
         if let Some(r) = &robust {
             doc["robustness"] = serde_json::json!({
@@ -289,10 +356,17 @@ pub fn run(args: &TuneArgs) -> Result<(), String> {
         println!(
             "tuned PD feedback V_k = -(KP_k y + KD_k dy/dt), y = {}{}; {} starts in {elapsed:.2} s",
             sensor.describe(),
-            args.cutoff
-                .map_or(String::new(), |c| format!(", low-pass at {c} Hz")),
+            cutoff_hz.map_or(String::new(), |c| format!(
+                ", low-pass at {c} Hz{}",
+                if rolled.searched { " (searched)" } else { "" }
+            )),
             result.starts.len()
         );
+        if rolled.proportional_only {
+            println!(
+                "  proportional only (KD = 0, no low-pass): no low-pass tried made the PD stable on every pole of the refined models"
+            );
+        }
         for k in 0..np {
             println!(
                 "  patch {}: KP = {:.6e}, KD = {:.6e}",
@@ -340,6 +414,37 @@ pub fn run(args: &TuneArgs) -> Result<(), String> {
                 b.unresolved_max_real_part.unwrap_or(f64::NAN)
             );
         }
+        let refined_text: Vec<String> = rolled
+            .refined
+            .iter()
+            .map(|r| {
+                format!(
+                    "{} elements: {}",
+                    r.elements,
+                    if r.holds() {
+                        "stable".to_string()
+                    } else if r.stable {
+                        "stable, but not at the gain margin's ends".to_string()
+                    } else {
+                        format!(
+                            "{} poles unstable, the lowest at {:.0} Hz",
+                            r.unstable_poles,
+                            r.lowest_unstable_hz.unwrap_or(f64::NAN)
+                        )
+                    }
+                )
+            })
+            .collect();
+        println!(
+            "every pole of the refined models (the gains and the gains times 10^(+-{} dB/20)): {}; {}",
+            args.gain_margin,
+            refined_text.join(", "),
+            if rolled.holds {
+                "the design holds"
+            } else {
+                "the design does NOT hold above the band: try a lower --cutoff"
+            }
+        );
         println!(
             "gain margin: {} (needed {} dB); phase margin: {} (needed {} deg); over 0-{:.1} Hz",
             margin_text(best.gain_margin_db, "dB"),

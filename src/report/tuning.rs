@@ -13,7 +13,7 @@ use crate::ideal_control::{self, fit_controller, ideal_points, FittedController,
 use crate::plots::{self, colors, Dash, Line, YScale};
 use acld_control::fit::FitMethod;
 use acld_control::tuning::{
-    Assessment, BandResponse, Constraints, TuneObjective, TuneOptions, Tuner,
+    self, Assessment, BandResponse, Constraints, Cutoff, RefinedVerdict, TuneObjective, TuneOptions,
 };
 use acld_control::{ClosedLoop, Feedback, HostDamping, PoleKind, Sensor, Stability};
 use acld_core::{acoustics, scenarios, Layout};
@@ -91,6 +91,12 @@ struct Beam {
     passive_power_db: Option<f64>,
     passive_curve: Vec<f64>,
     tuned: Assessment,
+    /// The tuned design's low-pass (searched, Hz) and its verdicts on every pole of
+    /// the refined models.
+    tuned_cutoff_hz: Option<f64>,
+    tuned_refined: Vec<RefinedVerdict>,
+    tuned_holds: bool,
+    tuned_proportional_only: bool,
     tuned_power_db: Option<f64>,
     tuned_curve: Vec<f64>,
     resolves_to_hz: f64,
@@ -264,10 +270,12 @@ fn beam((name, label, xs): (&'static str, &'static str, f64)) -> Result<Beam, St
         .map_err(|e| e.to_string())?;
     let np = layout.patches().len();
     let point = Sensor::Point { xi: xs };
-    let tuner = Tuner::new(
+    // The low-pass searched as `acld tune` does by default, so that the design holds
+    // on every pole of the refined models (elements at 20 and 40).
+    let rolled = tuning::tune_rolled_off(
         &layout,
         point,
-        None,
+        Cutoff::Search,
         TuneObjective::KineticEnergy,
         Constraints {
             max_voltage: Some(vec![MAX_VOLTAGE; np]),
@@ -275,15 +283,15 @@ fn beam((name, label, xs): (&'static str, &'static str, f64)) -> Result<Beam, St
         },
         BAND_HZ,
         POINTS,
-    )
-    .map_err(err)?;
-    let result = tuner
-        .tune(&TuneOptions {
+        &TuneOptions {
             starts: 6,
             iterations: 100,
             ..TuneOptions::default()
-        })
-        .map_err(err)?;
+        },
+    )
+    .map_err(err)?;
+    let tuner = &rolled.tuner;
+    let result = rolled.result.clone();
     let freqs = tuner.band.freqs_hz.clone();
     let mut cl = tuner.closed_loop().map_err(err)?;
     let band = BandResponse::new(&cl.model, cl.sensor_rows(), &freqs, true).map_err(err)?;
@@ -407,6 +415,10 @@ fn beam((name, label, xs): (&'static str, &'static str, f64)) -> Result<Beam, St
         passive_power_db,
         passive_curve,
         tuned: result.best,
+        tuned_cutoff_hz: rolled.cutoff_hz,
+        tuned_refined: rolled.refined.clone(),
+        tuned_holds: rolled.holds,
+        tuned_proportional_only: rolled.proportional_only,
         tuned_power_db,
         tuned_curve,
         resolves_to_hz: result.resolves_to_hz,
@@ -497,19 +509,38 @@ fn figure(b: &Beam) -> plots::Figure {
     f
 }
 
-/// `tune` certifies the band the model resolves; the verdict says whether every pole
-/// agrees (the poles above that band are the truncation's or the mesh's).
-fn tuned_verdict(t: &Assessment) -> String {
-    match &t.band_stability {
-        Some(b) if b.unresolved_unstable > 0 => format!(
-            "stable to {:.0} Hz ({} poles above it unstable, the lowest at {} Hz)",
-            b.resolves_to_hz,
-            b.unresolved_unstable,
-            opt(b.lowest_unresolved_unstable_hz, 0)
-        ),
-        Some(b) if b.stable => "stable".to_string(),
+/// `tune` certifies the band the model resolves, and checks every pole of the
+/// refined models (elements at 2 and 4 times the count) with its searched low-pass:
+/// the verdict says both.
+fn tuned_verdict(b: &Beam) -> String {
+    let t = &b.tuned;
+    let band = match &t.band_stability {
+        Some(s) if s.stable => format!("stable to {:.0} Hz", s.resolves_to_hz),
         _ => "**unstable**".to_string(),
-    }
+    };
+    let counts: Vec<String> = b
+        .tuned_refined
+        .iter()
+        .map(|r| r.elements.to_string())
+        .collect();
+    let refined = if b.tuned_holds {
+        format!(
+            "stable on every pole of {} elements (also at the gain margin's ends)",
+            counts.join(" and ")
+        )
+    } else {
+        let fail = b.tuned_refined.iter().find(|r| !r.holds());
+        format!(
+            "**not stable on every pole of the refined models**{}",
+            fail.map_or(String::new(), |r| format!(
+                " ({} elements: {} poles, the lowest at {} Hz)",
+                r.elements,
+                r.unstable_poles,
+                opt(r.lowest_unstable_hz, 0)
+            ))
+        )
+    };
+    format!("{band} on the tuning model; {refined}")
 }
 
 fn table(md: &mut String, b: &Beam) {
@@ -536,10 +567,16 @@ fn table(md: &mut String, b: &Beam) {
     let t = &b.tuned;
     let _ = writeln!(
         md,
-        "| tuned PD (`acld tune`, objective ke) | KP = {:.4e} V/m, KD = {:.4e} V s/m | {}, GM {} dB, PM {} | {:.2} | {} | {:.2} | |",
+        "| tuned PD (`acld tune`, objective ke) | KP = {:.4e} V/m, KD = {:.4e} V s/m{} | {}, GM {} dB, PM {} | {:.2} | {} | {:.2} | |",
         t.gains.kp[0],
         t.gains.kd[0],
-        tuned_verdict(t),
+        match b.tuned_cutoff_hz {
+            Some(c) => format!(", low-pass at {c:.0} Hz (searched)"),
+            None if b.tuned_proportional_only =>
+                " (proportional only: no low-pass tried held with KD)".to_string(),
+            None => String::new(),
+        },
+        tuned_verdict(b),
         opt(t.gain_margin_db, 2),
         acld_control::phase_margin_text(t.phase_margin_deg),
         t.band.kinetic_energy_db(),
@@ -705,10 +742,11 @@ pub fn section(ctx: &Context, out: &mut Out) -> Result<String, String> {
     let mut md = String::from("\n## Tuned and fitted controllers\n\n");
     let _ = writeln!(
         md,
-        "Over {}-{} Hz ({POINTS} points, 1 Pa): the PD controller `acld tune` designs (band-averaged kinetic energy minimized; gain margin 6 dB, phase margin 30 deg, abs(V) <= {MAX_VOLTAGE} V; 6 starts), and the order-{ORDER} rational controllers `acld fit-controller` fits (best of vector fitting and the fixed-pole fit) to H*(w) = -V*(w)/y(w) of each ideal strategy, against the passive beam and the ideal strategies themselves, which are open loop: they need the load known in advance. Band averages are of the energy, then in dB. Stability is by the closed-loop poles of plant (GHM realization on the scenario's default discretization, {} elements of order {}) and controller states together; a pole whose real part is zero to rounding (1e-13 of the largest abs(lambda): an undamped mode) does not decide it. A phase margin is the least phase error, lag or lead, that puts a unit-gain crossing on -1: the 30 deg bound is on that magnitude.\n",
+        "Over {}-{} Hz ({POINTS} points, 1 Pa): the PD controller `acld tune` designs (band-averaged kinetic energy minimized; gain margin 6 dB, phase margin 30 deg, abs(V) <= {MAX_VOLTAGE} V; 6 starts), and the order-{ORDER} rational controllers `acld fit-controller` fits (best of vector fitting and the fixed-pole fit) to H*(w) = -V*(w)/y(w) of each ideal strategy, against the passive beam and the ideal strategies themselves, which are open loop: they need the load known in advance. Band averages are of the energy, then in dB. Stability is by the closed-loop poles of plant (GHM realization on the scenario's assumed modes, as `acld tune` and `acld fit-controller` are run here; the tuned PD is also checked on every pole of {} and {} elements of order {}) and controller states together; a pole whose real part is zero to rounding (1e-13 of the largest abs(lambda): an undamped mode) does not decide it. A phase margin is the least phase error, lag or lead, that puts a unit-gain crossing on -1: the 30 deg bound is on that magnitude.\n",
         BAND_HZ.0,
         BAND_HZ.1,
-        acld_core::layout::DEFAULT_ELEMENTS,
+        tuning::REFINEMENTS[0] * acld_core::layout::DEFAULT_ELEMENTS,
+        tuning::REFINEMENTS[1] * acld_core::layout::DEFAULT_ELEMENTS,
         acld_core::layout::DEFAULT_ORDER
     );
     for b in &beams {
@@ -851,24 +889,45 @@ fn findings(beams: &[Beam]) -> String {
             )
         })
         .collect();
-    let above: Vec<&str> = beams
+    let rolled: Vec<String> = beams
         .iter()
-        .filter(|b| {
-            b.tuned
-                .band_stability
-                .as_ref()
-                .is_some_and(|s| s.unresolved_unstable > 0)
+        .filter_map(|b| {
+            b.tuned_cutoff_hz
+                .map(|c| format!("{c:.0} Hz on the {} beam", b.label))
         })
+        .collect();
+    let failed: Vec<&str> = beams
+        .iter()
+        .filter(|b| !b.tuned_holds)
         .map(|b| b.label)
         .collect();
-    let caveat = if above.is_empty() {
-        String::new()
-    } else {
-        format!(
-            " On the {} beam the design is certified only up to what the model resolves: poles above it are unstable, so the loop as built needs a roll-off (`--cutoff`) there.",
-            above.join(" and ")
-        )
-    };
+    let mut caveat = String::new();
+    if !rolled.is_empty() {
+        let _ = write!(
+            caveat,
+            " Without a low-pass the tuned point-sensor loop is certified only up to what the tuning model resolves, and modes above it (the model's highest, which on a refined model include the beam's own) are destabilized; tune's search puts the first-order low-pass at {} (the highest of 8, 4, 2, 1, 1/2, 1/4 and 1/8 times the band's top for which the design, retuned behind it, is stable on every pole of 20 and 40 elements).",
+            rolled.join(", ")
+        );
+    }
+    let proportional: Vec<&str> = beams
+        .iter()
+        .filter(|b| b.tuned_proportional_only)
+        .map(|b| b.label)
+        .collect();
+    if !proportional.is_empty() {
+        let _ = write!(
+            caveat,
+            " On the {} beam no low-pass tried held (a large KP behind a low-pass lags at the refined mesh's barely damped high modes and feeds half of them), so the design is proportional feedback alone (KD = 0, no low-pass), which moves an undamped mode along the imaginary axis, to first order, rather than across it.",
+            proportional.join(" and ")
+        );
+    }
+    if !failed.is_empty() {
+        let _ = write!(
+            caveat,
+            " On the {} beam no cutoff tried made the design stable on every pole of the refined models: it is certified only up to what the tuning model resolves.",
+            failed.join(" and ")
+        );
+    }
     let _ = writeln!(
         md,
         "- The tuned PD controller is designed for the margins first and is the buildable design here: band-averaged KE {} against passive, far from the ideal strategies' reductions, which need the load known in advance.{caveat}\n",
