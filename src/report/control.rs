@@ -29,6 +29,8 @@ struct Design {
     f1: f64,
     eta1: f64,
     peak_db: f64,
+    /// The verdict of every pole on the refined models (elements at 20 and 40).
+    refined: String,
 }
 
 fn err(e: acld_control::ControlError) -> String {
@@ -104,6 +106,28 @@ fn design(
     }
     let (g, sign, b, f1, eta1) = best.ok_or_else(|| format!("{what}: no stable design"))?;
     let gained = ClosedLoop::new(layout, make(g), HostDamping::Reject).map_err(err)?;
+    // The 12/12 modes certify only what they resolve: every pole of the refined
+    // models too, as `acld tune` checks its designs.
+    let mut refined = Vec::new();
+    for l in acld_control::tuning::refined_layouts(layout).map_err(err)? {
+        let n = l.scenario().discretization.elements;
+        let cl = ClosedLoop::new(&l, make(g), HostDamping::Reject).map_err(err)?;
+        let poles = cl.eigenvalues(1.0).map_err(err)?;
+        let v = acld_control::Stability::of(poles.iter().copied());
+        refined.push(if v.stable {
+            format!("{n}: stable")
+        } else {
+            let low = poles
+                .iter()
+                .filter(|p| v.is_unstable(p.re))
+                .map(|p| p.norm() / (2.0 * PI))
+                .fold(f64::INFINITY, f64::min);
+            format!(
+                "{n}: **unstable** ({} poles, the lowest at {low:.0} Hz)",
+                v.unstable
+            )
+        });
+    }
     Ok(Design {
         what,
         law: format!("{g:.4e} {unit}"),
@@ -114,6 +138,7 @@ fn design(
         f1,
         eta1,
         peak_db: peak_ke_db(&gained, band)?,
+        refined: refined.join("; "),
     })
 }
 
@@ -132,7 +157,10 @@ pub fn section(ctx: &Context, _out: &mut Out) -> Result<String, String> {
          kinetic energy over 0.5 to 1.5 f1 (1 Pa) from the closed-loop frequency response \
          with the scenario's modulus, beside the passive beam and the open-loop ideal \
          strategies (max loss factor, min kinetic energy), which need the load known in \
-         advance.\n\n",
+         advance. The last column is the verdict of every pole of the same design on \
+         the finite elements (20 and 40 of order 8), which the 12/12 modes do not \
+         resolve: a design unstable there is certified only below what the modes \
+         resolve.\n\n",
     );
     for (name, label, xs) in BEAMS {
         let layout = Layout::new(scenarios::builtin(name).map_err(|e| e.to_string())?)
@@ -216,28 +244,28 @@ pub fn section(ctx: &Context, _out: &mut Out) -> Result<String, String> {
         }
         let _ = writeln!(
             md,
-            "### {label} beam (sensor at xi = {xs})\n\n| design | gain | gain margin | f1 (Hz) | loss factor 1 | peak KE (dB re 1e-12 J) |\n|---|---|---|---|---|---|"
+            "### {label} beam (sensor at xi = {xs})\n\n| design | gain | gain margin | f1 (Hz) | loss factor 1 | peak KE (dB re 1e-12 J) | every pole on elements |\n|---|---|---|---|---|---|---|"
         );
         let _ = writeln!(
             md,
-            "| passive | 0 | | {:.3} | {:.4} | {pas:.2} |",
+            "| passive | 0 | | {:.3} | {:.4} | {pas:.2} | |",
             f1, p1.loss_factor
         );
         for d in &designs {
             let _ = writeln!(
                 md,
-                "| {} | {} | {} | {:.3} | {:.4} | {:.2} |",
-                d.what, d.law, d.margin, d.f1, d.eta1, d.peak_db
+                "| {} | {} | {} | {:.3} | {:.4} | {:.2} | {} |",
+                d.what, d.law, d.margin, d.f1, d.eta1, d.peak_db, d.refined
             );
         }
         let _ = writeln!(
             md,
-            "| ideal: max loss factor (open loop) | | | | | {max:.2} |"
+            "| ideal: max loss factor (open loop) | | | | | {max:.2} | |"
         );
         if min_ke.is_finite() {
             let _ = writeln!(
                 md,
-                "| ideal: min kinetic energy (open loop) | | | | | {min_ke:.2} |"
+                "| ideal: min kinetic energy (open loop) | | | | | {min_ke:.2} | |"
             );
         }
         let _ = writeln!(
