@@ -1448,7 +1448,7 @@ pub fn tune_rolled_off(
         holds,
         trials: Vec::new(),
     };
-    if cutoff == Cutoff::Search && !(holds && !passive(&best.result)) {
+    if cutoff == Cutoff::Search && (!holds || passive(&best.result)) {
         let mut gains = best.result.best.gains.clone();
         let mut i = 0;
         while i < CUTOFF_FACTORS.len() {
@@ -1518,7 +1518,7 @@ pub fn tune_rolled_off(
         }
         // No low-pass made the PD hold (a large KP behind a low-pass lags at the
         // mesh's undamped modes and feeds half of them): proportional feedback alone.
-        if !(best.holds && !passive(&best.result)) {
+        if !best.holds || passive(&best.result) {
             let mut tuner = Tuner::new(
                 layout,
                 sensor,

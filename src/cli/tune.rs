@@ -408,10 +408,15 @@ pub fn run(args: &TuneArgs) -> Result<(), String> {
             .filter(|b| b.unresolved_unstable > 0)
         {
             println!(
-                "  above it: {} poles in the right half-plane (the lowest at {:.0} Hz, largest real part {:.3e} rad/s): the discretization's modes, not resolved, so not trusted either way; a built loop needs roll-off (--cutoff) or damping there",
+                "  above it: {} poles in the right half-plane (the lowest at {:.0} Hz, largest real part {:.3e} rad/s): the discretization's modes, not resolved, so not trusted either way; {}",
                 b.unresolved_unstable,
                 b.lowest_unresolved_unstable_hz.unwrap_or(f64::NAN),
-                b.unresolved_max_real_part.unwrap_or(f64::NAN)
+                b.unresolved_max_real_part.unwrap_or(f64::NAN),
+                if rolled.holds {
+                    "the refined models below decide"
+                } else {
+                    "a built loop needs roll-off (--cutoff) or damping there"
+                }
             );
         }
         let refined_text: Vec<String> = rolled
