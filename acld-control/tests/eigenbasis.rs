@@ -121,11 +121,16 @@ fn the_eigenbasis_update_gives_the_dense_poles_for_rational_and_multi_patch_laws
             c64::new(-3000.0, -1000.0),
         ],
     });
-    check(
-        "ss rational",
-        &ClosedLoop::new(&ss, fb, HostDamping::Reject).unwrap(),
-        &[0.1, 1.0],
-    );
+    // A rational loop stays on the dense QR (the update missed a fitted order-4
+    // controller's poles by 1e-5 in tests/ideal_control.rs): what it gives is the dense.
+    let cl = ClosedLoop::new(&ss, fb, HostDamping::Reject).unwrap();
+    for g in [0.1, 1.0] {
+        assert!(
+            !cl.eigenvalues_structured(g),
+            "ss rational x{g}: not the dense QR"
+        );
+        assert_eq!(cl.eigenvalues(g).unwrap(), cl.eigenvalues_dense(g).unwrap());
+    }
     // Two patches, each its own sensor and gains (a rank-2 update), with a low-pass.
     let two = layout("paper-ss", false, Some(&[(0.05, 0.25), (0.55, 0.8)]));
     let mut fb = Feedback::common(2, Sensor::Point { xi: 0.3 }, -1e6, 0.0);
