@@ -917,8 +917,8 @@ fn findings(beams: &[Beam]) -> String {
     if !proportional.is_empty() {
         let _ = write!(
             caveat,
-            " On the {} beam no low-pass tried held (a large KP behind a low-pass lags at the refined mesh's barely damped high modes and feeds half of them), so the design is proportional feedback alone (KD = 0, no low-pass), which moves an undamped mode along the imaginary axis, to first order, rather than across it.",
-            proportional.join(" and ")
+            " On the {} no low-pass tried held (a large KP behind a low-pass lags at the refined mesh's barely damped high modes and feeds half of them), so the design is proportional feedback alone (KD = 0, no low-pass), which moves an undamped mode along the imaginary axis, to first order, rather than across it.",
+            beams_named(&proportional)
         );
     }
     if !failed.is_empty() {
@@ -934,4 +934,26 @@ fn findings(beams: &[Beam]) -> String {
         gains.join(", ")
     );
     md
+}
+
+/// "the cantilever beam", "the simply supported and clamped-clamped beams", "the a, b and
+/// c beams": the report's prose names of beams.
+fn beams_named(labels: &[&str]) -> String {
+    let list = match labels {
+        [] => String::new(),
+        [one] => (*one).to_string(),
+        [rest @ .., last] => format!("{} and {last}", rest.join(", ")),
+    };
+    let noun = if labels.len() > 1 { "beams" } else { "beam" };
+    format!("{list} {noun}")
+}
+
+#[cfg(test)]
+mod prose_tests {
+    #[test]
+    fn beams_are_named_as_a_sentence_names_them() {
+        assert_eq!(super::beams_named(&["cantilever"]), "cantilever beam");
+        assert_eq!(super::beams_named(&["a", "b"]), "a and b beams");
+        assert_eq!(super::beams_named(&["a", "b", "c"]), "a, b and c beams");
+    }
 }
