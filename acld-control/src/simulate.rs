@@ -753,19 +753,19 @@ fn run(cl: &ClosedLoop, o: &SimulateOptions, dense: bool, every: usize) -> Resul
                 what: format!("the time response grew beyond floating point at t = {t} s (an unstable closed loop)"),
             });
         }
+        if sample {
+            push_sample(
+                &mut out,
+                &z,
+                o.input,
+                nx,
+                ns,
+                n_q,
+                t,
+                [load_work, actuator, dissipated],
+            );
+        }
         if n == n_steps {
-            if sample {
-                push_sample(
-                    &mut out,
-                    &z,
-                    o.input,
-                    nx,
-                    ns,
-                    n_q,
-                    t,
-                    [load_work, actuator, dissipated],
-                );
-            }
             break;
         }
         if any {
@@ -782,18 +782,6 @@ fn run(cl: &ClosedLoop, o: &SimulateOptions, dense: bool, every: usize) -> Resul
             let (d, a, f) = apply(st, z, &mut scratch);
             (d, a, f)
         };
-        if sample {
-            push_sample(
-                &mut out,
-                &z,
-                o.input,
-                nx,
-                ns,
-                n_q,
-                t,
-                [load_work, actuator, dissipated],
-            );
-        }
         // A whole interval at once: no limit, and no burst end inside it.
         let t_next = (n + every) as f64 * h;
         let burst_clear = match burst_end {
