@@ -54,18 +54,96 @@ pub fn destination(path: &Path) -> io::Result<Destination> {
                     _ => target,
                 };
             }
-            Ok(m) if m.is_file() => return Ok(Destination::Replace(p)),
+            Ok(m) if m.is_file() => {
+                refuse_input(&m)?;
+                return Ok(Destination::Replace(p));
+            }
             Ok(m) if m.is_dir() => {
                 return Err(io::Error::other(
                     "it is a directory (give a file name inside it)",
                 ))
             }
-            Ok(_) => return Ok(Destination::InPlace(p)),
+            Ok(m) => {
+                refuse_input(&m)?;
+                return Ok(Destination::InPlace(p));
+            }
         }
     }
     Err(io::Error::other(format!(
         "more than {MAX_LINKS} symbolic links (a loop?)"
     )))
+}
+
+// ---------------------------------------------------------------------------
+// The run's inputs: never an output
+// ---------------------------------------------------------------------------
+
+/// The files this run reads, by identity (device and inode), with what they are.
+static INPUTS: std::sync::Mutex<Vec<(u64, u64, String)>> = std::sync::Mutex::new(Vec::new());
+
+/// Notes that this run reads `path` (`what`, e.g. "the scenario file s.toml"):
+/// from now on [`destination`] refuses it, under any name (a symbolic or hard link
+/// included), so that no output replaces an input.
+pub fn note_input(path: &Path, what: &str) {
+    if let Some(id) = std::fs::metadata(path).ok().as_ref().and_then(identity) {
+        let mut inputs = INPUTS.lock().unwrap_or_else(|e| e.into_inner());
+        if !inputs.iter().any(|(d, i, _)| (*d, *i) == id) {
+            inputs.push((id.0, id.1, what.to_string()));
+        }
+    }
+}
+
+#[cfg(unix)]
+fn identity(m: &std::fs::Metadata) -> Option<(u64, u64)> {
+    use std::os::unix::fs::MetadataExt as _;
+    Some((m.dev(), m.ino()))
+}
+
+#[cfg(not(unix))]
+fn identity(_: &std::fs::Metadata) -> Option<(u64, u64)> {
+    None
+}
+
+/// An error when the file of `m` is one of the run's inputs.
+fn refuse_input(m: &std::fs::Metadata) -> io::Result<()> {
+    let Some(id) = identity(m) else {
+        return Ok(());
+    };
+    let inputs = INPUTS.lock().unwrap_or_else(|e| e.into_inner());
+    match inputs.iter().find(|(d, i, _)| (*d, *i) == id) {
+        Some((_, _, what)) => Err(io::Error::new(
+            io::ErrorKind::AlreadyExists,
+            format!("it is {what}, which this run reads (choose another path)"),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// Whether two output paths lead to one file (symbolic links and `.` / `..`
+/// resolved; standard output is one file), so that a run writing both would
+/// leave only the last.
+pub fn same_destination(a: &Path, b: &Path) -> bool {
+    fn key(p: &Path) -> Option<PathBuf> {
+        match destination(p).ok()? {
+            Destination::Stdout => Some(PathBuf::from("-")),
+            Destination::Replace(p) | Destination::InPlace(p) => {
+                let dir = match p.parent() {
+                    Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+                    _ => PathBuf::from("."),
+                };
+                Some(std::fs::canonicalize(dir).ok()?.join(p.file_name()?))
+            }
+        }
+    }
+    let hard_linked = match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => identity(&x).is_some() && identity(&x) == identity(&y),
+        _ => false,
+    };
+    hard_linked
+        || match (key(a), key(b)) {
+            (Some(x), Some(y)) => x == y,
+            _ => false,
+        }
 }
 
 /// The descriptor number when `path` is `/proc/<this process or self>/fd/N`
@@ -218,6 +296,291 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
 }
 
 // ---------------------------------------------------------------------------
+// A directory of results, staged and moved into place whole
+// ---------------------------------------------------------------------------
+
+/// The prefix of a run's staging directory inside its output directory (then its
+/// process id); while its files are being moved into place it is renamed to
+/// [`MOVING`].
+const STAGING: &str = ".acld-run-";
+const MOVING: &str = ".acld-moving-";
+
+/// A run writing many files into an output directory (`reproduce`, `study`,
+/// `control --out DIR`, `sensitivity --out DIR`): it writes them into a hidden
+/// staging directory inside the output directory ([`StagedDir::path`]), and
+/// [`StagedDir::commit`] moves them into place once the run is whole. Until then the
+/// output directory's files are as they were: a failure, a panic or SIGINT, SIGTERM
+/// or SIGHUP removes the staging directory (and the output directory when this run
+/// created it and it is left empty).
+///
+/// Inside rather than beside: each move is a rename on one filesystem, even when the
+/// output directory is a mount point or a symbolic link to another disk, and the
+/// directory's other files (the user's own, the scenario) are never touched. The
+/// cost is room for one more copy of the run's files until the move (no copy is
+/// made: the move is one rename per file).
+///
+/// A half-moved state: the signals wait for the move to end (it is renames, a few
+/// milliseconds), and any check that can fail (a read-only file, a directory or an
+/// input in a file's place) is made on every file before the first is moved. What
+/// is left, a rename failing halfway or the process killed (SIGKILL, power loss)
+/// while moving, is reported: the error says how many files were moved and where
+/// the rest is, and the next run into the directory finds the `.acld-moving-PID`
+/// directory and says that the directory held a mix of two runs.
+pub struct StagedDir {
+    out: PathBuf,
+    staging: PathBuf,
+    created_out: bool,
+    /// Kept on disk (a move cut off halfway: it holds the files not moved).
+    keep: bool,
+    /// What was found and cleared at the start (an earlier run's leftovers).
+    notes: Vec<String>,
+}
+
+impl StagedDir {
+    /// Makes `out` a directory (created with its parents when missing) and the
+    /// staging directory inside it. Refused when another live acld process is
+    /// writing into `out`; the leftovers of a dead one are removed (see
+    /// [`StagedDir::notes`]).
+    pub fn begin(out: &Path) -> io::Result<StagedDir> {
+        let created_out = !out.exists() && std::fs::symlink_metadata(out).is_err();
+        create_directory(out)?;
+        let mut notes = Vec::new();
+        for entry in std::fs::read_dir(out)? {
+            let entry = entry?;
+            let name = entry.file_name().to_string_lossy().into_owned();
+            let (moving, pid) = match (name.strip_prefix(STAGING), name.strip_prefix(MOVING)) {
+                (Some(pid), _) => (false, pid.parse::<u32>().ok()),
+                (_, Some(pid)) => (true, pid.parse::<u32>().ok()),
+                _ => continue,
+            };
+            let Some(pid) = pid else { continue };
+            if pid != std::process::id() && process_alive(pid) {
+                return Err(io::Error::other(format!(
+                    "another acld run (process {pid}) is writing into it (wait for it, or remove {} if there is no such run)",
+                    entry.path().display()
+                )));
+            }
+            if moving {
+                notes.push(format!(
+                    "warning: an earlier run into {} was cut off while moving its files into place: the directory held a mix of that run's files and older ones; this run replaces its own",
+                    out.display()
+                ));
+            }
+            std::fs::remove_dir_all(entry.path())?;
+        }
+        let staging = out.join(format!("{STAGING}{}", std::process::id()));
+        if let Err(e) = std::fs::create_dir(&staging) {
+            if created_out {
+                let _ = std::fs::remove_dir(out);
+            }
+            return Err(e);
+        }
+        let created = created_out.then(|| out.to_path_buf());
+        stage(&staging, created.as_deref());
+        Ok(StagedDir {
+            out: out.to_path_buf(),
+            staging,
+            created_out,
+            keep: false,
+            notes,
+        })
+    }
+
+    /// Where the run writes its files (give this as its output directory).
+    pub fn path(&self) -> &Path {
+        &self.staging
+    }
+
+    /// What [`StagedDir::begin`] found and cleared, to tell the user.
+    pub fn notes(&self) -> &[String] {
+        &self.notes
+    }
+
+    /// `path` as it will be (or is) in the output directory: a path inside the
+    /// staging directory with it replaced by the output directory.
+    pub fn final_path(&self, path: &Path) -> PathBuf {
+        path.strip_prefix(&self.staging)
+            .map(|rel| self.out.join(rel))
+            .unwrap_or_else(|_| path.to_path_buf())
+    }
+
+    /// `text` (an error message) with the staging directory's paths shown as they
+    /// will be in the output directory.
+    pub fn final_text(&self, text: &str) -> String {
+        text.replace(
+            &self.staging.display().to_string(),
+            &self.out.display().to_string(),
+        )
+    }
+
+    /// Moves `files` (paths inside [`StagedDir::path`], as the run wrote them) into
+    /// the output directory, each replacing its namesake there, and returns their
+    /// final paths. Every file's place is checked first; an error then moves nothing.
+    pub fn commit(mut self, files: &[PathBuf]) -> io::Result<Vec<PathBuf>> {
+        let mut rels: Vec<PathBuf> = Vec::with_capacity(files.len());
+        for f in files {
+            let rel = f.strip_prefix(&self.staging).map_err(|_| {
+                io::Error::other(format!("{} is not in the staging directory", f.display()))
+            })?;
+            if !rels.iter().any(|r| r == rel) {
+                rels.push(rel.to_path_buf());
+            }
+        }
+        let nothing = |dest: &Path, e: &dyn std::fmt::Display| {
+            io::Error::other(format!(
+                "{}: {e}; nothing was moved into {}: its files are as they were",
+                dest.display(),
+                self.out.display()
+            ))
+        };
+        // Every check that can fail, before the first move.
+        let mut plan = Vec::with_capacity(rels.len());
+        for rel in &rels {
+            let dest = self.out.join(rel);
+            let mut dir = self.out.clone();
+            for part in rel.parent().into_iter().flat_map(|p| p.components()) {
+                dir.push(part);
+                if let Ok(m) = std::fs::metadata(&dir) {
+                    if !m.is_dir() {
+                        return Err(nothing(&dir, &"it exists and is not a directory"));
+                    }
+                }
+            }
+            let how = destination(&dest).map_err(|e| nothing(&dest, &e))?;
+            if let Destination::Replace(p) = &how {
+                if let Ok(m) = std::fs::metadata(p) {
+                    if m.permissions().readonly() {
+                        return Err(nothing(
+                            &dest,
+                            &"it is read-only (make it writable, or choose another directory)",
+                        ));
+                    }
+                }
+            }
+            plan.push((rel, dest, how));
+        }
+        let _moving = commit_lock();
+        let moving = self.out.join(format!("{MOVING}{}", std::process::id()));
+        std::fs::rename(&self.staging, &moving).map_err(|e| nothing(&self.staging, &e))?;
+        restage(&self.staging, &moving);
+        self.staging = moving;
+        let n = plan.len();
+        let mut finals = Vec::with_capacity(n);
+        for (i, (rel, dest, how)) in plan.into_iter().enumerate() {
+            let src = self.staging.join(rel);
+            let moved = (|| -> io::Result<()> {
+                if let Some(parent) = dest.parent() {
+                    std::fs::create_dir_all(parent)?;
+                }
+                match how {
+                    // A plain file or a new name: the rename, keeping the old mode.
+                    Destination::Replace(p) if p == dest => {
+                        if let Ok(m) = std::fs::metadata(&dest) {
+                            let _ = std::fs::set_permissions(&src, m.permissions());
+                        }
+                        std::fs::rename(&src, &dest)
+                    }
+                    // A symbolic link, a device, a FIFO: written by the rules of `Output`.
+                    _ => {
+                        let bytes = std::fs::read(&src)?;
+                        write_atomic(&dest, &bytes)
+                    }
+                }
+            })();
+            if let Err(e) = moved {
+                self.keep = true;
+                return Err(io::Error::other(format!(
+                    "{}: {e}, after {i} of the run's {n} files were moved into {}: it holds a mix of this run's files and older ones; the other {} are left in {}",
+                    dest.display(),
+                    self.out.display(),
+                    n - i,
+                    self.staging.display()
+                )));
+            }
+            finals.push(dest);
+        }
+        Ok(finals)
+    }
+}
+
+impl Drop for StagedDir {
+    fn drop(&mut self) {
+        let _moving = commit_lock();
+        unstage(&self.staging);
+        if !self.keep {
+            let _ = std::fs::remove_dir_all(&self.staging);
+            if self.created_out {
+                // Only when empty: a run that fails leaves no directory it made.
+                let _ = std::fs::remove_dir(&self.out);
+            }
+        }
+    }
+}
+
+/// Whether process `pid` exists (a signal 0 reaches it, or it is another user's).
+#[cfg(unix)]
+fn process_alive(pid: u32) -> bool {
+    let Ok(pid) = libc::pid_t::try_from(pid) else {
+        return false;
+    };
+    unsafe { libc::kill(pid, 0) == 0 || *libc::__errno_location() == libc::EPERM }
+}
+
+#[cfg(not(unix))]
+fn process_alive(_: u32) -> bool {
+    false
+}
+
+/// The staging directories of this process, each with the output directory it
+/// created (if any), removed on a signal.
+static STAGED: std::sync::Mutex<Vec<(PathBuf, Option<PathBuf>)>> =
+    std::sync::Mutex::new(Vec::new());
+
+/// Held while files are moved into place: a signal's clean-up waits for it.
+static COMMITTING: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn commit_lock() -> std::sync::MutexGuard<'static, ()> {
+    COMMITTING.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn staged() -> std::sync::MutexGuard<'static, Vec<(PathBuf, Option<PathBuf>)>> {
+    STAGED.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn stage(dir: &Path, created_out: Option<&Path>) {
+    staged().push((dir.to_path_buf(), created_out.map(Path::to_path_buf)));
+}
+
+fn restage(old: &Path, new: &Path) {
+    for (d, _) in staged().iter_mut() {
+        if d == old {
+            *d = new.to_path_buf();
+        }
+    }
+}
+
+fn unstage(dir: &Path) {
+    staged().retain(|(d, _)| d != dir);
+}
+
+/// Removes this process's staging directories (a signal's clean-up, after any move
+/// in progress has ended).
+fn remove_staged() {
+    let _moving = commit_lock();
+    for (dir, created_out) in staged().drain(..) {
+        // The run may still be writing into it: a few tries.
+        for _ in 0..5 {
+            if std::fs::remove_dir_all(&dir).is_ok() || !dir.exists() {
+                break;
+            }
+        }
+        if let Some(out) = created_out {
+            let _ = std::fs::remove_dir(out);
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
 // Temporaries removed on a signal
 // ---------------------------------------------------------------------------
 
@@ -272,13 +635,72 @@ mod registry {
         }
     }
 
+    fn unlink_temporaries() {
+        for slot in &TEMPS {
+            let p = slot.load(Ordering::Acquire);
+            if !p.is_null() {
+                unsafe {
+                    libc::unlink(p);
+                }
+            }
+        }
+    }
+
+    /// SIGINT, SIGTERM and SIGHUP are blocked in every thread (the ones started
+    /// later inherit the mask) and taken by one thread with `sigwait`, which may do
+    /// what a handler may not: wait for a move into place to end, remove a staging
+    /// directory. SIGPIPE (sent to the writing thread) keeps a handler.
     pub fn install() {
-        for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP, libc::SIGPIPE] {
+        unsafe {
+            let mut action: libc::sigaction = std::mem::zeroed();
+            action.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as usize;
+            libc::sigemptyset(&mut action.sa_mask);
+            libc::sigaction(libc::SIGPIPE, &action, std::ptr::null_mut());
+        }
+        let mut set: libc::sigset_t = unsafe { std::mem::zeroed() };
+        unsafe {
+            libc::sigemptyset(&mut set);
+            for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+                libc::sigaddset(&mut set, sig);
+            }
+        }
+        // Blocked first: the thread inherits the mask, as `sigwait` requires.
+        unsafe {
+            libc::pthread_sigmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
+        }
+        let waiter = std::thread::Builder::new()
+            .name("acld-signals".into())
+            .spawn(move || loop {
+                let mut sig: libc::c_int = 0;
+                if unsafe { libc::sigwait(&set, &mut sig) } != 0 {
+                    continue;
+                }
+                unlink_temporaries();
+                super::remove_staged();
+                unlink_temporaries();
+                // End as the signal would: its default action, in this thread.
+                unsafe {
+                    libc::signal(sig, libc::SIG_DFL);
+                    let mut one: libc::sigset_t = std::mem::zeroed();
+                    libc::sigemptyset(&mut one);
+                    libc::sigaddset(&mut one, sig);
+                    libc::pthread_sigmask(libc::SIG_UNBLOCK, &one, std::ptr::null_mut());
+                    libc::raise(sig);
+                }
+                std::process::exit(128 + sig);
+            });
+        // Without the thread, the handler (temporaries only) rather than no clean-up.
+        if waiter.is_err() {
             unsafe {
-                let mut action: libc::sigaction = std::mem::zeroed();
-                action.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as usize;
-                libc::sigemptyset(&mut action.sa_mask);
-                libc::sigaction(sig, &action, std::ptr::null_mut());
+                libc::pthread_sigmask(libc::SIG_UNBLOCK, &set, std::ptr::null_mut());
+            }
+            for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+                unsafe {
+                    let mut action: libc::sigaction = std::mem::zeroed();
+                    action.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as usize;
+                    libc::sigemptyset(&mut action.sa_mask);
+                    libc::sigaction(sig, &action, std::ptr::null_mut());
+                }
             }
         }
     }
@@ -295,9 +717,11 @@ mod registry {
 
 use registry::{register, unregister};
 
-/// Installs handlers for SIGINT, SIGTERM, SIGHUP and SIGPIPE that remove the temporaries of
-/// unfinished writes, then end the process as the signal would (for a program; a
-/// library should not call it behind its host's back).
+/// Makes SIGINT, SIGTERM, SIGHUP and SIGPIPE remove the temporaries of unfinished
+/// writes and the staging directories of unfinished runs ([`StagedDir`]), then end
+/// the process as the signal would. For a program, called first in `main` (before
+/// any thread starts: threads inherit the blocked signals); a library should not call
+/// it behind its host's back.
 pub fn remove_temporaries_on_signal() {
     registry::install();
 }

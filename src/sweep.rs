@@ -780,7 +780,8 @@ pub fn failure_text(counts: &std::collections::BTreeMap<String, usize>) -> Optio
     }
     let mut s = String::new();
     for (i, (k, n)) in counts.iter().enumerate() {
-        let _ = write!(s, "{}{k} at {n} frequencies", if i > 0 { "; " } else { "" });
+        let at = if *n == 1 { "frequency" } else { "frequencies" };
+        let _ = write!(s, "{}{k} at {n} {at}", if i > 0 { "; " } else { "" });
     }
     Some(s)
 }

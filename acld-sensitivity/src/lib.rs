@@ -821,8 +821,13 @@ pub fn sensitivities(
             return Err(SensitivityError::Quantity {
                 quantity: q.key(),
                 reason: format!(
-                    "not defined for this scenario ({} patch(es); frequencies f1_hz to f48_hz)",
-                    scenario.patches.len()
+                    "not defined for this scenario ({} {}; frequencies f1_hz to f48_hz)",
+                    scenario.patches.len(),
+                    if scenario.patches.len() == 1 {
+                        "patch"
+                    } else {
+                        "patches"
+                    }
                 ),
             });
         }

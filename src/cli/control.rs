@@ -143,10 +143,10 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
         );
         if !band.stable || band.unresolved_unstable > 0 {
             println!(
-                "  below {resolves:.1} Hz: stable {} (largest real part {:.6e} rad/s); above: {} poles in the right half-plane{}",
+                "  below {resolves:.1} Hz: stable {} (largest real part {:.6e} rad/s); above: {} in the right half-plane{}",
                 band.stable,
                 band.max_real_part,
-                band.unresolved_unstable,
+                super::commands::plural(band.unresolved_unstable, "pole"),
                 band.lowest_unresolved_unstable_hz
                     .map_or(String::new(), |f| format!(", the lowest at {f:.0} Hz (not resolved)"))
             );

@@ -129,10 +129,10 @@ pub fn fit(
         .map_err(|e| format!("cannot write {}: {e}", out.display()))?;
     let say = report_to(out);
     say(format!(
-        "fitted {model} to {} points ({} starts, best after {} iterations, {:.2} s): rms log residual {:.3e}, largest {:.3e}",
-        rows.len(),
-        f.starts,
-        f.iterations,
+        "fitted {model} to {} ({}, best after {}, {:.2} s): rms log residual {:.3e}, largest {:.3e}",
+        super::commands::plural(rows.len(), "point"),
+        super::commands::plural(f.starts, "start"),
+        super::commands::plural(f.iterations, "iteration"),
         start.elapsed().as_secs_f64(),
         f.rms_residual,
         f.max_residual

@@ -190,10 +190,10 @@ pub fn run(args: &OptimizeArgs) -> Result<(), String> {
             format!("{:.4}", c.cost_db)
         });
     eprintln!(
-        "{} cost evaluations of {} points ({} generations, seed {}, {:.2} s)",
-        res.evaluations,
-        design.points,
-        res.generations,
+        "{} of {} ({}, seed {}, {:.2} s)",
+        super::commands::plural(res.evaluations, "cost evaluation"),
+        super::commands::plural(design.points, "point"),
+        super::commands::plural(res.generations, "generation"),
         args.seed,
         t0.elapsed().as_secs_f64()
     );
@@ -246,9 +246,9 @@ pub fn run(args: &OptimizeArgs) -> Result<(), String> {
     };
     let cov: f64 = res.best.extents.iter().map(|(a, b)| b - a).sum();
     sc.description = format!(
-        "Layout by `acld optimize` from `{}`: {} patch(es) at xi {} (coverage {cov:.4}); objective {objective} over {}-{} Hz ({} points), voltage limits {limits}; cost {a_text} -> {:.4} {unit} (seed {})",
+        "Layout by `acld optimize` from `{}`: {} at xi {} (coverage {cov:.4}); objective {objective} over {}-{} Hz ({} points), voltage limits {limits}; cost {a_text} -> {:.4} {unit} (seed {})",
         args.model.scenario,
-        count,
+        super::commands::plural(count, "patch"),
         extents_text(&res.best.extents),
         band_hz.0,
         band_hz.1,
