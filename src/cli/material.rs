@@ -88,6 +88,9 @@ pub fn fit(
 ) -> Result<(), String> {
     use acld::material::{fit, FitModel};
     let fm = FitModel::parse(model, "--model").map_err(|e| e.to_string())?;
+    acld::output::note_input(data, &format!("the data file {}", data.display()));
+    acld::output::destination(out)
+        .map_err(|e| format!("cannot write `--out` {}: {e}", out.display()))?;
     let text = std::fs::read_to_string(data)
         .map_err(|e| format!("cannot read {}: {e}", data.display()))?;
     let rows =
@@ -126,7 +129,7 @@ pub fn fit(
         data.display()
     );
     acld::sweep::write_atomic(out, text.as_bytes())
-        .map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+        .map_err(|e| format!("cannot write `--out` {}: {e}", out.display()))?;
     let say = report_to(out);
     say(format!(
         "fitted {model} to {} ({}, best after {}, {:.2} s): rms log residual {:.3e}, largest {:.3e}",
@@ -150,13 +153,32 @@ fn report_to(out: &Path) -> fn(String) {
     }
 }
 
+/// The CSV file of a `table` modulus (shifted or not), if it names one.
+fn table_file(m: &ModulusModel) -> Option<&str> {
+    match m {
+        ModulusModel::Table(t) => t.file.as_deref(),
+        ModulusModel::Shifted(s) => match &s.base {
+            ModulusModel::Table(t) => t.file.as_deref(),
+            _ => None,
+        },
+        _ => None,
+    }
+}
+
 /// Reads a material file (its table's CSV relative to it).
 pub fn read_material(path: &Path) -> Result<MaterialFile, String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    acld::output::note_input(path, &format!("the material file {}", path.display()));
     let mut m: MaterialFile =
         toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
     let dir = path.parent().unwrap_or(Path::new(""));
+    if let Some(file) = table_file(&m.modulus) {
+        acld::output::note_input(
+            &dir.join(file),
+            &format!("the modulus table {file} of {}", path.display()),
+        );
+    }
     m.modulus
         .load_files(dir, "modulus")
         .and_then(|_| m.modulus.validate("modulus"))
@@ -261,7 +283,7 @@ fn figure(path: &Path, m: &MaterialFile, out: Option<PathBuf>) -> Result<(), Str
     let svg = acld::material_plot::render(&fig)?;
     let out = out.unwrap_or_else(|| path.with_extension("svg"));
     acld::sweep::write_atomic(&out, svg.as_bytes())
-        .map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+        .map_err(|e| format!("cannot write `--out` {}: {e}", out.display()))?;
     report_to(&out)(format!("wrote {}", out.display()));
     Ok(())
 }

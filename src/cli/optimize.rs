@@ -159,8 +159,11 @@ pub fn run(args: &OptimizeArgs) -> Result<(), String> {
     let file = match acld::output::destination(&args.out) {
         Ok(acld::output::Destination::Replace(p)) => Some(p),
         Ok(_) => None,
-        Err(e) => return Err(format!("cannot write {}: {e}", args.out.display())),
+        Err(e) => return Err(format!("cannot write `--out` {}: {e}", args.out.display())),
     };
+    if file.is_some() {
+        super::commands::check_figure_beside("--out", &args.out, &args.out.with_extension("svg"))?;
+    }
     // An earlier result at --out: seeded, and kept unless beaten.
     let earlier = file.as_deref().and_then(|p| existing_result(p, &design));
     if let Some((e, _)) = &earlier {
@@ -278,8 +281,7 @@ pub fn run(args: &OptimizeArgs) -> Result<(), String> {
         std::fs::create_dir_all(dir)
             .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     }
-    write(&svg_path, &svg)?;
-    write(&args.out, &text)?;
+    super::commands::write_both("--out", (&args.out, &text), (&svg_path, &svg))?;
     eprintln!("wrote {} and {}", args.out.display(), svg_path.display());
     Ok(())
 }

@@ -199,11 +199,14 @@ pub fn run(args: &SimulateArgs) -> Result<(), String> {
     };
     // Where the figure goes, checked before the work.
     let figure = match destination(&args.out)
-        .map_err(|e| format!("cannot write {}: {e}", args.out.display()))?
+        .map_err(|e| format!("cannot write `--out` {}: {e}", args.out.display()))?
     {
         Destination::Replace(p) if !args.no_figure => Some(p.with_extension("svg")),
         _ => None,
     };
+    if let Some(p) = &figure {
+        super::commands::check_figure_beside("--out", &args.out, p)?;
+    }
     let verdict = cl.stability(1.0).map_err(|e| e.to_string())?;
     let max_re = verdict.max_real_part;
     let quiet = super::commands::quiet();
