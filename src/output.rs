@@ -396,6 +396,26 @@ impl StagedDir {
         &self.notes
     }
 
+    /// Every file in the staging directory (its subdirectories' too, hidden
+    /// temporaries left out), sorted: for a run that writes only there.
+    pub fn staged_files(&self) -> io::Result<Vec<PathBuf>> {
+        let mut files = Vec::new();
+        let mut dirs = vec![self.staging.clone()];
+        while let Some(d) = dirs.pop() {
+            for entry in std::fs::read_dir(&d)? {
+                let entry = entry?;
+                let t = entry.file_type()?;
+                if t.is_dir() {
+                    dirs.push(entry.path());
+                } else if !entry.file_name().to_string_lossy().starts_with('.') {
+                    files.push(entry.path());
+                }
+            }
+        }
+        files.sort();
+        Ok(files)
+    }
+
     /// `path` as it will be (or is) in the output directory: a path inside the
     /// staging directory with it replaced by the output directory.
     pub fn final_path(&self, path: &Path) -> PathBuf {

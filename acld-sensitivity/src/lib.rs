@@ -26,6 +26,7 @@ pub mod figures;
 pub mod text;
 
 use acld_core::control::VoltageSolver;
+use acld_core::error::readable;
 use acld_core::viscoelastic::ModulusModel;
 use acld_core::{c64, AcldError, Layout, Model, Scenario};
 use acld_direct::EigenMaximizer;
@@ -229,7 +230,7 @@ impl At {
         let check = |name: &str, hz: f64| {
             acld_core::layout::check_frequency(name, hz).map_err(|_| SensitivityError::Option {
                 option: name.into(),
-                value: hz.to_string(),
+                value: readable(hz),
                 allowed: format!(
                     "a finite frequency from {:e} to {:e} Hz",
                     acld_core::layout::FREQUENCY.0,
@@ -249,7 +250,7 @@ impl At {
                 if to_hz <= from_hz {
                     return Err(SensitivityError::Option {
                         option: "--band".into(),
-                        value: format!("{from_hz}-{to_hz}"),
+                        value: format!("{}-{}", readable(from_hz), readable(to_hz)),
                         allowed: "FROM-TO with FROM < TO".into(),
                     });
                 }
@@ -793,21 +794,21 @@ pub fn sensitivities(
     if !(options.step > 0.0 && options.step <= 0.1) {
         return Err(SensitivityError::Option {
             option: "step".into(),
-            value: options.step.to_string(),
+            value: readable(options.step),
             allowed: "0 < step <= 0.1".into(),
         });
     }
     if !(options.range > 0.0 && options.range < 1.0) {
         return Err(SensitivityError::Option {
             option: "range".into(),
-            value: options.range.to_string(),
+            value: readable(options.range),
             allowed: "0 < range < 1 (a fraction)".into(),
         });
     }
     if !(options.range_m > 0.0 && options.range_m.is_finite()) {
         return Err(SensitivityError::Option {
             option: "range_mm".into(),
-            value: (options.range_m * 1e3).to_string(),
+            value: readable(options.range_m * 1e3),
             allowed: "a positive length (mm)".into(),
         });
     }

@@ -1,6 +1,7 @@
 //! A study as a table, as JSON, and the slide study as CSV.
 
 use crate::{InputKind, SlideRow, Study};
+use acld_core::error::readable;
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
 
@@ -8,12 +9,16 @@ use std::fmt::Write as _;
 pub fn table(study: &Study) -> String {
     let mut out = String::new();
     let where_ = match study.at {
-        crate::At::Freq { freq_hz } => format!("at {freq_hz} Hz"),
+        crate::At::Freq { freq_hz } => format!("at {} Hz", readable(freq_hz)),
         crate::At::Band {
             from_hz,
             to_hz,
             points,
-        } => format!("mean over {from_hz}-{to_hz} Hz ({points} points)"),
+        } => format!(
+            "mean over {}-{} Hz ({points} points)",
+            readable(from_hz),
+            readable(to_hz)
+        ),
     };
     for (i, q) in study.quantities.iter().enumerate() {
         let db = q.quantity.is_db();
@@ -23,8 +28,8 @@ pub fn table(study: &Study) -> String {
             q.key,
             q.nominal,
             q.unit,
-            study.range_fraction * 100.0,
-            study.range_mm
+            readable(study.range_fraction * 100.0),
+            readable(study.range_mm)
         );
         let (lo, hi) = if db {
             ("low (dB)", "high (dB)")
@@ -114,11 +119,27 @@ pub fn json(study: &Study) -> Value {
     })
 }
 
-/// The slide study as CSV: `start_xi,end_xi,f1_hz,f2_hz`.
+/// The slide study as CSV: `start_xi,end_xi,f1_hz,f2_hz`, numbers as every acld
+/// CSV writes them (shortest round trip, exponent form outside 1e-4..1e6, an empty
+/// cell for a value that is not finite).
 pub fn slide_csv(rows: &[SlideRow]) -> String {
+    let cell = |x: f64| {
+        if x.is_finite() {
+            readable(x)
+        } else {
+            String::new()
+        }
+    };
     let mut out = String::from("start_xi,end_xi,f1_hz,f2_hz\n");
     for r in rows {
-        let _ = writeln!(out, "{},{},{},{}", r.start_xi, r.end_xi, r.f1_hz, r.f2_hz);
+        let _ = writeln!(
+            out,
+            "{},{},{},{}",
+            cell(r.start_xi),
+            cell(r.end_xi),
+            cell(r.f1_hz),
+            cell(r.f2_hz)
+        );
     }
     out
 }

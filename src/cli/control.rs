@@ -62,6 +62,19 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
         Some(dir) => Some(sweep_band(args, &layout, dir)?),
         None => None,
     };
+    // The sweep's files go into a staging directory inside --out and into it only
+    // when all are written (see `acld::output::StagedDir`).
+    let stage = match &args.out {
+        Some(dir) => {
+            let stage = acld::output::StagedDir::begin(dir)
+                .map_err(|e| format!("cannot write into {}: {e}", dir.display()))?;
+            for n in stage.notes() {
+                eprintln!("{n}");
+            }
+            Some(stage)
+        }
+        None => None,
+    };
     let cl = build(args, &layout)?;
     let err = |e: acld_control::ControlError| e.to_string();
     let poles = cl.poles(1.0).map_err(err)?;
@@ -202,15 +215,25 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
             }
         }
     }
-    if let (Some(dir), Some(band)) = (&args.out, sweep_hz) {
-        sweep(args, &cl, &layout, dir, band)?;
+    if let (Some(dir), Some(band), Some(stage)) = (&args.out, sweep_hz, stage) {
+        sweep(args, &cl, &layout, stage.path(), band).map_err(|e| stage.final_text(&e))?;
+        let files = stage
+            .staged_files()
+            .and_then(|files| stage.commit(&files))
+            .map_err(|e| format!("cannot write into {}: {e}", dir.display()))?;
+        eprintln!(
+            "wrote {} (control.csv, root_locus.csv and figures) to {}",
+            super::commands::plural(files.len(), "file"),
+            dir.display()
+        );
     }
     Ok(())
 }
 
-/// The band of `--out`'s sweep, checked (and the directory made) before the
-/// loop is built, so a bad flag or path costs nothing and prints no half report.
-fn sweep_band(args: &ControlArgs, layout: &Layout, dir: &Path) -> Result<(f64, f64), String> {
+/// The band of `--out`'s sweep, checked (then the directory made, by the caller)
+/// before the loop is built, so a bad flag or path costs nothing and prints no
+/// half report.
+fn sweep_band(args: &ControlArgs, layout: &Layout, _dir: &Path) -> Result<(f64, f64), String> {
     let from = args.from.unwrap_or(layout.scenario().sweep.from_hz);
     let to = args.to.unwrap_or(layout.scenario().sweep.to_hz);
     for (flag, f) in [("--from", from), ("--to", to)] {
@@ -224,8 +247,6 @@ fn sweep_band(args: &ControlArgs, layout: &Layout, dir: &Path) -> Result<(f64, f
             args.points
         ));
     }
-    acld::output::create_directory(dir)
-        .map_err(|e| format!("cannot write into {}: {e}", dir.display()))?;
     Ok((from, to))
 }
 
@@ -470,10 +491,6 @@ fn sweep(
     for (name, svg) in figures {
         write(dir, name, svg.as_bytes())?;
     }
-    eprintln!(
-        "wrote control.csv, root_locus.csv and figures to {}",
-        dir.display()
-    );
     Ok(())
 }
 

@@ -105,8 +105,32 @@ fn flag_error(e: sens::SensitivityError) -> String {
     }
 }
 
-fn out_dir(dir: &Path) -> Result<(), String> {
-    acld::output::create_directory(dir)
+/// The staging directory inside `--out` DIR: the figures go there and into DIR
+/// only when all are written (see [`acld::output::StagedDir`]).
+fn out_dir(dir: &Path) -> Result<acld::output::StagedDir, String> {
+    let stage = acld::output::StagedDir::begin(dir)
+        .map_err(|e| format!("cannot write into {} (--out): {e}", dir.display()))?;
+    for n in stage.notes() {
+        eprintln!("{n}");
+    }
+    Ok(stage)
+}
+
+/// Writes `files` (name, contents) into the staging directory, then moves them into DIR.
+fn write_all(
+    stage: acld::output::StagedDir,
+    dir: &Path,
+    files: &[(String, String)],
+) -> Result<(), String> {
+    let mut written = Vec::with_capacity(files.len());
+    for (name, text) in files {
+        let p = stage.path().join(name);
+        write(&p, text).map_err(|e| stage.final_text(&e))?;
+        written.push(p);
+    }
+    stage
+        .commit(&written)
+        .map(|_| ())
         .map_err(|e| format!("cannot write into {} (--out): {e}", dir.display()))
 }
 
@@ -120,7 +144,7 @@ pub fn run(a: &SensitivityArgs) -> Result<(), String> {
         super::commands::warn_if_no_shift(&scenario);
         // The shift law's own limits (the WLF pole), named by the flag.
         acld::core::Layout::new(scenario.clone())
-            .map_err(|e| format!("at --temperature {t}: {e}"))?;
+            .map_err(|e| format!("at --temperature {}: {e}", readable(t)))?;
     }
     if a.slide {
         if !(a.slide_step > 0.0 && a.slide_step <= 0.5) {
@@ -138,14 +162,11 @@ pub fn run(a: &SensitivityArgs) -> Result<(), String> {
         let starts: Vec<f64> = (0..=count)
             .map(|i| (i as f64 * a.slide_step * 1e9).round() / 1e9)
             .collect();
-        if let Some(dir) = &a.out {
-            out_dir(dir)?;
-        }
+        let stage = a.out.as_deref().map(out_dir).transpose()?;
         let rows = sens::slide(&scenario, &starts).map_err(|e| e.to_string())?;
         let csv = sens::text::slide_csv(&rows);
-        match &a.out {
-            Some(dir) => {
-                write(&dir.join("slide.csv"), &csv)?;
+        match (&a.out, stage) {
+            (Some(dir), Some(stage)) => {
                 let paper = (scenario.name == "validation").then_some((25.25, 151.0));
                 let title = format!(
                     "{}: f1, f2 as the patch (length {}) slides along the beam",
@@ -153,10 +174,14 @@ pub fn run(a: &SensitivityArgs) -> Result<(), String> {
                     acld_report::plots::tick(length)
                 );
                 let svg = sens::figures::slide(&rows, &title, paper)?;
-                write(&dir.join("slide.svg"), &svg)?;
+                write_all(
+                    stage,
+                    dir,
+                    &[("slide.csv".into(), csv), ("slide.svg".into(), svg)],
+                )?;
                 eprintln!("wrote {0}/slide.csv and {0}/slide.svg", dir.display());
             }
-            None => print!("{csv}"),
+            _ => print!("{csv}"),
         }
         return Ok(());
     }
@@ -203,18 +228,18 @@ pub fn run(a: &SensitivityArgs) -> Result<(), String> {
         range: a.range_percent / 100.0,
         range_m: a.range_mm * 1e-3,
     };
-    if let Some(dir) = &a.out {
-        out_dir(dir)?;
-    }
+    let stage = a.out.as_deref().map(out_dir).transpose()?;
     let study = sens::sensitivities(&scenario, &at, &quantities, &options).map_err(flag_error)?;
-    if let Some(dir) = &a.out {
+    if let (Some(dir), Some(stage)) = (&a.out, stage) {
+        let mut files = Vec::with_capacity(study.quantities.len());
         for (i, q) in study.quantities.iter().enumerate() {
             let svg = sens::figures::tornado(&study, i, &scenario.name)?;
-            write(&dir.join(format!("tornado_{}.svg", q.key)), &svg)?;
+            files.push((format!("tornado_{}.svg", q.key), svg));
         }
+        write_all(stage, dir, &files)?;
         eprintln!(
-            "wrote {} tornado figures to {}",
-            study.quantities.len(),
+            "wrote {} to {}",
+            super::commands::plural(study.quantities.len(), "tornado figure"),
             dir.display()
         );
     }
