@@ -18,31 +18,24 @@ use acld::core::layout::{Kinematics, Layout, Method};
 use acld::core::{scenarios, Model, Scenario};
 use acld::evaluate::{basis_limit, Evaluator, EvaluatorOptions, PointResult};
 use common::numbers;
+use estimate::{pinned, rel_v, BEAMS, EXTENTS};
 use goal::{worst_over_target, TARGET_DB, TARGET_RELATIVE};
 use std::collections::BTreeMap;
 
 mod common;
+#[allow(dead_code)] // the tests' part: estimate_and_truth, evaluator
+#[path = "common/estimate.rs"]
+mod estimate;
 #[path = "common/goal.rs"]
 mod goal;
 
-const BEAMS: [&str; 3] = ["paper-ss", "paper-clamped", "paper-cantilever"];
-
 fn layouts(quick: bool) -> Vec<(String, Scenario)> {
-    let extents: Vec<Vec<(f64, f64)>> = vec![
-        vec![],
-        vec![(0.05, 0.25)],
-        vec![(0.43, 0.61)],
-        vec![(0.137, 0.419)],
-        vec![(0.1, 0.3), (0.55, 0.8)],
-        vec![(0.005, 0.045)],
-        vec![(0.93, 0.99)],
-        // 1 cm on the 0.261 m beams.
-        vec![(0.5, 0.5 + 0.01 / 0.261)],
-    ];
+    // The bare beam, then the layouts the estimate's tests take.
+    let extents = std::iter::once(&[][..]).chain(EXTENTS);
     let mut out = Vec::new();
     for beam in BEAMS {
         let s = scenarios::builtin(beam).unwrap();
-        for ext in &extents {
+        for ext in extents.clone() {
             if quick && ext.len() == 1 && ext[0].0 > 0.1 && ext[0].0 < 0.9 {
                 continue;
             }
@@ -73,11 +66,7 @@ fn layouts(quick: bool) -> Vec<(String, Scenario)> {
 }
 
 fn elements(s: &Scenario, n: usize, order: usize) -> Layout {
-    let mut s = s.clone();
-    s.discretization.method = Method::Elements;
-    s.discretization.elements = n;
-    s.discretization.order = order;
-    Layout::new(s).unwrap()
+    Layout::new(pinned(s, n, order)).unwrap()
 }
 
 fn err(a: f64, b: f64, db: bool) -> f64 {
@@ -390,15 +379,6 @@ fn main() {
             };
             let pm = p.max().unwrap();
             let rm = r.max().unwrap();
-            let rel_v = |a: &[acld::evaluate::VoltageOut], b: &[acld::evaluate::VoltageOut]| {
-                let d: f64 = a
-                    .iter()
-                    .zip(b)
-                    .map(|(x, y)| (x.re - y.re).powi(2) + (x.im - y.im).powi(2))
-                    .sum();
-                let n: f64 = b.iter().map(|y| y.abs * y.abs).sum();
-                (d / n).sqrt()
-            };
             let noise = |q: &str| -> f64 {
                 let Some(p80) = &p80 else {
                     return f64::INFINITY;

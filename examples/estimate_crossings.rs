@@ -10,40 +10,15 @@
 //! `cargo run --release --example estimate_crossings [-- POINTS FROM_HZ TO_HZ [FILTER]]`
 //! (default 700 points from 3 to 11 kHz; FILTER: a substring of the layout's label).
 
-use acld::core::layout::{Kinematics, Layout, Method};
-use acld::core::{resolution, scenarios, Scenario};
-use acld::evaluate::{Evaluator, EvaluatorOptions, PointResult};
+use acld::core::layout::Kinematics;
+use acld::core::resolution;
+use acld::evaluate::{Evaluator, PointResult};
+use estimate::{evaluator, rel_v, scenario, BEAMS, EXTENTS};
 use std::collections::BTreeMap;
 
-fn evaluator(s: &Scenario, fixed: Option<(usize, usize)>, estimate: bool) -> Evaluator {
-    let mut s = s.clone();
-    if let Some((n, p)) = fixed {
-        s.discretization.method = Method::Elements;
-        s.discretization.elements = n;
-        s.discretization.order = p;
-        s.discretization.follow_frequency = false;
-    }
-    let options = EvaluatorOptions {
-        solver: None,
-        sound_power: false,
-    };
-    let e = Evaluator::new(&Layout::new(s).unwrap(), options).unwrap();
-    if estimate {
-        e.with_estimate().unwrap()
-    } else {
-        e
-    }
-}
-
-fn rel_v(a: &[acld::evaluate::VoltageOut], b: &[acld::evaluate::VoltageOut]) -> f64 {
-    let d: f64 = a
-        .iter()
-        .zip(b)
-        .map(|(x, y)| (x.re - y.re).powi(2) + (x.im - y.im).powi(2))
-        .sum();
-    let n: f64 = b.iter().map(|y| y.abs * y.abs).sum();
-    (d / n).sqrt()
-}
+#[allow(dead_code)] // the tests' part: estimate_and_truth
+#[path = "common/estimate.rs"]
+mod estimate;
 
 fn max_lf(p: &PointResult) -> f64 {
     p.max().unwrap().loss_factor
@@ -57,31 +32,18 @@ fn main() {
     let freqs: Vec<f64> = (0..nf)
         .map(|i| lo * (hi / lo).powf(i as f64 / (nf.max(2) - 1) as f64))
         .collect();
-    let extents: [&[(f64, f64)]; 7] = [
-        &[(0.05, 0.25)],
-        &[(0.43, 0.61)],
-        &[(0.137, 0.419)],
-        &[(0.1, 0.3), (0.55, 0.8)],
-        &[(0.005, 0.045)],
-        &[(0.93, 0.99)],
-        &[(0.5, 0.5 + 0.01 / 0.261)],
-    ];
     let (mut known, mut below) = (0, 0);
     let (mut min_reported, mut min_alone) = (f64::INFINITY, f64::INFINITY);
     // The voltages' estimate as reported against their true error.
     let (mut known_v, mut min_v) = (0, f64::INFINITY);
-    for beam in ["paper-ss", "paper-clamped", "paper-cantilever"] {
-        for ext in extents {
+    for beam in BEAMS {
+        for ext in EXTENTS {
             for k in Kinematics::ALL {
                 let label = format!("{beam} {ext:?} {k}");
                 if !label.contains(&filter) {
                     continue;
                 }
-                let mut s = scenarios::builtin(beam)
-                    .unwrap()
-                    .with_patch_extents(ext)
-                    .unwrap();
-                s.beam.kinematics = k;
+                let s = scenario(beam, ext, k);
                 let d = evaluator(&s, None, true);
                 let r = evaluator(&s, Some((40, 8)), false);
                 let r80 = evaluator(&s, Some((80, 8)), false);

@@ -9,13 +9,16 @@
 use acld::core::layout::{Layout, Method, ModeCounts, DEFAULT_ELEMENTS, DEFAULT_METHOD};
 use acld::core::{scenarios, Model, Scenario};
 use acld::evaluate::{Evaluator, EvaluatorOptions, PointResult};
+use estimate::{evaluator, pinned, BEAMS};
 use goal::worst_over_target;
 use std::process::Command;
 
 #[path = "../examples/common/goal.rs"]
 mod goal;
 
-const BEAMS: [&str; 3] = ["paper-ss", "paper-clamped", "paper-cantilever"];
+#[allow(dead_code)] // the examples' part: the audit's layouts (EXTENTS)
+#[path = "../examples/common/estimate.rs"]
+mod estimate;
 
 fn point(s: Scenario, f: f64, sound_power: bool) -> PointResult {
     let options = EvaluatorOptions {
@@ -328,14 +331,6 @@ fn the_state_space_commands_take_explicit_elements() {
     assert!(doc["stable"].is_boolean(), "{out}");
 }
 
-fn elements(s: &Scenario, n: usize, order: usize) -> Scenario {
-    let mut s = s.clone();
-    s.discretization.method = Method::Elements;
-    s.discretization.elements = n;
-    s.discretization.order = order;
-    s
-}
-
 /// A beam, its patch extents and a frequency (Hz).
 type Case = (&'static str, &'static [(f64, f64)], f64);
 
@@ -356,15 +351,11 @@ fn layouts_like_the_papers_meet_the_goal_on_both_kinematics() {
     ];
     for (name, ext, f) in cases {
         for k in acld::core::layout::Kinematics::ALL {
-            let mut s = scenarios::builtin(name)
-                .unwrap()
-                .with_patch_extents(ext)
-                .unwrap();
-            s.beam.kinematics = k;
+            let s = estimate::scenario(name, ext, k);
             let what = format!("{name} {ext:?} {k} {f} Hz");
             let d = point(s.clone(), f, true);
-            let r = point(elements(&s, 40, 8), f, true);
-            let r80 = point(elements(&s, 80, 8), f, true);
+            let r = point(pinned(&s, 40, 8), f, true);
+            let r80 = point(pinned(&s, 80, 8), f, true);
             let (own, q) = worst_over_target(&numbers(&r80), &numbers(&r));
             assert!(own < 0.05, "{what}: the reference's own error {own} ({q})");
             let (e, q) = worst_over_target(&numbers(&d), &numbers(&r));
@@ -386,7 +377,7 @@ fn the_default_meets_the_goal_up_to_where_the_warning_starts() {
         assert!(top > 10_000.0, "{name}: {top}");
         for f in [0.95 * top, 0.99 * top] {
             let d = point(s.clone(), f, true);
-            let r = point(elements(&s, 40, 8), f, true);
+            let r = point(pinned(&s, 40, 8), f, true);
             let (e, q) = worst_over_target(&numbers(&d), &numbers(&r));
             assert!(
                 e <= 1.0,
@@ -397,26 +388,7 @@ fn the_default_meets_the_goal_up_to_where_the_warning_starts() {
 }
 
 fn estimated(s: Scenario, f: f64) -> PointResult {
-    let options = EvaluatorOptions {
-        solver: None,
-        sound_power: false,
-    };
-    Evaluator::new(&Layout::new(s).unwrap(), options)
-        .unwrap()
-        .with_estimate()
-        .unwrap()
-        .evaluate(f)
-        .unwrap()
-}
-
-fn rel_v(a: &[acld::evaluate::VoltageOut], b: &[acld::evaluate::VoltageOut]) -> f64 {
-    let d: f64 = a
-        .iter()
-        .zip(b)
-        .map(|(x, y)| (x.re - y.re).powi(2) + (x.im - y.im).powi(2))
-        .sum();
-    let n: f64 = b.iter().map(|y| y.abs * y.abs).sum();
-    (d / n).sqrt()
+    evaluator(&s, None, true).evaluate(f).unwrap()
 }
 
 /// (estimate, true error) of the passive and max loss factors and the voltages
@@ -425,36 +397,13 @@ fn rel_v(a: &[acld::evaluate::VoltageOut], b: &[acld::evaluate::VoltageOut]) -> 
 /// the reference's own error, 40 against 80 elements).
 fn estimate_and_truth(s: &Scenario, f: f64) -> Vec<(&'static str, f64, f64)> {
     let p = estimated(s.clone(), f);
-    let r = estimated(elements(s, 40, 8), f);
-    let r80 = estimated(elements(s, 80, 8), f);
-    let e = p.estimate.as_ref().expect("an estimate");
-    let lf = |x: &PointResult| x.strategies.passive().loss_factor;
-    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
-    let (pm, rm, rm80) = (p.max().unwrap(), r.max().unwrap(), r80.max().unwrap());
-    [
-        (
-            "passive loss factor",
-            e.passive_loss_factor,
-            rel(lf(&p), lf(&r)),
-            rel(lf(&r80), lf(&r)),
-        ),
-        (
-            "max loss factor",
-            e.max_loss_factor.unwrap(),
-            rel(pm.loss_factor, rm.loss_factor),
-            rel(rm80.loss_factor, rm.loss_factor),
-        ),
-        (
-            "max voltages",
-            e.max_voltages.unwrap(),
-            rel_v(&pm.voltages, &rm.voltages),
-            rel_v(&rm80.voltages, &rm.voltages),
-        ),
-    ]
-    .into_iter()
-    .filter(|&(_, _, t, own)| t > 1e-8 && t > 10.0 * own)
-    .map(|(q, e, t, _)| (q, e, t))
-    .collect()
+    let r = estimated(pinned(s, 40, 8), f);
+    let r80 = estimated(pinned(s, 80, 8), f);
+    estimate::estimate_and_truth(&p, &r, &r80)
+        .into_iter()
+        .filter(|&(_, _, t, own)| t > 1e-8 && t > 10.0 * own)
+        .map(|(q, e, t, _)| (q, e, t))
+        .collect()
 }
 
 /// The per-point estimate (`estimated_error`) is not smaller than the true
@@ -566,7 +515,7 @@ fn the_count_that_follows_the_frequency_meets_the_goal_at_each_switch() {
                 )
                 .unwrap();
                 let r = Evaluator::new(
-                    &Layout::new(elements(&s, 40, 8)).unwrap(),
+                    &Layout::new(pinned(&s, 40, 8)).unwrap(),
                     EvaluatorOptions {
                         solver: None,
                         sound_power: true,

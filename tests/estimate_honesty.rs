@@ -8,99 +8,12 @@
 //! max loss factor crosses the answer's and the max loss factor's own difference
 //! fell to 0.012 of the true error.
 
-use acld::core::layout::{Kinematics, Layout, Method};
-use acld::core::{scenarios, Scenario};
-use acld::evaluate::{Evaluator, EvaluatorOptions, PointResult, VoltageOut};
+use acld::core::layout::Kinematics;
+use acld::core::Scenario;
+use estimate::{estimate_and_truth, evaluator, scenario, BEAMS, EXTENTS};
 
-const BEAMS: [&str; 3] = ["paper-ss", "paper-clamped", "paper-cantilever"];
-
-/// The audit's patch extents (in xi).
-fn extents() -> Vec<Vec<(f64, f64)>> {
-    vec![
-        vec![(0.05, 0.25)],
-        vec![(0.43, 0.61)],
-        vec![(0.137, 0.419)],
-        vec![(0.1, 0.3), (0.55, 0.8)],
-        vec![(0.005, 0.045)],
-        vec![(0.93, 0.99)],
-        vec![(0.5, 0.5 + 0.01 / 0.261)],
-    ]
-}
-
-fn scenario(beam: &str, ext: &[(f64, f64)], k: Kinematics) -> Scenario {
-    let mut s = scenarios::builtin(beam)
-        .unwrap()
-        .with_patch_extents(ext)
-        .unwrap();
-    s.beam.kinematics = k;
-    s
-}
-
-fn evaluator(s: &Scenario, elements: Option<usize>, estimate: bool) -> Evaluator {
-    let mut s = s.clone();
-    if let Some(n) = elements {
-        s.discretization.method = Method::Elements;
-        s.discretization.elements = n;
-        s.discretization.order = 8;
-        s.discretization.follow_frequency = false;
-    }
-    let options = EvaluatorOptions {
-        solver: None,
-        sound_power: false,
-    };
-    let e = Evaluator::new(&Layout::new(s).unwrap(), options).unwrap();
-    if estimate {
-        e.with_estimate().unwrap()
-    } else {
-        e
-    }
-}
-
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / b.abs()
-}
-
-fn rel_v(a: &[VoltageOut], b: &[VoltageOut]) -> f64 {
-    let d: f64 = a
-        .iter()
-        .zip(b)
-        .map(|(x, y)| (x.re - y.re).powi(2) + (x.im - y.im).powi(2))
-        .sum();
-    let n: f64 = b.iter().map(|y| y.abs * y.abs).sum();
-    (d / n).sqrt()
-}
-
-/// (quantity, estimate, true error, the reference's own error: 40 against 80
-/// elements of order 8).
-fn estimate_and_truth(
-    p: &PointResult,
-    r: &PointResult,
-    r80: &PointResult,
-) -> Vec<(&'static str, f64, f64, f64)> {
-    let e = p.estimate.as_ref().expect("an estimate on the default");
-    let lf = |x: &PointResult| x.strategies.passive().loss_factor;
-    let (pm, rm, rm80) = (p.max().unwrap(), r.max().unwrap(), r80.max().unwrap());
-    vec![
-        (
-            "passive loss factor",
-            e.passive_loss_factor,
-            rel(lf(p), lf(r)),
-            rel(lf(r80), lf(r)),
-        ),
-        (
-            "max loss factor",
-            e.max_loss_factor.unwrap(),
-            rel(pm.loss_factor, rm.loss_factor),
-            rel(rm80.loss_factor, rm.loss_factor),
-        ),
-        (
-            "max voltages",
-            e.max_voltages.unwrap(),
-            rel_v(&pm.voltages, &rm.voltages),
-            rel_v(&rm80.voltages, &rm.voltages),
-        ),
-    ]
-}
+#[path = "../examples/common/estimate.rs"]
+mod estimate;
 
 /// Checks the estimate at `freqs`; returns the points where the truth is known
 /// and claimed: above 1e-8 (below it the references of order 8 spread by
@@ -110,7 +23,10 @@ fn estimate_and_truth(
 /// the reference's own error; and the failures.
 fn check(s: &Scenario, what: &str, freqs: &[f64], failures: &mut Vec<String>) -> usize {
     let d = evaluator(s, None, true);
-    let (r, r80) = (evaluator(s, Some(40), false), evaluator(s, Some(80), false));
+    let (r, r80) = (
+        evaluator(s, Some((40, 8)), false),
+        evaluator(s, Some((80, 8)), false),
+    );
     let mut known = 0;
     for &f in freqs {
         let (p, rp, rp80) = (
@@ -141,10 +57,10 @@ fn the_estimate_is_not_below_the_truth_over_the_audits_points() {
         .collect();
     let (mut known, mut failures) = (0, Vec::new());
     for beam in BEAMS {
-        for ext in extents() {
+        for ext in EXTENTS {
             for k in Kinematics::ALL {
                 let what = format!("{beam} {ext:?} {k}");
-                known += check(&scenario(beam, &ext, k), &what, &freqs, &mut failures);
+                known += check(&scenario(beam, ext, k), &what, &freqs, &mut failures);
             }
         }
     }
