@@ -91,12 +91,8 @@ fn bad_input_names_the_flag() {
             "--freq",
         ),
     ] {
-        let (ok, out, err) = acld(&args);
-        assert!(!ok && out.is_empty(), "{args:?}");
-        assert!(
-            err.contains(flag) && !err.contains("panicked"),
-            "{args:?}: {err}"
-        );
+        let out = ACLD.refused(&args, &[flag]);
+        assert!(out.is_empty(), "{args:?}: {out}");
     }
 }
 

@@ -9,7 +9,7 @@ use acld::core::control::{SolveError, VoltageSolver};
 use acld::core::{c64, scenarios, Layout, Model, Scenario};
 use acld::direct::EigenMaximizer;
 use acld::evaluate::{Evaluator, EvaluatorOptions, Outcome};
-use acld_testkit::cli::Cli;
+use acld_testkit::cli::{Cli, THREE_ROW_SWEEP};
 use acld_testkit::{Problem, SolveCase};
 use proptest::prelude::*;
 use std::f64::consts::PI;
@@ -434,63 +434,54 @@ fn leftovers(dir: &std::path::Path) -> Vec<String> {
     acld_testkit::cli::hidden_temporaries(dir)
 }
 
+/// The quick sweep on 4/4 modes into `out`, then `extra`.
+fn sweep_into<'a>(out: &'a std::path::Path, extra: &[&'a str]) -> Vec<&'a str> {
+    let modes = [
+        "--modes-flexural",
+        "4",
+        "--modes-longitudinal",
+        "4",
+        "--out",
+    ];
+    [
+        &THREE_ROW_SWEEP[..],
+        &modes,
+        &[out.to_str().unwrap()],
+        extra,
+    ]
+    .concat()
+}
+
 /// A sweep into a missing directory fails cleanly; a failing sweep leaves an existing
 /// file untouched and no temporary file; an output path that is a directory fails
 /// and leaves no temporary file; a successful one replaces the file whole.
 #[test]
 fn outputs_are_written_whole_or_not_at_all() {
     let dir = temp_dir("atomic");
-    let sweep = |out: &std::path::Path, extra: &[&str]| {
-        let mut args = vec![
-            "sweep",
-            "paper-ss",
-            "--from",
-            "10",
-            "--to",
-            "30",
-            "--step",
-            "10",
-            "--no-sound-power",
-            "--modes-flexural",
-            "4",
-            "--modes-longitudinal",
-            "4",
-            "--out",
-        ];
-        let o = out.to_str().unwrap().to_string();
-        args.push(&o);
-        args.extend_from_slice(extra);
-        acld(&args)
-    };
     // Missing directory.
     let missing = dir.join("no").join("such").join("dir").join("s.csv");
-    let (code, _, err) = sweep(&missing, &[]);
-    assert_ne!(code, 0);
-    assert!(
-        err.contains("cannot write") && !err.contains("panicked"),
-        "{err}"
-    );
+    ACLD.refused(&sweep_into(&missing, &[]), &["cannot write"]);
     assert!(!missing.exists() && !dir.join("no").exists());
-    // A failing sweep (bad step) leaves the old file as it was.
+    // A failing sweep (an unknown solver) leaves the old file as it was.
     let out = dir.join("s.csv");
     std::fs::write(&out, "old contents\n").unwrap();
-    let (code, _, err) = sweep(&out, &["--solver", "magic"]);
-    assert_ne!(code, 0, "{err}");
+    ACLD.refused(
+        &sweep_into(&out, &["--solver", "magic"]),
+        &["unknown solver `magic`"],
+    );
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "old contents\n");
     assert!(leftovers(&dir).is_empty(), "{:?}", leftovers(&dir));
     // An output path that is a directory.
     let as_dir = dir.join("a-directory.csv");
     std::fs::create_dir_all(&as_dir).unwrap();
-    let (code, _, err) = sweep(&as_dir, &[]);
-    assert_ne!(code, 0);
-    assert!(err.contains("cannot write"), "{err}");
+    ACLD.refused(&sweep_into(&as_dir, &[]), &["cannot write"]);
     assert!(
         as_dir.is_dir() && leftovers(&dir).is_empty(),
         "{:?}",
         leftovers(&dir)
     );
     // A successful one replaces the file whole.
-    let (code, _, err) = sweep(&out, &[]);
+    let (code, _, err) = acld(&sweep_into(&out, &[]));
     assert_eq!(code, 0, "{err}");
     let text = std::fs::read_to_string(&out).unwrap();
     assert!(

@@ -1,5 +1,6 @@
 //! One runner for the command-line tests: run the program with arguments, get
-//! its status and output; fresh temporary folders named after the test file.
+//! its status and output, or check that it refuses them cleanly; fresh
+//! temporary folders named after the test file; a quick sweep that writes a file.
 //!
 //! A test file names its program once, from Cargo's `CARGO_BIN_EXE_<name>`:
 //! ```ignore
@@ -9,6 +10,20 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+/// A sweep of three rows (10, 20 and 30 Hz on paper-ss, no sound power): the
+/// quick run the output tests write with (`--out` and any flag go after it).
+pub const THREE_ROW_SWEEP: [&str; 9] = [
+    "sweep",
+    "paper-ss",
+    "--from",
+    "10",
+    "--to",
+    "30",
+    "--step",
+    "10",
+    "--no-sound-power",
+];
 
 /// A program under test and the prefix of the temporary folders its tests use.
 #[derive(Clone, Copy, Debug)]
@@ -61,6 +76,27 @@ impl Cli {
     /// Runs the program with `args` in `dir`.
     pub fn run_in(&self, dir: &Path, args: &[&str]) -> Run {
         finished(self.command().args(args).current_dir(dir))
+    }
+
+    /// Runs the program with `args`, which it must refuse cleanly: a non-zero
+    /// exit, no panic, and an `error:` line holding every one of `needles`.
+    /// Returns the standard output (for a test that wants nothing printed first).
+    pub fn refused(&self, args: &[&str], needles: &[&str]) -> String {
+        let Run {
+            code,
+            stdout,
+            stderr,
+        } = self.run(args);
+        assert_ne!(code, 0, "{args:?} should fail; stdout: {stdout}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        let line = stderr
+            .lines()
+            .find(|l| l.starts_with("error:"))
+            .unwrap_or_else(|| panic!("{args:?}: no error line in {stderr}"));
+        for n in needles {
+            assert!(line.contains(n), "{args:?}: expected `{n}` in: {line}");
+        }
+        stdout
     }
 
     /// A fresh, empty folder `<tmp>/<prefix>-<tag>-<pid>` (emptied if it exists).
