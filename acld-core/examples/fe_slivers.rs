@@ -13,32 +13,9 @@
 //! `cargo run --release -p acld-core --example fe_slivers`
 
 use acld_core::fe::FiniteElements;
-use acld_core::layout::{Kinematics, Layout, Scenario};
-use acld_core::{c64, scenarios, ControlProblem};
-use nalgebra::{Complex, DMatrix, SymmetricEigen};
+use acld_core::layout::{Layout, Scenario};
+use acld_testkit::slivers::{cantilever_root, clamped_end, gaps, layerwise, rel, split, summary};
 use std::f64::consts::PI;
-
-/// The maximum loss factor over `[1, V]` (generalized eigenproblem) and its voltages.
-fn max_loss(p: &ControlProblem) -> (f64, Vec<c64>) {
-    let m = p.dissipation.nrows();
-    let cx = |v: c64| Complex::new(v.re, v.im);
-    let a = DMatrix::from_fn(m, m, |i, j| cx(p.dissipation[(i, j)]));
-    let b = DMatrix::from_fn(m, m, |i, j| cx(p.reference[(i, j)]));
-    let li = b.cholesky().expect("B > 0").l().try_inverse().expect("L");
-    let c = &li * a * li.adjoint();
-    let e = SymmetricEigen::new((&c + c.adjoint()) * Complex::new(0.5, 0.0));
-    let k = (0..m)
-        .max_by(|&i, &j| e.eigenvalues[i].total_cmp(&e.eigenvalues[j]))
-        .unwrap();
-    let z = li.adjoint() * e.eigenvectors.column(k);
-    let v = (1..m)
-        .map(|i| {
-            let r = z[i] / z[0];
-            c64::new(r.re, r.im)
-        })
-        .collect();
-    (e.eigenvalues[k] / (2.0 * PI), v)
-}
 
 /// Passive loss factor, max loss factor, |V_k| at the maximum (NaN: no answer).
 fn answers(s: &Scenario, n: usize) -> Vec<f64> {
@@ -48,35 +25,7 @@ fn answers(s: &Scenario, n: usize) -> Vec<f64> {
     if m.respond(w, &mut ws).is_err() {
         return vec![f64::NAN; 2 + s.patches.len()];
     }
-    let p = m.pencil(w, &mut ws);
-    let (max, v) = max_loss(&p);
-    let mut out = vec![p.loss_factor(&vec![c64::new(0.0, 0.0); v.len()]), max];
-    out.extend(v.iter().map(|x| x.norm()));
-    out
-}
-
-/// Worst relative error; NaN counts as 1 (a "singular" verdict).
-fn rel(x: &[f64], r: &[f64]) -> f64 {
-    x.iter()
-        .zip(r)
-        .map(|(x, r)| {
-            let e = (x - r).abs() / r.abs();
-            if e.is_nan() {
-                1.0
-            } else {
-                e
-            }
-        })
-        .fold(0.0, f64::max)
-}
-
-fn split(g: f64) -> Scenario {
-    let mut s = scenarios::builtin("paper-ss").unwrap();
-    let mut p2 = s.patches[0].clone();
-    s.patches[0].end = 0.5;
-    p2.start = 0.5 + g;
-    s.patches.push(p2);
-    s
+    summary(&m.pencil(w, &mut ws))
 }
 
 fn neville(xs: &[f64], ys: &[f64], x: f64) -> f64 {
@@ -90,11 +39,7 @@ fn neville(xs: &[f64], ys: &[f64], x: f64) -> f64 {
 }
 
 fn main() {
-    let mut gaps = vec![0.0, 0.1, 5.1e-5, 6e-5, 8e-5];
-    for k in 2..=12 {
-        let d = 10f64.powi(-k);
-        gaps.extend([d, 2.0 * d, 5.0 * d]);
-    }
+    let mut gaps = gaps();
     gaps.sort_by(f64::total_cmp);
     // The well-conditioned reference of the two patches.
     let mut xs = vec![0.0];
@@ -108,21 +53,9 @@ fn main() {
     type Case = (&'static str, fn(f64) -> Scenario);
     let cases: [Case; 4] = [
         ("two patches", split),
-        ("two patches, layerwise", |g| {
-            let mut s = split(g);
-            s.beam.kinematics = Kinematics::Layerwise;
-            s
-        }),
-        ("clamped end", |g| {
-            let mut s = scenarios::builtin("paper-clamped").unwrap();
-            s.patches[0].end = 1.0 - g;
-            s
-        }),
-        ("cantilever root", |g| {
-            let mut s = scenarios::builtin("paper-cantilever").unwrap();
-            s.patches[0].start = g;
-            s
-        }),
+        ("two patches, layerwise", |g| layerwise(split(g))),
+        ("clamped end", clamped_end),
+        ("cantilever root", cantilever_root),
     ];
     println!("gap        | two patches: vs 40 | vs reference | layerwise vs 40 | clamped end vs 40 | cantilever root vs 40");
     let mut worst = [0.0f64; 5];

@@ -5,45 +5,14 @@
 //! refined elements and with the assumed modes.
 
 use acld_core::fe::{mesh_nodes, FiniteElements, BREAKPOINT_MERGE, SLIVER_FRACTION};
-use acld_core::layout::{Kinematics, Layout, Method, ModeCounts, Scenario};
-use acld_core::{c64, scenarios, ControlProblem, Model};
-use nalgebra::{Complex, DMatrix, SymmetricEigen};
+use acld_core::layout::{Layout, Method, ModeCounts, Scenario};
+use acld_core::{c64, scenarios, Model};
+use acld_testkit::slivers::{
+    cantilever_root, clamped_end, gaps, layerwise, max_loss, rel, split, summary,
+};
 use std::f64::consts::PI;
 
 const FREQ_HZ: f64 = 140.0;
-
-/// The maximum over `z = [1, V]` of `z^H A z / (2 pi z^H B z)` (the generalized
-/// eigenproblem, independent of the crate's maximizers) and its voltages.
-fn max_loss(p: &ControlProblem) -> (f64, Vec<c64>) {
-    let m = p.dissipation.nrows();
-    let cx = |v: c64| Complex::new(v.re, v.im);
-    let a = DMatrix::from_fn(m, m, |i, j| cx(p.dissipation[(i, j)]));
-    let b = DMatrix::from_fn(m, m, |i, j| cx(p.reference[(i, j)]));
-    let l = b.cholesky().expect("B > 0").l();
-    let li = l.try_inverse().expect("L invertible");
-    let c = &li * a * li.adjoint();
-    let c = (&c + c.adjoint()) * Complex::new(0.5, 0.0);
-    let e = SymmetricEigen::new(c);
-    let k = (0..m)
-        .max_by(|&i, &j| e.eigenvalues[i].total_cmp(&e.eigenvalues[j]))
-        .unwrap();
-    let z = li.adjoint() * e.eigenvectors.column(k);
-    let v = (1..m)
-        .map(|i| {
-            let r = z[i] / z[0];
-            c64::new(r.re, r.im)
-        })
-        .collect();
-    (e.eigenvalues[k] / (2.0 * PI), v)
-}
-
-/// Passive loss factor, max loss factor, then |V_k| at the maximum.
-fn summary(p: &ControlProblem) -> Vec<f64> {
-    let (max, v) = max_loss(p);
-    let mut out = vec![p.loss_factor(&vec![c64::new(0.0, 0.0); v.len()]), max];
-    out.extend(v.iter().map(|x| x.norm()));
-    out
-}
 
 fn solve(m: &FiniteElements) -> Vec<f64> {
     let w = 2.0 * PI * FREQ_HZ;
@@ -67,13 +36,6 @@ fn assumed_modes(s: &Scenario, n: usize) -> Vec<f64> {
     summary(&m.control_problem(2.0 * PI * FREQ_HZ).unwrap())
 }
 
-fn rel(x: &[f64], r: &[f64]) -> f64 {
-    x.iter()
-        .zip(r)
-        .map(|(x, r)| (x - r).abs() / r.abs())
-        .fold(0.0, f64::max)
-}
-
 /// A family of layouts by their gap.
 type Layouts = fn(f64) -> Scenario;
 
@@ -86,35 +48,6 @@ fn rel_voltages_as_a_vector(x: &[f64], r: &[f64]) -> f64 {
         .map(|(x, r)| (x - r).abs() / largest)
         .fold(0.0, f64::max);
     rel(&x[..2], &r[..2]).max(v)
-}
-
-/// paper-ss's patch split at xi 0.5 with a gap `g` (two patches).
-fn split(g: f64) -> Scenario {
-    let mut s = scenarios::builtin("paper-ss").unwrap();
-    let mut p2 = s.patches[0].clone();
-    s.patches[0].end = 0.5;
-    p2.start = 0.5 + g;
-    s.patches.push(p2);
-    s
-}
-
-fn layerwise(mut s: Scenario) -> Scenario {
-    s.beam.kinematics = Kinematics::Layerwise;
-    s
-}
-
-/// A patch ending `g` before the clamped right end (a sliver anchored at a support).
-fn clamped_end(g: f64) -> Scenario {
-    let mut s = scenarios::builtin("paper-clamped").unwrap();
-    s.patches[0].end = 1.0 - g;
-    s
-}
-
-/// The cantilever's patch starting `g` after the clamp.
-fn cantilever_root(g: f64) -> Scenario {
-    let mut s = scenarios::builtin("paper-cantilever").unwrap();
-    s.patches[0].start = g;
-    s
 }
 
 /// Three patches with gaps `g` around a middle one `len` long: a run of three
@@ -138,17 +71,6 @@ fn chain_at_clamp(g: f64, len: f64) -> Scenario {
     p2.start = 1.0 - g - len;
     s.patches.push(p2);
     s
-}
-
-/// Every gap from 0 to 0.1: 1, 2 and 5 per decade down to 1e-12, and the window
-/// just above the former merge tolerance (5e-5).
-fn gaps() -> Vec<f64> {
-    let mut g = vec![0.0, 0.1, 5.1e-5, 6e-5, 8e-5];
-    for k in 2..=12 {
-        let d = 10f64.powi(-k);
-        g.extend([d, 2.0 * d, 5.0 * d]);
-    }
-    g
 }
 
 /// Lipschitz in the gap: every measure within `slope * g` of the abutting

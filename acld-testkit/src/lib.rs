@@ -1,13 +1,14 @@
 //! Test helpers shared by the acld crates, as a dev-dependency only: the seeded
 //! generator the tests draw from, and a problem that carries its solve options
 //! for tests that solve one problem at a time, one runner for the
-//! command-line tests ([`cli`]), and the scaffolding of the discretization
-//! tests ([`fe`]).
+//! command-line tests ([`cli`]), the scaffolding of the discretization
+//! tests ([`fe`]), and the sliver layouts and their answers ([`slivers`]).
 
 #![warn(missing_docs)]
 
 pub mod cli;
 pub mod fe;
+pub mod slivers;
 
 use acld_core::control::{
     ControlProblem, ControlSolution, SolveError, SolveOptions, VoltageSolver,
