@@ -100,22 +100,23 @@ fn bad_input_names_the_flag() {
 fn sweep_writes_csv_and_figures() {
     let dir = ACLD.temp_file("sweep");
     let d = dir.to_str().unwrap();
-    let (ok, _, err) = acld(&[
-        "control",
-        "paper-cantilever",
-        "--sensor",
-        "1",
-        "--kp",
-        "3e5",
-        "--from",
-        "20",
-        "--to",
-        "200",
-        "--points",
-        "12",
-        "--out",
-        d,
-    ]);
+    // The cantilever's tip sensed, 20-200 Hz, into `d`.
+    let sweep = |extra: &[&str]| {
+        let base = [
+            "control",
+            "paper-cantilever",
+            "--sensor",
+            "1",
+            "--from",
+            "20",
+            "--to",
+            "200",
+            "--out",
+            d,
+        ];
+        acld(&[&base[..], extra].concat())
+    };
+    let (ok, _, err) = sweep(&["--kp", "3e5", "--points", "12"]);
     assert!(ok, "{err}");
     let csv = std::fs::read_to_string(dir.join("control.csv")).unwrap();
     assert!(csv.starts_with("freq_hz,closed_loop_ke_db,passive_ke_db,max_ke_db,v1_abs_v,closed_loop_power_db,passive_power_db,max_power_db,min_ke_ke_db,min_power_power_db\n"));
@@ -141,20 +142,7 @@ fn sweep_writes_csv_and_figures() {
         assert!(c[9] <= c[5] + 1e-9, "{row}");
     }
     // At zero gain the loop is the passive beam: two computations of KE and sound power.
-    let (ok, _, err) = acld(&[
-        "control",
-        "paper-cantilever",
-        "--sensor",
-        "1",
-        "--from",
-        "20",
-        "--to",
-        "200",
-        "--points",
-        "5",
-        "--out",
-        d,
-    ]);
+    let (ok, _, err) = sweep(&["--points", "5"]);
     assert!(ok, "{err}");
     let csv = std::fs::read_to_string(dir.join("control.csv")).unwrap();
     for row in csv.lines().skip(1) {

@@ -149,15 +149,11 @@ fn a_voltage_limit_of_zero_holds_the_patch_passive() {
 /// the passive strategy is a number, and `paper` and `max` carry `{"error": ...}`.
 #[test]
 fn a_rank_one_reference_form_is_reported_unbounded() {
-    let (code, out, err) = acld(&[
-        "eval",
-        "paper-ss",
-        "--freq",
-        "80",
-        "--modes-flexural",
-        "1",
-        "--json",
-    ]);
+    let eval = |extra: &[&str]| {
+        let base = ["eval", "paper-ss", "--freq", "80", "--modes-flexural", "1"];
+        acld(&[&base[..], extra].concat())
+    };
+    let (code, out, err) = eval(&["--json"]);
     assert_eq!(code, 0, "{err}");
     let v = finite_json(&out);
     assert!(v["strategies"]["passive"]["loss_factor"].as_f64().unwrap() > 0.0);
@@ -171,23 +167,12 @@ fn a_rank_one_reference_form_is_reported_unbounded() {
         );
     }
     // The table prints the reason too.
-    let (code, out, _) = acld(&["eval", "paper-ss", "--freq", "80", "--modes-flexural", "1"]);
+    let (code, out, _) = eval(&[]);
     assert_eq!(code, 0);
     assert!(out.contains("max: loss factor unbounded"), "{out}");
     // Newton and dual say the same in their own words, without NaN.
     for solver in ["newton", "dual"] {
-        let (code, out, err) = acld(&[
-            "eval",
-            "paper-ss",
-            "--freq",
-            "80",
-            "--modes-flexural",
-            "1",
-            "--solver",
-            solver,
-            "--json",
-            "--no-sound-power",
-        ]);
+        let (code, out, err) = eval(&["--solver", solver, "--json", "--no-sound-power"]);
         assert_eq!(code, 0, "{solver}: {err}");
         let v = finite_json(&out);
         let max = &v["strategies"]["max"];
