@@ -641,6 +641,7 @@ impl ClosedLoop {
         // where the loop does and the verdict just beyond each is decided right.
         curve.extend(crossings);
         curve.sort_by(|a, b| a.0.total_cmp(&b.0));
+        close_at_infinity(&mut curve, c64::new(0.0, 0.0));
         let band_to_hz = self.resolves_to_hz()?;
         let (z1, z_resolved, gain_margin_db, phase_margin_deg, unresolved) =
             split_margins(&curve, &gains, &phases, p, 2.0 * PI * band_to_hz);
@@ -749,11 +750,24 @@ pub fn closed_loop_response(
 /// of the phase margins `phases`, the one nearest 0.
 pub(crate) fn verdict(
     curve: &[(f64, c64)],
-    mut gains: Vec<f64>,
+    gains: Vec<f64>,
     phases: &[f64],
     open_loop_unstable: usize,
 ) -> (i64, Option<f64>, Option<f64>) {
-    let z_at = |g: f64| nyquist_count(curve, g, open_loop_unstable);
+    verdict_by(
+        |g: f64| nyquist_count(curve, g, open_loop_unstable),
+        gains,
+        phases,
+    )
+}
+
+/// [`verdict`] with the Nyquist count at a gain factor given (`z_at`): one loop's or
+/// several loops' ([`crate::loci`]).
+pub(crate) fn verdict_by(
+    z_at: impl Fn(f64) -> i64,
+    mut gains: Vec<f64>,
+    phases: &[f64],
+) -> (i64, Option<f64>, Option<f64>) {
     let z1 = z_at(1.0);
     gains.sort_by(|a, b| a.ln().abs().total_cmp(&b.ln().abs()));
     let gain_margin_db = gains
@@ -768,6 +782,16 @@ pub(crate) fn verdict(
         .cloned()
         .min_by(|a, b| a.abs().total_cmp(&b.abs()));
     (z1, gain_margin_db, phase_margin_deg)
+}
+
+/// Closes a loop curve with `L = 0` beyond its last frequency: the grid ends at 10 MHz
+/// (a few times the elements' highest mesh mode), where a rate loop still has `|L|` of
+/// order 1 (`L ~ 1/omega` with no pole above); the straight closing chord to `L = 0`
+/// is the tail's own winding, as no pole lies beyond the grid.
+pub(crate) fn close_at_infinity<T: Clone>(curve: &mut Vec<(f64, T)>, zero: T) {
+    if let Some(&(w, _)) = curve.last() {
+        curve.push((10.0 * w, zero));
+    }
 }
 
 /// Right-half-plane zeros of `1 + g L` by the winding of `1 + g L(j omega)` over

@@ -17,6 +17,7 @@ mod eigenbasis;
 pub mod error;
 pub mod feedback;
 pub mod fit;
+pub mod loci;
 mod matrix_exp;
 pub mod rational;
 pub mod realization;
