@@ -112,3 +112,128 @@ fn the_default_elements_keep_the_issue_verdicts() {
         assert!(modes.is_stable(1.0).unwrap(), "modes, KD {kd}");
     }
 }
+
+/// A beam's patches each fed back from its own extension with rate gain `kd`.
+fn extension_loops(
+    name: &str,
+    method: Method,
+    spans: Option<&[(f64, f64)]>,
+    kd: f64,
+) -> ClosedLoop {
+    let mut s = scenarios::builtin(name).unwrap();
+    s.discretization.method = method;
+    if let Some(spans) = spans {
+        let first = s.patches[0].clone();
+        s.patches = spans
+            .iter()
+            .map(|&(a, b)| {
+                let mut p = first.clone();
+                p.start = a;
+                p.end = b;
+                p
+            })
+            .collect();
+    }
+    let np = s.patches.len();
+    let fb = Feedback {
+        loops: (0..np)
+            .map(|patch| acld_control::PatchLoop {
+                sensor: Sensor::Extension { patch },
+                kp: 0.0,
+                kd,
+                rational: None,
+            })
+            .collect(),
+        cutoff_hz: None,
+    };
+    ClosedLoop::new(&Layout::new(s).unwrap(), fb, HostDamping::Reject).unwrap()
+}
+
+#[test]
+fn collocated_extension_rate_feedback_is_dissipative() {
+    // Rate feedback from the patch's own extension is collocated with its actuation
+    // (c = g / (b A_c d31 / h_c)): G(j w) = j w c^T T(j w) has a real part of one sign
+    // at every frequency (the structure is passive: Im Z(w) >= 0), so the loop
+    // KD G(j w) of the right sign stays in the right half-plane and no gain of that
+    // sign destabilizes any pole, mesh modes included.
+    for (name, method) in [
+        ("paper-ss", Method::Elements),
+        ("paper-cantilever", Method::Elements),
+        ("paper-clamped", Method::Elements),
+        ("paper-ss", Method::Modes),
+    ] {
+        let cl = extension_loops(name, method, None, 1.0);
+        let curve = cl.loop_curve().unwrap();
+        let scale = curve.iter().fold(0.0f64, |a, (_, l)| a.max(l.norm()));
+        let sign = curve
+            .iter()
+            .max_by(|a, b| a.1.re.abs().total_cmp(&b.1.re.abs()))
+            .unwrap()
+            .1
+            .re
+            .signum();
+        let worst = curve
+            .iter()
+            .map(|(_, l)| sign * l.re / l.norm().max(1e-300))
+            .fold(f64::INFINITY, f64::min);
+        eprintln!(
+            "{name} {method:?}: {} points, sign of Re G {sign}, least sign * Re G / |G| {worst:.3e}, max |G| {scale:.3e}",
+            curve.len()
+        );
+        assert!(curve.len() > 1000, "a dense grid");
+        for (w, l) in &curve {
+            assert!(
+                sign * l.re >= -1e-9 * l.norm(),
+                "{name} {method:?}: Re G = {} at {} Hz",
+                l.re,
+                w / (2.0 * std::f64::consts::PI)
+            );
+        }
+        for kd in [1e-2, 1.0, 1e2, 1e4, 1e6, 1e8] {
+            let v = cl.stability(sign * kd).unwrap();
+            assert!(v.stable, "{name} {method:?}: KD {}: {v:?}", sign * kd);
+        }
+        // The Nyquist verdict agrees: no crossing of the negative real axis, no
+        // encirclement (the curve closed to L = 0 beyond its last frequency).
+        let mut cl = cl;
+        cl.feedback = cl.feedback.scaled(sign * 1e4);
+        let m = cl.margins().unwrap();
+        assert!(
+            m.gain_margin_db.is_none() && m.nyquist_unstable == 0,
+            "{name}: {m:?}"
+        );
+    }
+}
+
+#[test]
+fn several_collocated_loops_are_dissipative_together() {
+    // Two patches, each its own extension: the loop transfer matrix KD G(j w) has a
+    // Hermitian part of one sign (semidefinite) at every frequency.
+    let spans = [(0.1, 0.3), (0.55, 0.8)];
+    let cl = extension_loops("paper-ss", Method::Elements, Some(&spans), 1.0);
+    let mut ws = cl.ghm_model.workspace();
+    let mut signs = Vec::new();
+    for i in 0..=1200 {
+        let f = 10f64.powf(i as f64 * 5.0 / 1200.0);
+        let l = cl
+            .loop_matrix_at(2.0 * std::f64::consts::PI * f, &mut ws)
+            .unwrap();
+        let h = Mat::from_fn(2, 2, |a, b| (l[(a, b)] + l[(b, a)].conj()) * 0.5);
+        let e = h.self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
+        let norm = l.norm_l2();
+        signs.push((f, e[0] / norm, e[1] / norm));
+    }
+    let negative = signs.iter().all(|s| s.2 <= 1e-9);
+    let positive = signs.iter().all(|s| s.1 >= -1e-9);
+    assert!(negative || positive, "{:?}", &signs[..5]);
+    let sign = if negative { -1.0 } else { 1.0 };
+    for kd in [1.0, 1e2, 1e4, 1e6, 1e8] {
+        let v = cl.stability(sign * kd).unwrap();
+        assert!(v.stable, "KD {}: {v:?}", sign * kd);
+    }
+    // Neither locus crosses the negative real axis in the dissipative sign: no gain margin.
+    let cl = extension_loops("paper-ss", Method::Elements, Some(&spans), sign * 1e4);
+    let m = cl.margins_of_loci().unwrap();
+    assert!(m.gain_margin_db.is_none(), "{m:?}");
+    assert_eq!(m.nyquist_unstable, 0, "{m:?}");
+}
