@@ -284,11 +284,30 @@ pub struct ClosedLoop {
     basis: Option<crate::eigenbasis::OpenLoopBasis>,
 }
 
-/// The layout with each patch's modulus replaced by its realized GHM.
+/// The layout with each patch's modulus replaced by its realized GHM. A WLF- or
+/// Arrhenius-shifted GHM (or `paper-eq24`) at the layer's temperature is the GHM with
+/// every `W_i` divided by `a_T`: `G(s, T) = G_base(s a_T)`, and `(s a_T)^2 + 2 zeta W
+/// s a_T + W^2 = a_T^2 (s^2 + 2 zeta (W / a_T) s + (W / a_T)^2)`, exact.
 pub fn ghm_layout(layout: &Layout) -> Result<Layout> {
     let mut s = layout.scenario().clone();
+    let temps: Vec<Option<f64>> = (0..s.patches.len())
+        .map(|k| s.patch_temperature_c(k))
+        .collect();
     for (k, p) in s.patches.iter_mut().enumerate() {
-        let g = crate::realization::realizable_modulus(k, &p.viscoelastic.modulus)?;
+        let g = match &p.viscoelastic.modulus {
+            ModulusModel::Shifted(m) => {
+                let a_t = p
+                    .viscoelastic
+                    .modulus
+                    .shift_factor(temps[k], "temperature_c")?;
+                let mut g = crate::realization::realizable_modulus(k, &m.base)?;
+                for t in &mut g.terms {
+                    t.omega_hat /= a_t;
+                }
+                g
+            }
+            m => crate::realization::realizable_modulus(k, m)?,
+        };
         p.viscoelastic.modulus = ModulusModel::Ghm(g);
     }
     Ok(Layout::new(s)?)

@@ -318,3 +318,103 @@ fn zero_gain_modes_agree_with_damped_modes_to_second_order() {
         }
     }
 }
+
+#[test]
+fn a_temperature_shifted_ghm_is_realized_at_its_temperature() {
+    // G(w, T) = G_base(w a_T): the realization must put the mini-oscillators at W_i / a_T.
+    // Checked two ways against the shifted modulus itself (the core's a_T, no scaled
+    // GHM): every flexural pole is a root of the characteristic matrix with
+    // G_base(s a_T) at the complex pole, and the realized model's closed-loop response
+    // equals the frequency-domain solve of the shifted modulus.
+    use acld_core::temperature::{Arrhenius, TemperatureShift, Wlf};
+    use acld_core::viscoelastic::ModulusModel;
+    let shifts = [
+        (
+            TemperatureShift::Wlf(Wlf {
+                c1: 8.86,
+                c2: 101.6,
+                t_ref_c: 20.0,
+            }),
+            32.0,
+        ),
+        (
+            TemperatureShift::Arrhenius(Arrhenius {
+                activation_energy_j_mol: 2.0e5,
+                t_ref_c: 20.0,
+            }),
+            12.0,
+        ),
+    ];
+    for (shift, t_c) in shifts {
+        let mut s = scenarios::builtin("paper-ss").unwrap();
+        s.discretization.method = acld_core::layout::Method::Modes;
+        let base = match &s.patches[0].viscoelastic.modulus {
+            ModulusModel::PaperEq24(p) => acld_core::viscoelastic::Ghm::from_eq24(p),
+            other => panic!("paper-ss's modulus is {other:?}"),
+        };
+        s.patches[0].viscoelastic.modulus =
+            ModulusModel::Ghm(base.clone()).with_shift(shift).unwrap();
+        let s = s.with_temperature(t_c);
+        let a_t = s.patches[0]
+            .viscoelastic
+            .modulus
+            .shift_factor(Some(t_c), "temperature_c")
+            .unwrap();
+        assert!((a_t - 1.0).abs() > 0.5, "a real shift: a_T = {a_t}");
+        let layout = Layout::new(s).unwrap();
+        let cl = ClosedLoop::new(
+            &layout,
+            Feedback::common(1, Sensor::Point { xi: 0.5 }, -1.2e6, 0.0),
+            HostDamping::Reject,
+        )
+        .unwrap();
+        let m = &cl.ghm_model;
+        let n = m.n_dof();
+        let rows = cl.sensor_rows();
+        let z = |s: c64| -> Mat<c64> {
+            let g = base.at_laplace(s * a_t);
+            Mat::from_fn(n, n, |i, j| {
+                c64::new(m.stiffness()[(i, j)], 0.0)
+                    + s * s * m.mass()[(i, j)]
+                    + g * m.shear()[0][(i, j)]
+                    + cl.feedback.controller(0, s) * m.control_forces()[0][i] * rows[0][j]
+            })
+        };
+        let poles = cl.poles(1.0).unwrap();
+        let flexural: Vec<_> = poles
+            .iter()
+            .filter(|p| p.kind == PoleKind::Flexural)
+            .take(4)
+            .collect();
+        assert!(!flexural.is_empty());
+        for p in flexural {
+            let s = c64::new(p.re, p.im);
+            let at = singularity(&z(s));
+            let off = singularity(&z(s + c64::new(0.0, 0.05 * p.re.abs())));
+            assert!(
+                at < 1e-9 && off > 1e3 * at,
+                "{shift:?}: pole {s}: {at:e} vs {off:e}"
+            );
+        }
+        // The frequency domain: the scenario's own (shifted) modulus against the realized.
+        let mut ws = cl.model.workspace();
+        let mut gws = cl.ghm_model.workspace();
+        for f in [20.0, 63.0, 300.0, 2000.0] {
+            let w = 2.0 * PI * f;
+            let (q, v) = closed_loop_response(&cl.model, rows, &cl.feedback, w, &mut ws).unwrap();
+            let (gq, gv) =
+                closed_loop_response(&cl.ghm_model, rows, &cl.feedback, w, &mut gws).unwrap();
+            let rel = (v[0] - gv[0]).norm() / v[0].norm();
+            let qrel = q
+                .iter()
+                .zip(&gq)
+                .map(|(a, b)| (a - b).norm())
+                .fold(0.0, f64::max)
+                / q.iter().map(|a| a.norm()).fold(0.0, f64::max);
+            assert!(
+                rel < 1e-10 && qrel < 1e-10,
+                "{shift:?} at {f} Hz: {rel:e} {qrel:e}"
+            );
+        }
+    }
+}
