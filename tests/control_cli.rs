@@ -152,3 +152,211 @@ fn sweep_writes_csv_and_figures() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The columns of a CSV by header name.
+fn columns(csv: &str) -> Vec<(String, Vec<f64>)> {
+    let mut lines = csv.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|r| r.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    header
+        .into_iter()
+        .enumerate()
+        .map(|(i, h)| (h, rows.iter().map(|r| r[i]).collect()))
+        .collect()
+}
+
+fn column<'a>(cols: &'a [(String, Vec<f64>)], name: &str) -> &'a [f64] {
+    &cols
+        .iter()
+        .find(|c| c.0 == name)
+        .unwrap_or_else(|| panic!("{name}"))
+        .1
+}
+
+#[test]
+fn control_csv_has_the_loops_loss_factor_and_the_papers_rule() {
+    let dir = ACLD.temp_file("eta");
+    let d = dir.to_str().unwrap();
+    let sweep = |extra: &[&str]| {
+        let base = [
+            "control",
+            "paper-cantilever",
+            "--sensor",
+            "1",
+            "--from",
+            "20",
+            "--to",
+            "400",
+            "--points",
+            "15",
+            "--out",
+            d,
+        ];
+        let (ok, _, err) = acld(&[&base[..], extra].concat());
+        assert!(ok, "{err}");
+        std::fs::read_to_string(dir.join("control.csv")).unwrap()
+    };
+    let csv = sweep(&["--kp", "3e5"]);
+    // Added after the first columns, which stay where they were.
+    assert!(csv.starts_with("freq_hz,closed_loop_ke_db,passive_ke_db,max_ke_db,v1_abs_v,closed_loop_power_db,passive_power_db,max_power_db,min_ke_ke_db,min_power_power_db,closed_loop_loss_factor,passive_loss_factor,paper_loss_factor,max_loss_factor,paper_ke_db,paper_power_db\n"), "{}", csv.lines().next().unwrap());
+    let cols = columns(&csv);
+    let (closed, max, paper) = (
+        column(&cols, "closed_loop_loss_factor"),
+        column(&cols, "max_loss_factor"),
+        column(&cols, "paper_loss_factor"),
+    );
+    // The loop's voltage is one voltage among all: the maximum bounds its loss factor
+    // (Eq. 20 of the loop's own solve against the eigen maximizer), and the paper's.
+    for i in 0..closed.len() {
+        assert!(
+            closed[i] > 0.0 && closed[i] <= max[i] * (1.0 + 1e-9),
+            "row {i}"
+        );
+        assert!(
+            paper[i] > 0.0 && paper[i] <= max[i] * (1.0 + 1e-9),
+            "row {i}"
+        );
+    }
+    // The loop adds damping at its first resonance (29.995 Hz, eta 0.0891 against
+    // 0.0449 passive): the closed loop beats passive somewhere in the band.
+    let passive = column(&cols, "passive_loss_factor");
+    assert!(closed.iter().zip(passive).any(|(c, p)| c > p));
+    // At zero gain the loop is the passive beam: its Eq. 20 equals the evaluator's.
+    let cols = columns(&sweep(&[]));
+    let (closed, passive) = (
+        column(&cols, "closed_loop_loss_factor"),
+        column(&cols, "passive_loss_factor"),
+    );
+    for (c, p) in closed.iter().zip(passive) {
+        assert!((c - p).abs() <= 1e-9 * p, "{c} vs {p}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The keys of `control --json` present in every case (`at` only with --freq).
+const ALWAYS: [&str; 14] = [
+    "stable",
+    "max_real_part",
+    "gain_margin_db",
+    "phase_margin_deg",
+    "closed_loop_modes",
+    "resolves_to_hz",
+    "stable_in_resolved_band",
+    "max_real_part_in_resolved_band",
+    "unresolved_unstable_poles",
+    "lowest_unresolved_unstable_hz",
+    "margins_to_hz",
+    "unresolved_crossings",
+    "stability_tolerance",
+    "stable_decided_by_unresolved_poles",
+];
+
+fn control_json(args: &[&str]) -> serde_json::Value {
+    let (ok, out, err) = acld(&[&["control"], args, &["--json"]].concat());
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for key in ALWAYS {
+        assert!(v.get(key).is_some(), "{args:?}: {key} missing");
+    }
+    v
+}
+
+#[test]
+fn several_loops_have_every_key_and_margins() {
+    let two = [
+        "paper-ss",
+        "--patches",
+        "0.1-0.3,0.55-0.8",
+        "--sensor",
+        "extension",
+    ];
+    // Collocated rate feedback of the dissipative sign: stable, the loci never reach
+    // the negative real axis (no gain margin).
+    let v = control_json(&[&two[..], &["--kd", "-1e4"]].concat());
+    assert_eq!(v["stable"], true);
+    assert!(v["gain_margin_db"].is_null(), "{v}");
+    assert!(v["margins_to_hz"].as_f64().unwrap() > 1000.0);
+    // The other sign is unstable: a gain margin exists and says the gains must shrink.
+    let v = control_json(&[&two[..], &["--kd", "1e4"]].concat());
+    assert_eq!(v["stable"], false, "{v}");
+    let gm = v["gain_margin_db"].as_f64().expect("a margin");
+    assert!(gm < 0.0, "{gm}");
+    // One loop keeps its keys too.
+    control_json(&["paper-cantilever", "--sensor", "1", "--kp", "3e5"]);
+}
+
+#[test]
+fn the_verdict_says_its_tolerance_and_what_rests_on_mesh_poles() {
+    // The cantilever tip at KP 1.9e6: the largest real part is within the tolerance.
+    let v = control_json(&["paper-cantilever", "--sensor", "1", "--kp", "1.9e6"]);
+    let tol = v["stability_tolerance"].as_f64().unwrap();
+    let max_re = v["max_real_part"].as_f64().unwrap();
+    assert!(tol > 0.0 && max_re <= tol, "{max_re} vs {tol}");
+    assert_eq!(v["stable"], max_re <= tol);
+    // stable_decided_by_unresolved_poles: stable false while the resolved band is stable.
+    for kp in ["1.9e6", "2.05e6"] {
+        let v = control_json(&["paper-cantilever", "--sensor", "1", "--kp", kp]);
+        let decided = v["stable"] == false && v["stable_in_resolved_band"] == true;
+        assert_eq!(
+            v["stable_decided_by_unresolved_poles"], decided,
+            "{kp}: {v}"
+        );
+        if decided {
+            assert!(v["unresolved_unstable_poles"].as_u64().unwrap() > 0);
+            let (ok, out, _) = acld(&["control", "paper-cantilever", "--sensor", "1", "--kp", kp]);
+            assert!(ok && out.contains("needs a refined mesh"), "{out}");
+        }
+    }
+}
+
+#[test]
+fn a_temperature_shifted_modulus_is_accepted() {
+    let wlf = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/materials/paper-ss-wlf.toml"
+    );
+    let cold = control_json(&[
+        wlf,
+        "--temperature",
+        "10",
+        "--sensor",
+        "0.5",
+        "--kp",
+        "-1.2e6",
+    ]);
+    let warm = control_json(&[
+        wlf,
+        "--temperature",
+        "30",
+        "--sensor",
+        "0.5",
+        "--kp",
+        "-1.2e6",
+    ]);
+    // The core softens when warm: the first closed-loop mode is lower.
+    let f = |v: &serde_json::Value| v["closed_loop_modes"][0]["freq_hz"].as_f64().unwrap();
+    assert!(f(&warm) < f(&cold), "{} {}", f(&warm), f(&cold));
+    let out = ACLD.temp_file("wlf.csv");
+    let (ok, _, err) = acld(&[
+        "simulate",
+        wlf,
+        "--temperature",
+        "30",
+        "--sensor",
+        "0.5",
+        "--kp",
+        "-1.2e6",
+        "--input",
+        "impulse",
+        "--duration",
+        "0.01",
+        "--no-figure",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(std::fs::read_to_string(&out).unwrap().lines().count() > 100);
+    std::fs::remove_file(&out).unwrap();
+}

@@ -25,7 +25,12 @@ pub struct ControlArgs {
     /// The closed-loop response at this frequency (Hz), with the scenario's own modulus.
     #[arg(long = "freq", value_name = "HZ", allow_negative_numbers = true)]
     freq_hz: Option<f64>,
-    /// Print JSON.
+    /// Print JSON. `stable` is the verdict of every pole: none with a real part above
+    /// `stability_tolerance` (rad/s), 1e-13 of the largest |lambda|, the eigenvalues'
+    /// rounding (a real part within it is zero: an undamped pole). Poles above
+    /// `resolves_to_hz` are the discretization's: `stable_in_resolved_band` is the
+    /// verdict without them, `stable_decided_by_unresolved_poles` says `stable` is
+    /// false from them alone.
     #[arg(long)]
     json: bool,
     /// Sweep: first frequency (Hz).
@@ -85,10 +90,12 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
     let modes = cl.modes(1.0).map_err(err)?;
     let resolves = cl.resolves_to_hz().map_err(err)?;
     let band = acld_control::Stability::split(poles.iter().map(|p| c64::new(p.re, p.im)), resolves);
+    // One shared sensor: the scalar loop; several: the characteristic loci of the
+    // loop transfer matrix, a common factor on every gain (acld_control::loci).
     let margins = if cl.feedback.single_sensor() {
-        Some(cl.margins().map_err(err)?)
+        cl.margins().map_err(err)?
     } else {
-        None
+        cl.margins_of_loci().map_err(err)?
     };
     let at = match args.freq_hz {
         Some(f) => {
@@ -99,8 +106,8 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
         }
         None => None,
     };
-    let gm = margins.as_ref().and_then(|m| m.gain_margin_db);
-    let pm = margins.as_ref().and_then(|m| m.phase_margin_deg);
+    let gm = margins.gain_margin_db;
+    let pm = margins.phase_margin_deg;
     if args.json {
         let mut doc = serde_json::json!({
             "stable": stable,
@@ -125,11 +132,14 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
         doc["unresolved_unstable_poles"] = serde_json::json!(band.unresolved_unstable);
         doc["lowest_unresolved_unstable_hz"] =
             serde_json::json!(band.lowest_unresolved_unstable_hz);
-        if let Some(m) = &margins {
-            // The margins are read over crossings up to margins_to_hz.
-            doc["margins_to_hz"] = serde_json::json!(m.band_to_hz);
-            doc["unresolved_crossings"] = serde_json::json!(m.unresolved);
-        }
+        // The margins are read over crossings up to margins_to_hz.
+        doc["margins_to_hz"] = serde_json::json!(margins.band_to_hz);
+        doc["unresolved_crossings"] = serde_json::json!(margins.unresolved);
+        // The verdicts' tolerance: a real part at or below it is zero to rounding.
+        doc["stability_tolerance"] = serde_json::json!(verdict.rounding);
+        // `stable` is false only from poles above resolves_to_hz (mesh modes): a
+        // refined mesh may say otherwise.
+        doc["stable_decided_by_unresolved_poles"] = serde_json::json!(!stable && band.stable);
         doc["undamped_poles_hz"] = serde_json::json!(verdict
             .undamped
             .iter()
@@ -147,12 +157,13 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
             cl.realization.ranks
         );
         println!(
-            "stable: {stable} (largest real part {max_re:.6e} rad/s{}); the model is converged up to {resolves:.1} Hz (the frequency-domain resolution rule): a verdict that rests on higher poles is not to be trusted",
+            "stable: {stable} (largest real part {max_re:.6e} rad/s{}; tolerance {:.3e} rad/s, 1e-13 of the largest |lambda|); the model is converged up to {resolves:.1} Hz (the frequency-domain resolution rule): a verdict that rests on higher poles is not to be trusted",
             if marginal {
                 ", zero to rounding: an undamped pole"
             } else {
                 ""
-            }
+            },
+            verdict.rounding
         );
         if !band.stable || band.unresolved_unstable > 0 {
             println!(
@@ -164,27 +175,38 @@ pub fn run(args: &ControlArgs) -> Result<(), String> {
                     .map_or(String::new(), |f| format!(", the lowest at {f:.0} Hz (not resolved)"))
             );
         }
-        match &margins {
-            Some(m) => {
-                println!(
-                    "gain margin: {}; phase margin: {} (crossings up to {:.1} Hz)",
-                    gm.map_or("none (never crosses)".into(), |g| format!("{g:.2} dB")),
-                    acld_control::phase_margin_text(pm),
-                    m.band_to_hz
-                );
-                if m.unresolved.crossings > 0 {
-                    println!(
-                        "  above it: {} crossings from {:.0} Hz (gain margin {}, phase margin {}): not resolved, not trusted either way",
-                        m.unresolved.crossings,
-                        m.unresolved.lowest_hz.unwrap_or(f64::NAN),
-                        m.unresolved
-                            .gain_margin_db
-                            .map_or("none".into(), |g| format!("{g:.2} dB")),
-                        acld_control::phase_margin_text(m.unresolved.phase_margin_deg)
-                    );
+        if band.unresolved_unstable > 0 {
+            println!(
+                "  the poles above {resolves:.1} Hz are the discretization's (mesh or highest retained modes): the verdict there needs a refined mesh (a larger --elements, or --accuracy) to be trusted{}",
+                if band.stable {
+                    "; `stable: false` rests on them alone"
+                } else {
+                    ""
                 }
+            );
+        }
+        let m = &margins;
+        println!(
+            "gain margin: {}; phase margin: {} (crossings up to {:.1} Hz{})",
+            gm.map_or("none (never crosses)".into(), |g| format!("{g:.2} dB")),
+            acld_control::phase_margin_text(pm),
+            m.band_to_hz,
+            if cl.feedback.single_sensor() {
+                ""
+            } else {
+                "; several loops: a common factor on every gain, from the characteristic loci of the loop transfer matrix"
             }
-            None => println!("margins: not computed for one sensor per patch (several loops)"),
+        );
+        if m.unresolved.crossings > 0 {
+            println!(
+                "  above it: {} crossings from {:.0} Hz (gain margin {}, phase margin {}): not resolved, not trusted either way",
+                m.unresolved.crossings,
+                m.unresolved.lowest_hz.unwrap_or(f64::NAN),
+                m.unresolved
+                    .gain_margin_db
+                    .map_or("none".into(), |g| format!("{g:.2} dB")),
+                acld_control::phase_margin_text(m.unresolved.phase_margin_deg)
+            );
         }
         if let Some(p) = poles
             .iter()
@@ -275,12 +297,17 @@ fn sweep(
         let _ = write!(csv, ",v{k}_abs_v");
     }
     csv.push_str(
-        ",closed_loop_power_db,passive_power_db,max_power_db,min_ke_ke_db,min_power_power_db\n",
+        ",closed_loop_power_db,passive_power_db,max_power_db,min_ke_ke_db,min_power_power_db",
+    );
+    // Added after the first columns (a contract): the loss factors (Eq. 20) of the
+    // loop and of the open-loop strategies, and the paper's rule (Eq. 23).
+    csv.push_str(
+        ",closed_loop_loss_factor,passive_loss_factor,paper_loss_factor,max_loss_factor,paper_ke_db,paper_power_db\n",
     );
     let mut ws = cl.model.workspace();
     let mut rws = cl.model.radiation_workspace();
-    let mut ke = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut pw = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut ke = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut pw = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let cell = |x: Option<f64>| {
         x.filter(|v| v.is_finite())
             .map_or(String::new(), |m| m.to_string())
@@ -290,6 +317,8 @@ fn sweep(
         let w = 2.0 * PI * f;
         let (q, v) = cl.frequency_response(w, &mut ws).map_err(err)?;
         let closed = energy_db(cl.model.kinetic_energy(w, &q));
+        // Eq. 20 of the closed loop's own response (the workspace holds its solve at w).
+        let closed_eta = cl.model.loss_factor(ws.response(), &q);
         let point = evaluator.evaluate(f).map_err(|e| e.to_string())?;
         let passive = point.strategies.passive().kinetic_energy_db;
         let max = point.max().map(|m| m.kinetic_energy_db);
@@ -313,14 +342,27 @@ fn sweep(
             .strategies
             .result("min_power")
             .and_then(|m| m.sound_power_db);
+        let paper = point.strategies.result("paper");
         let _ = writeln!(
             csv,
-            ",{closed_power},{},{},{},{}",
+            ",{closed_power},{},{},{},{},{},{},{},{},{},{}",
             cell(passive_power),
             cell(max_power),
             cell(min_ke),
-            cell(min_power)
+            cell(min_power),
+            cell(Some(closed_eta)),
+            cell(Some(point.strategies.passive().loss_factor)),
+            cell(paper.map(|p| p.loss_factor)),
+            cell(point.max().map(|m| m.loss_factor)),
+            cell(paper.map(|p| p.kinetic_energy_db)),
+            cell(paper.and_then(|p| p.sound_power_db)),
         );
+        if let Some(p) = paper {
+            ke.4.push((f, p.kinetic_energy_db));
+            if let Some(x) = p.sound_power_db.filter(|x| x.is_finite()) {
+                pw.4.push((f, x));
+            }
+        }
         ke.0.push((f, closed));
         ke.1.push((f, passive));
         if let Some(m) = max {
@@ -354,6 +396,7 @@ fn sweep(
                 ("passive", ke.1.clone()),
                 ("max loss factor (ideal)", ke.2.clone()),
                 ("min kinetic energy (ideal)", ke.3.clone()),
+                ("paper's rule (ideal)", ke.4.clone()),
             ],
         )?,
     ));
@@ -369,9 +412,11 @@ fn sweep(
                 ("passive", pw.1.clone()),
                 ("max loss factor (ideal)", pw.2.clone()),
                 ("min sound power (ideal)", pw.3.clone()),
+                ("paper's rule (ideal)", pw.4.clone()),
             ],
         )?,
     ));
+    let top_hz = cl.resolves_to_hz().map_err(err)?;
     if cl.feedback.single_sensor() {
         let curve = cl.loop_curve().map_err(err)?;
         let mut lc = String::from("freq_hz,loop_re,loop_im,loop_abs_db,loop_phase_deg\n");
@@ -421,39 +466,15 @@ fn sweep(
                 )],
             )?,
         ));
-        // Nyquist in a compressed radius r -> r / (1 + r): the whole curve fits, -1 sits at -1/2.
-        let squash = |l: c64| l / (1.0 + l.norm());
-        let nyq: Vec<(f64, f64)> = curve
-            .iter()
-            .map(|(_, l)| {
-                let z = squash(*l);
-                (z.re, z.im)
-            })
+        figures.push(("nyquist.svg", nyquist_figure(&[curve], top_hz)?));
+    } else {
+        // Several loops: the characteristic loci of the loop transfer matrix.
+        let loci = cl.characteristic_loci().map_err(err)?;
+        let n = loci.first().map_or(0, |c| c.1.len());
+        let curves: Vec<Vec<(f64, c64)>> = (0..n)
+            .map(|i| loci.iter().map(|(w, ls)| (*w, ls[i])).collect())
             .collect();
-        let mirror: Vec<(f64, f64)> = nyq.iter().map(|&(x, y)| (x, -y)).collect();
-        figures.push((
-            "nyquist.svg",
-            line_figure(
-                "Nyquist plot of L, radius compressed r/(1+r) (-1 at -0.5)",
-                "Re",
-                "Im",
-                false,
-                &[
-                    ("L(j w), w > 0", nyq),
-                    ("w < 0", mirror),
-                    (
-                        "-1 (compressed to -0.5)",
-                        vec![
-                            (-0.56, 0.0),
-                            (-0.44, 0.0),
-                            (-0.5, 0.0),
-                            (-0.5, 0.06),
-                            (-0.5, -0.06),
-                        ],
-                    ),
-                ],
-            )?,
-        ));
+        figures.push(("nyquist.svg", nyquist_figure(&curves, top_hz)?));
     }
     // Root locus: the gains times 0 to 2, flexural poles within the resolved band.
     let gains: Vec<f64> = (0..=40).map(|i| i as f64 / 20.0).collect();
@@ -534,13 +555,30 @@ fn line_figure(
     logx: bool,
     series: &[(&str, Vec<(f64, f64)>)],
 ) -> Result<String, String> {
-    let (x0, x1, y0, y1) = bounds(series);
+    let (mut x0, mut x1, y0, y1) = bounds(series);
+    if logx && x0 > 0.0 {
+        // Whole decades, so that both ends of a log axis carry a label.
+        x0 = 10f64.powf((x0.log10() + 1e-9).floor());
+        x1 = 10f64.powf((x1.log10() - 1e-9).ceil()).max(10.0 * x0);
+    }
     let mut f = Figure::new(title, xl, yl, YScale::Linear);
     f.x_log = logx;
     f.x_range = Some((x0, x1));
     f.y_range = Some((y0, y1));
-    let palette = [colors::PAPER, colors::PASSIVE, colors::MAX, colors::OTHER];
-    let dashes = [Dash::Solid, Dash::Dashed, Dash::Dotted, Dash::LongDash];
+    let palette = [
+        colors::PAPER,
+        colors::PASSIVE,
+        colors::MAX,
+        colors::OTHER,
+        colors::BARE,
+    ];
+    let dashes = [
+        Dash::Solid,
+        Dash::Dashed,
+        Dash::Dotted,
+        Dash::LongDash,
+        Dash::Dashed,
+    ];
     for (i, (name, s)) in series.iter().enumerate() {
         f.lines.push(Line {
             label: name.to_string(),
@@ -570,6 +608,95 @@ fn scatter_figure(title: &str, xl: &str, yl: &str, pts: &[(f64, f64)]) -> Result
         points: pts.to_vec(),
         color: colors::PASSIVE,
         radius: 2,
+    });
+    render(&f).map_err(|e| format!("figure {title}: {e}"))
+}
+
+/// The log-polar radius of `|L|`: `log10 |L|` from -2 (the centre) to 2 (twice the
+/// unit circle, where it is clipped), so `|L| = 1` is the unit circle and -1 stays
+/// at -1 whatever the loop's range.
+fn log_polar(l: c64) -> (f64, f64) {
+    let r = ((l.norm().log10() + 2.0) / 2.0).clamp(0.0, 2.0);
+    let r = if r.is_finite() { r } else { 0.0 };
+    let a = l.arg();
+    (r * a.cos(), r * a.sin())
+}
+
+/// The Nyquist figure of one loop or of the characteristic loci of several, over the
+/// band the model resolves only (the mesh's own loops above it are not the beam's),
+/// in the log-polar view of [`log_polar`], -1 marked.
+fn nyquist_figure(curves: &[Vec<(f64, c64)>], top_hz: f64) -> Result<String, String> {
+    let top = 2.0 * PI * top_hz;
+    let title = format!(
+        "Nyquist of {} to {top_hz:.0} Hz (resolved band only); log-polar r = (log10|L| + 2)/2",
+        if curves.len() > 1 {
+            "the loci of L"
+        } else {
+            "L"
+        }
+    );
+    let mut f = Figure::new(&title, "Re (log-polar)", "Im (log-polar)", YScale::Linear);
+    // About equal scales on the 960 x 560 canvas.
+    f.x_range = Some((-3.6, 3.6));
+    f.y_range = Some((-2.2, 2.2));
+    let circle = |rho: f64| -> Vec<(f64, Option<f64>)> {
+        (0..=180)
+            .map(|i| {
+                let t = 2.0 * PI * i as f64 / 180.0;
+                (rho * t.cos(), Some(rho * t.sin()))
+            })
+            .collect()
+    };
+    for (rho, label, dash) in [
+        (1.0, "|L| = 1", Dash::Dashed),
+        (0.5, "|L| = 0.1", Dash::Dotted),
+        (1.5, "|L| = 10", Dash::Dotted),
+        (2.0, "|L| >= 100 (clipped)", Dash::LongDash),
+    ] {
+        f.lines.push(Line {
+            label: label.into(),
+            points: circle(rho),
+            color: colors::BARE,
+            dash,
+            width: 1,
+        });
+    }
+    let palette = [colors::PAPER, colors::PASSIVE, colors::MAX, colors::OTHER];
+    for (i, c) in curves.iter().enumerate() {
+        let band: Vec<(f64, f64)> = c
+            .iter()
+            .filter(|(w, _)| *w <= top)
+            .map(|(_, l)| log_polar(*l))
+            .collect();
+        let name = if curves.len() > 1 {
+            format!("locus {}, w > 0", i + 1)
+        } else {
+            "L(j w), w > 0".into()
+        };
+        f.lines.push(Line {
+            label: name,
+            points: band.iter().map(|&(x, y)| (x, Some(y))).collect(),
+            color: palette[i % palette.len()],
+            dash: Dash::Solid,
+            width: 2,
+        });
+        f.lines.push(Line {
+            label: if curves.len() > 1 {
+                format!("locus {}, w < 0", i + 1)
+            } else {
+                "w < 0".into()
+            },
+            points: band.iter().map(|&(x, y)| (x, Some(-y))).collect(),
+            color: palette[i % palette.len()],
+            dash: Dash::Dashed,
+            width: 1,
+        });
+    }
+    f.points.push(Points {
+        label: "-1".into(),
+        points: vec![(-1.0, 0.0)],
+        color: colors::BARE,
+        radius: 5,
     });
     render(&f).map_err(|e| format!("figure {title}: {e}"))
 }
