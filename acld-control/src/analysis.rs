@@ -307,16 +307,7 @@ impl ClosedLoop {
             .map(|l| l.sensor.row(&model))
             .collect::<Result<Vec<_>>>()?;
         let open = crate::feedback::loop_system(&realization, &rows, &feedback.scaled(0.0));
-        // A rational controller's loop stays on the dense QR: on a fitted order-4
-        // controller (tests/ideal_control.rs) the update's roots were up to 1e-5
-        // relative off the dense QR's, on a well-conditioned eigenbasis; not yet
-        // understood, so not used there.
-        let structured = feedback.loops.iter().all(|l| l.rational.is_none());
-        let built = if structured {
-            crate::eigenbasis::OpenLoopBasis::new(&open)
-        } else {
-            None
-        };
+        let built = crate::eigenbasis::OpenLoopBasis::new(&open);
         let (basis, open_loop) = match built {
             Some((b, values)) => (Some(b), values),
             None => (None, eigenvalues(&open.closed())?),

@@ -1,8 +1,8 @@
 //! The closed-loop poles as a low-rank update of the open loop's eigenbasis against the
 //! dense Hessenberg/QR of the closed-loop matrix: every pole, matched one to one, and
-//! the stability verdict, over laws (displacement, rate, low-pass, rational, two patches
-//! with their own sensors), gains through the stability boundary and both
-//! discretizations.
+//! the stability verdict, over laws (displacement, rate, low-pass, rational controllers
+//! of orders 1 to 6 and fitted ones, two patches with their own sensors), gains through
+//! the stability boundary and both discretizations.
 
 use acld_control::{ClosedLoop, Feedback, HostDamping, Rational, Sensor, Stability};
 use acld_core::layout::Method;
@@ -121,16 +121,9 @@ fn the_eigenbasis_update_gives_the_dense_poles_for_rational_and_multi_patch_laws
             c64::new(-3000.0, -1000.0),
         ],
     });
-    // A rational loop stays on the dense QR (the update missed a fitted order-4
-    // controller's poles by 1e-5 in tests/ideal_control.rs): what it gives is the dense.
+    // Its poles and zeros near the plant's lowest (about 63 Hz and 281 Hz).
     let cl = ClosedLoop::new(&ss, fb, HostDamping::Reject).unwrap();
-    for g in [0.1, 1.0] {
-        assert!(
-            !cl.eigenvalues_structured(g),
-            "ss rational x{g}: not the dense QR"
-        );
-        assert_eq!(cl.eigenvalues(g).unwrap(), cl.eigenvalues_dense(g).unwrap());
-    }
+    check("ss rational", &cl, &[0.1, 1.0]);
     // Two patches, each its own sensor and gains (a rank-2 update), with a low-pass.
     let two = layout("paper-ss", false, Some(&[(0.05, 0.25), (0.55, 0.8)]));
     let mut fb = Feedback::common(2, Sensor::Point { xi: 0.3 }, -1e6, 0.0);
@@ -175,6 +168,20 @@ fn the_eigenbasis_update_classifies_the_poles_as_the_dense_qr() {
     let mut fb2 = Feedback::common(2, Sensor::Point { xi: 0.3 }, -1e6, 0.0);
     fb2.loops[1].sensor = Sensor::SlopeDifference { patch: 1 };
     fb2.loops[1].kd = 0.5;
+    // A rational controller (its poles by the first two modes) behind a low-pass: the
+    // loop states' part of each eigenvector from the resolvent of their block.
+    let ss = layout("paper-ss", false, None);
+    let mut rat = Feedback::common(1, Sensor::Point { xi: 0.5 }, 0.0, 0.0);
+    rat.loops[0].rational = Some(rational(
+        -5e8,
+        &[c64::new(-30.0, 1700.0), c64::new(-200.0, 0.0)],
+        &[
+            c64::new(-11.0, 1751.0),
+            c64::new(-20.0, 402.0),
+            c64::new(-8000.0, 0.0),
+        ],
+    ));
+    rat.cutoff_hz = Some(3000.0);
     for (name, cl, g) in [
         (
             "cantilever KP",
@@ -194,6 +201,11 @@ fn the_eigenbasis_update_classifies_the_poles_as_the_dense_qr() {
         (
             "ss two patches",
             ClosedLoop::new(&two, fb2, HostDamping::Reject).unwrap(),
+            1.0,
+        ),
+        (
+            "ss rational, low-pass",
+            ClosedLoop::new(&ss, rat, HostDamping::Reject).unwrap(),
             1.0,
         ),
     ] {
@@ -236,4 +248,245 @@ fn the_eigenbasis_update_classifies_the_poles_as_the_dense_qr() {
             );
         }
     }
+}
+
+/// The fitted order-2 and order-4 controllers of `H*` (minimum kinetic energy, a point
+/// sensor at mid-span of the simply supported beam, vector fitting over 10-1000 Hz; the
+/// facade's tests/ideal_control.rs fits them): the order-4 one is the loop whose poles
+/// the earlier update (the whole loop system diagonalized, the controller's modes
+/// included) missed by up to 6e-4 relative. Against the dense QR of the cascade
+/// realization and against the pole-residue block realization of `fit`.
+#[test]
+fn the_eigenbasis_update_gives_the_fitted_controllers_poles() {
+    use acld_control::fit::{closed_loop_eigenvalues, PoleResidue};
+    let mut sc = scenarios::builtin("paper-ss").unwrap();
+    sc.modes.flexural = 6;
+    sc.modes.longitudinal = 6;
+    let ss = Layout::new(sc).unwrap();
+    let sensor = Sensor::Point { xi: 0.5 };
+    let fits = [
+        PoleResidue {
+            poles: vec![
+                c64::new(-625.6286199145059, 0.0),
+                c64::new(-1754.3029195768393, 0.0),
+            ],
+            residues: vec![
+                c64::new(-1609258103.715542, 0.0),
+                c64::new(1224279541.7724223, 0.0),
+            ],
+            direct: -20749.48703806946,
+        },
+        PoleResidue {
+            poles: vec![
+                c64::new(-225.45011742029394, 0.0),
+                c64::new(-1290.400416687998, 0.0),
+                c64::new(-315.4590738193761, 9646.110602715304),
+            ],
+            residues: vec![
+                c64::new(22327298599.764168, 0.0),
+                c64::new(-5937256635.393585, 0.0),
+                c64::new(46164865832.233635, 1181662158781.9138),
+            ],
+            direct: 262819981.9712603,
+        },
+    ];
+    let cascades = [
+        Rational {
+            gain: -20749.48703806946,
+            zeros: vec![
+                c64::new(-13518.3998453273, 0.0),
+                c64::new(-7415.1740679149025, 0.0),
+            ],
+            poles: vec![
+                c64::new(-625.6286199145059, 0.0),
+                c64::new(-1754.3029195768393, 0.0),
+            ],
+        },
+        Rational {
+            gain: 262819981.9712603,
+            zeros: vec![
+                c64::new(-1237.5805088552902, 529.9263412954676),
+                c64::new(-1237.5805088552902, -529.9263412954676),
+                c64::new(-42.63698985766594, 2533.1047426713053),
+                c64::new(-42.63698985766594, -2533.1047426713053),
+            ],
+            poles: vec![
+                c64::new(-225.45011742029394, 0.0),
+                c64::new(-1290.400416687998, 0.0),
+                c64::new(-315.4590738193761, 9646.110602715304),
+                c64::new(-315.4590738193761, -9646.110602715304),
+            ],
+        },
+    ];
+    let zero = ClosedLoop::new(
+        &ss,
+        Feedback::common(1, sensor, 0.0, 0.0),
+        HostDamping::Reject,
+    )
+    .unwrap();
+    for (fit, h) in fits.iter().zip(cascades) {
+        let order = h.poles.len();
+        let mut fb = Feedback::common(1, sensor, 0.0, 0.0);
+        fb.loops[0].rational = Some(h);
+        let cl = ClosedLoop::new(&ss, fb, HostDamping::Reject).unwrap();
+        assert!(cl.eigenvalues_structured(1.0), "order {order}: fell back");
+        let fast = cl.eigenvalues(1.0).unwrap();
+        let dense = cl.eigenvalues_dense(1.0).unwrap();
+        let other = closed_loop_eigenvalues(&zero, std::slice::from_ref(fit)).unwrap();
+        // The two structured computations (this update; the pole-residue block
+        // realization by the dense QR) agree to 1e-9 on every pole; the cascade's dense
+        // QR agrees with them to 1e-9 except on the viscoelastic cluster near -1270
+        // rad/s (poles 0.02 rad/s apart), where it is the one off (by up to 3e-8, as far
+        // from both as they are from each other's 1e-10).
+        let d_other = matched(&fast, &other);
+        eprintln!("order {order}: update against the pole-residue realization {d_other:.2e}");
+        assert!(
+            d_other <= 1e-9,
+            "order {order}: {d_other:e} from the pole-residue QR"
+        );
+        let mut used = vec![false; fast.len()];
+        let mut used_o = vec![false; other.len()];
+        let mut worst = 0.0f64;
+        for x in &dense {
+            let nearest = |v: &[c64], used: &mut [bool]| {
+                let (j, d) = v
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| !used[*j])
+                    .map(|(j, y)| (j, (x - y).norm()))
+                    .min_by(|p, q| p.1.total_cmp(&q.1))
+                    .unwrap();
+                used[j] = true;
+                d / x.norm()
+            };
+            let (d, o) = (nearest(&fast, &mut used), nearest(&other, &mut used_o));
+            if o <= 1e-9 {
+                worst = worst.max(d);
+                assert!(d <= 1e-9, "order {order}: {x} {d:e} from the dense QR");
+            } else {
+                // The dense QR off both: the update no farther from it than the other.
+                assert!(
+                    d <= 1.01 * o + 1e-10,
+                    "order {order}: {x} {d:e} against {o:e}"
+                );
+            }
+        }
+        eprintln!("order {order}: update against the cascade's dense QR {worst:.2e}");
+    }
+}
+
+/// `gain` times the product over `zeros` over the product over `poles`, conjugates
+/// added for each complex entry.
+fn rational(gain: f64, zeros: &[c64], poles: &[c64]) -> Rational {
+    let both = |v: &[c64]| {
+        v.iter()
+            .flat_map(|z| {
+                if z.im == 0.0 {
+                    vec![*z]
+                } else {
+                    vec![*z, z.conj()]
+                }
+            })
+            .collect::<Vec<_>>()
+    };
+    Rational {
+        gain,
+        zeros: both(zeros),
+        poles: both(poles),
+    }
+}
+
+/// Hand-written rational controllers of orders 1 to 6 whose poles and zeros sit near
+/// the simply supported beam's lowest poles (-14.8+398.5i, -11.9+1749.5i,
+/// -49.1+4261.0i, -29.2+6971.0i rad/s), a repeated pole, with and without a low-pass,
+/// and two patches (a rational and a PD loop, and two rational loops), at gains of both
+/// signs through the stability boundary: every pole matched to the dense QR's to 1e-9.
+#[test]
+fn the_eigenbasis_update_gives_the_dense_poles_for_rational_controllers_of_orders_1_to_6() {
+    let ss = layout("paper-ss", false, None);
+    let c = c64::new;
+    let laws: Vec<(&str, Rational)> = vec![
+        ("order 1", rational(-3e8, &[], &[c(-400.0, 0.0)])),
+        (
+            "order 2, a pair by the first mode",
+            rational(-1e6, &[c(-100.0, 0.0)], &[c(-20.0, 402.0)]),
+        ),
+        (
+            "order 2, a repeated pole",
+            rational(-1e9, &[c(-500.0, 0.0)], &[c(-2000.0, 0.0), c(-2000.0, 0.0)]),
+        ),
+        (
+            "order 3",
+            rational(
+                -2e6,
+                &[c(-12.0, 1740.0)],
+                &[c(-15.0, 1760.0), c(-3000.0, 0.0)],
+            ),
+        ),
+        (
+            "order 4",
+            rational(
+                -1e5,
+                &[c(-10.0, 395.0), c(-60.0, 4200.0)],
+                &[c(-14.0, 399.0), c(-50.0, 4270.0)],
+            ),
+        ),
+        (
+            "order 5",
+            rational(
+                -5e8,
+                &[c(-30.0, 1700.0), c(-200.0, 0.0)],
+                &[c(-11.0, 1751.0), c(-40.0, 6900.0), c(-8000.0, 0.0)],
+            ),
+        ),
+        (
+            "order 6",
+            rational(
+                -1e5,
+                &[c(-14.0, 398.0), c(-12.0, 1749.0), c(-300.0, 0.0)],
+                &[c(-15.0, 398.6), c(-11.5, 1750.0), c(-29.0, 6972.0)],
+            ),
+        ),
+    ];
+    for (name, h) in laws {
+        let mut fb = Feedback::common(1, Sensor::Point { xi: 0.5 }, 0.0, 0.0);
+        fb.loops[0].rational = Some(h);
+        check(
+            &format!("ss rational {name}"),
+            &ClosedLoop::new(&ss, fb.clone(), HostDamping::Reject).unwrap(),
+            &[0.01, 0.3, 1.0, 3.0, -0.5],
+        );
+        fb.cutoff_hz = Some(3000.0);
+        check(
+            &format!("ss rational {name}, low-pass"),
+            &ClosedLoop::new(&ss, fb, HostDamping::Reject).unwrap(),
+            &[1.0],
+        );
+    }
+    // Two patches: a rational loop and a PD loop, then two rational loops.
+    let two = layout("paper-ss", false, Some(&[(0.05, 0.25), (0.55, 0.8)]));
+    let mut fb = Feedback::common(2, Sensor::Point { xi: 0.3 }, -1e6, 0.0);
+    fb.loops[0].kp = 0.0;
+    fb.loops[0].rational = Some(rational(-3e6, &[c(-100.0, 0.0)], &[c(-20.0, 402.0)]));
+    fb.loops[1].sensor = Sensor::SlopeDifference { patch: 1 };
+    fb.loops[1].kp = 3e3;
+    fb.loops[1].kd = 0.5;
+    check(
+        "ss two patches, rational and PD",
+        &ClosedLoop::new(&two, fb.clone(), HostDamping::Reject).unwrap(),
+        &[0.5, 1.0, 4.0],
+    );
+    fb.loops[1].kp = 0.0;
+    fb.loops[1].kd = 0.0;
+    fb.loops[1].rational = Some(rational(
+        4e6,
+        &[c(-12.0, 1740.0)],
+        &[c(-15.0, 1760.0), c(-3000.0, 0.0)],
+    ));
+    fb.cutoff_hz = Some(5000.0);
+    check(
+        "ss two rational patches, low-pass",
+        &ClosedLoop::new(&two, fb, HostDamping::Reject).unwrap(),
+        &[0.5, 1.0],
+    );
 }
