@@ -102,16 +102,19 @@ fn modes(layout: &Layout) -> Vec<(&'static str, f64)> {
     let df = ["damped f1", "damped f2", "damped f3", "damped f4"];
     let de = ["damped eta1", "damped eta2", "damped eta3", "damped eta4"];
     let mut out = Vec::new();
+    let failed = |what: &str, e: &dyn std::fmt::Display| {
+        println!(
+            "{what} of {} ({}:{} {}): {e}",
+            layout.scenario().name,
+            sd.elements,
+            sd.order,
+            layout.scenario().beam.kinematics
+        )
+    };
     let natural = match m.natural_frequencies(4) {
         Ok(n) => n,
         Err(e) => {
-            println!(
-                "natural frequencies of {} ({}:{} {}): {e}",
-                layout.scenario().name,
-                sd.elements,
-                sd.order,
-                layout.scenario().beam.kinematics
-            );
+            failed("natural frequencies", &e);
             return nf
                 .iter()
                 .chain(&df)
@@ -126,13 +129,7 @@ fn modes(layout: &Layout) -> Vec<(&'static str, f64)> {
     let damped = match m.damped_modes(4) {
         Ok(d) => d,
         Err(e) => {
-            println!(
-                "damped modes of {} ({}:{} {}): {e}",
-                layout.scenario().name,
-                sd.elements,
-                sd.order,
-                layout.scenario().beam.kinematics
-            );
+            failed("damped modes", &e);
             // Keep the zip aligned: NaN marks the failure.
             return out
                 .into_iter()
