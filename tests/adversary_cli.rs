@@ -2,24 +2,14 @@
 //! their value, a write-protected output file is refused and left as it was, and
 //! a directory output given a file is refused before any work.
 
-use acld_testkit::cli::{hidden_temporaries, Cli};
+use acld_testkit::cli::{hidden_temporaries, Cli, THREE_ROW_SWEEP};
 
 /// The program; temporary folders `acld-adversary-*`.
 const ACLD: Cli = Cli::new(env!("CARGO_BIN_EXE_acld"), "acld-adversary");
 
 /// `args` fails with a clean error whose `error:` line holds every needle.
 fn refused(args: &[&str], needles: &[&str]) -> String {
-    let (code, stdout, stderr) = ACLD.run(args).parts();
-    assert_ne!(code, 0, "{args:?} should fail; stdout: {stdout}");
-    assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
-    let line = stderr
-        .lines()
-        .find(|l| l.starts_with("error:"))
-        .unwrap_or_else(|| panic!("{args:?}: no error line in {stderr}"));
-    for n in needles {
-        assert!(line.contains(n), "{args:?}: expected `{n}` in: {line}");
-    }
-    stdout
+    ACLD.refused(args, needles)
 }
 
 /// A NaN or an infinity on a flag is shown as such in the error (the CSV
@@ -101,19 +91,7 @@ fn a_read_only_output_file_is_refused_and_kept() {
     std::fs::write(&out, "old contents\n").unwrap();
     std::fs::set_permissions(&out, std::fs::Permissions::from_mode(0o444)).unwrap();
     let path = out.to_str().unwrap();
-    let sweep = [
-        "sweep",
-        "paper-ss",
-        "--from",
-        "10",
-        "--to",
-        "30",
-        "--step",
-        "10",
-        "--no-sound-power",
-        "--out",
-        path,
-    ];
+    let sweep = [&THREE_ROW_SWEEP[..], &["--out", path]].concat();
     refused(&sweep, &["cannot write", "read-only"]);
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "old contents\n");
     assert!(hidden_temporaries(&dir).is_empty());
