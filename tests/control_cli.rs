@@ -12,15 +12,20 @@ fn acld(args: &[&str]) -> (bool, String, String) {
 
 #[test]
 fn json_has_the_issue_keys_and_at_only_with_freq() {
-    let (ok, out, err) = acld(&[
-        "control",
-        "paper-cantilever",
-        "--sensor",
-        "1",
-        "--kp",
-        "3e5",
-        "--json",
-    ]);
+    // The cantilever's tip sensed, proportional gain 3e5.
+    let tip = |extra: &[&str]| {
+        let base = [
+            "control",
+            "paper-cantilever",
+            "--sensor",
+            "1",
+            "--kp",
+            "3e5",
+            "--json",
+        ];
+        acld(&[&base[..], extra].concat())
+    };
+    let (ok, out, err) = tip(&[]);
     assert!(ok, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     for key in [
@@ -39,17 +44,7 @@ fn json_has_the_issue_keys_and_at_only_with_freq() {
     // The issue's independent FE model: 29.995 Hz, eta 0.0891.
     assert!((first["freq_hz"].as_f64().unwrap() - 29.995).abs() < 0.01);
     assert!((first["loss_factor"].as_f64().unwrap() - 0.0891).abs() < 0.0005);
-    let (ok, out, _) = acld(&[
-        "control",
-        "paper-cantilever",
-        "--sensor",
-        "1",
-        "--kp",
-        "3e5",
-        "--freq",
-        "29",
-        "--json",
-    ]);
+    let (ok, out, _) = tip(&["--freq", "29"]);
     assert!(ok);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let at = &v["at"];

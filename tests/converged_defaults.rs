@@ -9,9 +9,9 @@
 use acld::core::layout::{Layout, Method, ModeCounts, DEFAULT_ELEMENTS, DEFAULT_METHOD};
 use acld::core::{scenarios, Model, Scenario};
 use acld::evaluate::{Evaluator, EvaluatorOptions, PointResult};
+use acld_testkit::cli::Cli;
 use estimate::{evaluator, pinned, BEAMS};
 use goal::worst_over_target;
-use std::process::Command;
 
 #[path = "../examples/common/goal.rs"]
 mod goal;
@@ -160,16 +160,11 @@ fn default_natural_frequencies_and_damped_modes_meet_the_goal() {
     }
 }
 
+/// The program; temporary folders `acld-converged-*`.
+const ACLD: Cli = Cli::new(env!("CARGO_BIN_EXE_acld"), "acld-converged");
+
 fn acld(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    ACLD.run(args).success_parts()
 }
 
 const RESOLVE: &str = "above what the elements resolve";
@@ -186,40 +181,28 @@ fn the_resolution_warning_fires_above_the_resolved_frequency_only() {
     assert!((top2 / top - 4.0).abs() < 1e-9);
     let below = format!("{}", (0.9 * top).round());
     let above = format!("{}", (1.2 * top).round());
-    let (ok, _, err) = acld(&[
-        "eval",
-        "paper-ss",
-        "--freq",
-        &below,
-        "--no-sound-power",
-        "--json",
-        "--discretization",
-        "elements",
-    ]);
+    // paper-ss at `freq` on the elements, no sound power.
+    let eval = |freq: &str, extra: &[&str]| {
+        let base = [
+            "eval",
+            "paper-ss",
+            "--freq",
+            freq,
+            "--no-sound-power",
+            "--discretization",
+            "elements",
+        ];
+        acld(&[&base[..], extra].concat())
+    };
+    let (ok, _, err) = eval(&below, &["--json"]);
     assert!(ok && !err.contains(RESOLVE), "{err}");
-    let (ok, _, err) = acld(&[
-        "eval",
-        "paper-ss",
-        "--freq",
-        &above,
-        "--no-sound-power",
-        "--json",
-        "--discretization",
-        "elements",
-    ]);
+    let (ok, _, err) = eval(&above, &["--json"]);
     assert!(ok && err.contains(RESOLVE), "{err}");
     // The mesh the warning asks for does resolve it.
-    let (ok, _, err) = acld(&[
-        "eval",
-        "paper-ss",
-        "--freq",
+    let (ok, _, err) = eval(
         &above,
-        "--no-sound-power",
-        "--discretization",
-        "elements",
-        "--elements",
-        &format!("{}", 2 * DEFAULT_ELEMENTS),
-    ]);
+        &["--elements", &format!("{}", 2 * DEFAULT_ELEMENTS)],
+    );
     assert!(ok && !err.contains(RESOLVE), "{err}");
     // Above the resolved frequency a mesh does miss the target somewhere, so the
     // warning is not idle: the default mesh resolves past 10 kHz, so 5 elements of
@@ -270,8 +253,7 @@ fn a_modes_table_or_flag_keeps_the_assumed_modes() {
     let s = Scenario::from_toml_str(&both).unwrap();
     assert_eq!(s.discretization.method, Method::Elements);
     // --modes-* means the modes, on a file on the elements too.
-    let dir = std::env::temp_dir().join(format!("acld-converged-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = ACLD.temp_dir("modes");
     let file = dir.join("fe.toml");
     std::fs::write(&file, &both).unwrap();
     let f = file.to_str().unwrap();
