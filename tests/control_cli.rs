@@ -10,22 +10,16 @@ fn acld(args: &[&str]) -> (bool, String, String) {
     ACLD.run(args).success_parts()
 }
 
+/// `acld control` on the cantilever with its tip sensed, then `extra`.
+fn tip(extra: &[&str]) -> (bool, String, String) {
+    acld(&[&["control", "paper-cantilever", "--sensor", "1"][..], extra].concat())
+}
+
 #[test]
 fn json_has_the_issue_keys_and_at_only_with_freq() {
-    // The cantilever's tip sensed, proportional gain 3e5.
-    let tip = |extra: &[&str]| {
-        let base = [
-            "control",
-            "paper-cantilever",
-            "--sensor",
-            "1",
-            "--kp",
-            "3e5",
-            "--json",
-        ];
-        acld(&[&base[..], extra].concat())
-    };
-    let (ok, out, err) = tip(&[]);
+    // Proportional gain 3e5.
+    let kp = |extra: &[&str]| tip(&[&["--kp", "3e5", "--json"][..], extra].concat());
+    let (ok, out, err) = kp(&[]);
     assert!(ok, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     for key in [
@@ -44,7 +38,7 @@ fn json_has_the_issue_keys_and_at_only_with_freq() {
     // The issue's independent FE model: 29.995 Hz, eta 0.0891.
     assert!((first["freq_hz"].as_f64().unwrap() - 29.995).abs() < 0.01);
     assert!((first["loss_factor"].as_f64().unwrap() - 0.0891).abs() < 0.0005);
-    let (ok, out, _) = tip(&["--freq", "29"]);
+    let (ok, out, _) = kp(&["--freq", "29"]);
     assert!(ok);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let at = &v["at"];
@@ -95,22 +89,9 @@ fn bad_input_names_the_flag() {
 fn sweep_writes_csv_and_figures() {
     let dir = ACLD.temp_file("sweep");
     let d = dir.to_str().unwrap();
-    // The cantilever's tip sensed, 20-200 Hz, into `d`.
-    let sweep = |extra: &[&str]| {
-        let base = [
-            "control",
-            "paper-cantilever",
-            "--sensor",
-            "1",
-            "--from",
-            "20",
-            "--to",
-            "200",
-            "--out",
-            d,
-        ];
-        acld(&[&base[..], extra].concat())
-    };
+    // 20-200 Hz into `d`.
+    let sweep =
+        |extra: &[&str]| tip(&[&["--from", "20", "--to", "200", "--out", d][..], extra].concat());
     let (ok, _, err) = sweep(&["--kp", "3e5", "--points", "12"]);
     assert!(ok, "{err}");
     let csv = std::fs::read_to_string(dir.join("control.csv")).unwrap();
