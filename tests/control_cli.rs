@@ -10,17 +10,16 @@ fn acld(args: &[&str]) -> (bool, String, String) {
     ACLD.run(args).success_parts()
 }
 
+/// `acld control` on the cantilever with its tip sensed, then `extra`.
+fn tip(extra: &[&str]) -> (bool, String, String) {
+    acld(&[&["control", "paper-cantilever", "--sensor", "1"][..], extra].concat())
+}
+
 #[test]
 fn json_has_the_issue_keys_and_at_only_with_freq() {
-    let (ok, out, err) = acld(&[
-        "control",
-        "paper-cantilever",
-        "--sensor",
-        "1",
-        "--kp",
-        "3e5",
-        "--json",
-    ]);
+    // Proportional gain 3e5.
+    let kp = |extra: &[&str]| tip(&[&["--kp", "3e5", "--json"][..], extra].concat());
+    let (ok, out, err) = kp(&[]);
     assert!(ok, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     for key in [
@@ -39,17 +38,7 @@ fn json_has_the_issue_keys_and_at_only_with_freq() {
     // The issue's independent FE model: 29.995 Hz, eta 0.0891.
     assert!((first["freq_hz"].as_f64().unwrap() - 29.995).abs() < 0.01);
     assert!((first["loss_factor"].as_f64().unwrap() - 0.0891).abs() < 0.0005);
-    let (ok, out, _) = acld(&[
-        "control",
-        "paper-cantilever",
-        "--sensor",
-        "1",
-        "--kp",
-        "3e5",
-        "--freq",
-        "29",
-        "--json",
-    ]);
+    let (ok, out, _) = kp(&["--freq", "29"]);
     assert!(ok);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let at = &v["at"];
@@ -91,12 +80,8 @@ fn bad_input_names_the_flag() {
             "--freq",
         ),
     ] {
-        let (ok, out, err) = acld(&args);
-        assert!(!ok && out.is_empty(), "{args:?}");
-        assert!(
-            err.contains(flag) && !err.contains("panicked"),
-            "{args:?}: {err}"
-        );
+        let out = ACLD.refused(&args, &[flag]);
+        assert!(out.is_empty(), "{args:?}: {out}");
     }
 }
 
@@ -104,22 +89,10 @@ fn bad_input_names_the_flag() {
 fn sweep_writes_csv_and_figures() {
     let dir = ACLD.temp_file("sweep");
     let d = dir.to_str().unwrap();
-    let (ok, _, err) = acld(&[
-        "control",
-        "paper-cantilever",
-        "--sensor",
-        "1",
-        "--kp",
-        "3e5",
-        "--from",
-        "20",
-        "--to",
-        "200",
-        "--points",
-        "12",
-        "--out",
-        d,
-    ]);
+    // 20-200 Hz into `d`.
+    let sweep =
+        |extra: &[&str]| tip(&[&["--from", "20", "--to", "200", "--out", d][..], extra].concat());
+    let (ok, _, err) = sweep(&["--kp", "3e5", "--points", "12"]);
     assert!(ok, "{err}");
     let csv = std::fs::read_to_string(dir.join("control.csv")).unwrap();
     assert!(csv.starts_with("freq_hz,closed_loop_ke_db,passive_ke_db,max_ke_db,v1_abs_v,closed_loop_power_db,passive_power_db,max_power_db,min_ke_ke_db,min_power_power_db\n"));
@@ -145,20 +118,7 @@ fn sweep_writes_csv_and_figures() {
         assert!(c[9] <= c[5] + 1e-9, "{row}");
     }
     // At zero gain the loop is the passive beam: two computations of KE and sound power.
-    let (ok, _, err) = acld(&[
-        "control",
-        "paper-cantilever",
-        "--sensor",
-        "1",
-        "--from",
-        "20",
-        "--to",
-        "200",
-        "--points",
-        "5",
-        "--out",
-        d,
-    ]);
+    let (ok, _, err) = sweep(&["--points", "5"]);
     assert!(ok, "{err}");
     let csv = std::fs::read_to_string(dir.join("control.csv")).unwrap();
     for row in csv.lines().skip(1) {
