@@ -1,6 +1,9 @@
 //! The command line against an adversary: non-finite flag values are named with
-//! their value, a write-protected output file is refused and left as it was, and
-//! a directory output given a file is refused before any work.
+//! their value, a write-protected output file is refused and left as it was, a
+//! directory output given a file is refused before any work, and no command
+//! loses, replaces or mixes a user's file: an `--out` naming an input is refused,
+//! a directory's files move into place only whole, a signal partway leaves the
+//! old files as they were.
 
 use acld_testkit::cli::{hidden_temporaries, Cli, THREE_ROW_SWEEP};
 
