@@ -18,7 +18,7 @@ pub enum Error {
         needs: &'static str,
     },
     /// A `--solver` name this build lacks.
-    #[error("unknown solver `{name}`; this build has: {available} (cargo features `iterative`, `multi` and `sdp` add newton, dual and clarabel)")]
+    #[error("unknown solver `{name}` given to `--solver`; this build has: {available} (cargo features `iterative`, `multi` and `sdp` add newton, dual and clarabel)")]
     UnknownSolver {
         /// What was asked for.
         name: String,

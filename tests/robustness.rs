@@ -452,7 +452,7 @@ fn outputs_are_written_whole_or_not_at_all() {
     std::fs::write(&out, "old contents\n").unwrap();
     ACLD.refused(
         &sweep_into(&out, &["--solver", "magic"]),
-        &["unknown solver `magic`"],
+        &["unknown solver `magic`", "--solver"],
     );
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "old contents\n");
     assert!(leftovers(&dir).is_empty(), "{:?}", leftovers(&dir));
