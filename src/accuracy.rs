@@ -522,3 +522,177 @@ pub fn pick_sizes(
     }
     Ok(last.expect("a non-empty ladder"))
 }
+
+impl ErrorEstimate {
+    /// The largest of the three relative errors (loss factors, voltages).
+    pub fn worst(&self) -> f64 {
+        self.passive_loss_factor
+            .max(self.max_loss_factor)
+            .max(self.max_voltages)
+    }
+}
+
+/// The mesh a point was computed on, for a warning: `2 elements of order 8` or
+/// `assumed modes 12/12` (`layout` as at the point: [`at_frequency`]).
+pub fn mesh_of(layout: &Layout) -> String {
+    let s = layout.scenario();
+    match s.discretization.method {
+        Method::Modes => format!(
+            "assumed modes {}/{}",
+            s.modes.flexural, s.modes.longitudinal
+        ),
+        Method::Elements => format!(
+            "{} elements of order {}",
+            s.discretization.elements, s.discretization.order
+        ),
+    }
+}
+
+/// The one warning `eval` and `sweep` give where an answer misses `tol`: the
+/// rule is the second solve of [`estimate`] (a finer mesh of the answer's order),
+/// whose worst relative error exceeds `tol`. `layout` as at the point
+/// ([`at_frequency`]); `hint` says what fixes it.
+pub fn miss_warning(
+    layout: &Layout,
+    freq_hz: f64,
+    e: &ErrorEstimate,
+    tol: f64,
+    hint: &str,
+) -> String {
+    format!(
+        "warning: at {} Hz the {} miss the {tol:e} target: estimated relative error {:.1e} (passive loss factor), {:.1e} (max loss factor), {:.1e} (voltages), against {} elements; {hint}",
+        crate::sweep::fmt_num((freq_hz * 10.0).round() / 10.0),
+        mesh_of(layout),
+        e.passive_loss_factor,
+        e.max_loss_factor,
+        e.max_voltages,
+        e.reference_elements,
+    )
+}
+
+/// What fixes a miss of `layout`'s discretization (`accuracy`: the sizes were
+/// picked by `--accuracy`).
+pub fn raise_hint(layout: &Layout, accuracy: bool) -> String {
+    match (accuracy, layout.scenario().discretization.method) {
+        (true, _) => "tighten --accuracy or use the other --discretization".to_string(),
+        (false, Method::Modes) => format!(
+            "raise --modes-flexural / --modes-longitudinal (up to {}), use --discretization elements or --accuracy",
+            acld_core::layout::MAX_MODES
+        ),
+        (false, Method::Elements) => {
+            format!("raise --elements (up to {MAX_ELEMENTS}) or use --accuracy")
+        }
+    }
+}
+
+/// One sweep point whose per-point estimate ([`Coarse`]) exceeds the tolerance,
+/// with the answer [`estimate`] checks.
+#[derive(Clone, Debug)]
+pub struct Flagged {
+    /// Frequency (Hz).
+    pub freq_hz: f64,
+    /// The per-point estimate ([`PointEstimate::worst`]).
+    pub per_point: f64,
+    /// Passive loss factor.
+    pub passive: f64,
+    /// Max loss factor.
+    pub max: f64,
+    /// Voltages at the maximum.
+    pub v_max: Vec<c64>,
+    /// Passive host kinetic energy (dB).
+    pub passive_ke_db: f64,
+}
+
+impl Flagged {
+    /// The point of `row` when its per-point estimate exceeds `tol` (and it has
+    /// a maximum to check).
+    pub fn of(row: &crate::sweep::Row, tol: f64) -> Option<Flagged> {
+        let p = row.point()?;
+        let e = p.estimate.as_ref()?;
+        if e.worst() <= tol {
+            return None;
+        }
+        let max = p.max()?;
+        let passive = p.strategies.passive();
+        Some(Flagged {
+            freq_hz: row.freq_hz,
+            per_point: e.worst(),
+            passive: passive.loss_factor,
+            max: max.loss_factor,
+            v_max: max.voltages.iter().map(|v| c64::new(v.re, v.im)).collect(),
+            passive_ke_db: passive.kinetic_energy_db,
+        })
+    }
+}
+
+/// What the second solve found at the flagged points of a sweep.
+#[derive(Clone, Debug)]
+pub struct SweepVerdict {
+    /// Points the per-point estimate flagged.
+    pub flagged: usize,
+    /// Of them, checked by the second solve.
+    pub checked: usize,
+    /// The worst confirmed miss: its frequency, the layout as at that point and
+    /// the estimate.
+    pub miss: Option<(f64, Layout, ErrorEstimate)>,
+    /// A flagged point the second solve could not check (its per-point estimate
+    /// stands): the worst such, frequency and estimate.
+    pub unchecked: Option<(f64, f64)>,
+}
+
+/// The sweep's side of the rule of [`miss_warning`]. The per-point estimate is
+/// an upper bound (`tests/estimate_honesty.rs`), often a loose one: one order
+/// lower on a mesh that resolves the wavelength well is hundreds of times less
+/// accurate, not the [`ORDER_RATIO`] taken (paper-clamped, 2 elements at 273.5
+/// Hz: the voltages' error is 1.3e-4 at order 7 and 9.8e-8 at order 8, so the
+/// estimate 5.1e-4 was 5000 times the truth). So it only screens: each flagged
+/// point is checked by [`estimate`], worst per-point first, in blocks, stopping
+/// after the first block that confirms a miss (every point is checked when none
+/// does). `layout` is the sweep's (its count may follow the frequency).
+pub fn check_flagged(layout: &Layout, mut flagged: Vec<Flagged>, tol: f64) -> SweepVerdict {
+    use rayon::prelude::*;
+    const BLOCK: usize = 16;
+    flagged.sort_by(|a, b| b.per_point.total_cmp(&a.per_point));
+    let mut v = SweepVerdict {
+        flagged: flagged.len(),
+        checked: 0,
+        miss: None,
+        unchecked: None,
+    };
+    for block in flagged.chunks(BLOCK) {
+        let found: Vec<(f64, f64, Option<(Layout, ErrorEstimate)>)> = block
+            .par_iter()
+            .map(|p| {
+                let checked = at_frequency(layout, p.freq_hz).ok().and_then(|l| {
+                    estimate(&l, p.freq_hz, p.passive, p.max, &p.v_max, p.passive_ke_db)
+                        .ok()
+                        .map(|e| (l, e))
+                });
+                (p.freq_hz, p.per_point, checked)
+            })
+            .collect();
+        v.checked += found.len();
+        for (f, per_point, c) in found {
+            match c {
+                Some((l, e)) if e.worst() > tol => {
+                    if v.miss
+                        .as_ref()
+                        .is_none_or(|(_, _, m)| e.worst() > m.worst())
+                    {
+                        v.miss = Some((f, l, e));
+                    }
+                }
+                Some(_) => {}
+                None => {
+                    if v.unchecked.is_none_or(|(_, w)| per_point > w) {
+                        v.unchecked = Some((f, per_point));
+                    }
+                }
+            }
+        }
+        if v.miss.is_some() {
+            break;
+        }
+    }
+    v
+}

@@ -484,7 +484,7 @@ fn accuracy_picks_sizes_and_misses_are_warned() {
     let (code, _, err) = sweep("modes");
     assert_eq!(code, 0);
     assert!(
-        err.contains("warning: the modes 12/12 miss the 0.0001 target"),
+        err.contains("the assumed modes 12/12 miss the 1e-4 target"),
         "{err}"
     );
     let (code, _, err) = sweep("elements");
