@@ -1,0 +1,218 @@
+//! Issue 15, item 2: an answer warns only where it misses the target, by one rule
+//! in `eval` and `sweep` (the second solve on a finer mesh). Each verdict is
+//! checked against the true error: the answer against an independent solve on a
+//! mesh several times finer (40-80 elements of order 8).
+
+use acld::core::layout::Method;
+use acld::core::{scenarios, Layout, Scenario};
+use acld::evaluate::{Evaluator, EvaluatorOptions, PointResult};
+use acld_testkit::cli::Cli;
+
+const ACLD: Cli = Cli::new(env!("CARGO_BIN_EXE_acld"), "acld-warn");
+
+fn pinned(name: &str, elements: usize) -> Scenario {
+    let mut s = scenarios::builtin(name).unwrap();
+    s.discretization.method = Method::Elements;
+    s.discretization.elements = elements;
+    s.discretization.order = 8;
+    s.discretization.follow_frequency = false;
+    s
+}
+
+fn truth(name: &str, freq_hz: f64) -> PointResult {
+    let n = if freq_hz <= 2000.0 { 40 } else { 80 };
+    Evaluator::new(
+        &Layout::new(pinned(name, n)).unwrap(),
+        EvaluatorOptions {
+            solver: None,
+            sound_power: false,
+        },
+    )
+    .unwrap()
+    .evaluate(freq_hz)
+    .unwrap()
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+/// One CSV row's answer: frequency, passive and max loss factors, the max
+/// voltages (complex) and the largest per-point estimate.
+struct Answer {
+    freq_hz: f64,
+    passive: f64,
+    max: f64,
+    v: Vec<(f64, f64)>,
+    per_point: f64,
+}
+
+fn read_csv(path: &std::path::Path) -> Vec<Answer> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| h.starts_with(name)).unwrap();
+    let (f, p, m) = (
+        col("freq [Hz]"),
+        col("passive_loss_factor"),
+        col("max_loss_factor"),
+    );
+    let est: Vec<usize> = (0..header.len())
+        .filter(|&i| header[i].starts_with("est_rel_err"))
+        .collect();
+    let volts: Vec<(usize, usize)> = (1..)
+        .map_while(|k| {
+            let a = header
+                .iter()
+                .position(|h| h.starts_with(&format!("max_V{k}_abs")))?;
+            Some((a, a + 1))
+        })
+        .collect();
+    lines
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            let x = |i: usize| c[i].parse::<f64>().unwrap_or(0.0);
+            Answer {
+                freq_hz: x(f),
+                passive: x(p),
+                max: x(m),
+                v: volts
+                    .iter()
+                    .map(|&(a, ph)| {
+                        let (r, t) = (x(a), x(ph).to_radians());
+                        (r * t.cos(), r * t.sin())
+                    })
+                    .collect(),
+                per_point: est.iter().map(|&i| x(i)).fold(0.0, f64::max),
+            }
+        })
+        .collect()
+}
+
+/// The true relative error of an answer (the largest of the loss factors' and
+/// the voltages').
+fn true_error(name: &str, a: &Answer) -> f64 {
+    let t = truth(name, a.freq_hz);
+    let tv = &t.max().unwrap().voltages;
+    let (mut d, mut n) = (0.0, 0.0);
+    for (x, y) in a.v.iter().zip(tv) {
+        d += (x.0 - y.re).powi(2) + (x.1 - y.im).powi(2);
+        n += y.re * y.re + y.im * y.im;
+    }
+    rel(a.passive, t.strategies.passive().loss_factor)
+        .max(rel(a.max, t.max().unwrap().loss_factor))
+        .max((d / n).sqrt())
+}
+
+/// A default sweep of each paper beam, over its default band and from 1 Hz to
+/// 10 kHz, says no warning; and that silence is right: where the per-point
+/// estimate (an upper bound) goes above 1e-4, the true error stays below it.
+/// Before the one rule, paper-clamped's default band warned 5.1e-4 at 273.5 Hz
+/// (true 1e-7) and the 10 kHz sweeps of paper-ss and paper-cantilever warned.
+#[test]
+fn default_sweeps_of_the_paper_beams_do_not_warn_and_meet_the_target() {
+    let dir = ACLD.temp_dir("defaults");
+    for name in ["paper-ss", "paper-clamped", "paper-cantilever"] {
+        for band in [
+            &[][..],
+            &["--from", "1", "--to", "10000", "--points", "400", "--log"],
+        ] {
+            let out = dir.join(format!("{name}.csv"));
+            let mut args = vec![
+                "sweep",
+                name,
+                "--no-sound-power",
+                "--out",
+                out.to_str().unwrap(),
+            ];
+            args.extend_from_slice(band);
+            let (code, _, err) = ACLD.run(&args).parts();
+            assert_eq!(code, 0, "{args:?}: {err}");
+            assert!(!err.contains("warning"), "{args:?}: {err}");
+            let rows = read_csv(&out);
+            assert!(rows.len() >= 100, "{}", rows.len());
+            for a in rows.iter().filter(|a| a.per_point > 1e-4) {
+                let e = true_error(name, a);
+                assert!(e < 1e-4, "{name} {} Hz: true error {e:e}", a.freq_hz);
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The first number of `text` after `key`.
+fn number_after(text: &str, key: &str) -> f64 {
+    let rest = &text[text.find(key).unwrap_or_else(|| panic!("{key}: {text}")) + key.len()..];
+    let end = rest
+        .find(|c: char| !(c.is_ascii_digit() || c == '.' || c == 'e' || c == '-'))
+        .unwrap_or(rest.len());
+    rest[..end].parse().unwrap()
+}
+
+/// A sweep on an explicit coarse mesh (3 elements to 10 kHz) does miss, and says
+/// so: the warning names the mesh, its frequency's true error is above the target
+/// and `eval` at that frequency warns by the same rule; `eval` is silent where the
+/// default sweep is (paper-clamped at 273.5 Hz).
+#[test]
+fn a_coarse_mesh_that_misses_is_warned_about_by_sweep_and_eval() {
+    let dir = ACLD.temp_dir("coarse");
+    let out = dir.join("coarse.csv");
+    let (code, _, err) = ACLD
+        .run(&[
+            "sweep",
+            "paper-ss",
+            "--elements",
+            "3",
+            "--from",
+            "1",
+            "--to",
+            "10000",
+            "--points",
+            "400",
+            "--log",
+            "--no-sound-power",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .parts();
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("the 3 elements of order 8 miss the 1e-4 target"),
+        "{err}"
+    );
+    let at = number_after(&err, "warning: at ");
+    let rows = read_csv(&out);
+    let row = rows
+        .iter()
+        .min_by(|a, b| (a.freq_hz - at).abs().total_cmp(&(b.freq_hz - at).abs()))
+        .unwrap();
+    assert!((row.freq_hz - at).abs() < 0.1, "{} vs {at}", row.freq_hz);
+    let e = true_error("paper-ss", row);
+    assert!(e > 1e-4, "{at} Hz: true error {e:e}");
+    let f = format!("{}", row.freq_hz);
+    let (code, _, err) = ACLD
+        .run(&[
+            "eval",
+            "paper-ss",
+            "--elements",
+            "3",
+            "--freq",
+            &f,
+            "--no-sound-power",
+        ])
+        .parts();
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("miss the 1e-4 target"), "{err}");
+    let (code, _, err) = ACLD
+        .run(&[
+            "eval",
+            "paper-clamped",
+            "--freq",
+            "273.5",
+            "--no-sound-power",
+        ])
+        .parts();
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("warning"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
