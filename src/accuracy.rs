@@ -410,7 +410,8 @@ pub fn ladder(method: Method) -> &'static [usize] {
 pub struct Sizing {
     /// The layout with the sizes chosen.
     pub layout: Layout,
-    /// The largest estimated relative error over the check frequencies.
+    /// The largest estimated relative error over the check frequencies
+    /// ([`worst_estimate`]).
     pub worst: f64,
     /// Where it is (Hz).
     pub worst_hz: f64,
@@ -418,19 +419,27 @@ pub struct Sizing {
     pub meets: bool,
 }
 
-/// The check frequencies of [`pick_sizes`]: 9 log-spaced from `from_hz` to `to_hz`.
+/// The check frequencies of a band without a grid of its own (the commands
+/// that take a scenario's `[sweep]` range, or one frequency): 65 log-spaced from
+/// `from_hz` to `to_hz`, both ends included. A sweep passes its grid instead.
 pub fn check_frequencies(from_hz: f64, to_hz: f64) -> Vec<f64> {
+    const N: usize = 65;
     if to_hz <= from_hz {
         return vec![from_hz];
     }
-    (0..9)
-        .map(|i| from_hz * (to_hz / from_hz).powf(i as f64 / 8.0))
+    (0..N)
+        .map(|i| from_hz * (to_hz / from_hz).powf(i as f64 / (N - 1) as f64))
         .collect()
 }
 
-/// The largest estimated relative error (the per-point estimate of [`Coarse`],
-/// eigen maximizer without limits) of `layout` over `freqs`, and where.
-pub fn worst_estimate(layout: &Layout, freqs: &[f64]) -> Result<(f64, f64), crate::Error> {
+/// The per-point estimate of [`Coarse`] (eigen maximizer without limits) of
+/// `layout` at each of `freqs`: the largest below `tol` and where, and the points
+/// above it, to be checked ([`check_flagged`]).
+fn screen(
+    layout: &Layout,
+    freqs: &[f64],
+    tol: f64,
+) -> Result<(f64, f64, Vec<Flagged>), crate::Error> {
     let model = acld_core::Model::new(layout)?;
     let coarse = Coarse::new(layout)?;
     let (mut ws, mut cws) = (model.workspace(), coarse.model.workspace());
@@ -441,6 +450,7 @@ pub fn worst_estimate(layout: &Layout, freqs: &[f64]) -> Result<(f64, f64), crat
     let zero = [c64::new(0.0, 0.0); acld_core::layout::MAX_PATCHES];
     let np = model.n_patches();
     let (mut worst, mut at) = (0.0f64, freqs.first().copied().unwrap_or(0.0));
+    let mut flagged = Vec::new();
     for &f in freqs {
         let w = 2.0 * PI * f;
         // A frequency the model cannot solve says nothing about the sizes.
@@ -470,27 +480,59 @@ pub fn worst_estimate(layout: &Layout, freqs: &[f64]) -> Result<(f64, f64), crat
             note: None,
         };
         let p = measured(passive, &zero[..np]);
-        let m = max.map(|s| measured(s.loss_factor, &s.voltages));
+        let m = max.as_ref().map(|s| measured(s.loss_factor, &s.voltages));
         if let Some(e) = coarse.estimate(w, &mut cws, &eigen, &p, m.as_ref()) {
-            if e.worst() > worst {
-                worst = e.worst();
-                at = f;
+            match &max {
+                Some(sol) if e.worst() > tol => flagged.push(Flagged {
+                    freq_hz: f,
+                    per_point: e.worst(),
+                    passive,
+                    max: sol.loss_factor,
+                    v_max: sol.voltages.clone(),
+                    // Not part of the verdict (loss factors and voltages).
+                    passive_ke_db: 0.0,
+                }),
+                _ if e.worst() > worst => {
+                    worst = e.worst();
+                    at = f;
+                }
+                _ => {}
             }
         }
     }
-    Ok((worst, at))
+    Ok((worst, at, flagged))
+}
+
+/// The largest estimated relative error of `layout` over `freqs`, and where, by
+/// the rule of the warnings ([`miss_warning`], [`check_flagged`]): the per-point
+/// estimate of [`Coarse`], and where it is above `tol` the second solve of
+/// [`estimate`]. The flag says whether it meets `tol` (no point misses, none
+/// left unchecked).
+pub fn worst_estimate(
+    layout: &Layout,
+    freqs: &[f64],
+    tol: f64,
+) -> Result<(f64, f64, bool), crate::Error> {
+    let (mut worst, mut at, flagged) = screen(layout, freqs, tol)?;
+    let v = check_flagged(layout, flagged, tol);
+    if let Some((f, _, e)) = &v.miss {
+        return Ok((e.worst(), *f, false));
+    }
+    if let Some((f, w)) = v.unchecked {
+        return Ok((w, f, false));
+    }
+    if let Some((f, w)) = v.worst_checked.filter(|(_, w)| *w > worst) {
+        (worst, at) = (w, f);
+    }
+    Ok((worst, at, true))
 }
 
 /// The smallest sizes of [`ladder`] (for the layout's method) whose estimated
-/// relative error of the loss factors and voltages is at most `tol` at the
-/// [`check_frequencies`] of `from_hz..to_hz`; the largest size if none is.
-pub fn pick_sizes(
-    layout: &Layout,
-    tol: f64,
-    from_hz: f64,
-    to_hz: f64,
-) -> Result<Sizing, crate::Error> {
-    let freqs = check_frequencies(from_hz, to_hz);
+/// relative error of the loss factors and voltages is at most `tol` at every one
+/// of `freqs` (the grid the answer serves: a sweep's own, else
+/// [`check_frequencies`]), by the rule of the warnings ([`worst_estimate`]); the
+/// largest size if none is.
+pub fn pick_sizes(layout: &Layout, tol: f64, freqs: &[f64]) -> Result<Sizing, crate::Error> {
     let method = layout.scenario().discretization.method;
     let mut last = None;
     for &n in ladder(method) {
@@ -507,8 +549,7 @@ pub fn pick_sizes(
             }
         }
         let candidate = Layout::new(s)?;
-        let (worst, worst_hz) = worst_estimate(&candidate, &freqs)?;
-        let meets = worst <= tol;
+        let (worst, worst_hz, meets) = worst_estimate(&candidate, freqs, tol)?;
         let sizing = Sizing {
             layout: candidate,
             worst,
@@ -638,6 +679,9 @@ pub struct SweepVerdict {
     /// A flagged point the second solve could not check (its per-point estimate
     /// stands): the worst such, frequency and estimate.
     pub unchecked: Option<(f64, f64)>,
+    /// The largest second-solve estimate of the points checked and found within
+    /// the tolerance: frequency and estimate.
+    pub worst_checked: Option<(f64, f64)>,
 }
 
 /// The sweep's side of the rule of [`miss_warning`]. The per-point estimate is
@@ -658,6 +702,7 @@ pub fn check_flagged(layout: &Layout, mut flagged: Vec<Flagged>, tol: f64) -> Sw
         checked: 0,
         miss: None,
         unchecked: None,
+        worst_checked: None,
     };
     for block in flagged.chunks(BLOCK) {
         let found: Vec<(f64, f64, Option<(Layout, ErrorEstimate)>)> = block
@@ -682,7 +727,11 @@ pub fn check_flagged(layout: &Layout, mut flagged: Vec<Flagged>, tol: f64) -> Sw
                         v.miss = Some((f, l, e));
                     }
                 }
-                Some(_) => {}
+                Some((_, e)) => {
+                    if v.worst_checked.is_none_or(|(_, w)| e.worst() > w) {
+                        v.worst_checked = Some((f, e.worst()));
+                    }
+                }
                 None => {
                     if v.unchecked.is_none_or(|(_, w)| per_point > w) {
                         v.unchecked = Some((f, per_point));

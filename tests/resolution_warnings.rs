@@ -19,8 +19,7 @@ fn pinned(name: &str, elements: usize) -> Scenario {
     s
 }
 
-fn truth(name: &str, freq_hz: f64) -> PointResult {
-    let n = if freq_hz <= 2000.0 { 40 } else { 80 };
+fn truth(name: &str, freq_hz: f64, n: usize) -> PointResult {
     Evaluator::new(
         &Layout::new(pinned(name, n)).unwrap(),
         EvaluatorOptions {
@@ -92,7 +91,12 @@ fn read_csv(path: &std::path::Path) -> Vec<Answer> {
 /// The true relative error of an answer (the largest of the loss factors' and
 /// the voltages').
 fn true_error(name: &str, a: &Answer) -> f64 {
-    let t = truth(name, a.freq_hz);
+    true_error_on(name, a, if a.freq_hz <= 2000.0 { 40 } else { 80 })
+}
+
+/// The same against `n` elements of order 8.
+fn true_error_on(name: &str, a: &Answer, n: usize) -> f64 {
+    let t = truth(name, a.freq_hz, n);
     let tv = &t.max().unwrap().voltages;
     let (mut d, mut n) = (0.0, 0.0);
     for (x, y) in a.v.iter().zip(tv) {
@@ -214,5 +218,52 @@ fn a_coarse_mesh_that_misses_is_warned_about_by_sweep_and_eval() {
         .parts();
     assert_eq!(code, 0, "{err}");
     assert!(!err.contains("warning"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--accuracy 1e-6` on a 10 Hz-10 kHz sweep checks the band it serves (every
+/// grid point), by the warnings' rule: no warning follows its choice, and every
+/// row of the sweep meets 1e-6 against 80 elements (before, it checked 9
+/// frequencies, picked 15 elements on paper-cantilever and then warned at 7371
+/// Hz).
+#[test]
+fn accuracy_picks_sizes_that_meet_it_at_every_grid_point() {
+    let dir = ACLD.temp_dir("accuracy");
+    for name in ["paper-ss", "paper-cantilever"] {
+        let out = dir.join(format!("{name}.csv"));
+        let (code, _, err) = ACLD
+            .run(&[
+                "sweep",
+                name,
+                "--from",
+                "10",
+                "--to",
+                "10000",
+                "--points",
+                "200",
+                "--log",
+                "--accuracy",
+                "1e-6",
+                "--no-sound-power",
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .parts();
+        assert_eq!(code, 0, "{err}");
+        assert!(err.contains("--accuracy 1e-6: elements"), "{err}");
+        assert!(!err.contains("warning"), "{name}: {err}");
+        let rows = read_csv(&out);
+        assert_eq!(rows.len(), 200);
+        let worst = rows
+            .iter()
+            .map(|a| (true_error_on(name, a, 80), a.freq_hz))
+            .fold((0.0, 0.0), |w, x| if x.0 > w.0 { x } else { w });
+        assert!(
+            worst.0 < 1e-6,
+            "{name}: true error {:e} at {} Hz",
+            worst.0,
+            worst.1
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
