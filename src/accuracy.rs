@@ -745,3 +745,111 @@ pub fn check_flagged(layout: &Layout, mut flagged: Vec<Flagged>, tol: f64) -> Sw
     }
     v
 }
+
+/// Where a `modes` listing misses the target: the natural frequencies against
+/// the same on a finer mesh of the same order ([`check_modes`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModesMiss {
+    /// The first mode (from 1) whose relative error is above the target.
+    pub first: usize,
+    /// Its frequency (Hz).
+    pub first_hz: f64,
+    /// How many of the modes listed are above it.
+    pub count: usize,
+    /// The largest relative error.
+    pub worst: f64,
+    /// The reference mesh (elements of the answer's order).
+    pub reference_elements: usize,
+}
+
+/// The natural frequencies `freqs_hz` (the first ones of `layout`, as `acld
+/// modes` lists them) checked against a finer mesh: twice the elements (at least
+/// 20; the eigenvalues of order-p elements converge as `h^(2(p-1))`, so the
+/// reference's own error is about `2^-14` of the difference at order 8), or for
+/// the assumed modes 60 elements of order 8 (at least twice the count listed;
+/// 1e-13 against 120 to paper-ss's 30th mode, 61 kHz). `None` when every mode
+/// meets `tol`, or no finer mesh is allowed, or the reference finds a different
+/// number of modes.
+pub fn check_modes(
+    layout: &Layout,
+    freqs_hz: &[f64],
+    tol: f64,
+) -> Result<Option<ModesMiss>, crate::Error> {
+    let mut s = layout.scenario().clone();
+    let n = match s.discretization.method {
+        Method::Elements => (2 * s.discretization.elements).max(20),
+        Method::Modes => {
+            s.discretization.method = Method::Elements;
+            s.discretization.order = 8;
+            (2 * freqs_hz.len()).max(60)
+        }
+    }
+    .min(MAX_ELEMENTS);
+    if layout.scenario().discretization.method == Method::Elements && n <= s.discretization.elements
+    {
+        return Ok(None);
+    }
+    s.discretization.elements = n;
+    s.discretization.follow_frequency = false;
+    let reference = acld_core::Model::new(&Layout::new(s)?)?.natural_frequencies(freqs_hz.len())?;
+    if reference.len() != freqs_hz.len() {
+        return Ok(None);
+    }
+    let errors: Vec<f64> = freqs_hz
+        .iter()
+        .zip(&reference)
+        .map(|(f, r)| rel(*f, r.freq_hz))
+        .collect();
+    let Some(first) = errors.iter().position(|e| *e > tol) else {
+        return Ok(None);
+    };
+    Ok(Some(ModesMiss {
+        first: first + 1,
+        first_hz: freqs_hz[first],
+        count: errors.iter().filter(|e| **e > tol).count(),
+        worst: errors.iter().copied().fold(0.0, f64::max),
+        reference_elements: n,
+    }))
+}
+
+/// The warning of [`check_modes`]'s miss, naming the first mode beyond the
+/// target and what fixes it (`accuracy`: the sizes were picked by `--accuracy`).
+pub fn modes_warning(layout: &Layout, miss: &ModesMiss, tol: f64, accuracy: bool) -> String {
+    let fix = match (accuracy, layout.scenario().discretization.method) {
+        (false, Method::Elements) => format!("raise --elements (up to {MAX_ELEMENTS})"),
+        (false, Method::Modes) => format!(
+            "raise --modes-flexural (up to {}) or use --discretization elements",
+            acld_core::layout::MAX_MODES
+        ),
+        (true, _) => raise_hint(layout, true),
+    };
+    format!(
+        "warning: from mode {} ({} Hz) the {} miss the {tol:e} target: {} of the modes listed off {} elements by up to {:.1e} (relative); {fix}{}",
+        miss.first,
+        crate::sweep::fmt_num((miss.first_hz * 10.0).round() / 10.0),
+        mesh_of(layout),
+        miss.count,
+        miss.reference_elements,
+        miss.worst,
+        if miss.first > 1 {
+            format!(" or list fewer (--count {})", miss.first - 1)
+        } else {
+            String::new()
+        },
+    )
+}
+
+/// The `modes` command's check: the warning for `freqs_hz` of `layout` against
+/// `accuracy` (else [`TARGET_RELATIVE`]), `None` when they meet it (or cannot be
+/// checked: no finer mesh, the reference fails).
+pub fn modes_resolution(
+    layout: &Layout,
+    freqs_hz: &[f64],
+    accuracy: Option<f64>,
+) -> Option<String> {
+    let tol = accuracy.unwrap_or(TARGET_RELATIVE);
+    check_modes(layout, freqs_hz, tol)
+        .ok()
+        .flatten()
+        .map(|m| modes_warning(layout, &m, tol, accuracy.is_some()))
+}

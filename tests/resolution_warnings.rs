@@ -267,3 +267,63 @@ fn accuracy_picks_sizes_that_meet_it_at_every_grid_point() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+fn modes_json(args: &[&str]) -> (serde_json::Value, String) {
+    let mut all = vec!["modes", "--json"];
+    all.extend_from_slice(args);
+    let (code, out, err) = ACLD.run(&all).parts();
+    assert_eq!(code, 0, "{all:?}: {err}");
+    (serde_json::from_str(&out).unwrap(), err)
+}
+
+fn freqs(v: &serde_json::Value) -> Vec<f64> {
+    v["natural_frequencies_hz"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+/// `modes` warns from the first mode beyond the target, naming it and the flag
+/// that fixes it, and only then: against 60 elements (three times the check's
+/// reference), every mode before the one named meets 1e-4 and the one named does
+/// not; 20 modes, or 30 on 20 elements, say nothing. `--json` carries the
+/// discretization.
+#[test]
+fn modes_warn_from_the_first_mode_beyond_the_target() {
+    for name in ["paper-ss", "paper-cantilever"] {
+        let (v, err) = modes_json(&[name, "--count", "30"]);
+        let first = number_after(&err, "warning: from mode ") as usize;
+        assert!(err.contains("--elements"), "{err}");
+        assert!(err.contains("10 elements of order 8"), "{err}");
+        assert_eq!(v["discretization"]["method"], "finite-elements");
+        assert_eq!(v["discretization"]["elements"], 10);
+        assert_eq!(v["discretization"]["order"], 8);
+        let (t, _) = modes_json(&[name, "--count", "30", "--elements", "60"]);
+        let (f, t) = (freqs(&v), freqs(&t));
+        for i in 0..first - 1 {
+            assert!(
+                rel(f[i], t[i]) <= 1e-4,
+                "{name} mode {}: {:e}",
+                i + 1,
+                rel(f[i], t[i])
+            );
+        }
+        assert!(
+            rel(f[first - 1], t[first - 1]) > 1e-4,
+            "{name} mode {first}"
+        );
+
+        let (_, err) = modes_json(&[name, "--count", "20"]);
+        assert!(!err.contains("warning"), "{err}");
+        let (_, err) = modes_json(&[name, "--count", "30", "--elements", "20"]);
+        assert!(!err.contains("warning"), "{err}");
+    }
+    let (v, err) = modes_json(&["paper-ss", "--count", "30", "--modes-flexural", "30"]);
+    assert_eq!(v["discretization"]["method"], "assumed-modes");
+    assert!(
+        err.contains("assumed modes 30/12 miss") && err.contains("--modes-flexural"),
+        "{err}"
+    );
+}
