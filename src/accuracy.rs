@@ -666,6 +666,10 @@ impl Flagged {
     }
 }
 
+/// One flagged point's second solve: the layout as at the point and its
+/// estimate (`None`: the solve failed).
+type Checked = Option<(Layout, ErrorEstimate)>;
+
 /// What the second solve found at the flagged points of a sweep.
 #[derive(Clone, Debug)]
 pub struct SweepVerdict {
@@ -705,7 +709,7 @@ pub fn check_flagged(layout: &Layout, mut flagged: Vec<Flagged>, tol: f64) -> Sw
         worst_checked: None,
     };
     for block in flagged.chunks(BLOCK) {
-        let found: Vec<(f64, f64, Option<(Layout, ErrorEstimate)>)> = block
+        let found: Vec<(f64, f64, Checked)> = block
             .par_iter()
             .map(|p| {
                 let checked = at_frequency(layout, p.freq_hz).ok().and_then(|l| {
