@@ -159,8 +159,11 @@ pub fn run(args: &OptimizeArgs) -> Result<(), String> {
     let file = match acld::output::destination(&args.out) {
         Ok(acld::output::Destination::Replace(p)) => Some(p),
         Ok(_) => None,
-        Err(e) => return Err(format!("cannot write {}: {e}", args.out.display())),
+        Err(e) => return Err(format!("cannot write `--out` {}: {e}", args.out.display())),
     };
+    if file.is_some() {
+        super::commands::check_figure_beside("--out", &args.out, &args.out.with_extension("svg"))?;
+    }
     // An earlier result at --out: seeded, and kept unless beaten.
     let earlier = file.as_deref().and_then(|p| existing_result(p, &design));
     if let Some((e, _)) = &earlier {
@@ -190,10 +193,10 @@ pub fn run(args: &OptimizeArgs) -> Result<(), String> {
             format!("{:.4}", c.cost_db)
         });
     eprintln!(
-        "{} cost evaluations of {} points ({} generations, seed {}, {:.2} s)",
-        res.evaluations,
-        design.points,
-        res.generations,
+        "{} of {} ({}, seed {}, {:.2} s)",
+        super::commands::plural(res.evaluations, "cost evaluation"),
+        super::commands::plural(design.points, "point"),
+        super::commands::plural(res.generations, "generation"),
         args.seed,
         t0.elapsed().as_secs_f64()
     );
@@ -246,9 +249,9 @@ pub fn run(args: &OptimizeArgs) -> Result<(), String> {
     };
     let cov: f64 = res.best.extents.iter().map(|(a, b)| b - a).sum();
     sc.description = format!(
-        "Layout by `acld optimize` from `{}`: {} patch(es) at xi {} (coverage {cov:.4}); objective {objective} over {}-{} Hz ({} points), voltage limits {limits}; cost {a_text} -> {:.4} {unit} (seed {})",
+        "Layout by `acld optimize` from `{}`: {} at xi {} (coverage {cov:.4}); objective {objective} over {}-{} Hz ({} points), voltage limits {limits}; cost {a_text} -> {:.4} {unit} (seed {})",
         args.model.scenario,
-        count,
+        super::commands::plural(count, "patch"),
         extents_text(&res.best.extents),
         band_hz.0,
         band_hz.1,
@@ -278,8 +281,7 @@ pub fn run(args: &OptimizeArgs) -> Result<(), String> {
         std::fs::create_dir_all(dir)
             .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     }
-    write(&svg_path, &svg)?;
-    write(&args.out, &text)?;
+    super::commands::write_both("--out", (&args.out, &text), (&svg_path, &svg))?;
     eprintln!("wrote {} and {}", args.out.display(), svg_path.display());
     Ok(())
 }
