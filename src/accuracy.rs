@@ -410,7 +410,8 @@ pub fn ladder(method: Method) -> &'static [usize] {
 pub struct Sizing {
     /// The layout with the sizes chosen.
     pub layout: Layout,
-    /// The largest estimated relative error over the check frequencies.
+    /// The largest estimated relative error over the check frequencies
+    /// ([`worst_estimate`]).
     pub worst: f64,
     /// Where it is (Hz).
     pub worst_hz: f64,
@@ -418,19 +419,27 @@ pub struct Sizing {
     pub meets: bool,
 }
 
-/// The check frequencies of [`pick_sizes`]: 9 log-spaced from `from_hz` to `to_hz`.
+/// The check frequencies of a band without a grid of its own (the commands
+/// that take a scenario's `[sweep]` range, or one frequency): 65 log-spaced from
+/// `from_hz` to `to_hz`, both ends included. A sweep passes its grid instead.
 pub fn check_frequencies(from_hz: f64, to_hz: f64) -> Vec<f64> {
+    const N: usize = 65;
     if to_hz <= from_hz {
         return vec![from_hz];
     }
-    (0..9)
-        .map(|i| from_hz * (to_hz / from_hz).powf(i as f64 / 8.0))
+    (0..N)
+        .map(|i| from_hz * (to_hz / from_hz).powf(i as f64 / (N - 1) as f64))
         .collect()
 }
 
-/// The largest estimated relative error (the per-point estimate of [`Coarse`],
-/// eigen maximizer without limits) of `layout` over `freqs`, and where.
-pub fn worst_estimate(layout: &Layout, freqs: &[f64]) -> Result<(f64, f64), crate::Error> {
+/// The per-point estimate of [`Coarse`] (eigen maximizer without limits) of
+/// `layout` at each of `freqs`: the largest below `tol` and where, and the points
+/// above it, to be checked ([`check_flagged`]).
+fn screen(
+    layout: &Layout,
+    freqs: &[f64],
+    tol: f64,
+) -> Result<(f64, f64, Vec<Flagged>), crate::Error> {
     let model = acld_core::Model::new(layout)?;
     let coarse = Coarse::new(layout)?;
     let (mut ws, mut cws) = (model.workspace(), coarse.model.workspace());
@@ -441,6 +450,7 @@ pub fn worst_estimate(layout: &Layout, freqs: &[f64]) -> Result<(f64, f64), crat
     let zero = [c64::new(0.0, 0.0); acld_core::layout::MAX_PATCHES];
     let np = model.n_patches();
     let (mut worst, mut at) = (0.0f64, freqs.first().copied().unwrap_or(0.0));
+    let mut flagged = Vec::new();
     for &f in freqs {
         let w = 2.0 * PI * f;
         // A frequency the model cannot solve says nothing about the sizes.
@@ -470,27 +480,59 @@ pub fn worst_estimate(layout: &Layout, freqs: &[f64]) -> Result<(f64, f64), crat
             note: None,
         };
         let p = measured(passive, &zero[..np]);
-        let m = max.map(|s| measured(s.loss_factor, &s.voltages));
+        let m = max.as_ref().map(|s| measured(s.loss_factor, &s.voltages));
         if let Some(e) = coarse.estimate(w, &mut cws, &eigen, &p, m.as_ref()) {
-            if e.worst() > worst {
-                worst = e.worst();
-                at = f;
+            match &max {
+                Some(sol) if e.worst() > tol => flagged.push(Flagged {
+                    freq_hz: f,
+                    per_point: e.worst(),
+                    passive,
+                    max: sol.loss_factor,
+                    v_max: sol.voltages.clone(),
+                    // Not part of the verdict (loss factors and voltages).
+                    passive_ke_db: 0.0,
+                }),
+                _ if e.worst() > worst => {
+                    worst = e.worst();
+                    at = f;
+                }
+                _ => {}
             }
         }
     }
-    Ok((worst, at))
+    Ok((worst, at, flagged))
+}
+
+/// The largest estimated relative error of `layout` over `freqs`, and where, by
+/// the rule of the warnings ([`miss_warning`], [`check_flagged`]): the per-point
+/// estimate of [`Coarse`], and where it is above `tol` the second solve of
+/// [`estimate`]. The flag says whether it meets `tol` (no point misses, none
+/// left unchecked).
+pub fn worst_estimate(
+    layout: &Layout,
+    freqs: &[f64],
+    tol: f64,
+) -> Result<(f64, f64, bool), crate::Error> {
+    let (mut worst, mut at, flagged) = screen(layout, freqs, tol)?;
+    let v = check_flagged(layout, flagged, tol);
+    if let Some((f, _, e)) = &v.miss {
+        return Ok((e.worst(), *f, false));
+    }
+    if let Some((f, w)) = v.unchecked {
+        return Ok((w, f, false));
+    }
+    if let Some((f, w)) = v.worst_checked.filter(|(_, w)| *w > worst) {
+        (worst, at) = (w, f);
+    }
+    Ok((worst, at, true))
 }
 
 /// The smallest sizes of [`ladder`] (for the layout's method) whose estimated
-/// relative error of the loss factors and voltages is at most `tol` at the
-/// [`check_frequencies`] of `from_hz..to_hz`; the largest size if none is.
-pub fn pick_sizes(
-    layout: &Layout,
-    tol: f64,
-    from_hz: f64,
-    to_hz: f64,
-) -> Result<Sizing, crate::Error> {
-    let freqs = check_frequencies(from_hz, to_hz);
+/// relative error of the loss factors and voltages is at most `tol` at every one
+/// of `freqs` (the grid the answer serves: a sweep's own, else
+/// [`check_frequencies`]), by the rule of the warnings ([`worst_estimate`]); the
+/// largest size if none is.
+pub fn pick_sizes(layout: &Layout, tol: f64, freqs: &[f64]) -> Result<Sizing, crate::Error> {
     let method = layout.scenario().discretization.method;
     let mut last = None;
     for &n in ladder(method) {
@@ -507,8 +549,7 @@ pub fn pick_sizes(
             }
         }
         let candidate = Layout::new(s)?;
-        let (worst, worst_hz) = worst_estimate(&candidate, &freqs)?;
-        let meets = worst <= tol;
+        let (worst, worst_hz, meets) = worst_estimate(&candidate, freqs, tol)?;
         let sizing = Sizing {
             layout: candidate,
             worst,
@@ -521,4 +562,298 @@ pub fn pick_sizes(
         last = Some(sizing);
     }
     Ok(last.expect("a non-empty ladder"))
+}
+
+impl ErrorEstimate {
+    /// The largest of the three relative errors (loss factors, voltages).
+    pub fn worst(&self) -> f64 {
+        self.passive_loss_factor
+            .max(self.max_loss_factor)
+            .max(self.max_voltages)
+    }
+}
+
+/// The mesh a point was computed on, for a warning: `2 elements of order 8` or
+/// `assumed modes 12/12` (`layout` as at the point: [`at_frequency`]).
+pub fn mesh_of(layout: &Layout) -> String {
+    let s = layout.scenario();
+    match s.discretization.method {
+        Method::Modes => format!(
+            "assumed modes {}/{}",
+            s.modes.flexural, s.modes.longitudinal
+        ),
+        Method::Elements => format!(
+            "{} elements of order {}",
+            s.discretization.elements, s.discretization.order
+        ),
+    }
+}
+
+/// The one warning `eval` and `sweep` give where an answer misses `tol`: the
+/// rule is the second solve of [`estimate`] (a finer mesh of the answer's order),
+/// whose worst relative error exceeds `tol`. `layout` as at the point
+/// ([`at_frequency`]); `hint` says what fixes it.
+pub fn miss_warning(
+    layout: &Layout,
+    freq_hz: f64,
+    e: &ErrorEstimate,
+    tol: f64,
+    hint: &str,
+) -> String {
+    format!(
+        "warning: at {} Hz the {} miss the {tol:e} target: estimated relative error {:.1e} (passive loss factor), {:.1e} (max loss factor), {:.1e} (voltages), against {} elements; {hint}",
+        crate::sweep::fmt_num((freq_hz * 10.0).round() / 10.0),
+        mesh_of(layout),
+        e.passive_loss_factor,
+        e.max_loss_factor,
+        e.max_voltages,
+        e.reference_elements,
+    )
+}
+
+/// What fixes a miss of `layout`'s discretization (`accuracy`: the sizes were
+/// picked by `--accuracy`).
+pub fn raise_hint(layout: &Layout, accuracy: bool) -> String {
+    match (accuracy, layout.scenario().discretization.method) {
+        (true, _) => "tighten --accuracy or use the other --discretization".to_string(),
+        (false, Method::Modes) => format!(
+            "raise --modes-flexural / --modes-longitudinal (up to {}), use --discretization elements or --accuracy",
+            acld_core::layout::MAX_MODES
+        ),
+        (false, Method::Elements) => {
+            format!("raise --elements (up to {MAX_ELEMENTS}) or use --accuracy")
+        }
+    }
+}
+
+/// One sweep point whose per-point estimate ([`Coarse`]) exceeds the tolerance,
+/// with the answer [`estimate`] checks.
+#[derive(Clone, Debug)]
+pub struct Flagged {
+    /// Frequency (Hz).
+    pub freq_hz: f64,
+    /// The per-point estimate ([`PointEstimate::worst`]).
+    pub per_point: f64,
+    /// Passive loss factor.
+    pub passive: f64,
+    /// Max loss factor.
+    pub max: f64,
+    /// Voltages at the maximum.
+    pub v_max: Vec<c64>,
+    /// Passive host kinetic energy (dB).
+    pub passive_ke_db: f64,
+}
+
+impl Flagged {
+    /// The point of `row` when its per-point estimate exceeds `tol` (and it has
+    /// a maximum to check).
+    pub fn of(row: &crate::sweep::Row, tol: f64) -> Option<Flagged> {
+        let p = row.point()?;
+        let e = p.estimate.as_ref()?;
+        if e.worst() <= tol {
+            return None;
+        }
+        let max = p.max()?;
+        let passive = p.strategies.passive();
+        Some(Flagged {
+            freq_hz: row.freq_hz,
+            per_point: e.worst(),
+            passive: passive.loss_factor,
+            max: max.loss_factor,
+            v_max: max.voltages.iter().map(|v| c64::new(v.re, v.im)).collect(),
+            passive_ke_db: passive.kinetic_energy_db,
+        })
+    }
+}
+
+/// One flagged point's second solve: the layout as at the point and its
+/// estimate (`None`: the solve failed).
+type Checked = Option<(Layout, ErrorEstimate)>;
+
+/// What the second solve found at the flagged points of a sweep.
+#[derive(Clone, Debug)]
+pub struct SweepVerdict {
+    /// Points the per-point estimate flagged.
+    pub flagged: usize,
+    /// Of them, checked by the second solve.
+    pub checked: usize,
+    /// The worst confirmed miss: its frequency, the layout as at that point and
+    /// the estimate.
+    pub miss: Option<(f64, Layout, ErrorEstimate)>,
+    /// A flagged point the second solve could not check (its per-point estimate
+    /// stands): the worst such, frequency and estimate.
+    pub unchecked: Option<(f64, f64)>,
+    /// The largest second-solve estimate of the points checked and found within
+    /// the tolerance: frequency and estimate.
+    pub worst_checked: Option<(f64, f64)>,
+}
+
+/// The sweep's side of the rule of [`miss_warning`]. The per-point estimate is
+/// an upper bound (`tests/estimate_honesty.rs`), often a loose one: one order
+/// lower on a mesh that resolves the wavelength well is hundreds of times less
+/// accurate, not the [`ORDER_RATIO`] taken (paper-clamped, 2 elements at 273.5
+/// Hz: the voltages' error is 1.3e-4 at order 7 and 9.8e-8 at order 8, so the
+/// estimate 5.1e-4 was 5000 times the truth). So it only screens: each flagged
+/// point is checked by [`estimate`], worst per-point first, in blocks, stopping
+/// after the first block that confirms a miss (every point is checked when none
+/// does). `layout` is the sweep's (its count may follow the frequency).
+pub fn check_flagged(layout: &Layout, mut flagged: Vec<Flagged>, tol: f64) -> SweepVerdict {
+    use rayon::prelude::*;
+    const BLOCK: usize = 16;
+    flagged.sort_by(|a, b| b.per_point.total_cmp(&a.per_point));
+    let mut v = SweepVerdict {
+        flagged: flagged.len(),
+        checked: 0,
+        miss: None,
+        unchecked: None,
+        worst_checked: None,
+    };
+    for block in flagged.chunks(BLOCK) {
+        let found: Vec<(f64, f64, Checked)> = block
+            .par_iter()
+            .map(|p| {
+                let checked = at_frequency(layout, p.freq_hz).ok().and_then(|l| {
+                    estimate(&l, p.freq_hz, p.passive, p.max, &p.v_max, p.passive_ke_db)
+                        .ok()
+                        .map(|e| (l, e))
+                });
+                (p.freq_hz, p.per_point, checked)
+            })
+            .collect();
+        v.checked += found.len();
+        for (f, per_point, c) in found {
+            match c {
+                Some((l, e)) if e.worst() > tol => {
+                    if v.miss
+                        .as_ref()
+                        .is_none_or(|(_, _, m)| e.worst() > m.worst())
+                    {
+                        v.miss = Some((f, l, e));
+                    }
+                }
+                Some((_, e)) => {
+                    if v.worst_checked.is_none_or(|(_, w)| e.worst() > w) {
+                        v.worst_checked = Some((f, e.worst()));
+                    }
+                }
+                None => {
+                    if v.unchecked.is_none_or(|(_, w)| per_point > w) {
+                        v.unchecked = Some((f, per_point));
+                    }
+                }
+            }
+        }
+        if v.miss.is_some() {
+            break;
+        }
+    }
+    v
+}
+
+/// Where a `modes` listing misses the target: the natural frequencies against
+/// the same on a finer mesh of the same order ([`check_modes`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModesMiss {
+    /// The first mode (from 1) whose relative error is above the target.
+    pub first: usize,
+    /// Its frequency (Hz).
+    pub first_hz: f64,
+    /// How many of the modes listed are above it.
+    pub count: usize,
+    /// The largest relative error.
+    pub worst: f64,
+    /// The reference mesh (elements of the answer's order).
+    pub reference_elements: usize,
+}
+
+/// The natural frequencies `freqs_hz` (the first ones of `layout`, as `acld
+/// modes` lists them) checked against a finer mesh: twice the elements (at least
+/// 20; the eigenvalues of order-p elements converge as `h^(2(p-1))`, so the
+/// reference's own error is about `2^-14` of the difference at order 8), or for
+/// the assumed modes 60 elements of order 8 (at least twice the count listed;
+/// 1e-13 against 120 to paper-ss's 30th mode, 61 kHz). `None` when every mode
+/// meets `tol`, or no finer mesh is allowed, or the reference finds a different
+/// number of modes.
+pub fn check_modes(
+    layout: &Layout,
+    freqs_hz: &[f64],
+    tol: f64,
+) -> Result<Option<ModesMiss>, crate::Error> {
+    let mut s = layout.scenario().clone();
+    let n = match s.discretization.method {
+        Method::Elements => (2 * s.discretization.elements).max(20),
+        Method::Modes => {
+            s.discretization.method = Method::Elements;
+            s.discretization.order = 8;
+            (2 * freqs_hz.len()).max(60)
+        }
+    }
+    .min(MAX_ELEMENTS);
+    if layout.scenario().discretization.method == Method::Elements && n <= s.discretization.elements
+    {
+        return Ok(None);
+    }
+    s.discretization.elements = n;
+    s.discretization.follow_frequency = false;
+    let reference = acld_core::Model::new(&Layout::new(s)?)?.natural_frequencies(freqs_hz.len())?;
+    if reference.len() != freqs_hz.len() {
+        return Ok(None);
+    }
+    let errors: Vec<f64> = freqs_hz
+        .iter()
+        .zip(&reference)
+        .map(|(f, r)| rel(*f, r.freq_hz))
+        .collect();
+    let Some(first) = errors.iter().position(|e| *e > tol) else {
+        return Ok(None);
+    };
+    Ok(Some(ModesMiss {
+        first: first + 1,
+        first_hz: freqs_hz[first],
+        count: errors.iter().filter(|e| **e > tol).count(),
+        worst: errors.iter().copied().fold(0.0, f64::max),
+        reference_elements: n,
+    }))
+}
+
+/// The warning of [`check_modes`]'s miss, naming the first mode beyond the
+/// target and what fixes it (`accuracy`: the sizes were picked by `--accuracy`).
+pub fn modes_warning(layout: &Layout, miss: &ModesMiss, tol: f64, accuracy: bool) -> String {
+    let fix = match (accuracy, layout.scenario().discretization.method) {
+        (false, Method::Elements) => format!("raise --elements (up to {MAX_ELEMENTS})"),
+        (false, Method::Modes) => format!(
+            "raise --modes-flexural (up to {}) or use --discretization elements",
+            acld_core::layout::MAX_MODES
+        ),
+        (true, _) => raise_hint(layout, true),
+    };
+    format!(
+        "warning: from mode {} ({} Hz) the {} miss the {tol:e} target: {} of the modes listed off {} elements by up to {:.1e} (relative); {fix}{}",
+        miss.first,
+        crate::sweep::fmt_num((miss.first_hz * 10.0).round() / 10.0),
+        mesh_of(layout),
+        miss.count,
+        miss.reference_elements,
+        miss.worst,
+        if miss.first > 1 {
+            format!(" or list fewer (--count {})", miss.first - 1)
+        } else {
+            String::new()
+        },
+    )
+}
+
+/// The `modes` command's check: the warning for `freqs_hz` of `layout` against
+/// `accuracy` (else [`TARGET_RELATIVE`]), `None` when they meet it (or cannot be
+/// checked: no finer mesh, the reference fails).
+pub fn modes_resolution(
+    layout: &Layout,
+    freqs_hz: &[f64],
+    accuracy: Option<f64>,
+) -> Option<String> {
+    let tol = accuracy.unwrap_or(TARGET_RELATIVE);
+    check_modes(layout, freqs_hz, tol)
+        .ok()
+        .flatten()
+        .map(|m| modes_warning(layout, &m, tol, accuracy.is_some()))
 }
