@@ -22,6 +22,7 @@ pub mod rational;
 pub mod realization;
 pub mod robust;
 pub mod simulate;
+mod simulate_modal;
 pub mod spec;
 pub mod tuning;
 

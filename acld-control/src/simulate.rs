@@ -91,6 +91,9 @@ pub struct TimeResponse {
     pub saturated_steps: usize,
     /// The state dimension integrated.
     pub n_states: usize,
+    /// Propagated in the closed loop's real eigenbasis (no limit, a stable loop with a
+    /// well-conditioned basis); `false`: stepped by `exp(F h)`.
+    pub eigenbasis: bool,
 }
 
 impl TimeResponse {
@@ -590,7 +593,7 @@ fn apply_dense(st: &Step, z: &mut [f64], y: &mut [f64]) -> (f64, f64, f64) {
 /// Simulates the closed loop `cl` (its realization: the GHM core), a sample at every
 /// step: about `2 nz^2` multiply-adds a step (`Phi`'s rows and the two energy forms).
 pub fn simulate(cl: &ClosedLoop, o: &SimulateOptions) -> Result<TimeResponse> {
-    run(cl, o, false, 1)
+    run(cl, o, false, 1, true)
 }
 
 /// [`simulate`] with a sample every `every` steps (and at the last), for an output rate
@@ -608,12 +611,33 @@ pub fn simulate_sampled(
     if every == 0 {
         return Err(invalid("output interval", 0, "at least one step"));
     }
-    run(cl, o, false, every)
+    run(cl, o, false, every, true)
+}
+
+/// [`simulate_sampled`] by stepping `exp(F h)` (and `exp(F every h)`) with the exact
+/// step integrals, never in the eigenbasis: the path a voltage limit takes, and the
+/// reference the eigenbasis path is tested against.
+pub fn simulate_stepped(
+    cl: &ClosedLoop,
+    o: &SimulateOptions,
+    every: usize,
+) -> Result<TimeResponse> {
+    if every == 0 {
+        return Err(invalid("output interval", 0, "at least one step"));
+    }
+    run(cl, o, false, every, false)
 }
 
 /// [`simulate`], with the reference (stacked dense) stepping when `dense`, a sample
-/// every `every` steps.
-fn run(cl: &ClosedLoop, o: &SimulateOptions, dense: bool, every: usize) -> Result<TimeResponse> {
+/// every `every` steps; in the closed loop's eigenbasis when `modal` and no patch has
+/// a limit (if the basis is usable: [`crate::simulate_modal`]).
+fn run(
+    cl: &ClosedLoop,
+    o: &SimulateOptions,
+    dense: bool,
+    every: usize,
+    modal: bool,
+) -> Result<TimeResponse> {
     #[cfg(not(test))]
     let _ = dense;
     let n_steps = check(o)?;
@@ -676,6 +700,31 @@ fn run(cl: &ClosedLoop, o: &SimulateOptions, dense: bool, every: usize) -> Resul
             q_f[(e, i)] += 0.5 * b;
         }
     }
+    let unlimited = limit.iter().all(|v| *v == f64::INFINITY);
+    if modal && unlimited && !dense {
+        let yd: Vec<Vec<f64>> = cl
+            .sensor_rows()
+            .iter()
+            .map(|c| real.displacement_row(c))
+            .collect();
+        let problem = crate::simulate_modal::ModalProblem {
+            sys: &sys,
+            n2,
+            n_q,
+            b_re: &b_re,
+            b_im: &b_im,
+            omega,
+            input: o.input,
+            h: o.step_s,
+            n_steps,
+            every,
+            yd: &yd,
+            n_states: nz,
+        };
+        if let Some(r) = crate::simulate_modal::run(&problem) {
+            return Ok(r);
+        }
+    }
     let plan = Plan {
         sys,
         nx,
@@ -724,7 +773,6 @@ fn run(cl: &ClosedLoop, o: &SimulateOptions, dense: bool, every: usize) -> Resul
     let (mut dissipated, mut actuator) = (0.0, 0.0);
     let mut ended = false;
     // The interval step `every h`, where no limit can act.
-    let unlimited = limit.iter().all(|v| *v == f64::INFINITY);
     let interval = (every > 1 && unlimited).then(|| plan.step(&vec![0i8; np], every as f64 * h));
     let mut n = 0;
     loop {
@@ -901,8 +949,8 @@ mod tests {
                 step_s: 1e-4,
                 max_voltage: vmax.clone(),
             };
-            let a = run(&cl, &o, false, 1).unwrap();
-            let b = run(&cl, &o, true, 1).unwrap();
+            let a = run(&cl, &o, false, 1, false).unwrap();
+            let b = run(&cl, &o, true, 1, false).unwrap();
             if !vmax.is_empty() {
                 assert!(a.saturated_steps > 0, "{input:?}: the limit never acted");
             }
