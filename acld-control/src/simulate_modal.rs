@@ -29,6 +29,10 @@ use faer::{Accum, Mat, Par};
 /// Samples evaluated by one matrix-matrix product.
 const BLOCK: usize = 256;
 
+/// A mode is left out of a sample's products where its part of `X` is below this
+/// share of the largest `X` met (far below the rounding of what it would add).
+const ALIVE: f64 = 1e-17;
+
 /// Rows of a tile of the symmetric forms.
 const TILE: usize = 32;
 
@@ -424,12 +428,11 @@ pub(crate) fn run(p: &ModalProblem<'_>) -> Option<TimeResponse> {
     }
 
     // The rows evaluated per sample: the sensors, the voltages, the load work's
-    // generator rows (its N has no xi-xi block), the plant states.
+    // generator rows (its N has no xi-xi block).
     let rows_sensor = 0;
     let rows_volt = np;
     let rows_load = 2 * np;
-    let rows_plant = 2 * np + 2;
-    let n_rows = rows_plant + ns;
+    let n_rows = 2 * np + 2;
     let mut out_rows = Mat::<f64>::zeros(n_rows, nz);
     for k in 0..np {
         for j in 0..nz {
@@ -451,22 +454,45 @@ pub(crate) fn run(p: &ModalProblem<'_>) -> Option<TimeResponse> {
             out_rows[(rows_load + c, j)] = works[2].n[(nx + c, j)];
         }
     }
-    for i in 0..ns {
-        for j in 0..nz {
-            out_rows[(rows_plant + i, j)] = tz[(i, j)];
-        }
+    // The stored and kinetic energies' forms `|x|^2 / 2` over the plant's rows and over
+    // the velocities of `q`.
+    let energy = |r0: usize, r1: usize| {
+        let t = Mat::from_fn(r1 - r0, nz, |i, j| tz[(r0 + i, j)]);
+        let mut g = tmul(&t, &t);
+        g *= faer::Scale(0.5);
+        g
+    };
+    let forms_of = [energy(0, ns), energy(n2, n2 + p.n_q)];
+    let forms_of = [&forms_of[0], &forms_of[1], &works[0].n, &works[1].n];
+    // In the products, the generator first and then the modes slowest-decaying first
+    // (`perm[new] = old`), so that the modes still alive are a prefix: a mode whose
+    // part of `X` has decayed below `ALIVE` of the largest `X` met is left out of the
+    // products (its share is below rounding; the propagation keeps it).
+    let mut order: Vec<&Block> = blocks.iter().collect();
+    order.sort_by(|x, y| y.a.total_cmp(&x.a));
+    let mut perm = vec![nx, nx + 1];
+    for b in order {
+        perm.extend(b.start..b.start + b.size);
     }
-    // The dissipation's and actuators' forms by tiles of the upper triangle (the
-    // off-diagonal tiles doubled): tile row t holds rows t0..t1 of both, columns t0...
+    let weight: Vec<f64> = (0..nz)
+        .map(|j| {
+            let own = if j >= nx { 1.0 } else { 0.0 };
+            ((0..nx).map(|i| tz[(i, j)] * tz[(i, j)]).sum::<f64>() + own).sqrt()
+        })
+        .collect();
+    let out_rows = Mat::from_fn(n_rows, nz, |i, j| out_rows[(i, perm[j])]);
+    // The stored, kinetic, dissipation and actuator forms by tiles of the upper
+    // triangle (the off-diagonal tiles doubled): tile row t holds rows t0..t1 of the
+    // four, columns t0.., so that a prefix of `m` modes costs about `2 m^2` a sample.
     let tiles: Vec<(usize, usize, Mat<f64>)> = (0..nz)
         .step_by(TILE)
         .map(|t0| {
             let t1 = (t0 + TILE).min(nz);
             let h = t1 - t0;
-            let m = Mat::from_fn(2 * h, nz - t0, |r, c| {
+            let m = Mat::from_fn(4 * h, nz - t0, |r, c| {
                 let (f, i) = (r / h, t0 + r % h);
                 let j = t0 + c;
-                let v = works[f].n[(i, j)];
+                let v = forms_of[f][(perm[i], perm[j])];
                 if j < t1 {
                     v
                 } else {
@@ -529,13 +555,16 @@ pub(crate) fn run(p: &ModalProblem<'_>) -> Option<TimeResponse> {
     let regular = step_of(&all, p.every as f64 * h);
     let mut zb = Mat::<f64>::zeros(nz, BLOCK);
     let mut yb = Mat::<f64>::zeros(n_rows, BLOCK);
-    let mut tb = Mat::<f64>::zeros(2 * TILE, BLOCK);
+    let mut tb = Mat::<f64>::zeros(4 * TILE, BLOCK);
     // Per column: the offsets and generator parts of the three works.
     let mut meta: Vec<([f64; 3], [f64; 3])> = Vec::with_capacity(BLOCK);
     let mut last = 0usize;
     let generator = |f: usize, t: f64| works[f].generator_part(p.input, p.omega, t);
+    let mut scale = 0.0f64;
     for chunk in samples.chunks(BLOCK) {
         meta.clear();
+        // The alive prefix of the block's samples.
+        let mut alive = 2;
         for (c, &n) in chunk.iter().enumerate() {
             if n > last {
                 let (ta, tb_) = (last as f64 * h, n as f64 * h);
@@ -565,42 +594,52 @@ pub(crate) fn run(p: &ModalProblem<'_>) -> Option<TimeResponse> {
             let t = n as f64 * h;
             let gp = frozen.unwrap_or_else(|| std::array::from_fn(|f| generator(f, t)));
             meta.push((offset, gp));
-            for (i, v) in zeta.iter().enumerate() {
-                zb[(i, c)] = *v;
+            for (i, &o) in perm.iter().enumerate() {
+                zb[(i, c)] = zeta[o];
+            }
+            scale = scale.max(zeta.iter().zip(&weight).map(|(z, w)| z.abs() * w).sum());
+            let thr = ALIVE * scale;
+            if let Some(i) = (alive..nz)
+                .rev()
+                .find(|&i| zeta[perm[i]].abs() * weight[perm[i]] > thr)
+            {
+                alive = i + 1;
             }
         }
         let nc = chunk.len();
-        let zc = zb.as_ref().subcols(0, nc);
+        let m = alive;
+        let zc = zb.as_ref().submatrix(0, 0, m, nc);
         matmul(
             yb.as_mut().subcols_mut(0, nc),
             Accum::Replace,
-            out_rows.as_ref(),
+            out_rows.as_ref().subcols(0, m),
             zc,
             1.0,
             Par::Seq,
         );
-        let mut forms = vec![[0.0f64; 2]; nc];
-        for (t0, t1, m) in &tiles {
+        let mut forms = vec![[0.0f64; 4]; nc];
+        for (t0, t1, tile) in tiles.iter().filter(|t| t.0 < m) {
             let hgt = t1 - t0;
             matmul(
-                tb.as_mut().submatrix_mut(0, 0, 2 * hgt, nc),
+                tb.as_mut().submatrix_mut(0, 0, 4 * hgt, nc),
                 Accum::Replace,
-                m.as_ref(),
-                zc.subrows(*t0, nz - t0),
+                tile.as_ref().subcols(0, m - t0),
+                zc.subrows(*t0, m - t0),
                 1.0,
                 Par::Seq,
             );
             for (c, fc) in forms.iter_mut().enumerate() {
-                for r in 0..hgt {
+                for r in 0..hgt.min(m - t0) {
                     let z = zb[(t0 + r, c)];
-                    fc[0] += z * tb[(r, c)];
-                    fc[1] += z * tb[(hgt + r, c)];
+                    for (f, v) in fc.iter_mut().enumerate() {
+                        *v += z * tb[(f * hgt + r, c)];
+                    }
                 }
             }
         }
         for (c, &n) in chunk.iter().enumerate() {
             let (off, gp) = meta[c];
-            let e = [zb[(nx, c)], zb[(nx + 1, c)]];
+            let e = [zb[(0, c)], zb[(1, c)]];
             let load_form = 2.0 * (e[0] * yb[(rows_load, c)] + e[1] * yb[(rows_load + 1, c)]);
             for k in 0..np {
                 out.sensor[k].push(yb[(rows_sensor + k, c)]);
@@ -611,13 +650,10 @@ pub(crate) fn run(p: &ModalProblem<'_>) -> Option<TimeResponse> {
                 Input::Impulse => 0.0,
                 _ => e[0],
             });
-            let plant = |i: usize| yb[(rows_plant + i, c)];
-            out.kinetic_energy_j
-                .push(0.5 * (n2..n2 + p.n_q).map(|i| plant(i) * plant(i)).sum::<f64>());
-            out.stored_energy_j
-                .push(0.5 * (0..ns).map(|i| plant(i) * plant(i)).sum::<f64>());
-            out.dissipated_j.push(off[0] - forms[c][0] + gp[0]);
-            out.actuator_work_j.push(off[1] - forms[c][1] + gp[1]);
+            out.stored_energy_j.push(forms[c][0]);
+            out.kinetic_energy_j.push(forms[c][1]);
+            out.dissipated_j.push(off[0] - forms[c][2] + gp[0]);
+            out.actuator_work_j.push(off[1] - forms[c][3] + gp[1]);
             out.load_work_j
                 .push(impulse_work + off[2] - load_form + gp[2]);
         }
