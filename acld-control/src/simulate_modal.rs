@@ -304,8 +304,21 @@ pub(crate) fn run(p: &ModalProblem<'_>) -> Option<TimeResponse> {
             }
         }
     }
-    let res = max_abs(&(mul(&a, &w) - mul(&w, &lam)));
-    let inv = max_abs(&(mul(&w, &winv) - Mat::<f64>::identity(nx, nx)));
+    // W L column by column (L is block diagonal); W W^-1 on a probe vector.
+    let mut wl = Mat::<f64>::zeros(nx, nx);
+    for b in &blocks {
+        for k in 0..b.size {
+            for i in 0..b.size {
+                let l = lam[(b.start + i, b.start + k)];
+                for r in 0..nx {
+                    wl[(r, b.start + k)] += w[(r, b.start + i)] * l;
+                }
+            }
+        }
+    }
+    let res = max_abs(&(mul(&a, &w) - wl));
+    let probe = Mat::from_fn(nx, 1, |i, _| 1.0 + (i % 7) as f64 / 7.0);
+    let inv = max_abs(&(mul(&w, &mul(&winv, &probe)) - &probe)) / 2.0;
     let cond = max_abs(&w) * max_abs(&winv) * nx as f64;
     if !(res <= 1e-11 * max_abs(&a) * max_abs(&w) * nx as f64 && inv <= 1e-10 && cond < 1e8) {
         return None;
@@ -363,39 +376,34 @@ pub(crate) fn run(p: &ModalProblem<'_>) -> Option<TimeResponse> {
         (false, true) => 0.0,
         (false, false) => f64::from(u8::from(i == j)),
     });
-    // The rates in [X; e]: dissipation x2^T D x2, actuators' power x^T B_v V with
-    // V = -K X, the load's (B_e e) . x.
-    let mut q_d = Mat::<f64>::zeros(nz, nz);
+    // The rates as forms in zeta: the dissipation x2^T D x2 (D on the plant's
+    // velocity rows), the actuators' power x^T B_v V with V = -K X (rank 2 np), the
+    // load's (B_e e) . x (generator rows only).
     let n2 = p.n2;
-    for j in 0..n2 {
-        for i in 0..n2 {
-            q_d[(n2 + i, n2 + j)] = -0.5 * (sys.a[(n2 + i, n2 + j)] + sys.a[(n2 + j, n2 + i)]);
-        }
-    }
-    let mut q_v = Mat::<f64>::zeros(nz, nz);
-    for k in 0..np {
-        for i in 0..ns {
-            let b = sys.b_v[(i, k)];
-            if b != 0.0 {
-                for j in 0..nx {
-                    let v = -0.5 * b * sys.k[(k, j)];
-                    q_v[(i, j)] += v;
-                    q_v[(j, i)] += v;
-                }
-            }
-        }
-    }
-    let mut q_f = Mat::<f64>::zeros(nz, nz);
-    for i in 0..ns {
-        for c in 0..2 {
-            q_f[(i, nx + c)] += 0.5 * b_e[(i, c)];
-            q_f[(nx + c, i)] += 0.5 * b_e[(i, c)];
+    let tv = Mat::from_fn(n2, nz, |i, j| tz[(n2 + i, j)]);
+    let d = Mat::from_fn(n2, n2, |i, j| {
+        -0.5 * (sys.a[(n2 + i, n2 + j)] + sys.a[(n2 + j, n2 + i)])
+    });
+    let s_d = tmul(&tv, &mul(&d, &tv));
+    let u = Mat::from_fn(np, nz, |k, j| {
+        (0..ns).map(|i| sys.b_v[(i, k)] * tz[(i, j)]).sum()
+    });
+    let kt = Mat::from_fn(np, nz, |k, j| {
+        (0..nx).map(|i| sys.k[(k, i)] * tz[(i, j)]).sum()
+    });
+    let mut s_v = tmul(&u, &kt);
+    s_v = (&s_v + s_v.transpose()) * faer::Scale(-0.5);
+    let mut s_f = Mat::<f64>::zeros(nz, nz);
+    for c in 0..2 {
+        for j in 0..nz {
+            let r: f64 = (0..ns).map(|i| b_e[(i, c)] * tz[(i, j)]).sum();
+            s_f[(nx + c, j)] += 0.5 * r;
+            s_f[(j, nx + c)] += 0.5 * r;
         }
     }
     let mut all = blocks.clone();
     all.push(gen);
-    let work = |q: &Mat<f64>| -> Option<Work> {
-        let s = tmul(&tz, &mul(q, &tz));
+    let work = |s: &Mat<f64>| -> Option<Work> {
         let mut n = Mat::<f64>::zeros(nz, nz);
         for (x, bi) in all.iter().enumerate() {
             for bj in &all[x..] {
@@ -422,7 +430,7 @@ pub(crate) fn run(p: &ModalProblem<'_>) -> Option<TimeResponse> {
             ],
         })
     };
-    let works = [work(&q_d)?, work(&q_v)?, work(&q_f)?];
+    let works = [work(&s_d)?, work(&s_v)?, work(&s_f)?];
     if works.iter().any(|wk| !(max_abs(&wk.n).is_finite())) {
         return None;
     }
