@@ -13,6 +13,12 @@
 //! `int_0^h Z^T Q Z dt = Z(t)^T [int_0^h exp(F t)^T Q exp(F t) dt] Z(t)`, for the core's
 //! dissipation, the actuators' and the load's work; `|x|^2 / 2` is the stored energy,
 //! so `load work + actuator work = dissipated + stored` holds to rounding.
+//!
+//! With no voltage limit, a stable loop with a well-conditioned eigenbasis is not
+//! stepped this way but propagated in its real block-diagonal eigenbasis
+//! ([`crate::simulate_modal`]: `O(nx)` a step, the outputs and energies of a block of
+//! samples by matrix products, the works by block Lyapunov solutions);
+//! [`simulate_stepped`] keeps this stepping for any loop, and the tests compare the two.
 
 use crate::analysis::ClosedLoop;
 use crate::error::{ControlError, Result};
@@ -591,7 +597,8 @@ fn apply_dense(st: &Step, z: &mut [f64], y: &mut [f64]) -> (f64, f64, f64) {
 }
 
 /// Simulates the closed loop `cl` (its realization: the GHM core), a sample at every
-/// step: about `2 nz^2` multiply-adds a step (`Phi`'s rows and the two energy forms).
+/// step: in the eigenbasis where it applies (no limit), otherwise by stepping, about
+/// `2 nz^2` multiply-adds a step (`Phi`'s rows and the two energy forms).
 pub fn simulate(cl: &ClosedLoop, o: &SimulateOptions) -> Result<TimeResponse> {
     run(cl, o, false, 1, true)
 }

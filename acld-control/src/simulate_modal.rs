@@ -410,7 +410,7 @@ pub(crate) fn run(p: &ModalProblem<'_>) -> Option<TimeResponse> {
                 if bi.start == nx && bj.start == nx {
                     continue;
                 }
-                if !lyapunov_block(bi, bj, &s, &mut n) {
+                if !lyapunov_block(bi, bj, s, &mut n) {
                     return None;
                 }
             }
