@@ -9,13 +9,16 @@
 use acld::core::layout::{Layout, Method, ModeCounts, DEFAULT_ELEMENTS, DEFAULT_METHOD};
 use acld::core::{scenarios, Model, Scenario};
 use acld::evaluate::{Evaluator, EvaluatorOptions, PointResult};
+use acld_testkit::cli::Cli;
+use estimate::{evaluator, pinned, BEAMS};
 use goal::worst_over_target;
-use std::process::Command;
 
 #[path = "../examples/common/goal.rs"]
 mod goal;
 
-const BEAMS: [&str; 3] = ["paper-ss", "paper-clamped", "paper-cantilever"];
+#[allow(dead_code)] // the examples' part: the audit's layouts (EXTENTS)
+#[path = "../examples/common/estimate.rs"]
+mod estimate;
 
 fn point(s: Scenario, f: f64, sound_power: bool) -> PointResult {
     let options = EvaluatorOptions {
@@ -157,16 +160,11 @@ fn default_natural_frequencies_and_damped_modes_meet_the_goal() {
     }
 }
 
+/// The program; temporary folders `acld-converged-*`.
+const ACLD: Cli = Cli::new(env!("CARGO_BIN_EXE_acld"), "acld-converged");
+
 fn acld(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_acld"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    ACLD.run(args).success_parts()
 }
 
 const RESOLVE: &str = "above what the elements resolve";
@@ -183,40 +181,28 @@ fn the_resolution_warning_fires_above_the_resolved_frequency_only() {
     assert!((top2 / top - 4.0).abs() < 1e-9);
     let below = format!("{}", (0.9 * top).round());
     let above = format!("{}", (1.2 * top).round());
-    let (ok, _, err) = acld(&[
-        "eval",
-        "paper-ss",
-        "--freq",
-        &below,
-        "--no-sound-power",
-        "--json",
-        "--discretization",
-        "elements",
-    ]);
+    // paper-ss at `freq` on the elements, no sound power.
+    let eval = |freq: &str, extra: &[&str]| {
+        let base = [
+            "eval",
+            "paper-ss",
+            "--freq",
+            freq,
+            "--no-sound-power",
+            "--discretization",
+            "elements",
+        ];
+        acld(&[&base[..], extra].concat())
+    };
+    let (ok, _, err) = eval(&below, &["--json"]);
     assert!(ok && !err.contains(RESOLVE), "{err}");
-    let (ok, _, err) = acld(&[
-        "eval",
-        "paper-ss",
-        "--freq",
-        &above,
-        "--no-sound-power",
-        "--json",
-        "--discretization",
-        "elements",
-    ]);
+    let (ok, _, err) = eval(&above, &["--json"]);
     assert!(ok && err.contains(RESOLVE), "{err}");
     // The mesh the warning asks for does resolve it.
-    let (ok, _, err) = acld(&[
-        "eval",
-        "paper-ss",
-        "--freq",
+    let (ok, _, err) = eval(
         &above,
-        "--no-sound-power",
-        "--discretization",
-        "elements",
-        "--elements",
-        &format!("{}", 2 * DEFAULT_ELEMENTS),
-    ]);
+        &["--elements", &format!("{}", 2 * DEFAULT_ELEMENTS)],
+    );
     assert!(ok && !err.contains(RESOLVE), "{err}");
     // Above the resolved frequency a mesh does miss the target somewhere, so the
     // warning is not idle: the default mesh resolves past 10 kHz, so 5 elements of
@@ -267,8 +253,7 @@ fn a_modes_table_or_flag_keeps_the_assumed_modes() {
     let s = Scenario::from_toml_str(&both).unwrap();
     assert_eq!(s.discretization.method, Method::Elements);
     // --modes-* means the modes, on a file on the elements too.
-    let dir = std::env::temp_dir().join(format!("acld-converged-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = ACLD.temp_dir("modes");
     let file = dir.join("fe.toml");
     std::fs::write(&file, &both).unwrap();
     let f = file.to_str().unwrap();
@@ -328,14 +313,6 @@ fn the_state_space_commands_take_explicit_elements() {
     assert!(doc["stable"].is_boolean(), "{out}");
 }
 
-fn elements(s: &Scenario, n: usize, order: usize) -> Scenario {
-    let mut s = s.clone();
-    s.discretization.method = Method::Elements;
-    s.discretization.elements = n;
-    s.discretization.order = order;
-    s
-}
-
 /// A beam, its patch extents and a frequency (Hz).
 type Case = (&'static str, &'static [(f64, f64)], f64);
 
@@ -356,15 +333,11 @@ fn layouts_like_the_papers_meet_the_goal_on_both_kinematics() {
     ];
     for (name, ext, f) in cases {
         for k in acld::core::layout::Kinematics::ALL {
-            let mut s = scenarios::builtin(name)
-                .unwrap()
-                .with_patch_extents(ext)
-                .unwrap();
-            s.beam.kinematics = k;
+            let s = estimate::scenario(name, ext, k);
             let what = format!("{name} {ext:?} {k} {f} Hz");
             let d = point(s.clone(), f, true);
-            let r = point(elements(&s, 40, 8), f, true);
-            let r80 = point(elements(&s, 80, 8), f, true);
+            let r = point(pinned(&s, 40, 8), f, true);
+            let r80 = point(pinned(&s, 80, 8), f, true);
             let (own, q) = worst_over_target(&numbers(&r80), &numbers(&r));
             assert!(own < 0.05, "{what}: the reference's own error {own} ({q})");
             let (e, q) = worst_over_target(&numbers(&d), &numbers(&r));
@@ -386,7 +359,7 @@ fn the_default_meets_the_goal_up_to_where_the_warning_starts() {
         assert!(top > 10_000.0, "{name}: {top}");
         for f in [0.95 * top, 0.99 * top] {
             let d = point(s.clone(), f, true);
-            let r = point(elements(&s, 40, 8), f, true);
+            let r = point(pinned(&s, 40, 8), f, true);
             let (e, q) = worst_over_target(&numbers(&d), &numbers(&r));
             assert!(
                 e <= 1.0,
@@ -397,26 +370,7 @@ fn the_default_meets_the_goal_up_to_where_the_warning_starts() {
 }
 
 fn estimated(s: Scenario, f: f64) -> PointResult {
-    let options = EvaluatorOptions {
-        solver: None,
-        sound_power: false,
-    };
-    Evaluator::new(&Layout::new(s).unwrap(), options)
-        .unwrap()
-        .with_estimate()
-        .unwrap()
-        .evaluate(f)
-        .unwrap()
-}
-
-fn rel_v(a: &[acld::evaluate::VoltageOut], b: &[acld::evaluate::VoltageOut]) -> f64 {
-    let d: f64 = a
-        .iter()
-        .zip(b)
-        .map(|(x, y)| (x.re - y.re).powi(2) + (x.im - y.im).powi(2))
-        .sum();
-    let n: f64 = b.iter().map(|y| y.abs * y.abs).sum();
-    (d / n).sqrt()
+    evaluator(&s, None, true).evaluate(f).unwrap()
 }
 
 /// (estimate, true error) of the passive and max loss factors and the voltages
@@ -425,36 +379,13 @@ fn rel_v(a: &[acld::evaluate::VoltageOut], b: &[acld::evaluate::VoltageOut]) -> 
 /// the reference's own error, 40 against 80 elements).
 fn estimate_and_truth(s: &Scenario, f: f64) -> Vec<(&'static str, f64, f64)> {
     let p = estimated(s.clone(), f);
-    let r = estimated(elements(s, 40, 8), f);
-    let r80 = estimated(elements(s, 80, 8), f);
-    let e = p.estimate.as_ref().expect("an estimate");
-    let lf = |x: &PointResult| x.strategies.passive().loss_factor;
-    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
-    let (pm, rm, rm80) = (p.max().unwrap(), r.max().unwrap(), r80.max().unwrap());
-    [
-        (
-            "passive loss factor",
-            e.passive_loss_factor,
-            rel(lf(&p), lf(&r)),
-            rel(lf(&r80), lf(&r)),
-        ),
-        (
-            "max loss factor",
-            e.max_loss_factor.unwrap(),
-            rel(pm.loss_factor, rm.loss_factor),
-            rel(rm80.loss_factor, rm.loss_factor),
-        ),
-        (
-            "max voltages",
-            e.max_voltages.unwrap(),
-            rel_v(&pm.voltages, &rm.voltages),
-            rel_v(&rm80.voltages, &rm.voltages),
-        ),
-    ]
-    .into_iter()
-    .filter(|&(_, _, t, own)| t > 1e-8 && t > 10.0 * own)
-    .map(|(q, e, t, _)| (q, e, t))
-    .collect()
+    let r = estimated(pinned(s, 40, 8), f);
+    let r80 = estimated(pinned(s, 80, 8), f);
+    estimate::estimate_and_truth(&p, &r, &r80)
+        .into_iter()
+        .filter(|&(_, _, t, own)| t > 1e-8 && t > 10.0 * own)
+        .map(|(q, e, t, _)| (q, e, t))
+        .collect()
 }
 
 /// The per-point estimate (`estimated_error`) is not smaller than the true
@@ -566,7 +497,7 @@ fn the_count_that_follows_the_frequency_meets_the_goal_at_each_switch() {
                 )
                 .unwrap();
                 let r = Evaluator::new(
-                    &Layout::new(elements(&s, 40, 8)).unwrap(),
+                    &Layout::new(pinned(&s, 40, 8)).unwrap(),
                     EvaluatorOptions {
                         solver: None,
                         sound_power: true,
