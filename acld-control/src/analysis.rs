@@ -61,7 +61,10 @@ pub struct ClosedLoopMode {
     pub loss_factor: f64,
 }
 
-/// Gain and phase margins of a single loop, and its Nyquist verdict.
+/// Gain and phase margins and the Nyquist verdict: of a single loop
+/// ([`ClosedLoop::margins`]), or of several loops under a common factor on every gain,
+/// from the characteristic loci of the loop transfer matrix
+/// ([`ClosedLoop::margins_of_loci`], [`crate::loci`]).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Margins {
     /// The factor on every gain at which the stability verdict changes first (nearest
