@@ -341,7 +341,9 @@ pub struct ModelArgs {
     #[arg(long, value_enum, value_name = "METHOD")]
     pub discretization: Option<DiscretizationArg>,
     /// Elements per beam length with the elements (overrides the scenario's
-    /// discretization.elements) [default: 10].
+    /// discretization.elements; kept at every frequency). Without it each frequency
+    /// takes the smallest of 2, 3, 4, 6 and 10 that resolves it (10 above); `modes`
+    /// and the state-space commands use 10.
     #[arg(long, value_name = "N")]
     pub elements: Option<usize>,
     /// Element order with the elements, the degree of w (overrides the scenario's

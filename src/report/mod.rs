@@ -23,6 +23,8 @@ pub use acld_report::{compare, markdown, summary};
 
 #[cfg(feature = "control")]
 pub mod control;
+#[cfg(feature = "control")]
+pub mod ghm;
 pub mod kinematics;
 pub mod layouts;
 pub mod materials;
