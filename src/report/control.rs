@@ -163,7 +163,9 @@ pub fn section(ctx: &Context, _out: &mut Out) -> Result<String, String> {
          resolve.\n\n",
     );
     let ss = scenarios::builtin(BEAMS[0].0).map_err(|e| e.to_string())?;
-    md.push_str(&super::ghm::statement(&ss.patches[0].viscoelastic.modulus, 1.0, 1e4).unwrap_or_default());
+    md.push_str(
+        &super::ghm::statement(&ss.patches[0].viscoelastic.modulus, 1.0, 1e4).unwrap_or_default(),
+    );
     for (name, label, xs) in BEAMS {
         let layout = Layout::new(scenarios::builtin(name).map_err(|e| e.to_string())?)
             .and_then(|l| crate::accuracy::on_assumed_modes(&l))

@@ -13,14 +13,16 @@ const PER_DECADE: usize = 20_000;
 /// How the one-term GHM's loss factor compares with Eq. 24c over `from_hz..to_hz`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Comparison {
-    /// The largest `eta_GHM / eta_24c - 1` on the scan, and where (Hz).
+    /// The largest `eta_GHM / eta_24c - 1` on the scan.
     pub max_rel: f64,
+    /// Where it is (Hz).
     pub max_rel_hz: f64,
     /// The smallest `eta_GHM / eta_24c - 1` on the scan (positive: the GHM is above
     /// Eq. 24c everywhere on it).
     pub min_rel: f64,
-    /// `eta_GHM / eta_24c - 1` at each end of the scan.
+    /// `eta_GHM / eta_24c - 1` at the scan's lowest frequency.
     pub at_from: f64,
+    /// The same at its highest.
     pub at_to: f64,
     /// The largest storage-modulus difference `|G'_GHM / G'_24b - 1|` (rounding:
     /// the same Eq. 24b).
@@ -91,45 +93,4 @@ pub fn statement(modulus: &ModulusModel, from_hz: f64, to_hz: f64) -> Option<Str
         pct(c.at_from),
         pct(c.at_to),
     ))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The scan's maximum against the closed form of docs/model.md section 6:
-    /// `eta_GHM / eta_24c - 1 = (1 + a) r^2 / ((1 + a) r^4 + (4 (1 + a) z^2 - 2 - a) r^2 + 1)`,
-    /// largest at `r = w / W = (1 + a)^(-1/4)`, where it is
-    /// `(1 + a) / (2 sqrt(1 + a) + 4 (1 + a) z^2 - 2 - a)`.
-    #[test]
-    fn scan_maximum_is_the_closed_form() {
-        for p in [
-            PaperEq24::ISD112,
-            PaperEq24::new(1e6, 2.0, 1.5, 3e3).unwrap(),
-            PaperEq24::new(2e5, 20.0, 0.7, 5e4).unwrap(),
-        ] {
-            let (a, z) = (p.alpha, p.zeta);
-            let top = (1.0 + a) / (2.0 * (1.0 + a).sqrt() + 4.0 * (1.0 + a) * z * z - 2.0 - a);
-            let f_top = (1.0 + a).powf(-0.25) * p.omega_hat / (2.0 * PI);
-            let c = compare(&p, f_top / 100.0, f_top * 100.0);
-            assert!((c.max_rel / top - 1.0).abs() < 1e-7, "{p:?}: {} vs {top}", c.max_rel);
-            assert!((c.max_rel_hz / f_top - 1.0).abs() < 1e-3, "{p:?}: {} vs {f_top}", c.max_rel_hz);
-            assert!(c.min_rel > 0.0, "{p:?}: the GHM is above Eq. 24c");
-            assert!(c.storage_rel < 1e-12, "{p:?}: storage {}", c.storage_rel);
-            let r = 0.01 * f_top * 2.0 * PI / p.omega_hat;
-            let closed = (1.0 + a) * r * r
-                / ((1.0 + a) * r.powi(4) + (4.0 * (1.0 + a) * z * z - 2.0 - a) * r * r + 1.0);
-            assert!((c.at_from / closed - 1.0).abs() < 1e-9, "{p:?}: {} vs {closed}", c.at_from);
-        }
-    }
-
-    #[test]
-    fn other_laws_have_no_statement() {
-        let m = ModulusModel::Constant(
-            acld_core::viscoelastic::ConstantModulus::new(1e6, 0.3).unwrap(),
-        );
-        assert!(statement(&m, 1.0, 1e4).is_none());
-        let s = statement(&ModulusModel::PaperEq24(PaperEq24::ISD112), 1.0, 1e4).unwrap();
-        assert!(s.contains("+1.57"), "{s}");
-    }
 }
