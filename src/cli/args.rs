@@ -226,7 +226,8 @@ pub struct OutputArgs {
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
     /// csv (columns named with units) or json (an array of objects, one per
-    /// frequency, with the keys of `eval --json`).
+    /// frequency: the CSV's quantities as keys; a sweep's rows hold `freq_hz`,
+    /// `strategies`, `bare` and `estimated_error`, as in `eval --json`).
     #[arg(long, value_enum, default_value_t = Format::Csv)]
     pub format: Format,
 }
