@@ -226,7 +226,8 @@ pub struct OutputArgs {
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
     /// csv (columns named with units) or json (an array of objects, one per
-    /// frequency, with the keys of `eval --json`).
+    /// frequency: the CSV's quantities as keys; a sweep's rows hold `freq_hz`,
+    /// `strategies`, `bare` and `estimated_error`, as in `eval --json`).
     #[arg(long, value_enum, default_value_t = Format::Csv)]
     pub format: Format,
 }
@@ -341,7 +342,9 @@ pub struct ModelArgs {
     #[arg(long, value_enum, value_name = "METHOD")]
     pub discretization: Option<DiscretizationArg>,
     /// Elements per beam length with the elements (overrides the scenario's
-    /// discretization.elements) [default: 10].
+    /// discretization.elements; kept at every frequency). Without it each frequency
+    /// takes the smallest of 2, 3, 4, 6 and 10 that resolves it (10 above); `modes`
+    /// and the state-space commands use 10.
     #[arg(long, value_name = "N")]
     pub elements: Option<usize>,
     /// Element order with the elements, the degree of w (overrides the scenario's
