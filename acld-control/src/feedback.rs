@@ -25,7 +25,7 @@ pub enum Sensor {
     },
     /// The patch's own axial extension `u_c(x2) - u_c(x1)` (m), collocated with its
     /// actuation: `g_k = (b A_c d31 / h_c) c`, so rate feedback with
-    /// `KD d31 < 0` is dissipative.
+    /// `KD d31 > 0` is dissipative (the embedded scenarios' d31 is negative, so `KD < 0` there).
     Extension {
         /// Patch (0-based).
         patch: usize,
