@@ -555,34 +555,7 @@ impl ClosedLoop {
     /// changes by more than 0.2 between neighbours.
     pub fn loop_curve(&self) -> Result<Vec<(f64, c64)>> {
         let mut ws = self.ghm_model.workspace();
-        let mags: Vec<f64> = self
-            .open_loop
-            .iter()
-            .map(|l| l.norm())
-            .filter(|&m| m > 0.0)
-            .collect();
-        let lo = mags.iter().cloned().fold(f64::INFINITY, f64::min) / 100.0;
-        let hi = mags.iter().cloned().fold(0.0, f64::max) * 100.0;
-        let lo = lo.max(2.0 * PI * 1e-5);
-        let hi = hi.min(2.0 * PI * 0.999e7);
-        let decades = (hi / lo).log10();
-        let nlog = (decades * 40.0).ceil() as usize + 1;
-        let mut w: Vec<f64> = (0..nlog)
-            .map(|i| lo * 10f64.powf(decades * i as f64 / (nlog - 1) as f64))
-            .collect();
-        for p in &self.open_loop {
-            if p.im > 0.0 {
-                let sigma = (-p.re).max(1e-12 * p.im);
-                for t in -20..=20 {
-                    let x = p.im + sigma * t as f64 * 0.5;
-                    if x > lo && x < hi {
-                        w.push(x);
-                    }
-                }
-            }
-        }
-        w.sort_by(f64::total_cmp);
-        w.dedup();
+        let w = loop_grid(&self.open_loop);
         let mut pts: Vec<(f64, c64)> = w
             .iter()
             .map(|&x| Ok((x, self.loop_near(x, &mut ws)?)))
@@ -795,6 +768,34 @@ pub(crate) fn verdict_by(
         .cloned()
         .min_by(|a, b| a.abs().total_cmp(&b.abs()));
     (z1, gain_margin_db, phase_margin_deg)
+}
+
+/// The starting grid of a loop curve (rad/s): log-spaced at 40 a decade from 1/100 of
+/// the lowest open-loop pole's magnitude to 100 times the highest (within 1e-5 Hz and
+/// 10 MHz), plus 41 points across each oscillatory pole's half-power width.
+pub(crate) fn loop_grid(open: &[c64]) -> Vec<f64> {
+    let mags: Vec<f64> = open.iter().map(|l| l.norm()).filter(|&m| m > 0.0).collect();
+    let lo = (mags.iter().cloned().fold(f64::INFINITY, f64::min) / 100.0).max(2.0 * PI * 1e-5);
+    let hi = (mags.iter().cloned().fold(0.0, f64::max) * 100.0).min(2.0 * PI * 0.999e7);
+    let decades = (hi / lo).log10();
+    let nlog = (decades * 40.0).ceil() as usize + 1;
+    let mut w: Vec<f64> = (0..nlog)
+        .map(|i| lo * 10f64.powf(decades * i as f64 / (nlog - 1) as f64))
+        .collect();
+    for p in open {
+        if p.im > 0.0 {
+            let sigma = (-p.re).max(1e-12 * p.im);
+            for t in -20..=20 {
+                let x = p.im + sigma * t as f64 * 0.5;
+                if x > lo && x < hi {
+                    w.push(x);
+                }
+            }
+        }
+    }
+    w.sort_by(f64::total_cmp);
+    w.dedup();
+    w
 }
 
 /// Closes a loop curve with `L = 0` beyond its last frequency: the grid ends at 10 MHz

@@ -13,7 +13,7 @@
 //! shared sensor `L` has rank one and its one nonzero locus is the scalar loop
 //! ([`ClosedLoop::loop_at`]).
 
-use crate::analysis::{verdict_by, ClosedLoop, Margins, UnresolvedCrossings};
+use crate::analysis::{loop_grid, verdict_by, ClosedLoop, Margins, UnresolvedCrossings};
 use crate::error::{ControlError, Result};
 use acld_core::Workspace;
 use faer::Mat;
@@ -101,28 +101,7 @@ impl ClosedLoop {
     /// in the order that continues its left neighbour's.
     pub fn characteristic_loci(&self) -> Result<Loci> {
         let mut ws = self.ghm_model.workspace();
-        let open = self.open_loop_poles();
-        let mags: Vec<f64> = open.iter().map(|l| l.norm()).filter(|&m| m > 0.0).collect();
-        let lo = (mags.iter().cloned().fold(f64::INFINITY, f64::min) / 100.0).max(2.0 * PI * 1e-5);
-        let hi = (mags.iter().cloned().fold(0.0, f64::max) * 100.0).min(2.0 * PI * 0.999e7);
-        let decades = (hi / lo).log10();
-        let nlog = (decades * 40.0).ceil() as usize + 1;
-        let mut w: Vec<f64> = (0..nlog)
-            .map(|i| lo * 10f64.powf(decades * i as f64 / (nlog - 1) as f64))
-            .collect();
-        for p in open {
-            if p.im > 0.0 {
-                let sigma = (-p.re).max(1e-12 * p.im);
-                for t in -20..=20 {
-                    let x = p.im + sigma * t as f64 * 0.5;
-                    if x > lo && x < hi {
-                        w.push(x);
-                    }
-                }
-            }
-        }
-        w.sort_by(f64::total_cmp);
-        w.dedup();
+        let w = loop_grid(self.open_loop_poles());
         let mut pts: Loci = w
             .iter()
             .map(|&x| Ok((x, self.loci_near(x, &mut ws)?)))
