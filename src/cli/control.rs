@@ -494,21 +494,13 @@ fn sweep(
                     p.kind
                 );
                 if p.kind == PoleKind::Flexural {
-                    pts.push((p.re, p.im / (2.0 * PI)));
+                    pts.push((g, p.re, p.im / (2.0 * PI)));
                 }
             }
         }
     }
     write(dir, "root_locus.csv", rl.as_bytes())?;
-    figures.push((
-        "root_locus.svg",
-        scatter_figure(
-            "Root locus: flexural poles, gains x 0 to 2",
-            "Re lambda (rad/s)",
-            "Im lambda / 2 pi (Hz)",
-            &pts,
-        )?,
-    ));
+    figures.push(("root_locus.svg", root_locus_figure(&pts)?));
     for (name, svg) in figures {
         write(dir, name, svg.as_bytes())?;
     }
@@ -592,22 +584,55 @@ fn line_figure(
 }
 
 /// Dots on a log y axis (the root locus), x spanning 0.
-fn scatter_figure(title: &str, xl: &str, yl: &str, pts: &[(f64, f64)]) -> Result<String, String> {
-    let (x0, x1, _, y1) = bounds(&[("", pts.to_vec())]);
-    let y0 = pts
+/// The root locus of `(gain factor, Re lambda, Im lambda / 2 pi)` points: the path, with
+/// its open-loop end (factor 0) and the design (factor 1) marked, so the direction the
+/// poles travel can be read.
+fn root_locus_figure(pts: &[(f64, f64, f64)]) -> Result<String, String> {
+    let title = "Root locus: flexural poles, gains x 0 to 2";
+    let xy: Vec<(f64, f64)> = pts.iter().map(|p| (p.1, p.2)).collect();
+    let at = |g: f64| -> Vec<(f64, f64)> {
+        pts.iter()
+            .filter(|p| p.0 == g)
+            .map(|p| (p.1, p.2))
+            .collect()
+    };
+    let (x0, x1, _, y1) = bounds(&[("", xy.clone())]);
+    let y0 = xy
         .iter()
         .map(|p| p.1)
         .fold(f64::INFINITY, f64::min)
         .max(1e-6)
         / 1.5;
-    let mut f = Figure::new(title, xl, yl, YScale::Log);
-    f.x_range = Some((x0.min(0.0), x1.max(0.0) + 1e-9));
-    f.y_range = Some((y0.max(1e-3), y1));
+    let mut f = Figure::new(
+        title,
+        "Re lambda (rad/s)",
+        "Im lambda / 2 pi (Hz)",
+        YScale::Log,
+    );
+    // A margin on the left so the most damped poles do not sit on the axis.
+    f.x_range = Some((
+        x0.min(0.0) - 0.03 * (x1.max(0.0) - x0.min(0.0)),
+        x1.max(0.0) + 1e-9,
+    ));
+    // Room above the highest pole for the legend (drawn top right).
+    f.y_range = Some((y0.max(1e-3), y1 * 8.0));
     f.points.push(Points {
-        label: String::new(),
-        points: pts.to_vec(),
+        label: "gains x 0 to 2".into(),
+        points: xy,
+        color: colors::BARE,
+        radius: 1,
+    });
+    f.points.push(Points {
+        label: "x 0 (open loop)".into(),
+        points: at(0.0),
         color: colors::PASSIVE,
-        radius: 2,
+        radius: 4,
+    });
+    f.points.push(Points {
+        label: "x 1 (the design)".into(),
+        points: at(1.0),
+        color: colors::PAPER,
+        radius: 4,
     });
     render(&f).map_err(|e| format!("figure {title}: {e}"))
 }
